@@ -1,0 +1,276 @@
+"""Every physical and numerical constant of the model, each with its source.
+
+The paper (Burkus et al., *Machines* 2022, 10, 466) fixes some values (its Table 1 and Table 2); the
+project specification (``SPEC.md`` §2) fixes the rest as documented assumptions.  Nothing in the
+simulation loop uses a number that is not defined here.  All values are SI.
+
+Override any of them by building a new frozen instance, for example::
+
+    from dataclasses import replace
+    c = replace(DEFAULT_CONSTANTS, motor=replace(DEFAULT_CONSTANTS.motor, resistance_ohm=3.9))
+    simulate(morphology, scenario, constants=c)
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import asdict, dataclass, field
+
+__all__ = [
+    "MotorConstants",
+    "BatteryConstants",
+    "FrictionConstants",
+    "DriveConstants",
+    "MassConstants",
+    "GeometryConstants",
+    "JointLimits",
+    "SimulationConstants",
+    "PhysicalConstants",
+    "DEFAULT_CONSTANTS",
+    "GRAVITY",
+]
+
+#: Standard gravity [m/s²] (ISO 80000-3).
+GRAVITY = 9.80665
+
+
+@dataclass(frozen=True)
+class MotorConstants:
+    """One motor-reductor unit; all 24 are identical (paper Table 1: one combination).
+
+    Faulhaber 2232U012SR class motor with a Faulhaber 26A class reductor.  The electrical constants
+    are typical of that series and are *assumed* (SPEC §2) until measured values are available.
+    """
+
+    #: Torque constant Kt [N·m/A] (assumed, typical of the 2232U012SR series; SPEC §2).
+    torque_constant: float = 0.0138
+    #: Back-EMF constant Ke [V·s/rad]; equal to Kt in SI for a DC motor (SPEC §2).
+    backemf_constant: float = 0.0138
+    #: Terminal resistance R [Ω] (assumed, typical of the series; SPEC §2).
+    resistance_ohm: float = 4.1
+    #: Rotor inertia [kg·m²] (assumed, typical of the series; SPEC §2).
+    rotor_inertia: float = 2.5e-7
+    #: Nominal voltage [V] (paper Table 1: 12 V motor "012").
+    nominal_voltage: float = 12.0
+    #: Rated (continuous) motor torque [N·m] (paper Table 1: 10 mN·m).
+    rated_torque: float = 0.010
+    #: Reduction ratio of the reductor (SPEC §2: Faulhaber 26A class, 134:1).
+    gear_ratio: float = 134.0
+
+    @property
+    def reflected_inertia(self) -> float:
+        """Rotor inertia seen at the unit output, ``J·N²`` [kg·m²] (the armature of the joint/tendon)."""
+        return self.rotor_inertia * self.gear_ratio**2
+
+    @property
+    def electrical_time_constant_s(self) -> float:
+        """L/R would be ≈ 33 µs (SPEC §2): negligible at the 1 ms step, so inductance is not modelled."""
+        return 33e-6
+
+
+@dataclass(frozen=True)
+class BatteryConstants:
+    """The battery model: an ideal source behind an internal resistance (paper §3, Table 2)."""
+
+    #: Open-circuit voltage [V] (paper Table 2).
+    open_circuit_voltage: float = 12.0
+    #: Internal resistance [Ω] (paper Table 2).
+    internal_resistance_ohm: float = 0.2
+    #: Stored energy [J] (paper §2: 14.8 V, 5000 mAh LiPo = 266.4 kJ).
+    stored_energy_j: float = 266_400.0
+
+
+@dataclass(frozen=True)
+class FrictionConstants:
+    """Joint friction of each motor-reductor unit, applied at the unit output (paper Table 2)."""
+
+    #: Coulomb friction [N·m] (paper Table 2, validated on Szabad(ka)-II, ref. [19]).
+    coulomb: float = 0.5
+    #: Viscous friction [N·m·s/rad] (paper Table 2).
+    viscous: float = 0.25
+    #: Stribeck friction [N·m] (paper Table 2: 0, so not modelled).
+    stribeck: float = 0.0
+    #: Foot-ground Coulomb friction coefficient (paper Table 2 / §4.4: dry rubber on concrete).
+    foot_ground: float = 1.0
+
+
+@dataclass(frozen=True)
+class DriveConstants:
+    """Differential gear drive and the motor position controller (paper §2–§3, SPEC §2).
+
+    The controller is a voltage-mode PD on the *motor* angle, ``v = Kp·e − Kd·ω``, clamped to the
+    battery voltage.  It runs inside MuJoCo's ``dcmotor`` actuator at the physics rate; the
+    equivalent torque-space gains are ``kp = Kp·K/R`` and ``kd = (Kd + K)·K/R`` (SPEC §2).
+    One gain set serves every morphology.
+    """
+
+    #: Differential gear coefficient g: motor-unit output angles m = g·[[1, 1], [1, −1]]·[swing, lift]
+    #: (SPEC §2; reproduces paper Table 1: two 1.0 N·m units give 1.5 N·m at the differential joint).
+    differential_coefficient: float = 0.75
+    #: Proportional gain Kp [V/rad of motor angle].  Assumed (the paper gives no gains): 3 V/rad is a
+    #: joint stiffness of Kp·K/R·N² = 181 N·m/rad per unit, so the 0.5 N·m Coulomb friction of a unit
+    #: costs 0.16° of tracking error, and 1.7° of error saturates a drive at 12 V.  One value for all
+    #: morphologies, not tuned per design.
+    kp_volt_per_rad: float = 3.0
+    #: Derivative gain Kd [V·s/rad of motor angle].  Assumed: with the back-EMF damping K²/R it gives a
+    #: damping ratio of about 0.6 for a unit driving an initial-structure leg (about 0.4 without it).
+    kd_volt_s_per_rad: float = 0.01
+    #: Integral gain Ki [V/(rad·s)].  Zero: a PD drive; the paper names a PID but gives no gains.
+    ki_volt_per_rad_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class MassConstants:
+    """Masses of the robot's parts (SPEC §2 assumptions; paper Table 2 for the electronics).
+
+    Reference total with the initial structure: 0.40 + 2.0 + 6·(0.10 + 0.25 + 0.20·0.16 + 0.12
+    + 0.30·0.12 + 0.02) = 5.748 kg.
+    """
+
+    #: Body shell at the reference width [kg] (assumed, SPEC §2).
+    body_shell: float = 0.40
+    #: Reference body width for ``body_shell`` [m] (SPEC §2: width of the initial structure).
+    body_reference_width: float = 0.14
+    #: Electronics and battery box [kg] (paper Table 2, fixed).
+    electronics: float = 2.0
+    #: 4th-DOF (body-module) unit, on the body at each attachment point [kg] (assumed, SPEC §2).
+    body_module_unit: float = 0.10
+    #: Differential joint housing with its two motor units, at the hip [kg] (assumed, SPEC §2).
+    differential_unit: float = 0.25
+    #: Knee motor unit, at the femur end [kg] (assumed, SPEC §2).
+    knee_unit: float = 0.12
+    #: Femur tube, per metre of femur length [kg/m] (assumed, SPEC §2).
+    femur_per_m: float = 0.20
+    #: Tibia with its spring-damper, per metre of tibia length [kg/m] (assumed, SPEC §2).
+    tibia_per_m: float = 0.30
+    #: Spherical foot [kg] (assumed, SPEC §2).
+    foot: float = 0.02
+
+
+@dataclass(frozen=True)
+class GeometryConstants:
+    """Fixed geometry (paper Tables 1–2, SPEC §2)."""
+
+    #: Body shell length [m] (paper Table 1: robot length 400 mm).
+    body_length: float = 0.40
+    #: X distance between the outer pairs of coxa joints [m] (paper Table 2, fixed: 320 mm).
+    leg_span_x: float = 0.32
+    #: Body shell height [m] (assumed, SPEC §2).
+    body_height_shell: float = 0.05
+    #: Body shell width margin beyond the widest pair of attachment points [m] (SPEC §2).
+    body_width_margin: float = 0.04
+    #: Electronics box size (x, y, z) [m] (paper Table 2: 100 × 50 × 50 mm).
+    electronics_size: tuple[float, float, float] = (0.10, 0.05, 0.05)
+    #: Payload box footprint (x, y) and height [m] on top of the body (assumed: a compact block).
+    payload_size: tuple[float, float, float] = (0.10, 0.10, 0.04)
+    #: Foot sphere radius [m] (SPEC §2).
+    foot_radius: float = 0.015
+    #: Foot spring-damper travel, each way [m] (SPEC §2: ±0.01 m).
+    foot_travel: float = 0.01
+    #: Visual/collision radius of the femur and tibia tubes [m] (assumed; 3D-printed PLA/Al tubes).
+    segment_radius: float = 0.008
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Working ranges of the leg joints used by the inverse kinematics [rad].
+
+    Assumed (the paper gives none): wide enough that the initial structure and the whole search box
+    of the paper can walk (paper §3: the limits were chosen so the IK "could implement all planned leg
+    motions"), narrow enough to exclude poses the differential joint cannot take.  A target outside
+    them is clamped and counted as an IK failure (the dexterity objective, Eq. 5).
+    """
+
+    #: Swing about the leg's vertical axis; + moves the foot forward.
+    swing: tuple[float, float] = (-1.0472, 1.0472)  # ±60°
+    #: Lift of the femur about the leg's horizontal axis; + raises the femur.
+    lift: tuple[float, float] = (-0.7854, 1.5708)  # −45° … +90°
+    #: Knee (femur–tibia) angle; 0 = tibia in line with the femur, + bends the tibia down.
+    knee: tuple[float, float] = (0.1745, 2.7925)  # 10° … 160°
+    #: The 4th DOF (body-module joint) about the body's lateral axis.
+    body_module: tuple[float, float] = (-0.7854, 0.7854)  # ±45°
+
+
+@dataclass(frozen=True)
+class SimulationConstants:
+    """Integration and protocol settings (SPEC §2–§3)."""
+
+    #: Physics step [s] (SPEC §2: 1 ms; 2 ms makes the stiff feet hop).
+    timestep: float = 0.001
+    #: Walking algorithm, IK and output sample rate [Hz] (paper §3).
+    control_rate_hz: float = 100.0
+    #: Gait cycle period [s], one value for all morphologies (SPEC §3, paper §4.4).  The fastest period
+    #: on a 50 ms grid at which the initial structure on flat ground follows its foot trajectory: no IK
+    #: failure and no drive saturated at the battery voltage.  ``benchmarks/choose_cycle_period.py``
+    #: reproduces the sweep.
+    cycle_period_s: float = 1.05
+    #: Settling time at the nominal pose before the warm-up cycle [s].  Measured: after 0.25 s the body
+    #: moves at < 0.1 mm/s and the measured objectives agree with a 0.5 s settle to four digits.
+    settle_s: float = 0.25
+    #: Gait cycles run before measuring (SPEC §3).
+    warmup_cycles: int = 1
+    #: Measured gait cycles (SPEC §3 default).
+    measured_cycles: int = 3
+    #: MuJoCo integrator: implicit in velocity, so the stiff, heavily damped feet stay stable.
+    integrator: str = "implicitfast"
+    #: Friction cone.  Elliptic is Coulomb's circular cone; MuJoCo's default pyramidal approximation
+    #: with its soft constraints lets a standing robot creep down a 30° slope at 52 mm/s (measured).
+    friction_cone: str = "elliptic"
+    #: Ratio of frictional to normal constraint impedance (MuJoCo ``impratio``): 10 makes friction
+    #: nearly hard, as MuJoCo's documentation recommends against slip (creep on 30° falls to 2 mm/s).
+    impratio: float = 10.0
+    #: Iterations of MuJoCo's no-slip post-processing.  MuJoCo's soft friction constraints let a loaded
+    #: foot creep (≈ 2 mm/s standing on 30°, more while walking) even inside the friction cone; the
+    #: no-slip pass removes that numerical creep (documented MuJoCo remedy).  Measured: the initial
+    #: structure's Uphill30 displacement rises from 84 % to 86 % of the commanded one; it costs ≈ 50 %
+    #: more time per step.  Real sliding (beyond μ·N) is untouched.
+    noslip_iterations: int = 3
+    #: Constraint solver iterations (MuJoCo default 100; Newton converges here in 1–3, so 50 is a cap).
+    solver_iterations: int = 50
+    #: Constraint Jacobian storage: sparse measured ≈ 15 % faster than dense for this 36-DOF robot.
+    jacobian: str = "sparse"
+    #: Tilt of the body from its slope-aligned nominal orientation that counts as a fall [rad] (SPEC §5).
+    fall_tilt_rad: float = 0.7853981633974483  # 45°
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        n = round(1.0 / (self.control_rate_hz * self.timestep))
+        return int(n)
+
+    @property
+    def control_dt(self) -> float:
+        return self.substeps * self.timestep
+
+
+@dataclass(frozen=True)
+class PhysicalConstants:
+    """All constants of the model in one object (hashable, so it can key caches)."""
+
+    motor: MotorConstants = field(default_factory=MotorConstants)
+    battery: BatteryConstants = field(default_factory=BatteryConstants)
+    friction: FrictionConstants = field(default_factory=FrictionConstants)
+    drive: DriveConstants = field(default_factory=DriveConstants)
+    masses: MassConstants = field(default_factory=MassConstants)
+    geometry: GeometryConstants = field(default_factory=GeometryConstants)
+    joint_limits: JointLimits = field(default_factory=JointLimits)
+    simulation: SimulationConstants = field(default_factory=SimulationConstants)
+
+    def fingerprint(self) -> str:
+        """A short stable digest of every value (used in cache keys and run metadata)."""
+        text = repr(sorted(_flatten(asdict(self)).items()))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+DEFAULT_CONSTANTS = PhysicalConstants()

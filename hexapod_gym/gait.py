@@ -1,0 +1,167 @@
+"""The walking algorithm: gait schedules, foot trajectories and the per-sample joint targets (paper §3, §4.4).
+
+Runs at the control rate (100 Hz, paper §3).  Because the built-in gait is open loop in the body frame,
+the whole episode's joint targets are computed at once, before the physics starts; the simulation loop
+only reads them.
+
+Foot trajectory of each leg over one cycle, body frame, relative to its trajectory centre
+(``LegLayout.slope_centres``):
+
+* stance (a fraction ``duty`` of the cycle): a straight line of length ``trajectory_length`` along −x at
+  constant speed, ``x: +L/2 → −L/2``, ``z = 0``, so the body advances at ``v = L / (duty·T)``;
+* swing: ``x = −L/2 + L·(s − sin(2πs)/2π)``, ``z = h·(1 − cos 2πs)/2`` for ``s ∈ [0, 1]``, a smooth lift of
+  ``trajectory_height`` with zero velocity at lift-off and touch-down.
+
+The protocol: settle (targets held at the gait's first sample), ``warmup_cycles`` cycles, then
+``measured_cycles`` cycles (SPEC §3).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .constants import PhysicalConstants
+from .kinematics import leg_fk, leg_ik
+from .layout import LegLayout
+from .morphology import Morphology
+from .scenario import GAITS, Scenario
+
+__all__ = ["SWING_START", "GaitPlan", "foot_trajectory", "plan_gait", "commanded_speed"]
+
+#: Phase (fraction of the cycle) at which each leg's swing starts, legs in ``LEG_NAMES`` order
+#: (L1 L2 L3 R1 R2 R3).  Ripple: on each side rear → middle → front, one leg of each side in the air,
+#: the right side half a cycle behind the left (paper §4.4: four feet on the ground, two in the air, one
+#: per side).  Tripod: {L1, R2, L3} and {R1, L2, R3} alternate.  Wave: one leg at a time, L3 L2 L1 R3 R2 R1.
+SWING_START: dict[str, np.ndarray] = {
+    "ripple": np.array([2 / 3, 1 / 3, 0.0, 1 / 6, 5 / 6, 1 / 2]),
+    "tripod": np.array([0.0, 1 / 2, 0.0, 1 / 2, 0.0, 1 / 2]),
+    "wave": np.array([2 / 6, 1 / 6, 0.0, 5 / 6, 4 / 6, 3 / 6]),
+}
+
+
+def commanded_speed(m: Morphology, scenario: Scenario, period_s: float) -> float:
+    """Body speed the gait commands along its walking direction: ``L / (duty·T)`` [m/s]."""
+    return m.trajectory_length / (GAITS[scenario.gait] * period_s)
+
+
+def foot_trajectory(t, period_s: float, gait: str, length: float, height: float):
+    """Foot offsets from the trajectory centres at times ``t`` [s], shape ``(len(t), 6, 3)``, and the stance mask.
+
+    Before ``t = 0`` (settling) the feet hold their ``t = 0`` positions.
+    """
+    t = np.maximum(np.asarray(t, dtype=float), 0.0)[:, None]
+    duty = GAITS[gait]
+    swing_frac = 1.0 - duty
+    u = np.mod(t / period_s - SWING_START[gait][None, :], 1.0)
+    in_swing = u < swing_frac
+    s = np.where(in_swing, u / swing_frac, 0.0)
+    w = np.where(in_swing, 0.0, (u - swing_frac) / duty)
+    # Swing: cubic Hermite from −L/2 to +L/2 whose end velocities equal the stance velocity, so the foot
+    # leaves and meets the ground at zero speed relative to it.
+    m = -length * swing_frac / duty
+    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    x_swing = -length / 2 * h00 + m * h10 + length / 2 * h01 + m * h11
+    x = np.where(in_swing, x_swing, length / 2 - length * w)
+    z = np.where(in_swing, height * (1 - np.cos(2 * np.pi * s)) / 2, 0.0)
+    out = np.zeros(t.shape[:1] + (6, 3))
+    out[..., 0] = x
+    out[..., 2] = z
+    return out, ~in_swing
+
+
+@dataclass(frozen=True)
+class GaitPlan:
+    """Joint targets for every control sample of one evaluation (arrays over samples × legs)."""
+
+    #: Sample times [s], gait time (0 = start of the warm-up cycle; negative while settling).
+    time: np.ndarray
+    #: Index of the first sample of the measured window and one past its last.
+    measure_start: int
+    measure_stop: int
+    #: Index of the first gait sample (end of settling).
+    gait_start: int
+    #: Joint targets after clamping [rad], (n, 6) each.
+    body_module: np.ndarray
+    swing: np.ndarray
+    lift: np.ndarray
+    knee: np.ndarray
+    #: Commanded foot-centre positions in the body frame [m], (n, 6, 3), before clamping.
+    foot_target: np.ndarray
+    #: True where the leg's IK had to clamp the target (n, 6).
+    ik_failed: np.ndarray
+    #: True where the leg is in its stance phase (n, 6).
+    stance: np.ndarray
+    commanded_speed: float
+
+    @property
+    def n_samples(self) -> int:
+        return len(self.time)
+
+
+def plan_gait(m: Morphology, scenario: Scenario, layout: LegLayout, constants: PhysicalConstants,
+              period_s: float | None = None, measured_cycles: int | None = None,
+              warmup_cycles: int | None = None) -> GaitPlan:
+    sim = constants.simulation
+    period = sim.cycle_period_s if period_s is None else float(period_s)
+    n_meas = sim.measured_cycles if measured_cycles is None else int(measured_cycles)
+    n_warm = sim.warmup_cycles if warmup_cycles is None else int(warmup_cycles)
+    dt = sim.control_dt
+    n_settle = int(round(sim.settle_s / dt))
+    n_cycle = int(round(period / dt))
+    if abs(n_cycle * dt - period) > 1e-9:
+        raise ValueError(f"cycle_period_s = {period} s must be a whole number of {dt} s control periods")
+    n_total = n_settle + (n_warm + n_meas) * n_cycle
+    k = np.arange(n_total)
+    # The target of control period k is the trajectory at the end of that period (zero-order hold).
+    time = (k - n_settle + 1) * dt
+    time[:n_settle] = (k[:n_settle] - n_settle + 1) * dt
+
+    offsets, stance = foot_trajectory(time, period, scenario.gait, m.trajectory_length, m.trajectory_height)
+    centres = layout.slope_centres(scenario.slope_rad)
+    foot_body = centres[None, :, :] + offsets
+
+    # Body frame → leg frame: undo the 4th-DOF rotation about the body's y axis (angle = slope).
+    q4 = scenario.slope_rad
+    rel = foot_body - layout.attachment[None, :, :]
+    c, s = math.cos(q4), math.sin(q4)
+    leg = np.empty_like(rel)
+    leg[..., 0] = c * rel[..., 0] - s * rel[..., 2]
+    leg[..., 1] = rel[..., 1]
+    leg[..., 2] = s * rel[..., 0] + c * rel[..., 2]
+    ik = leg_ik(leg, layout.femur_length[None, :], layout.tibia_length[None, :], layout.side[None, :],
+                constants.joint_limits)
+    lim = constants.joint_limits.body_module
+    q4_c = min(max(q4, lim[0]), lim[1])
+    body_failed = abs(q4_c - q4) > 1e-12
+
+    measure_start = n_settle + n_warm * n_cycle
+    return GaitPlan(
+        time=time,
+        measure_start=measure_start,
+        measure_stop=n_total,
+        gait_start=n_settle,
+        body_module=np.full((n_total, 6), q4_c),
+        swing=ik.swing,
+        lift=ik.lift,
+        knee=ik.knee,
+        foot_target=foot_body,
+        ik_failed=ik.failed | body_failed,
+        stance=stance,
+        commanded_speed=commanded_speed(m, scenario, period),
+    )
+
+
+def planned_foot_positions(plan: GaitPlan, layout: LegLayout) -> np.ndarray:
+    """Foot centres (body frame) that the clamped joint targets actually reach, (n, 6, 3)."""
+    leg = leg_fk(plan.swing, plan.lift, plan.knee, layout.femur_length[None, :], layout.tibia_length[None, :],
+                 layout.side[None, :])
+    q4 = plan.body_module
+    c, s = np.cos(q4), np.sin(q4)
+    rel = np.empty_like(leg)
+    rel[..., 0] = c * leg[..., 0] + s * leg[..., 2]
+    rel[..., 1] = leg[..., 1]
+    rel[..., 2] = -s * leg[..., 0] + c * leg[..., 2]
+    return rel + layout.attachment[None, :, :]

@@ -1,0 +1,276 @@
+"""Build the MuJoCo model of one morphology on one scenario with ``mujoco.MjSpec`` (SPEC §2).
+
+The topology is the same for every morphology (so models can be batched later): a floating body
+with the electronics box, the payload box and the six 4th-DOF units; per leg a body-module joint
+(4th DOF, about the body's lateral axis), the swing and lift joints of the differential (one point,
+coxa length 0), the knee, and a passive prismatic foot spring-damper ending in a spherical foot.
+
+Electromechanics (paper §3, Table 1–2; SPEC §2): 24 identical motor-reductor units, each a MuJoCo
+``dcmotor`` actuator (gear 134 to its unit output, on-board PD position controller whose voltage is
+clamped to the battery voltage).  The body-module and knee units drive their joint; the two units of
+a differential drive fixed tendons ``A = g·(swing + lift)`` and ``B = g·(swing − lift)``, so the joint
+torques are ``Gᵀ·[τA, τB]``.  Each unit's output carries its reflected rotor inertia (armature) and the
+paper's Coulomb and viscous friction: on the joint for body-module and knee units, on the tendon for
+the differential units.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from .constants import GRAVITY, PhysicalConstants
+from .layout import LEG_NAMES, LegLayout, leg_layout
+from .morphology import Morphology
+from .scenario import Scenario
+
+__all__ = ["RobotModel", "build_model", "build_spec", "dcmotor_gains", "UNIT_KINDS", "differential_matrix"]
+
+#: The four motor-reductor units of each leg, in actuator order.
+UNIT_KINDS: tuple[str, ...] = ("body_module", "diff_a", "diff_b", "knee")
+
+# Collision classes: the ground collides with the robot; the robot does not collide with itself.
+_GROUND_TYPE, _GROUND_AFFINITY = 1, 2
+_ROBOT_TYPE, _ROBOT_AFFINITY = 2, 0
+#: Ground contact (time constant [s], damping ratio) (assumed: concrete is far stiffer than the foot
+#: spring; MuJoCo asks for a time constant of at least two time steps for stable contacts).
+GROUND_SOLREF = (0.004, 1.0)
+
+
+def differential_matrix(g: float) -> np.ndarray:
+    """``G`` with motor-unit output angles ``[mA, mB] = G·[swing, lift]`` (SPEC §2)."""
+    return g * np.array([[1.0, 1.0], [1.0, -1.0]])
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """A compiled model and the indices the simulation needs."""
+
+    model: mujoco.MjModel
+    morphology: Morphology
+    scenario: Scenario
+    constants: PhysicalConstants
+    layout: LegLayout
+    #: qpos / qvel addresses, (6,) each, legs in LEG_NAMES order.
+    qpos_body_module: np.ndarray
+    qpos_swing: np.ndarray
+    qpos_lift: np.ndarray
+    qpos_knee: np.ndarray
+    qpos_foot: np.ndarray
+    qvel_joints: np.ndarray  #: (6, 4): body_module, swing, lift, knee
+    #: Actuator index of each unit, (6, 4) in UNIT_KINDS order.
+    actuator: np.ndarray
+    #: Sensor addresses.
+    sensor_foot_touch: np.ndarray
+    sensor_body_contact: int
+    torso_body: int
+    #: Nominal torso pose at the start (world frame): position and quaternion (w, x, y, z).
+    torso_pos0: np.ndarray
+    torso_quat0: np.ndarray
+    #: Unit vector of the walking direction along the slope, and the ground normal (world frame).
+    walk_dir: np.ndarray
+    ground_normal: np.ndarray
+
+    @property
+    def total_mass(self) -> float:
+        """Total mass of the robot with its payload [kg] (paper Eq. 4 plus the payload)."""
+        return float(self.model.body_subtreemass[self.torso_body])
+
+    def unit_gear(self) -> float:
+        return self.constants.motor.gear_ratio
+
+
+def _pitch_quat(slope_rad: float) -> np.ndarray:
+    """Quaternion (w, x, y, z) of a rotation about +y by −slope: tilts +x up for an uphill slope."""
+    half = -slope_rad / 2
+    return np.array([math.cos(half), 0.0, math.sin(half), 0.0])
+
+
+def dcmotor_gains(c: PhysicalConstants) -> tuple[float, float, float]:
+    """Torque-space (kp, ki, kd) of MuJoCo's dcmotor for the voltage-mode PD of SPEC §2.
+
+    The drive applies ``v = Kp·e + Ki·∫e − Kd·ω`` (motor side), clamped to ±U_bat, to a motor with
+    ``τ = K/R·(v − K·ω)``.  MuJoCo's dcmotor computes ``τ = kp·e + ki·∫e − kd·ω`` and clamps it to
+    ``K/R·(±Vmax − K·ω)`` — the same clamp.  So ``kp = Kp·K/R``, ``ki = Ki·K/R`` and
+    ``kd = (Kd + K)·K/R`` make the two identical (checked in ``tests/test_electromechanics.py``).
+    """
+    m, d = c.motor, c.drive
+    k_over_r = m.torque_constant / m.resistance_ohm
+    return (d.kp_volt_per_rad * k_over_r, d.ki_volt_per_rad_s * k_over_r,
+            (d.kd_volt_s_per_rad + m.backemf_constant) * k_over_r)
+
+
+def _dcmotor(act: mujoco.MjsActuator, c: PhysicalConstants) -> None:
+    m = c.motor
+    kp, ki, kd = dcmotor_gains(c)
+    act.set_to_dcmotor(
+        motorconst=[m.torque_constant, m.backemf_constant],
+        resistance=m.resistance_ohm,
+        controller=[kp, ki, kd, 0.0, 0.0, c.battery.open_circuit_voltage],
+        ctrlspec=int(mujoco.mjtCtrlInput.mjINPUT_POS),
+    )
+    act.gear = [m.gear_ratio, 0, 0, 0, 0, 0]
+
+
+def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalConstants) -> tuple[mujoco.MjSpec, LegLayout]:
+    c = constants
+    g, ms, fr = c.geometry, c.masses, c.friction
+    lay = leg_layout(morphology, c)
+    spec = mujoco.MjSpec()
+    spec.modelname = "szabadka3"
+    spec.option.timestep = c.simulation.timestep
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{c.simulation.integrator.upper()}")
+    spec.option.iterations = c.simulation.solver_iterations
+    spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{c.simulation.friction_cone.upper()}")
+    spec.option.impratio = c.simulation.impratio
+    spec.option.noslip_iterations = c.simulation.noslip_iterations
+    spec.option.jacobian = getattr(mujoco.mjtJacobian, f"mjJAC_{c.simulation.jacobian.upper()}")
+    spec.option.gravity = [0.0, 0.0, -GRAVITY]
+    spec.visual.global_.offwidth = 1920
+    spec.visual.global_.offheight = 1080
+    spec.compiler.degree = False
+
+    # ----------------------------------------------------------------- ground, tilted for the slope
+    tex = spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                           builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=256, height=256,
+                           rgb1=[0.55, 0.57, 0.6], rgb2=[0.42, 0.44, 0.47])
+    mat = spec.add_material(name="ground")
+    mat.textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = tex.name
+    mat.texrepeat = [20, 20]
+    world = spec.worldbody
+    world.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1], type=int(mujoco.mjtLightType.mjLIGHT_DIRECTIONAL))
+    ground_q = _pitch_quat(scenario.slope_rad)
+    world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1], quat=ground_q,
+                   material="ground", friction=[scenario.friction, 0.005, 0.0001], priority=1,
+                   solref=list(GROUND_SOLREF), contype=_GROUND_TYPE, conaffinity=_GROUND_AFFINITY)
+
+    rot = _rotation(ground_q)
+    normal = rot[:, 2]
+    pos0 = normal * morphology.body_height
+
+    # ----------------------------------------------------------------- body
+    torso = world.add_body(name="torso", pos=pos0.tolist(), quat=ground_q.tolist())
+    torso.add_freejoint(name="root")
+    shell_mass = ms.body_shell * lay.body_width / ms.body_reference_width
+    robot = dict(contype=_ROBOT_TYPE, conaffinity=_ROBOT_AFFINITY)
+    visual = dict(contype=0, conaffinity=0)
+    torso.add_geom(name="shell", type=mujoco.mjtGeom.mjGEOM_BOX, mass=shell_mass,
+                   size=[g.body_length / 2, lay.body_width / 2, g.body_height_shell / 2],
+                   rgba=[0.85, 0.55, 0.15, 1], **robot)
+    ex, ey, ez = g.electronics_size
+    torso.add_geom(name="electronics", type=mujoco.mjtGeom.mjGEOM_BOX, mass=ms.electronics,
+                   size=[ex / 2, ey / 2, ez / 2],
+                   pos=[morphology.electronics_cog_x_offset, 0.0, morphology.electronics_cog_z_offset],
+                   rgba=[0.15, 0.3, 0.7, 1], **robot)
+    px, py, pz = g.payload_size
+    torso.add_geom(name="payload", type=mujoco.mjtGeom.mjGEOM_BOX, mass=scenario.payload_kg,
+                   size=[px / 2, py / 2, pz / 2], pos=[0.0, 0.0, g.body_height_shell / 2 + pz / 2],
+                   rgba=[0.5, 0.5, 0.5, 1.0 if scenario.payload_kg > 0 else 0.0], **robot)
+    torso.add_site(name="imu", pos=[0, 0, 0], size=[0.005, 0.005, 0.005])
+
+    gdiff = c.drive.differential_coefficient
+    armature = c.motor.reflected_inertia
+    for i, leg in enumerate(LEG_NAMES):
+        s = float(lay.side[i])
+        lf, lt = float(lay.femur_length[i]), float(lay.tibia_length[i])
+        attach = lay.attachment[i].tolist()
+        torso.add_geom(name=f"{leg}_body_module_unit", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                       mass=ms.body_module_unit, size=[0.018, 0.012, 0], pos=attach,
+                       quat=[math.sqrt(0.5), math.sqrt(0.5), 0, 0], rgba=[0.2, 0.2, 0.2, 1], **visual)
+        module = torso.add_body(name=f"{leg}_module", pos=attach)
+        module.add_joint(name=f"{leg}_body_module", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0],
+                         armature=armature, frictionloss=fr.coulomb, damping=fr.viscous)
+        module.add_geom(name=f"{leg}_differential", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.02, 0, 0],
+                        mass=ms.differential_unit, rgba=[0.3, 0.3, 0.3, 1], **visual)
+
+        femur = module.add_body(name=f"{leg}_femur")
+        femur.add_joint(name=f"{leg}_swing", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, -s])
+        femur.add_joint(name=f"{leg}_lift", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[s, 0, 0])
+        femur.add_geom(name=f"{leg}_femur", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[g.segment_radius, 0, 0],
+                       fromto=[0, 0, 0, 0, s * lf, 0], mass=ms.femur_per_m * lf, rgba=[0.75, 0.75, 0.78, 1], **robot)
+        femur.add_geom(name=f"{leg}_knee_unit", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.016, 0, 0],
+                       pos=[0, s * lf, 0], mass=ms.knee_unit, rgba=[0.3, 0.3, 0.3, 1], **visual)
+
+        tibia = femur.add_body(name=f"{leg}_tibia", pos=[0, s * lf, 0])
+        tibia.add_joint(name=f"{leg}_knee", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[-s, 0, 0],
+                        armature=armature, frictionloss=fr.coulomb, damping=fr.viscous)
+        tibia.add_geom(name=f"{leg}_tibia", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[g.segment_radius * 0.8, 0, 0],
+                       fromto=[0, 0, 0, 0, s * (lt - g.foot_radius - g.foot_travel), 0],
+                       mass=ms.tibia_per_m * lt, rgba=[0.75, 0.75, 0.78, 1], **robot)
+
+        foot = tibia.add_body(name=f"{leg}_foot", pos=[0, s * lt, 0])
+        foot.add_joint(name=f"{leg}_foot_spring", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, s, 0],
+                       stiffness=morphology.foot_spring_stiffness, damping=morphology.foot_damping,
+                       range=[-g.foot_travel, g.foot_travel], limited=mujoco.mjtLimited.mjLIMITED_TRUE)
+        foot.add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[g.foot_radius, 0, 0],
+                      mass=ms.foot, friction=[scenario.friction, 0.005, 0.0001], rgba=[0.1, 0.1, 0.1, 1], **robot)
+        foot.add_site(name=f"{leg}_foot_site", size=[g.foot_radius * 1.05, 0, 0])
+
+        for unit, sign in (("diff_a", 1.0), ("diff_b", -1.0)):
+            ten = spec.add_tendon(name=f"{leg}_{unit}", armature=armature, frictionloss=fr.coulomb,
+                                  damping=[fr.viscous, 0.0, 0.0])
+            ten.wrap_joint(f"{leg}_swing", gdiff)
+            ten.wrap_joint(f"{leg}_lift", sign * gdiff)
+
+        for unit in UNIT_KINDS:
+            if unit in ("diff_a", "diff_b"):
+                act = spec.add_actuator(name=f"{leg}_{unit}", target=f"{leg}_{unit}", trntype=mujoco.mjtTrn.mjTRN_TENDON)
+            else:
+                act = spec.add_actuator(name=f"{leg}_{unit}", target=f"{leg}_{unit}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            _dcmotor(act, c)
+
+    for leg in LEG_NAMES:
+        spec.add_sensor(name=f"{leg}_touch", type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                        objname=f"{leg}_foot_site")
+    spec.add_sensor(name="body_contact", type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_BODY,
+                    objname="torso", reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="ground", intprm=[1, 0, 1])
+    torso.add_camera(name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[0.6, -0.9, 0.45],
+                    xyaxes=[0.83, 0.55, 0, -0.2, 0.3, 0.93])
+    return spec, lay
+
+
+def _rotation(quat: np.ndarray) -> np.ndarray:
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
+    return mat.reshape(3, 3)
+
+
+def build_model(morphology: Morphology, scenario: Scenario, constants: PhysicalConstants) -> RobotModel:
+    """Compile the model of ``morphology`` on ``scenario``."""
+    spec, lay = build_spec(morphology, scenario, constants)
+    model = spec.compile()
+
+    def jq(name):
+        return model.jnt_qposadr[model.joint(name).id]
+
+    def jv(name):
+        return model.jnt_dofadr[model.joint(name).id]
+
+    qvel = np.array([[jv(f"{leg}_{j}") for j in ("body_module", "swing", "lift", "knee")] for leg in LEG_NAMES])
+    actuator = np.array([[model.actuator(f"{leg}_{u}").id for u in UNIT_KINDS] for leg in LEG_NAMES])
+    ground_q = _pitch_quat(scenario.slope_rad)
+    rot = _rotation(ground_q)
+    return RobotModel(
+        model=model,
+        morphology=morphology,
+        scenario=scenario,
+        constants=constants,
+        layout=lay,
+        qpos_body_module=np.array([jq(f"{leg}_body_module") for leg in LEG_NAMES]),
+        qpos_swing=np.array([jq(f"{leg}_swing") for leg in LEG_NAMES]),
+        qpos_lift=np.array([jq(f"{leg}_lift") for leg in LEG_NAMES]),
+        qpos_knee=np.array([jq(f"{leg}_knee") for leg in LEG_NAMES]),
+        qpos_foot=np.array([jq(f"{leg}_foot_spring") for leg in LEG_NAMES]),
+        qvel_joints=qvel,
+        actuator=actuator,
+        sensor_foot_touch=np.array([model.sensor_adr[model.sensor(f"{leg}_touch").id] for leg in LEG_NAMES]),
+        sensor_body_contact=int(model.sensor_adr[model.sensor("body_contact").id]),
+        torso_body=model.body("torso").id,
+        torso_pos0=rot[:, 2] * morphology.body_height,
+        torso_quat0=ground_q,
+        walk_dir=rot[:, 0].copy(),
+        ground_normal=rot[:, 2].copy(),
+    )

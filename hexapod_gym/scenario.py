@@ -1,0 +1,64 @@
+"""Scenarios: the terrain, load and gait a morphology is evaluated on (paper §4.4, SPEC §4)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["GAITS", "Scenario"]
+
+#: Gaits of the walking algorithm (paper §3): name → duty factor (fraction of the cycle on the ground).
+GAITS: dict[str, float] = {"ripple": 2.0 / 3.0, "tripod": 1.0 / 2.0, "wave": 5.0 / 6.0}
+
+#: Slopes beyond this cannot be walked by a 4-DOF leg whose body joint is limited to ±45° [deg].
+MAX_SLOPE_DEG = 45.0
+#: Payload limit [kg]: the paper's design load is 2 kg and its validation grid goes to 2.5 kg; we allow
+#: up to 10 kg (beyond that the payload box would be denser than steel).
+MAX_PAYLOAD_KG = 10.0
+
+
+def _check(name: str, value, lo: float, hi: float, unit: str, lo_open: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) and not hasattr(value, "__float__"):
+        raise ValueError(f"scenario {name} must be a real number, got {value!r}")
+    v = float(value)
+    bad = not math.isfinite(v) or v > hi or (v <= lo if lo_open else v < lo)
+    if bad:
+        left = "(" if lo_open else "["
+        raise ValueError(f"scenario {name} = {value!r} is outside the valid range {left}{lo:g}, {hi:g}] {unit}")
+    return v
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One test environment.
+
+    ``slope_deg``: ground inclination in the walking direction, + uphill [deg].  The ground plane is
+    tilted; gravity stays −z.  ``payload_kg``: a box on top of the body [kg].  ``friction``: foot–ground
+    Coulomb coefficient (paper: 1.0, dry rubber on concrete).  ``gait``: ``ripple`` (paper default),
+    ``tripod`` or ``wave``.
+    """
+
+    slope_deg: float = 0.0
+    payload_kg: float = 0.0
+    friction: float = 1.0
+    gait: str = "ripple"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "slope_deg", _check("slope_deg", self.slope_deg, -MAX_SLOPE_DEG, MAX_SLOPE_DEG, "deg"))
+        object.__setattr__(self, "payload_kg", _check("payload_kg", self.payload_kg, 0.0, MAX_PAYLOAD_KG, "kg"))
+        object.__setattr__(self, "friction", _check("friction", self.friction, 0.0, 10.0, "", lo_open=True))
+        if self.gait not in GAITS:
+            raise ValueError(f"scenario gait {self.gait!r} is unknown; valid: {', '.join(GAITS)}")
+
+    @property
+    def slope_rad(self) -> float:
+        return math.radians(self.slope_deg)
+
+    @property
+    def duty_factor(self) -> float:
+        return GAITS[self.gait]
+
+    @property
+    def label(self) -> str:
+        """A short human-readable name, e.g. ``slope=+30° payload=0 kg friction=1 ripple``."""
+        return f"slope={self.slope_deg:+g}° payload={self.payload_kg:g} kg friction={self.friction:g} {self.gait}"

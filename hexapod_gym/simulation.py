@@ -1,0 +1,212 @@
+"""The simulation loop: gait targets in, 100 Hz trace out (paper §3; SPEC §2–§3).
+
+Per control period (10 ms): the drives move their set-points linearly to the period's new motor
+set-points over 10 physics steps of 1 ms (the dcmotor PD runs inside each step, in C), and the state is
+copied into
+pre-allocated buffers: the body and joint state once per period (100 Hz, paper §3), the motor torques
+and speeds after every physics step, because the drive currents peak right after each new set-point
+and a 100 Hz point sample of them underestimates the energy by about a quarter (measured).  Then the battery voltage of the next period is set from this period's
+battery current, ``U_bat = U₀ − R_int·I_sum``, as the clamp of every drive (a 10 ms zero-order hold of
+the battery sag; the drives react to it within one control period).
+
+A run ends early, flagged, when the body touches the ground or tilts by more than 45° from its
+slope-aligned orientation (a fall), or when MuJoCo reports an unstable integration or the state stops
+being finite (diverged).  It never raises for a valid morphology.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from . import electromechanics as em
+from .constants import DEFAULT_CONSTANTS, PhysicalConstants
+from .gait import GaitPlan, plan_gait
+from .model import RobotModel, build_model
+from .morphology import Morphology
+from .scenario import Scenario
+from .trace import Trace
+
+__all__ = ["Simulation", "simulate", "joint_to_motor"]
+
+#: MuJoCo warnings recorded in the trace; the first three end the run as diverged.
+_WARNINGS = ("BADQACC", "BADQVEL", "BADQPOS", "BADCTRL", "CONTACTFULL", "CNSTRFULL")
+_DIVERGED = tuple(int(getattr(mujoco.mjtWarning, f"mjWARN_{n}")) for n in _WARNINGS[:3])
+
+
+def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarray:
+    """Motor-shaft angle set-points ``(…, 24)`` from joint angles ``(…, 6, 4)`` [rad].
+
+    Per leg: body module ``N·q4``; differential ``N·g·(ψ + α)`` and ``N·g·(ψ − α)``; knee ``N·β``.
+    """
+    n = constants.motor.gear_ratio
+    g = constants.drive.differential_coefficient
+    q4, psi, alpha, beta = (angles[..., i] for i in range(4))
+    out = np.stack([q4, g * (psi + alpha), g * (psi - alpha), beta], axis=-1)
+    return (n * out).reshape(out.shape[:-2] + (24,))
+
+
+class Simulation:
+    """One evaluation's physics, steppable one control period at a time (used by ``simulate`` and the envs)."""
+
+    def __init__(self, morphology: Morphology, scenario: Scenario = Scenario(), *,
+                 constants: PhysicalConstants = DEFAULT_CONSTANTS, cycle_period_s: float | None = None,
+                 measured_cycles: int | None = None, driver: str = "linear", stop_on_fall: bool = True):
+        if driver not in em.DRIVERS:
+            raise ValueError(f"driver {driver!r} is unknown; valid: {', '.join(em.DRIVERS)}")
+        if measured_cycles is not None and (isinstance(measured_cycles, bool) or int(measured_cycles) != measured_cycles
+                                            or measured_cycles < 1):
+            raise ValueError(f"measured_cycles must be a positive integer, got {measured_cycles!r}")
+        if cycle_period_s is not None and not (math.isfinite(cycle_period_s) and cycle_period_s > 0):
+            raise ValueError(f"cycle_period_s must be a positive number of seconds, got {cycle_period_s!r}")
+        self.morphology = Morphology.coerce(morphology)
+        self.scenario = scenario
+        self.constants = constants
+        self.driver = driver
+        self.stop_on_fall = stop_on_fall
+        self.robot: RobotModel = build_model(self.morphology, scenario, constants)
+        self.plan: GaitPlan = plan_gait(self.morphology, scenario, self.robot.layout, constants,
+                                        period_s=cycle_period_s, measured_cycles=measured_cycles)
+        p = self.plan
+        self.desired = np.stack([p.body_module, p.swing, p.lift, p.knee], axis=-1)  # (n, 6, 4)
+        self.ctrl_plan = joint_to_motor(self.desired, constants)  # (n, 24)
+        self.model = self.robot.model
+        self._vmax = self.model.actuator_gainprm[:, 7]
+        self._cos_fall = math.cos(constants.simulation.fall_tilt_rad)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        m, r, c = self.model, self.robot, self.constants
+        self.data = d = mujoco.MjData(m)
+        d.qpos[0:3] = r.torso_pos0
+        d.qpos[3:7] = r.torso_quat0
+        first = self.desired[0]
+        d.qpos[r.qpos_body_module] = first[:, 0]
+        d.qpos[r.qpos_swing] = first[:, 1]
+        d.qpos[r.qpos_lift] = first[:, 2]
+        d.qpos[r.qpos_knee] = first[:, 3]
+        self._vmax[:] = c.battery.open_circuit_voltage
+        mujoco.mj_forward(m, d)
+        self._qvel0 = d.qvel.copy()
+        n = self.plan.n_samples
+        self._qpos = np.zeros((n, m.nq))
+        self._qvel = np.zeros((n, m.nv))
+        ns = c.simulation.substeps
+        self._force = np.zeros((n, ns, m.nu))  # every physics step: energy is integrated at 1 kHz
+        self._vel = np.zeros((n, ns, m.nu))
+        self._sens = np.zeros((n, m.nsensordata))
+        self._vlim = np.zeros(n)
+        self.k = 0
+        self.termination = ""
+        self._ns = c.simulation.substeps
+        self._ramp_w = (np.arange(1, self._ns + 1) / self._ns)[:, None]
+        self._last_ctrl = self.ctrl_plan[0].copy()
+        self._kt = c.motor.torque_constant
+        self._u0 = c.battery.open_circuit_voltage
+        self._rint = c.battery.internal_resistance_ohm
+        self._n = n
+        self._normal = r.ground_normal
+        self._contact_adr = r.sensor_body_contact
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self._n or self.termination != ""
+
+    def advance(self, ctrl: np.ndarray | None = None) -> None:
+        """Run one control period towards the motor set-points ``ctrl`` (default: the built-in gait's).
+
+        The drives interpolate linearly from the previous set-point to the new one over the period's
+        physics steps (first-order hold), as a servo running faster than its trajectory generator does.
+        """
+        k, m, d = self.k, self.model, self.data
+        target = self.ctrl_plan[k] if ctrl is None else ctrl
+        start = self._last_ctrl
+        ramp = start + self._ramp_w * (target - start)
+        self._last_ctrl = ramp[-1]
+        fb, vb = self._force[k], self._vel[k]
+        self._vlim[k] = self._vmax[0]
+        dctrl, force, vel, step = d.ctrl, d.actuator_force, d.actuator_velocity, mujoco.mj_step
+        for j in range(self._ns):
+            dctrl[:] = ramp[j]
+            step(m, d)
+            fb[j] = force
+            vb[j] = vel
+        self._qpos[k] = d.qpos
+        self._qvel[k] = d.qvel
+        self._sens[k] = d.sensordata
+        # Battery voltage of the next period: U₀ − R·(mean battery current of this one).
+        cur = fb / self._kt
+        if self.driver == "linear":
+            i_sum = float(np.abs(cur).sum()) / self._ns
+        else:
+            volt = em.motor_voltage(fb, vb, self.constants)
+            i_sum = float(em.battery_current(cur, volt, self.constants, "pwm").mean())
+        self._vmax[:] = self._u0 - self._rint * i_sum
+        self.k = k + 1
+        self._check(d)
+
+    def _check(self, d: mujoco.MjData) -> None:
+        w = d.warning
+        a, b, c = _DIVERGED
+        if w[a].number or w[b].number or w[c].number or not math.isfinite(d.qpos[2] + d.qvel[0] + d.qvel[5]):
+            self.termination = "diverged"
+            return
+        if not self.stop_on_fall:
+            return
+        if d.sensordata[self._contact_adr] > 0:
+            self.termination = "fall_contact"
+            return
+        qw, qx, qy, qz = d.qpos[3], d.qpos[4], d.qpos[5], d.qpos[6]
+        n = self._normal
+        # Body z axis in world coordinates, dotted with the ground normal.
+        cos_tilt = (2 * (qx * qz + qw * qy)) * n[0] + (2 * (qy * qz - qw * qx)) * n[1] + (1 - 2 * (qx * qx + qy * qy)) * n[2]
+        if cos_tilt < self._cos_fall:
+            self.termination = "fall_tilt"
+
+    def run(self) -> Trace:
+        """Run to the end of the protocol (or to a fall/divergence) and return the trace."""
+        advance = self.advance
+        while not self.done:
+            advance()
+        return self.trace()
+
+    def trace(self) -> Trace:
+        r, p, k = self.robot, self.plan, self.k
+        warnings = {}
+        for nm in _WARNINGS:
+            cnt = self.data.warning[getattr(mujoco.mjtWarning, f"mjWARN_{nm}")].number
+            if cnt:
+                warnings[nm] = int(cnt)
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, r.torso_quat0)
+        return Trace(
+            morphology=self.morphology, scenario=self.scenario, constants=self.constants, driver=self.driver,
+            time=p.time[:k], measure_start=p.measure_start, measure_stop=min(p.measure_stop, k),
+            planned_stop=p.measure_stop,
+            qpos=self._qpos[:k], qvel=self._qvel[:k], actuator_force=self._force[:k],
+            actuator_velocity=self._vel[:k], sensordata=self._sens[:k], qvel_initial=self._qvel0,
+            drive_voltage_limit=self._vlim[:k],
+            desired_angles=self.desired[:k], ik_failed=p.ik_failed[:k], stance=p.stance[:k],
+            total_mass=r.total_mass, commanded_speed=p.commanded_speed,
+            slope_rotation=rot.reshape(3, 3), nominal_quat=r.torso_quat0.copy(),
+            qpos_joint_index=np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1),
+            qpos_foot_index=r.qpos_foot.copy(),
+            sensor_foot_touch=r.sensor_foot_touch.copy(), sensor_body_contact=r.sensor_body_contact,
+            termination=self.termination, warnings=warnings,
+        )
+
+
+def simulate(morphology: Morphology | dict | None = None, scenario: Scenario = Scenario(), *,
+             constants: PhysicalConstants = DEFAULT_CONSTANTS, cycle_period_s: float | None = None,
+             measured_cycles: int | None = None, driver: str = "linear", stop_on_fall: bool = True) -> Trace:
+    """Simulate one morphology on one scenario through the whole protocol; returns the 100 Hz ``Trace``.
+
+    ``morphology``: a ``Morphology``, a mapping of any subset of parameter names, a 19-vector, or
+    ``None`` for the initial structure.  ``cycle_period_s`` and ``measured_cycles`` default to the
+    constants' protocol (SPEC §3).  ``driver``: ``"linear"`` (battery current Σ|i|) or ``"pwm"``.
+    """
+    return Simulation(morphology, scenario, constants=constants, cycle_period_s=cycle_period_s,
+                      measured_cycles=measured_cycles, driver=driver, stop_on_fall=stop_on_fall).run()

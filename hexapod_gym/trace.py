@@ -1,0 +1,272 @@
+"""The 100 Hz record of one simulation (paper Table 3) and its pandas view.
+
+Raw arrays are what the loop copied out of MuJoCo after each control period; everything else is
+derived from them, vectorised, on first use.  Frames: *world* (z up), and the *slope frame* (x along
+the walking direction on the ground plane, z the ground normal, origin at the world origin).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from . import electromechanics as em
+from .constants import PhysicalConstants
+from .layout import LEG_NAMES
+from .model import UNIT_KINDS
+from .morphology import Morphology
+from .scenario import Scenario
+
+__all__ = ["Trace", "JOINT_KINDS", "quat_to_rpy"]
+
+#: Actuated joints of each leg, in the order of the angle arrays.
+JOINT_KINDS: tuple[str, ...] = ("body_module", "swing", "lift", "knee")
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def quat_to_rpy(q: np.ndarray) -> np.ndarray:
+    """Roll, pitch, yaw [rad] (intrinsic z-y'-x'', i.e. R = Rz(yaw)·Ry(pitch)·Rx(roll)) of unit quaternions (w, x, y, z)."""
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+@dataclass
+class Trace:
+    """One simulation, sampled at the control rate (100 Hz) from the first settling sample on."""
+
+    morphology: Morphology
+    scenario: Scenario
+    constants: PhysicalConstants
+    driver: str
+    #: Gait time of each sample [s] (0 = start of the warm-up cycle).
+    time: np.ndarray
+    #: Measured window: samples ``[measure_start, measure_stop)``.  If the robot fell, the stop is the
+    #: last recorded sample.
+    measure_start: int
+    measure_stop: int
+    planned_stop: int
+    qpos: np.ndarray
+    qvel: np.ndarray
+    #: Motor-shaft torques [N·m] after every physics step, (n, substeps, 24), actuators in
+    #: (LEG_NAMES × UNIT_KINDS) order.
+    actuator_force: np.ndarray
+    actuator_velocity: np.ndarray  #: motor-shaft speeds [rad/s], (n, substeps, 24)
+    sensordata: np.ndarray
+    qvel_initial: np.ndarray  #: velocities before the first sample (the robot starts at rest)
+    drive_voltage_limit: np.ndarray  #: the battery voltage the drives were clamped to in each period [V], (n,)
+    desired_angles: np.ndarray  #: (n, 6, 4) [rad], JOINT_KINDS order
+    ik_failed: np.ndarray  #: (n, 6) bool
+    stance: np.ndarray  #: (n, 6) bool, the gait's stance phase
+    total_mass: float  #: [kg], robot and payload
+    commanded_speed: float  #: [m/s]
+    slope_rotation: np.ndarray  #: world ← slope frame, (3, 3)
+    nominal_quat: np.ndarray  #: slope-aligned nominal body orientation (w, x, y, z)
+    qpos_joint_index: np.ndarray  #: (6, 4) qpos addresses of the actuated joints
+    qpos_foot_index: np.ndarray  #: (6,) qpos addresses of the foot springs
+    sensor_foot_touch: np.ndarray
+    sensor_body_contact: int
+    #: Why the run ended early: "" (it did not), "fall_contact", "fall_tilt", "diverged".
+    termination: str = ""
+    #: MuJoCo warnings seen (name → count), e.g. {"BADQACC": 1}.
+    warnings: dict = field(default_factory=dict)
+
+    # ---------------------------------------------------------------- status
+    @property
+    def n_samples(self) -> int:
+        return len(self.time)
+
+    @property
+    def fell(self) -> bool:
+        return self.termination.startswith("fall")
+
+    @property
+    def diverged(self) -> bool:
+        return self.termination == "diverged"
+
+    @property
+    def completed(self) -> bool:
+        return self.termination == ""
+
+    @property
+    def window(self) -> slice:
+        return slice(self.measure_start, self.measure_stop)
+
+    @property
+    def dt(self) -> float:
+        return self.constants.simulation.control_dt
+
+    # ---------------------------------------------------------------- body
+    @cached_property
+    def position(self) -> np.ndarray:
+        """Body (torso frame origin = geometric centre) position, world frame [m], (n, 3)."""
+        return self.qpos[:, 0:3]
+
+    @cached_property
+    def position_slope(self) -> np.ndarray:
+        """Body position in the slope frame [m]: x along the walking direction, z along the ground normal."""
+        return self.position @ self.slope_rotation
+
+    @cached_property
+    def quaternion(self) -> np.ndarray:
+        return self.qpos[:, 3:7]
+
+    @cached_property
+    def rpy(self) -> np.ndarray:
+        """Roll, pitch, yaw of the body relative to its slope-aligned nominal orientation [rad], (n, 3)."""
+        q0 = self.nominal_quat * np.array([1.0, -1.0, -1.0, -1.0])
+        return quat_to_rpy(quat_multiply(np.broadcast_to(q0, self.quaternion.shape), self.quaternion))
+
+    @cached_property
+    def body_velocity(self) -> np.ndarray:
+        """Linear velocity of the body centre in the slope frame [m/s], (n, 3)."""
+        return self.qvel[:, 0:3] @ self.slope_rotation
+
+    @cached_property
+    def body_acceleration(self) -> np.ndarray:
+        """Mean linear acceleration of the body centre over each control period, slope frame [m/s²], (n, 3).
+
+        ``(v_k − v_{k−1}) / Δt`` from the 100 Hz velocity samples: the exact average over the period, so
+        the 1 kHz impacts are averaged, not aliased.  Gravity is not included.
+        """
+        v = np.vstack([self.qvel_initial[None, 0:3], self.qvel[:, 0:3]]) @ self.slope_rotation
+        return np.diff(v, axis=0) / self.dt
+
+    @cached_property
+    def body_contact(self) -> np.ndarray:
+        return self.sensordata[:, self.sensor_body_contact] > 0
+
+    # ---------------------------------------------------------------- electromechanics
+    # 100 Hz values are means over each control period of the 1 kHz physics-step values.
+    @cached_property
+    def _current_fine(self) -> np.ndarray:
+        return em.motor_current(self.actuator_force, self.constants)
+
+    @cached_property
+    def _battery_current_fine(self) -> np.ndarray:
+        volt = em.motor_voltage(self.actuator_force, self.actuator_velocity, self.constants)
+        return em.battery_current(self._current_fine, volt, self.constants, self.driver)
+
+    @cached_property
+    def motor_current(self) -> np.ndarray:
+        """Armature currents [A], (n, 24), mean over each control period."""
+        return self._current_fine.mean(axis=1)
+
+    @cached_property
+    def motor_voltage(self) -> np.ndarray:
+        """Motor terminal voltages [V], (n, 24), mean over each control period."""
+        return em.motor_voltage(self.actuator_force, self.actuator_velocity, self.constants).mean(axis=1)
+
+    @cached_property
+    def motor_voltage_peak(self) -> np.ndarray:
+        """Largest |terminal voltage| in each control period [V], (n, 24)."""
+        return np.abs(em.motor_voltage(self.actuator_force, self.actuator_velocity, self.constants)).max(axis=1)
+
+    @cached_property
+    def saturated(self) -> np.ndarray:
+        """True where a drive hit its voltage limit (the battery voltage) in the period, (n, 24)."""
+        return self.motor_voltage_peak >= self.drive_voltage_limit[:, None] * (1 - 1e-9)
+
+    @cached_property
+    def unit_torque(self) -> np.ndarray:
+        """Motor-reductor unit output torques [N·m], (n, 24), mean over each control period."""
+        return em.unit_torque(self.actuator_force, self.constants).mean(axis=1)
+
+    @cached_property
+    def unit_torque_mean_square(self) -> np.ndarray:
+        """Mean of the squared unit output torque over each control period [N²·m²], (n, 24)."""
+        return (em.unit_torque(self.actuator_force, self.constants) ** 2).mean(axis=1)
+
+    @cached_property
+    def battery_current(self) -> np.ndarray:
+        """``I_sum`` [A], (n,), mean over each control period."""
+        return self._battery_current_fine.mean(axis=1)
+
+    @cached_property
+    def battery_voltage(self) -> np.ndarray:
+        """``U_bat = U₀ − R_int·I_sum`` [V], (n,), mean over each control period."""
+        return em.battery_voltage(self.battery_current, self.constants)
+
+    @cached_property
+    def battery_power(self) -> np.ndarray:
+        """``U_bat·I_sum`` [W], (n,), mean over each control period of the 1 kHz product (paper Eq. 2)."""
+        i = self._battery_current_fine
+        return (em.battery_voltage(i, self.constants) * i).mean(axis=1)
+
+    # ---------------------------------------------------------------- legs
+    @cached_property
+    def actual_angles(self) -> np.ndarray:
+        """Actual joint angles [rad], (n, 6, 4), JOINT_KINDS order."""
+        return self.qpos[:, self.qpos_joint_index]
+
+    @cached_property
+    def foot_spring(self) -> np.ndarray:
+        """Foot spring extension [m], (n, 6); negative = compressed."""
+        return self.qpos[:, self.qpos_foot_index]
+
+    @cached_property
+    def foot_force(self) -> np.ndarray:
+        """Normal contact force on each foot [N], (n, 6) (MuJoCo touch sensor)."""
+        return self.sensordata[:, self.sensor_foot_touch]
+
+    def tracking_error_rms(self) -> np.ndarray:
+        """RMS of actual − desired angle over the measured window, per joint kind [rad], (4,)."""
+        e = self.actual_angles[self.window] - self.desired_angles[self.window]
+        return np.sqrt(np.mean(e**2, axis=(0, 1)))
+
+    def displacement(self) -> float:
+        """Distance travelled along the walking direction over the measured window [m]."""
+        x = self.position_slope[:, 0]
+        return float(x[self.measure_stop - 1] - x[self.measure_start - 1])
+
+    def speed(self) -> float:
+        """Mean speed along the walking direction over the measured window [m/s]."""
+        n = self.measure_stop - self.measure_start
+        return self.displacement() / (n * self.dt) if n > 0 else 0.0
+
+    # ---------------------------------------------------------------- pandas
+    def to_frame(self, window_only: bool = False):
+        """A tidy pandas DataFrame, one row per 100 Hz sample (paper Table 3's outputs)."""
+        import pandas as pd
+
+        cols: dict[str, np.ndarray] = {"time": self.time,
+                                       "measured": (np.arange(self.n_samples) >= self.measure_start)
+                                       & (np.arange(self.n_samples) < self.measure_stop)}
+        for i, ax in enumerate("xyz"):
+            cols[f"pos_{ax}"] = self.position[:, i]
+        for i, ax in enumerate("xyz"):
+            cols[f"slope_pos_{ax}"] = self.position_slope[:, i]
+        for i, ax in enumerate("wxyz"):
+            cols[f"quat_{ax}"] = self.quaternion[:, i]
+        for i, ax in enumerate(("roll", "pitch", "yaw")):
+            cols[ax] = self.rpy[:, i]
+        for i, ax in enumerate("xyz"):
+            cols[f"acc_{ax}"] = self.body_acceleration[:, i]
+        cols["U_bat"] = self.battery_voltage
+        cols["I_sum"] = self.battery_current
+        cols["P_bat"] = self.battery_power
+        names = [f"{leg}_{u}" for leg in LEG_NAMES for u in UNIT_KINDS]
+        for k, name in enumerate(names):
+            cols[f"v_{name}"] = self.motor_voltage[:, k]
+            cols[f"i_{name}"] = self.motor_current[:, k]
+            cols[f"tau_{name}"] = self.unit_torque[:, k]
+        for li, leg in enumerate(LEG_NAMES):
+            for ji, j in enumerate(JOINT_KINDS):
+                cols[f"q_des_{leg}_{j}"] = self.desired_angles[:, li, ji]
+                cols[f"q_{leg}_{j}"] = self.actual_angles[:, li, ji]
+            cols[f"foot_force_{leg}"] = self.foot_force[:, li]
+            cols[f"ik_fail_{leg}"] = self.ik_failed[:, li]
+        df = pd.DataFrame(cols)
+        return df[df["measured"]].reset_index(drop=True) if window_only else df

@@ -1,0 +1,91 @@
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+
+from hexapod_gym import electromechanics as em
+from hexapod_gym.constants import DEFAULT_CONSTANTS as C
+from hexapod_gym.model import _dcmotor, build_model, differential_matrix
+from hexapod_gym.morphology import Morphology
+from hexapod_gym.scenario import Scenario
+
+
+def _single_motor():
+    spec = mujoco.MjSpec()
+    body = spec.worldbody.add_body(name="b")
+    body.add_joint(name="j", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.05, 0, 0], mass=1.0)
+    act = spec.add_actuator(name="a", target="j", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    _dcmotor(act, C)
+    m = spec.compile()
+    return m, mujoco.MjData(m)
+
+
+@given(err=st.floats(-0.05, 0.05), omega=st.floats(-3.0, 3.0), vmax=st.floats(8.0, 12.0))
+def test_dcmotor_is_the_voltage_mode_pd_clamped_to_the_battery(err, omega, vmax):
+    """MuJoCo's dcmotor with our gains = τ = K/R·(clamp(Kp·e − Kd·ω_m, ±U) − K·ω_m), motor side."""
+    m, d = _single_motor()
+    m.actuator_gainprm[0, 7] = vmax
+    n = C.motor.gear_ratio
+    d.qvel[0] = omega
+    d.ctrl[0] = n * err  # set-point in motor angle; joint at 0
+    mujoco.mj_forward(m, d)
+    k, r = C.motor.torque_constant, C.motor.resistance_ohm
+    e_m, w_m = n * err, n * omega
+    v = np.clip(C.drive.kp_volt_per_rad * e_m - C.drive.kd_volt_s_per_rad * w_m, -vmax, vmax)
+    expected = k / r * (v - C.motor.backemf_constant * w_m)
+    assert d.actuator_force[0] == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    # and the terminal voltage we reconstruct from torque and speed is the clamped drive voltage
+    assert em.motor_voltage(d.actuator_force[0], d.actuator_velocity[0], C) == pytest.approx(v, abs=1e-9)
+
+
+def test_differential_joint_torques_are_G_transpose_motor_unit_torques():
+    rm = build_model(Morphology(), Scenario(), C)
+    m, d = rm.model, mujoco.MjData(rm.model)
+    mujoco.mj_forward(m, d)
+    rng = np.random.default_rng(1)
+    d.ctrl[:] = rng.normal(0, 2.0, m.nu)  # arbitrary motor set-points
+    mujoco.mj_forward(m, d)
+    G = differential_matrix(C.drive.differential_coefficient)
+    for leg in range(6):
+        a, b = rm.actuator[leg, 1], rm.actuator[leg, 2]
+        unit = C.motor.gear_ratio * d.actuator_force[[a, b]]
+        swing_dof, lift_dof = rm.qvel_joints[leg, 1], rm.qvel_joints[leg, 2]
+        np.testing.assert_allclose(d.qfrc_actuator[[swing_dof, lift_dof]], G.T @ unit, rtol=1e-12, atol=1e-12)
+        knee = rm.actuator[leg, 3]
+        assert d.qfrc_actuator[rm.qvel_joints[leg, 3]] == pytest.approx(C.motor.gear_ratio * d.actuator_force[knee])
+
+
+def test_table1_torque_capacities():
+    G = differential_matrix(C.drive.differential_coefficient)
+    # two 1.0 N·m units: 1.5 N·m continuous on each differential joint (paper Table 1)
+    assert np.max(np.abs(G.T @ [1.0, 1.0])) == pytest.approx(1.5)
+    assert np.max(np.abs(G.T @ [1.0, -1.0])) == pytest.approx(1.5)
+    assert np.max(np.abs(G.T @ [1.5, 1.5])) == pytest.approx(2.25)
+
+
+def test_battery_sags_by_internal_resistance():
+    i = np.array([0.0, 1.0, 7.5])
+    np.testing.assert_allclose(em.battery_voltage(i, C), 12.0 - 0.2 * i)
+
+
+def test_linear_driver_sums_absolute_currents_pwm_balances_power():
+    cur = np.array([[0.5, -0.3, 0.2]])
+    volt = np.array([[6.0, 4.0, -1.0]])
+    assert em.battery_current(cur, volt, C, "linear")[0] == pytest.approx(1.0)
+    i = em.battery_current(cur, volt, C, "pwm")[0]
+    p = 6.0 * 0.5 + 0.0 + 0.0  # only motors taking power count: v·i = 3, −1.2, −0.2
+    assert (12.0 - 0.2 * i) * i == pytest.approx(p)
+    with pytest.raises(ValueError, match="driver 'mosfet' is unknown"):
+        em.battery_current(cur, volt, C, "mosfet")
+
+
+def test_trace_battery_voltage_and_energy_follow_the_battery_model(initial_traces):
+    tr = initial_traces[0.0]
+    np.testing.assert_allclose(tr.battery_voltage, 12.0 - 0.2 * tr.battery_current, rtol=0, atol=1e-12)
+    # the per-period power is the mean of the 1 kHz U·I, so it is below U_mean·I_mean (U falls as I rises)
+    assert np.all(tr.battery_power <= tr.battery_voltage * tr.battery_current + 1e-9)
+    # the drives were clamped to the sagging battery voltage, not to 12 V
+    w = tr.window
+    assert tr.drive_voltage_limit[w].max() < 12.0
+    np.testing.assert_allclose(tr.drive_voltage_limit[1:], tr.battery_voltage[:-1], rtol=0, atol=1e-12)

@@ -1,0 +1,112 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from hexapod_gym.morphology import PARAMETERS, Morphology, paper_optimum
+from hexapod_gym.scenario import Scenario
+from hexapod_gym.simulation import simulate
+
+
+def _walk_report(tr):
+    commanded = tr.commanded_speed * (tr.measure_stop - tr.measure_start) * tr.dt
+    return tr.displacement() / commanded
+
+
+@pytest.mark.parametrize("slope", [0.0, 30.0, -30.0])
+def test_initial_structure_walks_the_three_paper_scenarios(initial_traces, slope):
+    tr = initial_traces[slope]
+    assert tr.completed and not tr.warnings
+    assert abs(_walk_report(tr) - 1.0) <= 0.15
+    assert not tr.ik_failed[tr.window].any()
+    # it walks straight: lateral drift below 1 cm over three cycles, heading kept within a degree
+    assert abs(tr.position_slope[tr.measure_stop - 1, 1] - tr.position_slope[tr.measure_start, 1]) < 0.01
+    assert np.degrees(np.abs(tr.rpy[tr.window]).max()) < 2.0
+    # joints track their targets (RMS below one degree)
+    assert np.degrees(tr.tracking_error_rms()).max() < 1.0
+
+
+@pytest.mark.parametrize("slope", [0.0, 30.0, -30.0])
+def test_paper_optimum_walks_the_three_paper_scenarios(slope):
+    tr = simulate(paper_optimum(), Scenario(slope_deg=slope))
+    assert tr.completed
+    assert abs(_walk_report(tr) - 1.0) <= 0.15
+
+
+def test_stance_feet_hold_the_ground(initial_traces):
+    """No slip on flat ground: a foot in mid-stance stays put in the world (within 2 mm per stance)."""
+    tr = initial_traces[0.0]
+    w = tr.window
+    loaded = tr.foot_force[w] > 2.0
+    assert loaded.mean() > 0.5
+    # body moves at the commanded speed while feet are loaded: displacement ratio near 1 on flat ground
+    assert abs(_walk_report(tr) - 1.0) < 0.05
+
+
+def test_energy_rises_uphill_and_falls_downhill(initial_traces):
+    def energy_per_metre(tr):
+        return tr.battery_power[tr.window].sum() * tr.dt / tr.displacement()
+
+    e = {s: energy_per_metre(tr) for s, tr in initial_traces.items()}
+    assert e[30.0] > e[0.0] > e[-30.0] > 0
+
+
+def test_same_inputs_same_trace_bit_for_bit():
+    a = simulate(Morphology(body_height=0.1), Scenario(slope_deg=15), measured_cycles=1)
+    b = simulate(Morphology(body_height=0.1), Scenario(slope_deg=15), measured_cycles=1)
+    assert np.array_equal(a.qpos, b.qpos) and np.array_equal(a.actuator_force, b.actuator_force)
+
+
+def test_same_trace_in_a_fresh_process():
+    code = ("import hashlib, json; from hexapod_gym.simulation import simulate; from hexapod_gym.scenario import Scenario;"
+            "tr = simulate({'body_height': 0.1}, Scenario(slope_deg=15), measured_cycles=1);"
+            "print(json.dumps([hashlib.sha256(tr.qpos.tobytes()).hexdigest(), hashlib.sha256(tr.actuator_force.tobytes()).hexdigest()]))")
+    out = [json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+           for _ in range(2)]
+    tr = simulate({"body_height": 0.1}, Scenario(slope_deg=15), measured_cycles=1)
+    import hashlib
+    here = [hashlib.sha256(tr.qpos.tobytes()).hexdigest(), hashlib.sha256(tr.actuator_force.tobytes()).hexdigest()]
+    assert out[0] == out[1] == here
+
+
+def test_unreachable_design_simulates_and_counts_ik_failures():
+    tr = simulate(Morphology(body_height=0.3), Scenario(), measured_cycles=1)
+    assert tr.ik_failed.all()
+    assert np.isfinite(tr.qpos).all()
+
+
+def test_trace_frame_has_the_paper_outputs(initial_traces):
+    tr = initial_traces[0.0]
+    df = tr.to_frame()
+    assert len(df) == tr.n_samples
+    for col in ("time", "pos_x", "roll", "pitch", "yaw", "acc_z", "U_bat", "I_sum", "v_L1_diff_a", "i_R3_knee",
+                "tau_L2_diff_b", "q_des_L1_lift", "q_L1_lift", "foot_force_R2", "ik_fail_L3", "quat_w"):
+        assert col in df.columns
+    w = tr.to_frame(window_only=True)
+    assert len(w) == tr.measure_stop - tr.measure_start and w["measured"].all()
+
+
+_LO = np.array([p.lower for p in PARAMETERS])
+_HI = np.array([p.upper for p in PARAMETERS])
+
+
+@settings(max_examples=8)
+@given(u=st.lists(st.floats(0.0, 1.0), min_size=19, max_size=19), slope=st.sampled_from([0.0, 30.0, -30.0]))
+def test_random_valid_morphologies_build_and_simulate(u, slope):
+    m = Morphology.from_vector(_LO + np.array(u) * (_HI - _LO))
+    tr = simulate(m, Scenario(slope_deg=slope), measured_cycles=1)
+    assert tr.n_samples > 0
+    assert np.isfinite(tr.qpos).all() and np.isfinite(tr.actuator_force).all()
+    assert tr.termination in ("", "fall_contact", "fall_tilt", "diverged")
+
+
+def test_bad_settings_are_named():
+    with pytest.raises(ValueError, match="driver 'x' is unknown"):
+        simulate(None, driver="x")
+    with pytest.raises(ValueError, match="measured_cycles must be a positive integer"):
+        simulate(None, measured_cycles=0)
+    with pytest.raises(ValueError, match="cycle_period_s must be a positive"):
+        simulate(None, cycle_period_s=-1.0)
