@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .constants import DEFAULT_CONSTANTS
+
 __all__ = ["GAITS", "Scenario"]
 
 #: Gaits of the walking algorithm (paper §3): name → duty factor (fraction of the cycle on the ground).
@@ -40,7 +42,7 @@ class Scenario:
 
     slope_deg: float = 0.0
     payload_kg: float = 0.0
-    friction: float = 1.0
+    friction: float = DEFAULT_CONSTANTS.friction.foot_ground
     gait: str = "ripple"
 
     def __post_init__(self) -> None:
