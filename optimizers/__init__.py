@@ -1,0 +1,1 @@
+"""Black-box optimiser plugins for hexapod-gym (SPEC §7)."""

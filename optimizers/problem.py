@@ -1,0 +1,161 @@
+"""What an optimiser minimises: a parameter space and a deterministic, picklable evaluation.
+
+``Problem`` is the contract between the optimiser plugins and whatever they optimise.  The hexapod
+problem (``optimizers.hexapod.HexapodProblem``) evaluates morphologies through the Gymnasium
+environments; ``QuadraticProblem`` is a cheap stand-in with a known optimum, for tests and examples.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["ParameterSpace", "Evaluation", "Problem", "QuadraticProblem", "PENALTY_FITNESS"]
+
+#: Fitness recorded for an evaluation that could not be completed at all (a crashed worker, twice).
+#: Finite, so every optimiser can rank it; far above any walking design (the initial structure scores 12).
+PENALTY_FITNESS = 1.0e3
+
+
+@dataclass(frozen=True)
+class ParameterSpace:
+    """Named box: the search limits of the optimised parameters, and the point to start from.
+
+    ``x0`` may lie outside the box (the paper's initial structure does for three parameters); an
+    optimiser that needs a starting point inside uses :meth:`x0_in_box` and says so.
+    """
+
+    names: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    x0: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "names", tuple(self.names))
+        for attr in ("lower", "upper", "x0"):
+            arr = np.asarray(getattr(self, attr), dtype=float).copy()
+            arr.setflags(write=False)
+            object.__setattr__(self, attr, arr)
+        n = len(self.names)
+        if not (self.lower.shape == self.upper.shape == self.x0.shape == (n,)):
+            raise ValueError(f"lower, upper and x0 must each have {n} values, one per name")
+        if len(set(self.names)) != n:
+            raise ValueError("parameter names must be unique")
+        bad = [nm for nm, lo, hi in zip(self.names, self.lower, self.upper) if not (lo < hi)]
+        if bad:
+            raise ValueError(f"lower < upper is required for every parameter; not so for {', '.join(bad)}")
+
+    @property
+    def dim(self) -> int:
+        return len(self.names)
+
+    def to_unit(self, x) -> np.ndarray:
+        """Scale to [0, 1] by the search limits (values outside the box map outside [0, 1])."""
+        return (np.asarray(x, dtype=float) - self.lower) / (self.upper - self.lower)
+
+    def from_unit(self, u) -> np.ndarray:
+        return self.lower + np.asarray(u, dtype=float) * (self.upper - self.lower)
+
+    def x0_in_box(self) -> np.ndarray:
+        """The starting point projected onto the box (the documented start of box-bound optimisers)."""
+        return np.clip(self.x0, self.lower, self.upper)
+
+    def contains(self, x) -> bool:
+        x = np.asarray(x, dtype=float)
+        return bool(np.all(x >= self.lower) and np.all(x <= self.upper))
+
+    def as_dict(self, x) -> dict[str, float]:
+        return dict(zip(self.names, np.asarray(x, dtype=float).tolist()))
+
+    def vector(self, values: Mapping[str, float]) -> np.ndarray:
+        unknown = [k for k in values if k not in self.names]
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {', '.join(map(repr, unknown))}; valid: {', '.join(self.names)}")
+        missing = [k for k in self.names if k not in values]
+        if missing:
+            raise ValueError(f"missing parameter(s) {', '.join(missing)}")
+        return np.array([float(values[k]) for k in self.names])
+
+
+@dataclass
+class Evaluation:
+    """The outcome of one evaluation.
+
+    ``fitness`` is always finite.  ``objectives`` holds any further numbers worth keeping in the history
+    (per-scenario objectives, ``"<scenario>.fitness"``, ...), flat ``name → float``.  ``flags`` names what
+    went wrong, if anything (``"fall"``, ``"diverged"``, ``"ik_failure"``, ``"worker_failed"``), so that a
+    penalty never hides.
+    """
+
+    fitness: float
+    objectives: dict[str, float] = field(default_factory=dict)
+    flags: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        self.fitness = float(self.fitness)
+        if not math.isfinite(self.fitness):
+            raise ValueError(f"fitness must be finite, got {self.fitness}")
+        self.flags = tuple(self.flags)
+
+    @property
+    def penalised(self) -> bool:
+        return bool(self.flags)
+
+
+class Problem(ABC):
+    """Minimise ``evaluate(x).fitness`` over ``space``.
+
+    Implementations must be deterministic (same ``x`` → same result, bit for bit, in any process) and
+    picklable (they are shipped to worker processes and Dask workers).
+    """
+
+    space: ParameterSpace
+
+    @abstractmethod
+    def evaluate(self, x: Sequence[float]) -> Evaluation:
+        ...
+
+    def parameters(self, x) -> dict[str, float]:
+        """All parameters of the design at ``x`` by name (the optimised ones and any fixed ones)."""
+        return self.space.as_dict(x)
+
+    def describe(self) -> dict:
+        """JSON-able description, stored with a run so that ``resume`` can check it is the same problem."""
+        return {"class": type(self).__qualname__, "names": list(self.space.names),
+                "lower": self.space.lower.tolist(), "upper": self.space.upper.tolist()}
+
+    def __call__(self, x: Sequence[float]) -> Evaluation:
+        return self.evaluate(x)
+
+
+class QuadraticProblem(Problem):
+    """A separable weighted quadratic with a known optimum, for tests and examples.
+
+    ``f(x) = offset + Σ_i w_i·((x_i − x*_i)/(upper_i − lower_i))²``; ``x0`` (default: the box corner
+    ``lower``) is a deliberately poor start.  Cheap: microseconds per evaluation.
+    """
+
+    def __init__(self, dim: int = 5, *, weights=None, optimum=None, x0=None, offset: float = 1.0,
+                 names: Sequence[str] | None = None, lower=None, upper=None):
+        names = tuple(names) if names is not None else tuple(f"x{i}" for i in range(dim))
+        dim = len(names)
+        lower = np.zeros(dim) if lower is None else np.asarray(lower, float)
+        upper = np.ones(dim) if upper is None else np.asarray(upper, float)
+        self.weights = np.ones(dim) if weights is None else np.asarray(weights, float)
+        self.optimum = (lower + 0.3 * (upper - lower)) if optimum is None else np.asarray(optimum, float)
+        self.offset = float(offset)
+        self.space = ParameterSpace(names, lower, upper, lower.copy() if x0 is None else np.asarray(x0, float))
+
+    def evaluate(self, x) -> Evaluation:
+        z = (np.asarray(x, dtype=float) - self.optimum) / (self.space.upper - self.space.lower)
+        terms = self.weights * z**2
+        return Evaluation(self.offset + float(terms.sum()), {"quadratic_part": float(terms.sum())})
+
+    def describe(self) -> dict:
+        d = super().describe()
+        d.update(weights=self.weights.tolist(), optimum=self.optimum.tolist(), offset=self.offset)
+        return d
