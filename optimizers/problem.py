@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["ParameterSpace", "Evaluation", "Problem", "QuadraticProblem", "PENALTY_FITNESS"]
+__all__ = ["ParameterSpace", "Evaluation", "Problem", "QuadraticProblem", "SubspaceProblem", "PENALTY_FITNESS"]
 
 #: Fitness recorded for an evaluation that could not be completed at all (a crashed worker, twice).
 #: Finite, so every optimiser can rank it; far above any walking design (the initial structure scores 12).
@@ -159,3 +159,41 @@ class QuadraticProblem(Problem):
         d = super().describe()
         d.update(weights=self.weights.tolist(), optimum=self.optimum.tolist(), offset=self.offset)
         return d
+
+
+class SubspaceProblem(Problem):
+    """``base`` restricted to some of its parameters; the others are held at given values.
+
+    Used by the two-step strategy (paper §5.3–5.4): step 1 optimises the highest-CR parameters with the
+    rest at their initial values, step 2 the remaining ones starting from step 1's result.
+    """
+
+    def __init__(self, base: Problem, names: Sequence[str], fixed: Mapping[str, float], x0: Mapping[str, float] | None = None):
+        names = tuple(names)
+        unknown = [n for n in names if n not in base.space.names]
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {', '.join(unknown)}; valid: {', '.join(base.space.names)}")
+        idx = [base.space.names.index(n) for n in names]
+        rest = [n for n in base.space.names if n not in names]
+        missing = [n for n in rest if n not in fixed]
+        if missing:
+            raise ValueError(f"the parameters not optimised need fixed values: {', '.join(missing)}")
+        self.base = base
+        self.fixed = {n: float(fixed[n]) for n in rest}
+        start = base.space.x0[idx] if x0 is None else np.array([float(x0[n]) for n in names])
+        self.space = ParameterSpace(names, base.space.lower[idx], base.space.upper[idx], start)
+
+    def full_vector(self, x) -> np.ndarray:
+        values = dict(self.fixed)
+        values.update(zip(self.space.names, np.asarray(x, dtype=float).tolist()))
+        return self.base.space.vector(values)
+
+    def evaluate(self, x) -> Evaluation:
+        return self.base.evaluate(self.full_vector(x))
+
+    def parameters(self, x) -> dict[str, float]:
+        return self.base.parameters(self.full_vector(x))
+
+    def describe(self) -> dict:
+        return {"class": "SubspaceProblem", "base": self.base.describe(), "names": list(self.space.names),
+                "fixed": self.fixed}

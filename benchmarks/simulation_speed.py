@@ -1,0 +1,169 @@
+"""Simulation speed: how close ``simulate`` gets to raw MuJoCo, and what one evaluation costs (SPEC §8).
+
+Measured, for the same compiled model and the same trajectory (medians over ``--repeats``):
+
+* ``raw_replay``: a bare loop ``d.ctrl[:] = u; mj_step(m, d)`` replaying, step for step, the motor
+  set-points that ``simulate`` applied (so both integrate the identical trajectory);
+* ``raw_held``: ``mj_step(m, d, 10)`` with each control period's set-point held (the "controls held"
+  reference of the issue; a slightly different trajectory, since the set-points are not interpolated);
+* ``simulate``: the library's loop (interpolated set-points, 1 kHz motor recording, battery update, fall
+  and divergence checks, 100 Hz state recording);
+* ``env_step``: the Gymnasium environment's ``step`` (when the env module is available);
+* one model build (MjSpec + compile), one 3-scenario set (flat, Uphill30, Downhill30) of simulations,
+  and the peak resident memory of this process.
+
+Run ``python benchmarks/simulation_speed.py`` (``--quick`` for a smoke run).  Writes
+``benchmarks/results/simulation_speed.csv`` and prints a table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import resource
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from hexapod_gym.constants import DEFAULT_CONSTANTS
+from hexapod_gym.model import build_model
+from hexapod_gym.morphology import Morphology
+from hexapod_gym.scenario import Scenario
+from hexapod_gym.simulation import Simulation, simulate
+
+RESULTS = Path(__file__).parent / "results"
+PAPER_SET = (Scenario(slope_deg=0.0), Scenario(slope_deg=30.0), Scenario(slope_deg=-30.0))
+
+
+def _replayed_controls(sim: Simulation) -> np.ndarray:
+    """The exact per-physics-step set-points ``Simulation.advance`` applies (first-order hold)."""
+    ns = sim.constants.simulation.substeps
+    w = (np.arange(1, ns + 1) / ns)[None, :, None]
+    prev = np.vstack([sim.ctrl_plan[:1], sim.ctrl_plan[:-1]])
+    return (prev[:, None, :] + w * (sim.ctrl_plan - prev)[:, None, :]).reshape(-1, sim.model.nu)
+
+
+def raw_replay_rate(sim: Simulation) -> float:
+    controls = _replayed_controls(sim)
+    sim.reset()
+    m, d = sim.model, sim.data
+    ctrl, step = d.ctrl, mujoco.mj_step
+    t = time.perf_counter()
+    for u in controls:
+        ctrl[:] = u
+        step(m, d)
+    return len(controls) / (time.perf_counter() - t)
+
+
+def raw_held_rate(sim: Simulation) -> float:
+    sim.reset()
+    m, d = sim.model, sim.data
+    ns = sim.constants.simulation.substeps
+    t = time.perf_counter()
+    for u in sim.ctrl_plan:
+        d.ctrl[:] = u
+        mujoco.mj_step(m, d, ns)
+    return len(sim.ctrl_plan) * ns / (time.perf_counter() - t)
+
+
+def simulate_rate(sim: Simulation) -> float:
+    sim.reset()
+    t = time.perf_counter()
+    sim.run()
+    return sim.k * sim.constants.simulation.substeps / (time.perf_counter() - t)
+
+
+def env_step_rate(scenario: Scenario) -> float | None:
+    try:
+        import gymnasium as gym
+
+        import hexapod_gym  # noqa: F401  (registers the ids)
+    except ImportError:
+        return None
+    if "Szabadka3-v0" not in gym.registry:
+        return None
+    env = gym.make("Szabadka3-v0", slope_deg=scenario.slope_deg).unwrapped
+    env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+    n = 0
+    t = time.perf_counter()
+    done = False
+    while not done:
+        _, _, term, trunc, _ = env.step(zero)
+        n += 1
+        done = term or trunc
+    el = time.perf_counter() - t
+    env.close()
+    return n * env.unwrapped.constants.simulation.substeps / el
+
+
+def main(argv=None) -> list[dict]:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--quick", action="store_true", help="2 repeats, for a smoke test")
+    ap.add_argument("--out", type=Path, default=RESULTS / "simulation_speed.csv")
+    args = ap.parse_args(argv)
+    repeats = 2 if args.quick else args.repeats
+
+    rows = []
+
+    def record(metric, values, unit):
+        med = statistics.median(values)
+        rows.append(dict(metric=metric, median=med, min=min(values), max=max(values), repeats=len(values), unit=unit))
+
+    for scenario in PAPER_SET:
+        sim = Simulation(Morphology(), scenario)
+        tag = f"slope{scenario.slope_deg:+g}"
+        replay, held, loop, env = [], [], [], []
+        for _ in range(repeats):
+            replay.append(raw_replay_rate(sim))
+            held.append(raw_held_rate(sim))
+            loop.append(simulate_rate(sim))
+            e = env_step_rate(scenario)
+            if e is not None:
+                env.append(e)
+        record(f"raw_replay_steps_per_s[{tag}]", replay, "1/s")
+        record(f"raw_held_steps_per_s[{tag}]", held, "1/s")
+        record(f"simulate_steps_per_s[{tag}]", loop, "1/s")
+        record(f"simulate_over_raw_replay[{tag}]", [a / b for a, b in zip(loop, replay)], "ratio")
+        record(f"simulate_over_raw_held[{tag}]", [a / b for a, b in zip(loop, held)], "ratio")
+        if env:
+            record(f"env_step_steps_per_s[{tag}]", env, "1/s")
+            record(f"env_step_over_raw_replay[{tag}]", [a / b for a, b in zip(env, replay)], "ratio")
+
+    builds = []
+    for _ in range(max(repeats, 5) * 4):
+        t = time.perf_counter()
+        build_model(Morphology(), Scenario(), DEFAULT_CONSTANTS)
+        builds.append(time.perf_counter() - t)
+    record("model_build_s", builds, "s")
+
+    sets = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for scenario in PAPER_SET:
+            simulate(Morphology(), scenario)
+        sets.append(time.perf_counter() - t)
+    record("three_scenario_set_s", sets, "s")
+    rows.append(dict(metric="peak_rss_mb", median=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                     min="", max="", repeats=1, unit="MB"))
+
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with open(args.out, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    width = max(len(r["metric"]) for r in rows)
+    print(f"{'metric':<{width}}  {'median':>12}  unit")
+    for r in rows:
+        print(f"{r['metric']:<{width}}  {r['median']:>12.4g}  {r['unit']}")
+    print(f"written: {args.out}", file=sys.stderr)
+    return rows
+
+
+if __name__ == "__main__":
+    main()
