@@ -1,0 +1,148 @@
+"""``evaluate``: one morphology on a weighted set of scenarios → objectives, fitness and multi-scenario fitness."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+from .fitness import Settings, normalised_terms, reference_objectives, scenario_fitness
+from .morphology import Morphology
+from .objectives import Objectives, objectives_from_trace
+from .scenario import Scenario
+from .scenarios import PAPER_SET, NamedScenario, WeightedScenario, scenario_by_id, scenario_by_name
+from .simulation import simulate
+from .trace import Trace
+
+__all__ = ["evaluate", "EvaluationResult", "as_weighted_scenarios", "flags_of"]
+
+
+def as_weighted_scenarios(scenarios) -> tuple[WeightedScenario, ...]:
+    """Normalise the accepted scenario specs to ``WeightedScenario``s with unique names.
+
+    Accepted items: ``WeightedScenario``; ``NamedScenario`` or ``Scenario`` (weight 1); a catalogue name
+    (``"uphill30"``) or Gymnasium id (``"Szabadka3-Uphill30-v0"``); a ``(spec, weight)`` pair of those.
+    """
+    if isinstance(scenarios, (Scenario, WeightedScenario, NamedScenario, str)):
+        scenarios = [scenarios]
+    out: list[WeightedScenario] = []
+    for item in scenarios:
+        weight = 1.0
+        if isinstance(item, tuple) and len(item) == 2 and not isinstance(item, WeightedScenario):
+            item, weight = item
+        if isinstance(item, WeightedScenario):
+            ws = item if weight == 1.0 else WeightedScenario(item.name, item.scenario, item.weight * weight)
+        elif isinstance(item, NamedScenario):
+            ws = WeightedScenario(item.name, item.scenario, float(weight))
+        elif isinstance(item, Scenario):
+            ws = WeightedScenario(_auto_name(item), item, float(weight))
+        elif isinstance(item, str):
+            named = scenario_by_id(item) if item.startswith(("Szabadka3", "hexapod_gym:")) else scenario_by_name(item)
+            ws = WeightedScenario(named.name, named.scenario, float(weight))
+        else:
+            raise ValueError(f"cannot read {item!r} as a scenario (give a Scenario, a name, an id or a pair with a weight)")
+        if not (ws.weight >= 0 and ws.weight == ws.weight and ws.weight != float("inf")):
+            raise ValueError(f"scenario weight of {ws.name!r} must be a finite number ≥ 0, got {ws.weight!r}")
+        out.append(ws)
+    names = [w.name for w in out]
+    if len(set(names)) != len(names):
+        raise ValueError(f"scenario names must be unique, got {names}")
+    if not out:
+        raise ValueError("at least one scenario is needed")
+    return tuple(out)
+
+
+def _auto_name(s: Scenario) -> str:
+    parts = ["flat" if s.slope_deg == 0 else (f"uphill{s.slope_deg:g}" if s.slope_deg > 0 else f"downhill{-s.slope_deg:g}")]
+    if s.payload_kg:
+        parts.append(f"payload{s.payload_kg:g}kg")
+    if s.friction != 1.0:
+        parts.append(f"mu{s.friction:g}")
+    if s.gait != "ripple":
+        parts.append(s.gait)
+    return "-".join(parts)
+
+
+def flags_of(obj: Objectives) -> tuple[str, ...]:
+    """What went wrong in one scenario, for the history and the store."""
+    out = []
+    if obj.fell:
+        out.append("fall")
+    if obj.diverged:
+        out.append("diverged")
+    if obj.dexterity > 0:
+        out.append("ik_failure")
+    if obj.no_progress:
+        out.append("no_progress")
+    return tuple(out)
+
+
+@dataclass
+class EvaluationResult:
+    """Per-scenario objectives and fitness of one morphology, and the multi-scenario fitness (Eq. 13)."""
+
+    morphology: Morphology
+    settings: Settings
+    scenarios: tuple[WeightedScenario, ...]
+    objectives: dict[str, Objectives]
+    references: dict[str, Objectives]
+    fitness: dict[str, float]
+    multi_fitness: float
+    traces: dict[str, Trace] = field(default_factory=dict)
+
+    @property
+    def flags(self) -> dict[str, tuple[str, ...]]:
+        return {name: flags_of(obj) for name, obj in self.objectives.items()}
+
+    def terms(self, name: str) -> dict[str, float]:
+        """The weighted, normalised terms of Eq. 12 in scenario ``name`` (completed runs only)."""
+        return normalised_terms(self.objectives[name], self.references[name], self.settings)
+
+    def to_frame(self):
+        """One tidy row per scenario: scenario, weight, every objective, the normalised terms, fitness."""
+        import pandas as pd
+
+        rows = []
+        for ws in self.scenarios:
+            obj = self.objectives[ws.name]
+            row = dict(scenario=ws.name, slope_deg=ws.scenario.slope_deg, payload_kg=ws.scenario.payload_kg,
+                       friction=ws.scenario.friction, gait=ws.scenario.gait, weight=ws.weight)
+            row.update(obj.as_dict())
+            if not (obj.fell or obj.diverged):
+                row.update({f"{k}_term": v for k, v in self.terms(ws.name).items()})
+            row["fitness"] = self.fitness[ws.name]
+            row["flags"] = ",".join(flags_of(obj))
+            rows.append(row)
+        return pd.DataFrame(rows)
+
+    def flat_record(self) -> dict[str, float]:
+        """``"<scenario>.<objective>"`` → value, plus ``"<scenario>.fitness"`` (for optimiser histories)."""
+        rec = {}
+        for ws in self.scenarios:
+            obj = self.objectives[ws.name]
+            for key in ("energy", "cost_of_transport", "mass", "dexterity", "translation", "rotation",
+                        "vibration", "torque", "displacement", "speed"):
+                rec[f"{ws.name}.{key}"] = float(getattr(obj, key))
+            rec[f"{ws.name}.fitness"] = self.fitness[ws.name]
+        return rec
+
+
+def evaluate(morphology=None, scenarios=PAPER_SET, settings: Settings = Settings(), *,
+             return_traces: bool = False) -> EvaluationResult:
+    """Simulate ``morphology`` on each scenario and score it (paper Eq. 2–13).
+
+    ``morphology``: a ``Morphology``, a mapping of parameter names (subset), a 19-vector or ``None`` (the
+    initial structure).  ``scenarios``: default the paper's Eq. 13 set; see :func:`as_weighted_scenarios`.
+    """
+    m = Morphology.coerce(morphology)
+    weighted = as_weighted_scenarios(scenarios)
+    objectives, references, fitness, traces = {}, {}, {}, {}
+    for ws in weighted:
+        trace = simulate(m, ws.scenario, **settings.simulation_kwargs())
+        obj = objectives_from_trace(trace, **settings.objective_kwargs())
+        ref = reference_objectives(ws.scenario, settings)
+        objectives[ws.name], references[ws.name] = obj, ref
+        fitness[ws.name] = scenario_fitness(obj, ref, settings)
+        if return_traces:
+            traces[ws.name] = trace
+    multi = float(sum(ws.weight * fitness[ws.name] for ws in weighted))
+    return EvaluationResult(m, settings, weighted, objectives, references, fitness, multi, traces)

@@ -1,0 +1,161 @@
+"""Fitness (paper Eq. 11–13): objectives normalised by the initial structure, weighted, summed.
+
+Per scenario (Eq. 12, generalised to Eq. 11)::
+
+    f = Σ_o  w_o · f_o / f_o⁰   +   w_d · f_d
+
+over the objectives ``o`` with a weight (default Eq. 12: energy, rotation, torque, each 1), where ``f_o⁰``
+is the value of the initial structure (``parameters.csv`` "initial") in the *same scenario with the same
+settings*; the dexterity penalty ``f_d`` is not normalised (paper §5.2).  So the initial structure scores
+exactly 3 per scenario.  Multi-scenario (Eq. 13): ``Σ_s W_s·f_s``; for the paper's set 2·flat + Uphill30 +
+Downhill30, 12 for the initial structure.
+
+A run that falls or diverges scores ``fall_penalty·(2 − c)`` in that scenario, ``c`` being the completed
+fraction of the measured window: at least ``fall_penalty`` (default 10, the magnitude of the dexterity
+penalty), up to twice that for a fall before the window opens — earlier falls score worse.
+
+The normalisation constants are computed (never typed in) by simulating the initial structure; they are
+cached per process under a key of everything that changes them: the scenario, the simulation settings and
+the physical constants (not the weights, which do not enter the objectives).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+
+from .constants import DEFAULT_CONSTANTS, PhysicalConstants
+from .electromechanics import DRIVERS
+from .morphology import Morphology
+from .objectives import MIN_DISPLACEMENT_M, OBJECTIVE_NAMES, Objectives, objectives_from_trace
+from .scenario import Scenario
+
+__all__ = ["Settings", "EQ12_WEIGHTS", "reference_objectives", "scenario_fitness", "normalised_terms",
+           "clear_reference_cache"]
+
+#: The objective weights of the paper's Eq. 12.
+EQ12_WEIGHTS: dict[str, float] = {"energy": 1.0, "dexterity": 1.0, "rotation": 1.0, "torque": 1.0}
+
+
+def _weights_tuple(weights) -> tuple[tuple[str, float], ...]:
+    if isinstance(weights, tuple) and all(isinstance(w, tuple) for w in weights):
+        weights = dict(weights)
+    if not isinstance(weights, Mapping):
+        raise ValueError(f"weights must be a mapping objective → weight, got {type(weights).__name__}")
+    out = []
+    for name, w in weights.items():
+        if name not in OBJECTIVE_NAMES:
+            raise ValueError(f"unknown objective {name!r} in weights; valid: {', '.join(OBJECTIVE_NAMES)}")
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not math.isfinite(w) or w < 0:
+            raise ValueError(f"weight of {name!r} must be a finite number ≥ 0, got {w!r}")
+        out.append((name, float(w)))
+    return tuple(sorted(out))
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything besides morphology and scenario that changes an evaluation (defaults: the paper's).
+
+    ``measured_cycles`` and ``cycle_period_s`` default (``None``) to the constants' protocol.
+    ``weights``: objective → weight (Eq. 11); default Eq. 12.  ``torque_units``: ``"differential"``
+    (paper §5.2, 12 units) or ``"leg"`` (18).  ``vibration_kind``: ``"peak"`` (Eq. 8) or ``"rms"`` (Eq. 9).
+    ``driver``: ``"linear"`` (I_sum = Σ|i|) or ``"pwm"``.
+    """
+
+    measured_cycles: int | None = None
+    cycle_period_s: float | None = None
+    driver: str = "linear"
+    torque_units: str = "differential"
+    vibration_kind: str = "peak"
+    dexterity_penalty: float = 10.0
+    fall_penalty: float = 10.0
+    min_displacement: float = MIN_DISPLACEMENT_M
+    weights: tuple[tuple[str, float], ...] = field(default_factory=lambda: _weights_tuple(EQ12_WEIGHTS))
+    constants: PhysicalConstants = DEFAULT_CONSTANTS
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "weights", _weights_tuple(self.weights))
+        if self.driver not in DRIVERS:
+            raise ValueError(f"driver {self.driver!r} is unknown; valid: {', '.join(DRIVERS)}")
+        if self.torque_units not in ("differential", "leg"):
+            raise ValueError(f"torque_units {self.torque_units!r} is unknown; valid: 'differential', 'leg'")
+        if self.vibration_kind not in ("peak", "rms"):
+            raise ValueError(f"vibration_kind {self.vibration_kind!r} is unknown; valid: 'peak', 'rms'")
+        for name in ("dexterity_penalty", "fall_penalty", "min_displacement"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        if self.measured_cycles is not None and (isinstance(self.measured_cycles, bool) or
+                                                 int(self.measured_cycles) != self.measured_cycles or
+                                                 self.measured_cycles < 1):
+            raise ValueError(f"measured_cycles must be a positive integer, got {self.measured_cycles!r}")
+        if self.cycle_period_s is not None and not (isinstance(self.cycle_period_s, (int, float)) and
+                                                    math.isfinite(self.cycle_period_s) and self.cycle_period_s > 0):
+            raise ValueError(f"cycle_period_s must be a positive number of seconds, got {self.cycle_period_s!r}")
+
+    @property
+    def weight_map(self) -> dict[str, float]:
+        return dict(self.weights)
+
+    def with_weights(self, weights: Mapping[str, float]) -> Settings:
+        return replace(self, weights=_weights_tuple(weights))
+
+    def simulation_kwargs(self) -> dict:
+        return dict(constants=self.constants, cycle_period_s=self.cycle_period_s,
+                    measured_cycles=self.measured_cycles, driver=self.driver)
+
+    def objective_kwargs(self) -> dict:
+        return dict(dexterity_penalty=self.dexterity_penalty, vibration_kind=self.vibration_kind,
+                    torque_units=self.torque_units, min_displacement=self.min_displacement)
+
+    def reference_key(self, scenario: Scenario) -> tuple:
+        """Everything that changes the initial structure's objectives in ``scenario``."""
+        keep = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("weights", "fall_penalty")}
+        keep["constants"] = self.constants.fingerprint()
+        return (scenario, tuple(sorted(keep.items())))
+
+
+_REFERENCE_CACHE: dict[tuple, Objectives] = {}
+
+
+def clear_reference_cache() -> None:
+    _REFERENCE_CACHE.clear()
+
+
+def reference_objectives(scenario: Scenario, settings: Settings = Settings()) -> Objectives:
+    """The initial structure's objectives in ``scenario`` with ``settings`` (the normalisation f⁰)."""
+    key = settings.reference_key(scenario)
+    ref = _REFERENCE_CACHE.get(key)
+    if ref is None:
+        from .simulation import simulate
+
+        trace = simulate(Morphology(), scenario, **settings.simulation_kwargs())
+        ref = objectives_from_trace(trace, **settings.objective_kwargs())
+        _REFERENCE_CACHE[key] = ref
+    if ref.fell or ref.diverged:
+        raise ValueError(
+            f"the initial structure does not complete scenario ({scenario.label}), so the fitness "
+            f"normalisation by it is undefined there; compare raw objectives instead")
+    return ref
+
+
+def normalised_terms(obj: Objectives, ref: Objectives, settings: Settings) -> dict[str, float]:
+    """Each weighted term of Eq. 11/12 for a completed run: ``w_o·f_o/f_o⁰`` (dexterity: ``w_d·f_d``)."""
+    terms = {}
+    for name, w in settings.weights:
+        if name == "dexterity":
+            terms[name] = w * obj.dexterity
+            continue
+        ref_value = getattr(ref, name)
+        if not (math.isfinite(ref_value) and ref_value > 0):
+            raise ValueError(f"the initial structure's {name} objective is {ref_value!r}; it cannot normalise")
+        terms[name] = w * getattr(obj, name) / ref_value
+    return terms
+
+
+def scenario_fitness(obj: Objectives, ref: Objectives, settings: Settings = Settings()) -> float:
+    """Fitness of one scenario (Eq. 12 / Eq. 11), with the fall penalty of this module's docstring."""
+    if obj.fell or obj.diverged:
+        return settings.fall_penalty * (2.0 - obj.completed_fraction)
+    return float(sum(normalised_terms(obj, ref, settings).values()))

@@ -1,0 +1,221 @@
+"""The paper's objective functions (§4.1, Eq. 2–10) as pure functions of arrays, and their trace adapter.
+
+Every function takes plain arrays of the *measured window* (SPEC §3) and returns a number; nothing
+here simulates.  ``objectives_from_trace`` applies them to a :class:`~hexapod_gym.trace.Trace`.
+
+Conventions (SPEC §5):
+
+* positions are in the *slope frame*: x along the walking direction on the ground, y lateral, z along
+  the ground normal; Δx is the distance travelled along the slope;
+* rotations are measured from the slope-aligned nominal body orientation, in degrees; f_r counts their
+  fluctuation about the window's mean (a steady tilt is reported apart as ``attitude_offset``);
+* the battery current is ``I_sum`` of the linear drivers (Σ|i_k|, or the PWM alternative), and
+  ``U_bat·I_sum`` is integrated at the 1 ms physics rate (``Trace.battery_power`` is its mean per 10 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .constants import GRAVITY
+
+__all__ = [
+    "OBJECTIVE_NAMES",
+    "MIN_DISPLACEMENT_M",
+    "energy_per_metre",
+    "cost_of_transport",
+    "dexterity",
+    "translational_motion",
+    "rotational_motion",
+    "attitude_offset",
+    "amplitude_spectrum",
+    "vibration",
+    "torque_differences",
+    "Objectives",
+    "objectives_from_trace",
+    "selected_units",
+]
+
+#: The objectives of Eq. 11, by the names used in weights and tables.
+OBJECTIVE_NAMES: tuple[str, ...] = ("energy", "mass", "dexterity", "translation", "rotation", "vibration", "torque")
+
+#: Floor of the travelled distance in f_E and CoT [m].  A design that does not advance at least this far
+#: (or walks backwards) is charged its energy per millimetre: finite, flagged ``no_progress``, and worse
+#: the more energy it spends.  Never infinite.
+MIN_DISPLACEMENT_M = 1e-3
+
+
+def energy_per_metre(power, dt: float, displacement: float, min_displacement: float = MIN_DISPLACEMENT_M) -> float:
+    """f_E = E / Δx [J/m] (paper Eq. 2), ``E = Σ U_bat·I_sum·Δt``.
+
+    ``power``: battery power samples ``U_bat·I_sum`` [W]; ``dt``: their spacing [s]; ``displacement``:
+    Δx along the walking direction [m], floored at ``min_displacement`` (see ``MIN_DISPLACEMENT_M``).
+    """
+    energy = float(np.sum(power) * dt)
+    return energy / max(float(displacement), min_displacement)
+
+
+def cost_of_transport(power, dt: float, displacement: float, mass: float,
+                      min_displacement: float = MIN_DISPLACEMENT_M) -> float:
+    """CoT = E / (m·g·Δx) [-] (paper Eq. 3); same Δx floor as f_E."""
+    return energy_per_metre(power, dt, displacement, min_displacement) / (mass * GRAVITY)
+
+
+def dexterity(ik_failed, penalty: float = 10.0) -> float:
+    """f_d = penalty × fraction of IK evaluations that failed [-] (paper Eq. 5, graded as in SPEC §5).
+
+    0 when every commanded foot position of the window was reached; ``penalty`` when none was.  Not
+    normalised in the fitness.
+    """
+    f = np.asarray(ik_failed, dtype=bool)
+    return float(penalty * f.mean()) if f.size else 0.0
+
+
+def _rms(x, axis=0):
+    return np.sqrt(np.mean(np.square(x), axis=axis))
+
+
+def translational_motion(time, position) -> float:
+    """f_t = max(rms e_x, rms e_y, rms e_z) [m] (paper Eq. 6).
+
+    ``position``: (n, 3) body positions in the slope frame.  ``e_x = x −`` its least-squares line over the
+    window (the steady advance is wanted motion), ``e_y = y − y₀`` (y₀: first sample), ``e_z = z −`` its
+    mean.
+    """
+    p = np.asarray(position, dtype=float)
+    t = np.asarray(time, dtype=float)
+    if len(p) < 2:
+        return math.nan
+    slope, intercept = np.polyfit(t - t[0], p[:, 0], 1)
+    ex = p[:, 0] - (slope * (t - t[0]) + intercept)
+    ey = p[:, 1] - p[0, 1]
+    ez = p[:, 2] - p[:, 2].mean()
+    return float(max(_rms(ex), _rms(ey), _rms(ez)))
+
+
+def rotational_motion(rpy_rad) -> float:
+    """f_r = max(rms e_roll, rms e_pitch, rms e_yaw) [deg] (paper Eq. 7).
+
+    ``rpy_rad``: (n, 3) roll, pitch, yaw relative to the slope-aligned nominal orientation [rad].  The error
+    of each angle is taken about its mean over the window, as ``e_z`` is in f_t: the paper counts rotational
+    *motion* ("a wobble or shake"), so a steady attitude scores 0 (issue 3: a constant signal gives
+    f_r = 0).  A steady tilt is reported apart, by :func:`attitude_offset`; a heading that drifts is motion
+    and counts.
+    """
+    a = np.asarray(rpy_rad, dtype=float)
+    if len(a) == 0:
+        return math.nan
+    return float(np.degrees(_rms(a - a.mean(axis=0)).max()))
+
+
+def attitude_offset(rpy_rad) -> float:
+    """Largest steady deviation from the nominal orientation: max over axes of |mean angle| [deg]."""
+    a = np.asarray(rpy_rad, dtype=float)
+    return float(np.degrees(np.abs(a.mean(axis=0)).max())) if len(a) else math.nan
+
+
+def amplitude_spectrum(signal, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Single-sided amplitude spectrum of each column, DC removed: frequencies [Hz] and amplitudes.
+
+    ``A(f_k) = 2·|X_k| / n`` for ``k = 1 … n//2`` (``X = rfft(x − mean x)``), so a sinusoid of amplitude a
+    at a bin frequency has ``A = a``.
+    """
+    x = np.asarray(signal, dtype=float)
+    x = x - x.mean(axis=0)
+    n = len(x)
+    spec = np.abs(np.fft.rfft(x, axis=0)) * 2.0 / n
+    freq = np.fft.rfftfreq(n, dt)
+    return freq[1:], spec[1:]
+
+
+def vibration(acceleration, dt: float, kind: str = "peak") -> float:
+    """f_v [m/s²] (paper Eq. 8 ``kind="peak"``, Eq. 9 ``kind="rms"``): the largest over the x, y, z axes of
+    the peak or the RMS of the body's linear-acceleration amplitude spectrum (DC removed)."""
+    a = np.asarray(acceleration, dtype=float)
+    if len(a) < 2:
+        return math.nan
+    _, spec = amplitude_spectrum(a, dt)
+    if kind == "peak":
+        return float(spec.max())
+    if kind == "rms":
+        return float(_rms(spec).max())
+    raise ValueError(f"vibration kind {kind!r} is unknown; valid: 'peak', 'rms'")
+
+
+def torque_differences(rms_torques) -> float:
+    """f_τ = population standard deviation of the units' RMS torques [N·m] (paper Eq. 10)."""
+    r = np.asarray(rms_torques, dtype=float)
+    return float(np.sqrt(np.mean((r - r.mean()) ** 2))) if r.size else math.nan
+
+
+def selected_units(torque_units: str) -> np.ndarray:
+    """Actuator indices whose RMS torques enter f_τ.
+
+    ``"differential"`` (default, paper §5.2): the 12 units of the differential drives; ``"leg"``: all 18 leg
+    units (differential and knee), the K = 18 of Eq. 10.  The 4th-DOF body-module units are never included.
+    """
+    leg = np.arange(6)[:, None] * 4
+    if torque_units == "differential":
+        return (leg + np.array([1, 2])).ravel()
+    if torque_units == "leg":
+        return (leg + np.array([1, 2, 3])).ravel()
+    raise ValueError(f"torque_units {torque_units!r} is unknown; valid: 'differential', 'leg'")
+
+
+@dataclass(frozen=True)
+class Objectives:
+    """All objectives of one simulation's measured window (SI units; rotation in degrees)."""
+
+    energy: float  #: f_E [J/m]
+    cost_of_transport: float  #: CoT [-], with the total moving mass (robot and payload)
+    mass: float  #: f_m [kg], the robot's own mass (paper Eq. 4; no payload)
+    dexterity: float  #: f_d [-]
+    translation: float  #: f_t [m]
+    rotation: float  #: f_r [deg]
+    attitude_offset: float  #: steady tilt from the nominal orientation [deg] (not an Eq. 11 objective)
+    vibration: float  #: f_v [m/s²]
+    torque: float  #: f_τ [N·m]
+    displacement: float  #: Δx over the window [m]
+    speed: float  #: mean speed along the walking direction [m/s]
+    energy_j: float  #: E over the window [J]
+    completed_fraction: float  #: recorded part of the planned measured window, 1 unless it fell
+    fell: bool
+    diverged: bool
+    no_progress: bool  #: Δx below the floor
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_kind: str = "peak",
+                          torque_units: str = "differential",
+                          min_displacement: float = MIN_DISPLACEMENT_M) -> Objectives:
+    """Evaluate every objective on the trace's measured window."""
+    w = trace.window
+    n_rec = max(trace.measure_stop - trace.measure_start, 0)
+    n_plan = trace.planned_stop - trace.measure_start
+    dt = trace.dt
+    disp = trace.displacement() if n_rec > 0 else 0.0
+    power = trace.battery_power[w]
+    rms = np.sqrt(trace.unit_torque_mean_square[w].mean(axis=0)) if n_rec else np.full(24, np.nan)
+    return Objectives(
+        energy=energy_per_metre(power, dt, disp, min_displacement),
+        cost_of_transport=cost_of_transport(power, dt, disp, trace.total_mass, min_displacement),
+        mass=trace.total_mass - trace.scenario.payload_kg,
+        dexterity=dexterity(trace.ik_failed[w], dexterity_penalty),
+        translation=translational_motion(trace.time[w], trace.position_slope[w]),
+        rotation=rotational_motion(trace.rpy[w]),
+        attitude_offset=attitude_offset(trace.rpy[w]),
+        vibration=vibration(trace.body_acceleration[w], dt, vibration_kind),
+        torque=torque_differences(rms[selected_units(torque_units)]),
+        displacement=disp,
+        speed=disp / (n_rec * dt) if n_rec else 0.0,
+        energy_j=float(np.sum(power) * dt),
+        completed_fraction=n_rec / n_plan if n_plan > 0 else 0.0,
+        fell=trace.fell,
+        diverged=trace.diverged,
+        no_progress=disp < min_displacement,
+    )

@@ -1,0 +1,100 @@
+import numpy as np
+import pytest
+
+from hexapod_gym.evaluate import as_weighted_scenarios, evaluate
+from hexapod_gym.fitness import Settings, reference_objectives, scenario_fitness
+from hexapod_gym.morphology import Morphology
+from hexapod_gym.objectives import Objectives
+from hexapod_gym.scenario import Scenario
+from hexapod_gym.scenarios import CATALOGUE, PAPER_SET, VALIDATION_GRID, scenario_by_id
+
+
+@pytest.fixture(scope="module")
+def initial_result():
+    return evaluate(None)
+
+
+def test_initial_structure_scores_exactly_3_per_scenario_and_12_multi(initial_result):
+    for name, f in initial_result.fitness.items():
+        assert f == pytest.approx(3.0, abs=1e-12), name
+    assert initial_result.multi_fitness == pytest.approx(12.0, abs=1e-12)
+
+
+def test_physics_sanity_energy_order_and_payload(initial_result):
+    e = {k: v.energy for k, v in initial_result.objectives.items()}
+    assert e["uphill30"] > e["flat"] > e["downhill30"]
+    loaded = evaluate(None, [Scenario(payload_kg=1.5)])
+    assert loaded.objectives["flat-payload1.5kg"].energy > e["flat"]
+    assert loaded.objectives["flat-payload1.5kg"].cost_of_transport > 0
+
+
+def test_unreachable_design_gets_dexterity_penalty_and_still_simulates():
+    # feet commanded 0.30 m below a hip whose leg reaches 0.28 m
+    res = evaluate(Morphology(body_height=0.30, outer_tibia_length=0.12), [Scenario()])
+    obj = res.objectives["flat"]
+    assert obj.dexterity > 0
+    assert np.isfinite(res.multi_fitness)
+    assert "ik_failure" in res.flags["flat"]
+
+
+def test_weights_and_objective_set_are_configurable(initial_result):
+    s = Settings(weights={"energy": 2.0, "mass": 1.0, "vibration": 0.5, "translation": 1.0})
+    res = evaluate(None, [Scenario()], s)
+    assert res.fitness["flat"] == pytest.approx(4.5, abs=1e-12)  # every normalised term is 1 × its weight
+    with pytest.raises(ValueError, match="unknown objective 'speed'"):
+        Settings(weights={"speed": 1.0})
+    with pytest.raises(ValueError, match="weight of 'energy' must be a finite number"):
+        Settings(weights={"energy": -1.0})
+
+
+def test_multi_scenario_weights():
+    res = evaluate(None, [("flat", 3.0), "Szabadka3-Payload0.5kg-v0"])
+    assert res.multi_fitness == pytest.approx(3 * 3.0 + 3.0, abs=1e-12)
+
+
+def test_normalisation_is_per_scenario_and_settings():
+    a = reference_objectives(Scenario(), Settings())
+    b = reference_objectives(Scenario(), Settings(measured_cycles=2))
+    c = reference_objectives(Scenario(), Settings(weights={"energy": 5.0}))  # weights do not change f⁰
+    assert a is c
+    assert a.energy != b.energy
+    assert Settings().reference_key(Scenario()) != Settings(driver="pwm").reference_key(Scenario())
+
+
+def test_fall_penalty_is_finite_and_grows_with_earlier_falls():
+    ref = reference_objectives(Scenario())
+    base = ref.as_dict()
+
+    def fallen(c):
+        d = dict(base, fell=True, completed_fraction=c)
+        return Objectives(**d)
+
+    s = Settings(fall_penalty=10.0)
+    assert scenario_fitness(fallen(1.0), ref, s) == pytest.approx(10.0)
+    assert scenario_fitness(fallen(0.0), ref, s) == pytest.approx(20.0)
+    assert scenario_fitness(fallen(0.2), ref, s) > scenario_fitness(fallen(0.8), ref, s)
+
+
+def test_to_frame_has_one_row_per_scenario(initial_result):
+    df = initial_result.to_frame()
+    assert list(df["scenario"]) == ["flat", "uphill30", "downhill30"]
+    for col in ("energy", "rotation", "torque", "dexterity", "energy_term", "fitness", "weight", "slope_deg"):
+        assert col in df.columns
+    np.testing.assert_allclose(df["energy_term"], 1.0)
+    rec = initial_result.flat_record()
+    assert rec["uphill30.fitness"] == pytest.approx(3.0)
+
+
+def test_catalogue_and_validation_grid():
+    ids = [s.env_id for s in CATALOGUE]
+    assert len(ids) == 12 and len(set(ids)) == 12
+    assert scenario_by_id("hexapod_gym:Szabadka3-Downhill40-v0").scenario.slope_deg == -40
+    assert scenario_by_id("Szabadka3-Payload2.5kg-v0").scenario.payload_kg == 2.5
+    assert len(VALIDATION_GRID) == 54
+    assert sorted({s.slope_deg for s in VALIDATION_GRID}) == list(range(-40, 41, 10))
+    assert sorted({s.payload_kg for s in VALIDATION_GRID}) == [0.0, 0.5, 1.0, 1.5, 2.0, 2.5]
+    assert [w.weight for w in PAPER_SET] == [2.0, 1.0, 1.0]
+    with pytest.raises(ValueError, match="unknown scenario id"):
+        scenario_by_id("Szabadka3-Moon-v0")
+    with pytest.raises(ValueError, match="scenario names must be unique"):
+        as_weighted_scenarios(["flat", "flat"])
