@@ -80,7 +80,10 @@ class Simulation:
     # ------------------------------------------------------------------ state
     def reset(self) -> None:
         m, r, c = self.model, self.robot, self.constants
-        self.data = d = mujoco.MjData(m)
+        if getattr(self, "data", None) is None:
+            self.data = mujoco.MjData(m)
+        d = self.data
+        mujoco.mj_resetData(m, d)
         d.qpos[0:3] = r.torso_pos0
         d.qpos[3:7] = r.torso_quat0
         first = self.desired[0]

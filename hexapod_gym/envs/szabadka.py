@@ -1,0 +1,406 @@
+"""The Szabad(ka)-III Gymnasium environment: one scenario, the morphology given at ``reset``."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..evaluate import flags_of
+from ..fitness import EQ12_WEIGHTS, Settings, reference_objectives, scenario_fitness
+from ..morphology import Morphology
+from ..objectives import objectives_from_trace
+from ..scenario import Scenario
+from ..simulation import Simulation, joint_to_motor
+
+__all__ = ["SzabadkaEnv"]
+
+_N_OBS = 67
+
+
+class SzabadkaEnv(gym.Env):
+    r"""
+    ## Description
+    The Szabad(ka)-III hexapod of Burkus et al. (*Machines* 2022, 10, 466) walking one scenario with its
+    built-in gait (ripple by default) and its electromechanics: 24 identical DC motor–reductor units
+    (12 of them in six differential gear drives), a voltage-mode position controller per motor and a
+    battery with internal resistance.  The **morphology** — the paper's 19 structural, spring-damper and
+    gait parameters — is chosen at ``reset(options={"morphology": ...})``; the model is rebuilt for it.
+    With the zero action, an episode is one evaluation of the paper's protocol (settle, one warm-up gait
+    cycle, ``measured_cycles`` measured cycles) and its return is **minus the paper's fitness** (Eq. 12)
+    of that morphology in that scenario.
+
+    ## Action Space
+    ``Box(-1, 1, (24,), float32)`` with ``control="residual"`` (default): offsets added to the built-in
+    gait's joint targets, ``action_scale`` radians per unit (default 0.2 rad); the zero action is the
+    built-in gait exactly.  With ``control="joint"``: the joint targets themselves [rad], bounded by the
+    joint working ranges.  Order (both modes): for each leg ``L1 L2 L3 R1 R2 R3`` (front, middle, rear;
+    left, right) the joints ``body_module`` (4th DOF), ``swing``, ``lift``, ``knee``.  An action outside
+    the space raises ``ValueError`` (nothing is clipped silently).
+
+    ## Observation Space
+    ``Box(-inf, inf, (67,), float64)``:
+
+    | Num   | Observation                                                      | Unit  |
+    |-------|------------------------------------------------------------------|-------|
+    | 0     | body height above the ground (along the ground normal)           | m     |
+    | 1–4   | body orientation relative to the slope-aligned nominal (w,x,y,z) | -     |
+    | 5–7   | body linear velocity, slope frame (along slope, lateral, normal) | m/s   |
+    | 8–10  | body angular velocity, body frame                                | rad/s |
+    | 11–34 | joint angles, 6 legs × (body_module, swing, lift, knee)          | rad   |
+    | 35–58 | joint angular velocities, same order                             | rad/s |
+    | 59–64 | foot contact (1 if the foot presses on the ground, else 0), legs | -     |
+    | 65–66 | gait phase φ as (sin 2πφ, cos 2πφ); φ = 0 while settling         | -     |
+
+    ## Rewards
+    ``reward="fitness"`` (default): per-step terms whose sum over the episode is **−fitness** of the
+    scenario (paper Eq. 12; objective set and weights configurable, Eq. 11).  Steps before the measured
+    window earn 0.  In the window, step k of N earns
+    ``−[w_E·P_k/(v_cmd·f_E⁰) + w_r·|e_k|/f_r⁰ + w_τ·σ_k/f_τ⁰ + w_d·penalty·n_fail,k/6 + w_m·m/m⁰] / N``
+    — battery power at the commanded speed, the largest body angle off its nominal, the spread of the
+    selected units' |torque|, the IK failures — instantaneous estimates of each term; the last step adds
+    the correction that makes the sum exact (``info["reward_correction"]``).  A fall ends the episode
+    (terminated) and the fitness is the fall penalty ``fall_penalty·(2 − completed fraction)``.
+
+    ``reward="dense"``: a shaped locomotion reward for RL, each step
+    ``forward·Δx/(v_cmd·Δt) − energy·P/P_ref − rotation·(|roll| + |pitch|)/0.1 rad − fall·[fell]`` with
+    ``P_ref = 100 W``; coefficients in ``dense_weights`` (default forward 1, energy 0.2, rotation 0.2,
+    fall 10); its terms are in ``info``.
+
+    ## Episode End
+    Truncated after the last measured sample; terminated when the body touches the ground, tilts more
+    than 45° from its nominal orientation, or the simulation diverges.  The final ``info`` carries
+    ``objectives`` (a dict), ``fitness``, ``flags`` and, unless ``trace_in_info=False``, ``trace`` (a pandas
+    DataFrame of the 100 Hz outputs).
+
+    ## Arguments
+    | Argument             | Default       | Meaning                                                      |
+    |----------------------|---------------|--------------------------------------------------------------|
+    | ``slope_deg``        | 0             | ground slope, + uphill [deg]                                 |
+    | ``payload_kg``       | 0             | payload on the body [kg]                                     |
+    | ``friction``         | 1.0           | foot–ground friction coefficient                             |
+    | ``gait``             | ``"ripple"``  | ``ripple``, ``tripod`` or ``wave``                           |
+    | ``morphology``       | initial       | the morphology before any ``reset`` option                   |
+    | ``measured_cycles``  | 3             | measured gait cycles                                         |
+    | ``cycle_period_s``   | 1.05          | gait cycle period [s]                                        |
+    | ``weights``          | Eq. 12        | objective → weight (Eq. 11): energy, mass, dexterity, translation, rotation, vibration, torque |
+    | ``settings``         | ``Settings()``| full evaluation settings (the three above override it)       |
+    | ``control``          | ``"residual"``| ``residual`` or ``joint``                                    |
+    | ``action_scale``     | 0.2           | residual radians per action unit                             |
+    | ``reward``           | ``"fitness"`` | ``fitness`` or ``dense``                                     |
+    | ``dense_weights``    | see above     | coefficients of the dense reward                             |
+    | ``reset_noise_scale``| 0.0           | uniform noise on the initial joint angles [rad] (seeded)     |
+    | ``render_mode``      | None          | ``rgb_array`` or ``human``                                   |
+    | ``width``, ``height``| 480, 360      | render size [px]                                             |
+    | ``trace_in_info``    | True          | put the trace DataFrame in the final ``info``                |
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+
+    def __init__(self, slope_deg: float = 0.0, payload_kg: float = 0.0, friction: float | None = None,
+                 gait: str = "ripple", *, morphology=None, measured_cycles: int | None = None,
+                 cycle_period_s: float | None = None, weights: Mapping[str, float] | None = None,
+                 settings: Settings | None = None, control: str = "residual", action_scale: float = 0.2,
+                 reward: str = "fitness", dense_weights: Mapping[str, float] | None = None,
+                 reset_noise_scale: float = 0.0, render_mode: str | None = None, width: int = 480,
+                 height: int = 360, trace_in_info: bool = True):
+        scen_kw = dict(slope_deg=slope_deg, payload_kg=payload_kg, gait=gait)
+        if friction is not None:
+            scen_kw["friction"] = friction
+        self.scenario = Scenario(**scen_kw)
+        s = settings if settings is not None else Settings()
+        if measured_cycles is not None:
+            s = replace(s, measured_cycles=measured_cycles)
+        if cycle_period_s is not None:
+            s = replace(s, cycle_period_s=cycle_period_s)
+        if weights is not None:
+            s = s.with_weights(weights)
+        self.settings = s
+        self.constants = s.constants
+        if control not in ("residual", "joint"):
+            raise ValueError(f"control {control!r} is unknown; valid: 'residual', 'joint'")
+        if reward not in ("fitness", "dense"):
+            raise ValueError(f"reward {reward!r} is unknown; valid: 'fitness', 'dense'")
+        if not (isinstance(action_scale, (int, float)) and math.isfinite(action_scale) and action_scale > 0):
+            raise ValueError(f"action_scale must be a positive number of radians, got {action_scale!r}")
+        if not (isinstance(reset_noise_scale, (int, float)) and 0 <= reset_noise_scale < 0.5):
+            raise ValueError(f"reset_noise_scale must be in [0, 0.5) rad, got {reset_noise_scale!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r} is unknown; valid: {self.metadata['render_modes']}")
+        for name, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or not isinstance(v, int) or not (16 <= v <= 1920 if name == "width" else 16 <= v <= 1080):
+                raise ValueError(f"{name} must be an integer in [16, {1920 if name == 'width' else 1080}] px, got {v!r}")
+        self.control = control
+        self.action_scale = float(action_scale)
+        self.reward_mode = reward
+        dw = {"forward": 1.0, "energy": 0.2, "rotation": 0.2, "fall": 10.0}
+        if dense_weights:
+            unknown = set(dense_weights) - set(dw)
+            if unknown:
+                raise ValueError(f"unknown dense reward term(s) {sorted(unknown)}; valid: {sorted(dw)}")
+            dw.update({k: float(v) for k, v in dense_weights.items()})
+        self.dense_weights = dw
+        self.reset_noise_scale = float(reset_noise_scale)
+        self.render_mode = render_mode
+        self.width, self.height = width, height
+        self.trace_in_info = trace_in_info
+
+        lim = self.constants.joint_limits
+        if control == "residual":
+            self.action_space = spaces.Box(-1.0, 1.0, shape=(24,), dtype=np.float32)
+        else:
+            lo = np.tile([lim.body_module[0], lim.swing[0], lim.lift[0], lim.knee[0]], 6)
+            hi = np.tile([lim.body_module[1], lim.swing[1], lim.lift[1], lim.knee[1]], 6)
+            self.action_space = spaces.Box(lo.astype(np.float32), hi.astype(np.float32), dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(_N_OBS,), dtype=np.float64)
+
+        self.morphology = Morphology.coerce(morphology)
+        self._sim: Simulation | None = None
+        self._renderer = None
+        self._ref = None
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def simulation(self) -> Simulation:
+        if self._sim is None:
+            raise gym.error.ResetNeeded("call reset() before using the environment")
+        return self._sim
+
+    @property
+    def dt(self) -> float:
+        return self.constants.simulation.control_dt
+
+    def _build(self) -> None:
+        self._sim = Simulation(self.morphology, self.scenario, **self.settings.simulation_kwargs())
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        r = self._sim.robot
+        self._walk, self._normal = r.walk_dir, r.ground_normal
+        self._q0_conj = r.torso_quat0 * np.array([1.0, -1.0, -1.0, -1.0])
+        self._qidx = np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1).ravel()
+        self._vidx = r.qvel_joints.ravel()
+        self._touch = r.sensor_foot_touch
+        from ..objectives import selected_units
+
+        self._units = selected_units(self.settings.torque_units)
+
+    def _reference(self):
+        if self._ref is None:
+            self._ref = reference_objectives(self.scenario, self.settings)
+        return self._ref
+
+    def _relative_quat(self) -> tuple[float, float, float, float]:
+        """Body orientation relative to the slope-aligned nominal one, (w, x, y, z)."""
+        q = self._sim.data.qpos
+        w0, x0, y0, z0 = self._q0_conj
+        w, x, y, z = q[3], q[4], q[5], q[6]
+        return (w0 * w - x0 * x - y0 * y - z0 * z, w0 * x + x0 * w + y0 * z - z0 * y,
+                w0 * y - x0 * z + y0 * w + z0 * x, w0 * z + x0 * y - y0 * x + z0 * w)
+
+    def _roll_pitch(self) -> tuple[float, float]:
+        rw, rx, ry, rz = self._relative_quat()
+        roll = math.atan2(2 * (rw * rx + ry * rz), 1 - 2 * (rx * rx + ry * ry))
+        pitch = math.asin(max(-1.0, min(1.0, 2 * (rw * ry - rz * rx))))
+        return roll, pitch
+
+    def _battery_power(self, k: int) -> float:
+        """Mean battery power of control period k [W] (the 1 kHz U_bat·I_sum of the linear drivers)."""
+        fb = self._sim._force[k]
+        b = self.constants.battery
+        i_sum = np.abs(fb).sum(axis=1) / self.constants.motor.torque_constant
+        return float(np.mean((b.open_circuit_voltage - b.internal_resistance_ohm * i_sum) * i_sum))
+
+    def _observation(self) -> np.ndarray:
+        d = self._sim.data
+        qpos, qvel = d.qpos, d.qvel
+        obs = np.empty(_N_OBS)
+        obs[0] = float(np.dot(qpos[0:3], self._normal))
+        obs[1:5] = self._relative_quat()
+        obs[5] = float(np.dot(qvel[0:3], self._walk))
+        obs[6] = qvel[1]
+        obs[7] = float(np.dot(qvel[0:3], self._normal))
+        obs[8:11] = qvel[3:6]
+        obs[11:35] = qpos[self._qidx]
+        obs[35:59] = qvel[self._vidx]
+        obs[59:65] = d.sensordata[self._touch] > 0.0
+        k = min(self._sim.k, self._sim.plan.n_samples - 1)
+        phase = max(self._sim.plan.time[k], 0.0) / self._period
+        obs[65] = math.sin(2 * math.pi * phase)
+        obs[66] = math.cos(2 * math.pi * phase)
+        return obs
+
+    # ------------------------------------------------------------------ API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = set(options) - {"morphology"}
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid: 'morphology'")
+        if "morphology" in options:
+            new = Morphology.coerce(options["morphology"])
+            if new != self.morphology or self._sim is None:
+                self.morphology = new
+                self._sim = None
+        if self._sim is None:
+            self._build()
+        else:
+            self._sim.reset()
+        sim = self._sim
+        if self.reset_noise_scale > 0:
+            d = sim.data
+            noise = self.np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 24)
+            d.qpos[self._qidx] += noise
+            import mujoco
+
+            mujoco.mj_forward(sim.model, d)
+        self._period = self.settings.cycle_period_s or self.constants.simulation.cycle_period_s
+        self._n_meas = sim.plan.measure_stop - sim.plan.measure_start
+        self._return_so_far = 0.0
+        self._x_prev = float(np.dot(sim.data.qpos[0:3], self._walk))
+        ref = self._reference() if self.reward_mode == "fitness" else None
+        if ref is not None:
+            self._scale = self._per_step_scales(ref)
+        return self._observation(), {"morphology": self.morphology.to_dict()}
+
+    def _per_step_scales(self, ref) -> dict[str, float]:
+        w = self.settings.weight_map
+        v_cmd = self._sim.plan.commanded_speed
+        n = self._n_meas
+        return {
+            "energy": w.get("energy", 0.0) / (v_cmd * ref.energy * n) if v_cmd > 0 else 0.0,
+            "rotation": w.get("rotation", 0.0) / (ref.rotation * n),
+            "torque": w.get("torque", 0.0) / (ref.torque * n),
+            "dexterity": w.get("dexterity", 0.0) * self.settings.dexterity_penalty / (6 * n),
+            "mass": w.get("mass", 0.0) * (self._sim.robot.total_mass - self.scenario.payload_kg) / (ref.mass * n),
+        }
+
+    def step(self, action):
+        sim = self.simulation
+        if sim.done:
+            raise gym.error.ResetNeeded("the episode has ended; call reset()")
+        a = np.asarray(action, dtype=float)
+        if a.shape != (24,):
+            raise ValueError(f"action must have shape (24,), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError("action must be finite")
+        lo, hi = self.action_space.low, self.action_space.high
+        if np.any(a < lo - 1e-6) or np.any(a > hi + 1e-6):
+            raise ValueError(f"action outside the action space [{lo.min():g}, {hi.max():g}] (control={self.control!r})")
+        k = sim.k
+        if self.control == "residual":
+            ctrl = None if not a.any() else joint_to_motor(sim.desired[k] + self.action_scale * a.reshape(6, 4),
+                                                           self.constants)
+        else:
+            ctrl = joint_to_motor(a.reshape(6, 4), self.constants)
+        sim.advance(ctrl)
+        terminated = sim.termination != ""
+        truncated = (not terminated) and sim.k >= sim.plan.n_samples
+        info: dict[str, Any] = {}
+        if self.reward_mode == "fitness":
+            reward = self._fitness_step_reward(k, info)
+        else:
+            reward = self._dense_reward(k, terminated, info)
+        if terminated or truncated:
+            final = self._final_info(info)
+            if self.reward_mode == "fitness":
+                correction = -final["fitness"] - (self._return_so_far + reward)
+                reward += correction
+                info["reward_correction"] = correction
+        self._return_so_far += reward
+        obs = self._observation()
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward), terminated, truncated, info
+
+    def _fitness_step_reward(self, k: int, info: dict) -> float:
+        sim = self._sim
+        if k < sim.plan.measure_start:
+            return 0.0
+        c = self._scale
+        power = self._battery_power(k)
+        roll, pitch = self._roll_pitch()
+        tau = np.abs(sim._force[k][-1, self._units])
+        terms = {
+            "energy": c["energy"] * power,
+            "rotation": c["rotation"] * math.degrees(max(abs(roll), abs(pitch))),
+            "torque": c["torque"] * self.constants.motor.gear_ratio * float(tau.std()),
+            "dexterity": c["dexterity"] * float(sim.plan.ik_failed[k].sum()) if self.control == "residual" else 0.0,
+            "mass": c["mass"],
+        }
+        info.update({f"reward_{n}": -v for n, v in terms.items()})
+        return -sum(terms.values())
+
+    def _dense_reward(self, k: int, terminated: bool, info: dict) -> float:
+        sim = self._sim
+        x = float(np.dot(sim.data.qpos[0:3], self._walk))
+        dx, self._x_prev = x - self._x_prev, x
+        v_cmd = sim.plan.commanded_speed
+        power = self._battery_power(k)
+        roll, pitch = self._roll_pitch()
+        w = self.dense_weights
+        terms = {
+            "forward": w["forward"] * dx / (v_cmd * self.dt) if v_cmd > 0 else 0.0,
+            "energy": -w["energy"] * power / 100.0,
+            "rotation": -w["rotation"] * (abs(roll) + abs(pitch)) / 0.1,
+            "fall": -w["fall"] if terminated else 0.0,
+        }
+        info.update({f"reward_{n}": v for n, v in terms.items()})
+        return sum(terms.values())
+
+    def episode_trace(self):
+        """The :class:`~hexapod_gym.trace.Trace` of the episode so far."""
+        tr = self.simulation.trace()
+        if self.control == "joint":
+            tr.ik_failed = np.zeros_like(tr.ik_failed)
+        return tr
+
+    def _final_info(self, info: dict) -> dict:
+        tr = self.episode_trace()
+        obj = objectives_from_trace(tr, **self.settings.objective_kwargs())
+        try:
+            ref = self._reference()
+            fit = scenario_fitness(obj, ref, self.settings)
+        except ValueError as exc:  # the initial structure itself fails here: no normalisation
+            if self.reward_mode == "fitness":
+                raise
+            ref, fit = None, math.nan
+            info["fitness_error"] = str(exc)
+        info["objectives"] = obj.as_dict()
+        info["fitness"] = fit
+        info["flags"] = flags_of(obj)
+        info["morphology"] = self.morphology.to_dict()
+        if ref is not None:
+            info["reference_objectives"] = ref.as_dict()
+        if self.trace_in_info:
+            info["trace"] = tr.to_frame()
+        return info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        sim = self.simulation
+        if self._renderer is None:
+            import os
+            import sys
+
+            if self.render_mode == "human" and sys.platform.startswith("linux") and not (
+                    os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+                raise RuntimeError("render_mode='human' needs a display (DISPLAY is not set); on a headless "
+                                   "machine use render_mode='rgb_array' with MUJOCO_GL=egl")
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            self._renderer = MujocoRenderer(sim.model, sim.data, width=self.width, height=self.height,
+                                            camera_name="track")
+        return self._renderer.render(self.render_mode)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,195 @@
+import os
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from hypothesis import given, settings, strategies as st
+
+import hexapod_gym
+from hexapod_gym.envs import ENV_IDS, SzabadkaEnv
+from hexapod_gym.evaluate import evaluate
+from hexapod_gym.morphology import PARAMETERS, Morphology, paper_optimum
+from hexapod_gym.scenario import Scenario
+
+ZERO = np.zeros(24, dtype=np.float32)
+
+
+def run_episode(env, action=ZERO, **reset_kw):
+    obs, _ = env.reset(**reset_kw)
+    observations, total = [obs], 0.0
+    while True:
+        obs, r, term, trunc, info = env.step(action)
+        observations.append(obs)
+        total += r
+        if term or trunc:
+            return total, info, np.array(observations)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_check_env_passes_for_every_registered_id(env_id):
+    kwargs = gym.spec(env_id).kwargs
+    env = SzabadkaEnv(**kwargs, render_mode="rgb_array", width=64, height=48, measured_cycles=1)
+    check_env(env)
+    env.close()
+
+
+def test_ids_reachable_without_import_prefix():
+    env = gym.make("hexapod_gym:Szabadka3-Downhill15-v0")
+    assert env.unwrapped.scenario == Scenario(slope_deg=-15)
+    generic = gym.make("Szabadka3-v0", slope_deg=10, payload_kg=0.5, friction=0.8, gait="tripod")
+    assert generic.unwrapped.scenario == Scenario(slope_deg=10, payload_kg=0.5, friction=0.8, gait="tripod")
+
+
+@pytest.mark.parametrize("env_id,name", [("Szabadka3-Flat-v0", "flat"), ("Szabadka3-Uphill30-v0", "uphill30")])
+def test_zero_action_return_is_minus_fitness_of_evaluate(env_id, name):
+    for morph in (Morphology(), paper_optimum()):
+        ret, info = hexapod_gym.rollout(env_id, morph)
+        res = evaluate(morph, [name])
+        assert ret == pytest.approx(-res.fitness[name], rel=1e-9)
+        assert info["fitness"] == res.fitness[name]
+    ret0, _ = hexapod_gym.rollout(env_id, None)
+    assert ret0 == pytest.approx(-3.0, rel=1e-9)
+
+
+_LO = np.array([p.lower for p in PARAMETERS])
+_HI = np.array([p.upper for p in PARAMETERS])
+
+
+@settings(max_examples=4)
+@given(u=st.lists(st.floats(0.0, 1.0), min_size=19, max_size=19))
+def test_zero_action_return_is_minus_fitness_for_random_morphologies(u):
+    m = Morphology.from_vector(_LO + np.array(u) * (_HI - _LO))
+    ret, info = hexapod_gym.rollout("Szabadka3-Downhill30-v0", m)
+    res = evaluate(m, ["downhill30"])
+    assert ret == pytest.approx(-res.fitness["downhill30"], rel=1e-9)
+    assert np.isfinite(ret)
+
+
+def test_reset_with_a_new_morphology_rebuilds_and_resetting_back_restores_the_episode():
+    env = gym.make("Szabadka3-Flat-v0", measured_cycles=1)
+    r0, _, obs0 = run_episode(env, seed=3, options={"morphology": Morphology()})
+    m0 = env.unwrapped.simulation.model
+    mass0 = env.unwrapped.simulation.robot.total_mass
+    other = {"outer_femur_length": 0.175, "inner_leg_y_distance": 0.13}
+    r1, _, obs1 = run_episode(env, seed=3, options={"morphology": other})
+    model1 = env.unwrapped.simulation.model
+    assert env.unwrapped.simulation.robot.total_mass != mass0
+    np.testing.assert_allclose(model1.body("L1_tibia").pos, [0, 0.175, 0])
+    assert model1 is not m0 and r1 != r0
+    # without options the morphology stays
+    r1b, _, obs1b = run_episode(env, seed=3)
+    assert np.array_equal(obs1, obs1b) and r1b == r1
+    r2, _, obs2 = run_episode(env, seed=3, options={"morphology": np.asarray(Morphology().to_vector())})
+    assert r2 == r0 and np.array_equal(obs2, obs0)
+
+
+def test_bad_morphology_raises_the_same_clear_error():
+    env = gym.make("Szabadka3-Flat-v0")
+    with pytest.raises(ValueError, match=r"unknown morphology parameter\(s\) 'femur'"):
+        env.reset(options={"morphology": {"femur": 0.1}})
+    with pytest.raises(ValueError, match="'body_height' must be finite"):
+        env.reset(options={"morphology": {"body_height": float("nan")}})
+    with pytest.raises(ValueError, match="unknown reset option"):
+        env.reset(options={"morph": {}})
+
+
+def test_two_envs_with_the_same_seed_give_identical_observations():
+    a = gym.make("Szabadka3-Uphill15-v0", measured_cycles=1, reset_noise_scale=0.02)
+    b = gym.make("Szabadka3-Uphill15-v0", measured_cycles=1, reset_noise_scale=0.02)
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-0.3, 0.3, (60, 24)).astype(np.float32)
+    oa, _ = a.reset(seed=11)
+    ob, _ = b.reset(seed=11)
+    assert np.array_equal(oa, ob)
+    for act in acts:
+        oa, ra, *_ = a.step(act)
+        ob, rb, *_ = b.step(act)
+        assert np.array_equal(oa, ob) and ra == rb
+    oc, _ = a.reset(seed=12)
+    assert not np.array_equal(oc, b.reset(seed=11)[0])  # the seed drives the reset noise
+
+
+def test_async_vector_env_steps():
+    envs = gym.make_vec("Szabadka3-Flat-v0", num_envs=2, vectorization_mode="async",
+                        vector_kwargs={"context": "spawn"}, measured_cycles=1)
+    obs, _ = envs.reset(seed=0)
+    assert obs.shape == (2, 67)
+    for _ in range(5):
+        obs, rew, term, trunc, _ = envs.step(np.zeros((2, 24), np.float32))
+    assert obs.shape == (2, 67) and rew.shape == (2,)
+    envs.close()
+
+
+def test_rgb_rendering_gives_non_constant_frames_of_the_requested_size():
+    env = gym.make("Szabadka3-Uphill30-v0", render_mode="rgb_array", width=96, height=64)
+    env.reset(seed=0)
+    frames = []
+    for _ in range(40):
+        env.step(ZERO)
+        frames.append(env.render())
+    env.close()
+    assert frames[0].shape == (64, 96, 3) and frames[0].dtype == np.uint8
+    assert frames[-1].std() > 5  # a picture, not a blank
+    assert np.abs(frames[-1].astype(int) - frames[0].astype(int)).mean() > 0.1  # it moves
+
+
+def test_record_video_writes_a_playable_file(tmp_path):
+    import imageio.v3 as iio
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(gym.make("Szabadka3-Flat-v0", render_mode="rgb_array", width=96, height=64, measured_cycles=1),
+                      str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
+    env.reset(seed=0)
+    for _ in range(30):
+        env.step(ZERO)
+    env.close()
+    files = list(tmp_path.glob("*.mp4"))
+    assert len(files) == 1
+    frames = iio.imread(files[0], index=None)
+    assert frames.shape[0] >= 30 and frames.shape[1:3] == (64, 96)
+
+
+def test_human_mode_without_display_fails_clearly(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = gym.make("Szabadka3-Flat-v0", render_mode="human")
+    with pytest.raises(RuntimeError, match="needs a display"):
+        env.reset()
+        env.step(ZERO)
+
+
+def test_joint_control_follows_direct_targets():
+    env = gym.make("Szabadka3-Flat-v0", control="joint", measured_cycles=1)
+    env.reset(seed=0)
+    sim = env.unwrapped.simulation
+    stand = sim.desired[0].ravel().astype(np.float32)  # hold the first gait pose: the robot stands
+    total, info, obs = run_episode(env, action=stand, seed=0)
+    assert np.isfinite(total)
+    assert abs(info["objectives"]["displacement"]) < 0.01  # standing, not walking
+    np.testing.assert_allclose(obs[-1][11:35], stand, atol=np.radians(2))
+    with pytest.raises(ValueError, match="outside the action space"):
+        env.reset()
+        env.step(np.full(24, 5.0, np.float32))
+
+
+def test_dense_reward_terms_and_forward_progress():
+    env = gym.make("Szabadka3-Flat-v0", reward="dense", measured_cycles=1)
+    env.reset(seed=0)
+    forward = []
+    for _ in range(150):
+        _, r, term, trunc, info = env.step(ZERO)
+        forward.append(info["reward_forward"])
+        assert r == pytest.approx(sum(info[f"reward_{k}"] for k in ("forward", "energy", "rotation", "fall")))
+    assert np.mean(forward[60:]) == pytest.approx(1.0, abs=0.25)  # walks at about the commanded speed
+    with pytest.raises(ValueError, match="reward 'sparse' is unknown"):
+        gym.make("Szabadka3-Flat-v0", reward="sparse")
+
+
+def test_final_info_carries_objectives_fitness_and_trace():
+    env = gym.make("Szabadka3-Flat-v0", measured_cycles=1)
+    total, info, _ = run_episode(env, seed=0)
+    assert set(info["objectives"]) >= {"energy", "rotation", "torque", "dexterity"}
+    assert info["fitness"] == pytest.approx(3.0, abs=1e-12) and total == pytest.approx(-3.0, rel=1e-9)
+    assert len(info["trace"]) > 100 and "U_bat" in info["trace"].columns
+    assert "reward_correction" in info
