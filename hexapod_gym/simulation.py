@@ -31,9 +31,8 @@ from .trace import Trace
 
 __all__ = ["Simulation", "simulate", "joint_to_motor"]
 
-#: MuJoCo warnings recorded in the trace; the first three end the run as diverged.
+#: MuJoCo warnings recorded in the trace (the first three come with MuJoCo's own reset: diverged).
 _WARNINGS = ("BADQACC", "BADQVEL", "BADQPOS", "BADCTRL", "CONTACTFULL", "CNSTRFULL")
-_DIVERGED = tuple(int(getattr(mujoco.mjtWarning, f"mjWARN_{n}")) for n in _WARNINGS[:3])
 
 
 def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarray:
@@ -102,10 +101,14 @@ class Simulation:
         self._vel = np.zeros((n, ns, m.nu))
         self._sens = np.zeros((n, m.nsensordata))
         self._vlim = np.zeros(n)
+        #: Mean battery power U_bat·I_sum of each control period [W] (the same 1 kHz product as the trace's).
+        self.period_power = np.zeros(n)
         self.k = 0
         self.termination = ""
         self._ns = c.simulation.substeps
         self._ramp_w = (np.arange(1, self._ns + 1) / self._ns)[:, None]
+        self._control_dt = c.simulation.control_dt
+        self._half_step = c.simulation.timestep / 2
         self._last_ctrl = self.ctrl_plan[0].copy()
         self._kt = c.motor.torque_constant
         self._u0 = c.battery.open_circuit_voltage
@@ -141,20 +144,20 @@ class Simulation:
         self._qvel[k] = d.qvel
         self._sens[k] = d.sensordata
         # Battery voltage of the next period: U₀ − R·(mean battery current of this one).
-        cur = fb / self._kt
         if self.driver == "linear":
-            i_sum = float(np.abs(cur).sum()) / self._ns
+            i_fine = np.abs(fb).sum(axis=1) / self._kt
         else:
-            volt = em.motor_voltage(fb, vb, self.constants)
-            i_sum = float(em.battery_current(cur, volt, self.constants, "pwm").mean())
+            i_fine = em.battery_current(fb / self._kt, em.motor_voltage(fb, vb, self.constants), self.constants, "pwm")
+        i_sum = float(i_fine.mean())
+        self.period_power[k] = float(np.dot(self._u0 - self._rint * i_fine, i_fine)) / self._ns
         self._vmax[:] = self._u0 - self._rint * i_sum
         self.k = k + 1
         self._check(d)
 
     def _check(self, d: mujoco.MjData) -> None:
-        w = d.warning
-        a, b, c = _DIVERGED
-        if w[a].number or w[b].number or w[c].number or not math.isfinite(d.qpos[2] + d.qvel[0] + d.qvel[5]):
+        # MuJoCo answers a bad qpos/qvel/qacc with a warning and resets the data, which restarts its clock:
+        # a clock behind this period's end means the step diverged.
+        if d.time < self.k * self._control_dt - self._half_step or not math.isfinite(d.qpos[2] + d.qvel[0] + d.qvel[5]):
             self.termination = "diverged"
             return
         if not self.stop_on_fall:

@@ -241,32 +241,30 @@ class Trace:
         """A tidy pandas DataFrame, one row per 100 Hz sample (paper Table 3's outputs)."""
         import pandas as pd
 
-        cols: dict[str, np.ndarray] = {"time": self.time,
-                                       "measured": (np.arange(self.n_samples) >= self.measure_start)
-                                       & (np.arange(self.n_samples) < self.measure_stop)}
-        for i, ax in enumerate("xyz"):
-            cols[f"pos_{ax}"] = self.position[:, i]
-        for i, ax in enumerate("xyz"):
-            cols[f"slope_pos_{ax}"] = self.position_slope[:, i]
-        for i, ax in enumerate("wxyz"):
-            cols[f"quat_{ax}"] = self.quaternion[:, i]
-        for i, ax in enumerate(("roll", "pitch", "yaw")):
-            cols[ax] = self.rpy[:, i]
-        for i, ax in enumerate("xyz"):
-            cols[f"acc_{ax}"] = self.body_acceleration[:, i]
-        cols["U_bat"] = self.battery_voltage
-        cols["I_sum"] = self.battery_current
-        cols["P_bat"] = self.battery_power
-        names = [f"{leg}_{u}" for leg in LEG_NAMES for u in UNIT_KINDS]
-        for k, name in enumerate(names):
-            cols[f"v_{name}"] = self.motor_voltage[:, k]
-            cols[f"i_{name}"] = self.motor_current[:, k]
-            cols[f"tau_{name}"] = self.unit_torque[:, k]
-        for li, leg in enumerate(LEG_NAMES):
-            for ji, j in enumerate(JOINT_KINDS):
-                cols[f"q_des_{leg}_{j}"] = self.desired_angles[:, li, ji]
-                cols[f"q_{leg}_{j}"] = self.actual_angles[:, li, ji]
-            cols[f"foot_force_{leg}"] = self.foot_force[:, li]
-            cols[f"ik_fail_{leg}"] = self.ik_failed[:, li]
-        df = pd.DataFrame(cols)
+        names: list[str] = ["time"]
+        blocks: list[np.ndarray] = [self.time[:, None]]
+
+        def add(prefix_names, values):
+            names.extend(prefix_names)
+            blocks.append(np.asarray(values, dtype=float).reshape(self.n_samples, -1))
+
+        add([f"pos_{a}" for a in "xyz"], self.position)
+        add([f"slope_pos_{a}" for a in "xyz"], self.position_slope)
+        add([f"quat_{a}" for a in "wxyz"], self.quaternion)
+        add(["roll", "pitch", "yaw"], self.rpy)
+        add([f"acc_{a}" for a in "xyz"], self.body_acceleration)
+        add(["U_bat", "I_sum", "P_bat"], np.c_[self.battery_voltage, self.battery_current, self.battery_power])
+        units = [f"{leg}_{u}" for leg in LEG_NAMES for u in UNIT_KINDS]
+        add([f"v_{u}" for u in units], self.motor_voltage)
+        add([f"i_{u}" for u in units], self.motor_current)
+        add([f"tau_{u}" for u in units], self.unit_torque)
+        joints = [f"{leg}_{j}" for leg in LEG_NAMES for j in JOINT_KINDS]
+        add([f"q_des_{j}" for j in joints], self.desired_angles)
+        add([f"q_{j}" for j in joints], self.actual_angles)
+        add([f"foot_force_{leg}" for leg in LEG_NAMES], self.foot_force)
+        df = pd.DataFrame(np.hstack(blocks), columns=names)
+        idx = np.arange(self.n_samples)
+        df.insert(1, "measured", (idx >= self.measure_start) & (idx < self.measure_stop))
+        flags = pd.DataFrame(self.ik_failed.astype(bool), columns=[f"ik_fail_{leg}" for leg in LEG_NAMES])
+        df = pd.concat([df, flags], axis=1)
         return df[df["measured"]].reset_index(drop=True) if window_only else df

@@ -203,25 +203,18 @@ class SzabadkaEnv(gym.Env):
         return (w0 * w - x0 * x - y0 * y - z0 * z, w0 * x + x0 * w + y0 * z - z0 * y,
                 w0 * y - x0 * z + y0 * w + z0 * x, w0 * z + x0 * y - y0 * x + z0 * w)
 
-    def _roll_pitch(self) -> tuple[float, float]:
-        rw, rx, ry, rz = self._relative_quat()
+    def _roll_pitch(self, q=None) -> tuple[float, float]:
+        rw, rx, ry, rz = self._relative_quat() if q is None else q
         roll = math.atan2(2 * (rw * rx + ry * rz), 1 - 2 * (rx * rx + ry * ry))
         pitch = math.asin(max(-1.0, min(1.0, 2 * (rw * ry - rz * rx))))
         return roll, pitch
 
-    def _battery_power(self, k: int) -> float:
-        """Mean battery power of control period k [W] (the 1 kHz U_bat·I_sum of the linear drivers)."""
-        fb = self._sim._force[k]
-        b = self.constants.battery
-        i_sum = np.abs(fb).sum(axis=1) / self.constants.motor.torque_constant
-        return float(np.mean((b.open_circuit_voltage - b.internal_resistance_ohm * i_sum) * i_sum))
-
-    def _observation(self) -> np.ndarray:
+    def _observation(self, q=None) -> np.ndarray:
         d = self._sim.data
         qpos, qvel = d.qpos, d.qvel
         obs = np.empty(_N_OBS)
         obs[0] = float(np.dot(qpos[0:3], self._normal))
-        obs[1:5] = self._relative_quat()
+        obs[1:5] = self._relative_quat() if q is None else q
         obs[5] = float(np.dot(qvel[0:3], self._walk))
         obs[6] = qvel[1]
         obs[7] = float(np.dot(qvel[0:3], self._normal))
@@ -287,25 +280,28 @@ class SzabadkaEnv(gym.Env):
         a = np.asarray(action, dtype=float)
         if a.shape != (24,):
             raise ValueError(f"action must have shape (24,), got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError("action must be finite")
-        lo, hi = self.action_space.low, self.action_space.high
-        if np.any(a < lo - 1e-6) or np.any(a > hi + 1e-6):
-            raise ValueError(f"action outside the action space [{lo.min():g}, {hi.max():g}] (control={self.control!r})")
         k = sim.k
-        if self.control == "residual":
-            ctrl = None if not a.any() else joint_to_motor(sim.desired[k] + self.action_scale * a.reshape(6, 4),
-                                                           self.constants)
+        if self.control == "residual" and not a.any():
+            ctrl = None  # the built-in gait exactly
         else:
-            ctrl = joint_to_motor(a.reshape(6, 4), self.constants)
+            lo, hi = self.action_space.low, self.action_space.high
+            if not np.all(np.isfinite(a)):
+                raise ValueError("action must be finite")
+            if np.any(a < lo - 1e-6) or np.any(a > hi + 1e-6):
+                raise ValueError(f"action outside the action space [{lo.min():g}, {hi.max():g}] (control={self.control!r})")
+            if self.control == "residual":
+                ctrl = joint_to_motor(sim.desired[k] + self.action_scale * a.reshape(6, 4), self.constants)
+            else:
+                ctrl = joint_to_motor(a.reshape(6, 4), self.constants)
         sim.advance(ctrl)
+        q = self._relative_quat()
         terminated = sim.termination != ""
         truncated = (not terminated) and sim.k >= sim.plan.n_samples
         info: dict[str, Any] = {}
         if self.reward_mode == "fitness":
-            reward = self._fitness_step_reward(k, info)
+            reward = self._fitness_step_reward(k, q, info)
         else:
-            reward = self._dense_reward(k, terminated, info)
+            reward = self._dense_reward(k, q, terminated, info)
         if terminated or truncated:
             final = self._final_info(info)
             if self.reward_mode == "fitness":
@@ -313,36 +309,38 @@ class SzabadkaEnv(gym.Env):
                 reward += correction
                 info["reward_correction"] = correction
         self._return_so_far += reward
-        obs = self._observation()
+        obs = self._observation(q)
         if self.render_mode == "human":
             self.render()
         return obs, float(reward), terminated, truncated, info
 
-    def _fitness_step_reward(self, k: int, info: dict) -> float:
+    def _fitness_step_reward(self, k: int, q, info: dict) -> float:
         sim = self._sim
         if k < sim.plan.measure_start:
             return 0.0
         c = self._scale
-        power = self._battery_power(k)
-        roll, pitch = self._roll_pitch()
+        roll, pitch = self._roll_pitch(q)
         tau = np.abs(sim._force[k][-1, self._units])
+        n = len(tau)
+        mean = float(tau.sum()) / n
+        spread = math.sqrt(max(float(np.dot(tau, tau)) / n - mean * mean, 0.0))
         terms = {
-            "energy": c["energy"] * power,
+            "energy": c["energy"] * sim.period_power[k],
             "rotation": c["rotation"] * math.degrees(max(abs(roll), abs(pitch))),
-            "torque": c["torque"] * self.constants.motor.gear_ratio * float(tau.std()),
+            "torque": c["torque"] * self.constants.motor.gear_ratio * spread,
             "dexterity": c["dexterity"] * float(sim.plan.ik_failed[k].sum()) if self.control == "residual" else 0.0,
             "mass": c["mass"],
         }
         info.update({f"reward_{n}": -v for n, v in terms.items()})
         return -sum(terms.values())
 
-    def _dense_reward(self, k: int, terminated: bool, info: dict) -> float:
+    def _dense_reward(self, k: int, q, terminated: bool, info: dict) -> float:
         sim = self._sim
         x = float(np.dot(sim.data.qpos[0:3], self._walk))
         dx, self._x_prev = x - self._x_prev, x
         v_cmd = sim.plan.commanded_speed
-        power = self._battery_power(k)
-        roll, pitch = self._roll_pitch()
+        power = sim.period_power[k]
+        roll, pitch = self._roll_pitch(q)
         w = self.dense_weights
         terms = {
             "forward": w["forward"] * dx / (v_cmd * self.dt) if v_cmd > 0 else 0.0,
