@@ -1,0 +1,95 @@
+"""The hexapod problem: minimise minus the episode return of the scenario environments (SPEC §7).
+
+One evaluation runs the zero-action episode of each weighted scenario's environment
+(``hexapod_gym.rollout``) and returns ``Σ_s W_s·(−return_s)``: the paper's multi-scenario fitness
+(Eq. 13 by default, 12 for the initial structure).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from hexapod_gym.evaluate import as_weighted_scenarios
+from hexapod_gym.fitness import Settings
+from hexapod_gym.morphology import PARAMETER_NAMES, Morphology
+from hexapod_gym.rollout import rollout
+from hexapod_gym.scenarios import GENERIC_ID, PAPER_SET
+
+from .problem import Evaluation, ParameterSpace, Problem
+
+__all__ = ["HexapodProblem", "OBJECTIVE_KEYS"]
+
+#: Objectives kept per scenario in the history (``"<scenario>.<key>"``).
+OBJECTIVE_KEYS = ("energy", "cost_of_transport", "mass", "dexterity", "translation", "rotation", "vibration",
+                  "torque", "displacement", "speed")
+
+
+class HexapodProblem(Problem):
+    """Structural optimisation of the Szabad(ka)-III over (a subset of) the paper's 19 parameters.
+
+    ``scenarios``: a weighted scenario set (default the paper's Eq. 13: 2·flat + Uphill30 + Downhill30);
+    anything :func:`hexapod_gym.evaluate.as_weighted_scenarios` accepts.  ``parameters``: the optimised
+    names (default all 19, in ``PARAMETER_NAMES`` order), searched within the paper's limits (or
+    ``bounds={name: (lo, hi)}``); the others are held at ``fixed`` values (default: the initial structure).
+    ``settings``: the evaluation settings (objective weights, measured cycles, ...).
+    """
+
+    def __init__(self, scenarios=PAPER_SET, settings: Settings = Settings(), *,
+                 parameters: Sequence[str] | None = None, fixed: Mapping[str, float] | None = None,
+                 bounds: Mapping[str, tuple[float, float]] | None = None):
+        self.scenarios = as_weighted_scenarios(scenarios)
+        self.settings = settings
+        names = tuple(parameters) if parameters is not None else PARAMETER_NAMES
+        unknown = [n for n in names if n not in PARAMETER_NAMES]
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {', '.join(map(repr, unknown))}; valid: {', '.join(PARAMETER_NAMES)}")
+        base = Morphology.from_mapping(dict(fixed or {}))  # validates the fixed values too
+        self.fixed = {n: v for n, v in base.to_dict().items() if n not in names}
+        bounds = dict(bounds or {})
+        bad = [n for n in bounds if n not in names]
+        if bad:
+            raise ValueError(f"bounds given for parameter(s) not optimised: {', '.join(bad)}")
+        lo = np.array([bounds.get(n, (Morphology.spec(n).lower, None))[0] for n in names], dtype=float)
+        hi = np.array([bounds.get(n, (None, Morphology.spec(n).upper))[1] for n in names], dtype=float)
+        x0 = np.array([base.to_dict()[n] for n in names])
+        self.space = ParameterSpace(names, lo, hi, x0)
+
+    def morphology(self, x) -> Morphology:
+        values = dict(self.fixed)
+        values.update(zip(self.space.names, np.asarray(x, dtype=float).tolist()))
+        return Morphology(**values)
+
+    def parameters(self, x) -> dict[str, float]:
+        return self.morphology(x).to_dict()
+
+    def evaluate(self, x) -> Evaluation:
+        m = self.morphology(x)
+        total, objectives, flags = 0.0, {}, []
+        for ws in self.scenarios:
+            sc = ws.scenario
+            ret, info = rollout(GENERIC_ID, m, slope_deg=sc.slope_deg, payload_kg=sc.payload_kg,
+                                friction=sc.friction, gait=sc.gait, settings=self.settings)
+            fitness = -ret
+            total += ws.weight * fitness
+            obj = info["objectives"]
+            for key in OBJECTIVE_KEYS:
+                objectives[f"{ws.name}.{key}"] = float(obj[key])
+            objectives[f"{ws.name}.fitness"] = fitness
+            flags.extend(f"{ws.name}:{f}" for f in info["flags"])
+        return Evaluation(total, objectives, tuple(flags))
+
+    def describe(self) -> dict:
+        import hexapod_gym
+
+        d = super().describe()
+        d.update(
+            scenarios=[dict(name=w.name, slope_deg=w.scenario.slope_deg, payload_kg=w.scenario.payload_kg,
+                            friction=w.scenario.friction, gait=w.scenario.gait, weight=w.weight) for w in self.scenarios],
+            fixed=self.fixed,
+            settings={k: v for k, v in vars(self.settings).items() if k != "constants"} | {
+                "weights": dict(self.settings.weights), "constants": self.settings.constants.fingerprint()},
+            version=hexapod_gym.__version__,
+        )
+        return d
