@@ -137,6 +137,8 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
     tex = spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
                            builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=256, height=256,
                            rgb1=[0.55, 0.57, 0.6], rgb2=[0.42, 0.44, 0.47])
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     width=256, height=256, rgb1=[0.55, 0.7, 0.9], rgb2=[0.95, 0.97, 1.0])
     mat = spec.add_material(name="ground")
     mat.textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = tex.name
     mat.texrepeat = [20, 20]
@@ -227,8 +229,10 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
                         objname=f"{leg}_foot_site")
     spec.add_sensor(name="body_contact", type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_BODY,
                     objname="torso", reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="ground", intprm=[1, 0, 1])
-    torso.add_camera(name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=[0.6, -0.9, 0.45],
-                    xyaxes=[0.83, 0.55, 0, -0.2, 0.3, 0.93])
+    # World-aligned camera following the robot's centre of mass (the world's subtree COM), so a slope
+    # shows as a slope.
+    world.add_camera(name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=(pos0 + [0.6, -0.9, 0.45]).tolist(),
+                     xyaxes=[0.83, 0.55, 0, -0.2, 0.3, 0.93])
     return spec, lay
 
 
