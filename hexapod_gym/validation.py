@@ -1,0 +1,87 @@
+"""The paper's 54-scenario validation (§5.5, Fig. 9): original against another structure, paired t-tests.
+
+Both structures walk every scenario of ``VALIDATION_GRID`` (slopes −40…40° step 10° × payloads 0…2.5 kg
+step 0.5 kg); raw (not normalised) objectives are compared pairwise with scipy's paired t-test.  As in the
+paper, energy is also compared after removing the direct effect of the slope, ``f_E − c·slope_deg``, with
+the paper's c = 39 J/m per degree and with ``c`` fitted by least squares to the original structure's
+energies (ours); in a *paired* test the slope term cancels, so this only changes the distributions
+(Fig. 9a), not the p-value.  Scenarios where either structure fell are left out of the tests and
+counted.  A structure that slides back on a slope is charged its energy per millimetre (see
+``objectives.MIN_DISPLACEMENT_M``), which dominates means: the medians are reported beside them.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from .fitness import Settings
+from .morphology import Morphology
+from .objectives import objectives_from_trace
+from .scenarios import VALIDATION_GRID
+from .simulation import simulate
+
+__all__ = ["PAPER_SLOPE_COEFFICIENT", "ValidationResult", "validate"]
+
+#: The paper's linear slope normalisation of the energy [J/m per degree] (§5.5).
+PAPER_SLOPE_COEFFICIENT = 39.0
+_COMPARED = ("energy", "energy_norm_paper", "energy_norm_fitted", "torque", "rotation")
+
+
+def _objectives(args) -> dict:
+    morphology, scenario, settings = args
+    tr = simulate(morphology, scenario, **settings.simulation_kwargs())
+    obj = objectives_from_trace(tr, **settings.objective_kwargs())
+    d = obj.as_dict()
+    d.update(slope_deg=scenario.slope_deg, payload_kg=scenario.payload_kg)
+    return d
+
+
+@dataclass
+class ValidationResult:
+    table: pd.DataFrame  #: one row per (structure, scenario) with every objective
+    tests: pd.DataFrame  #: one row per compared objective: means, change %, t, p, n
+    fitted_slope_coefficient: float  #: c fitted to the original structure [J/m per degree]
+    excluded: int  #: scenarios left out because a structure fell or diverged
+
+
+def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Settings = Settings(),
+             n_workers: int = 1) -> ValidationResult:
+    """Run both structures on every scenario and test the paired differences."""
+    cand = Morphology.coerce(candidate)
+    orig = Morphology.coerce(original)
+    scenarios = tuple(scenarios)
+    jobs = [(m, s, settings) for m in (orig, cand) for s in scenarios]
+    if n_workers > 1:
+        with ProcessPoolExecutor(n_workers, mp_context=mp.get_context("spawn")) as ex:
+            rows = list(ex.map(_objectives, jobs, chunksize=4))
+    else:
+        rows = [_objectives(j) for j in jobs]
+    table = pd.DataFrame(rows)
+    table.insert(0, "structure", ["original"] * len(scenarios) + ["candidate"] * len(scenarios))
+    o = table[table.structure == "original"].reset_index(drop=True)
+    c = table[table.structure == "candidate"].reset_index(drop=True)
+    ok = ~(o.fell | o.diverged | c.fell | c.diverged).to_numpy()
+    fit = np.polyfit(o.slope_deg[ok], o.energy[ok], 1)[0] if ok.sum() >= 2 else float("nan")
+    for df in (table,):
+        df["energy_norm_paper"] = df.energy - PAPER_SLOPE_COEFFICIENT * df.slope_deg
+        df["energy_norm_fitted"] = df.energy - fit * df.slope_deg
+    o = table[table.structure == "original"].reset_index(drop=True)
+    c = table[table.structure == "candidate"].reset_index(drop=True)
+    tests = []
+    for name in _COMPARED:
+        a, b = o[name][ok].to_numpy(float), c[name][ok].to_numpy(float)
+        res = stats.ttest_rel(b, a) if len(a) >= 2 else None
+        tests.append(dict(objective=name, mean_original=a.mean() if len(a) else np.nan,
+                          mean_candidate=b.mean() if len(b) else np.nan,
+                          median_original=np.median(a) if len(a) else np.nan,
+                          median_candidate=np.median(b) if len(b) else np.nan,
+                          change_percent=100 * (b.mean() / a.mean() - 1) if len(a) and a.mean() != 0 else np.nan,
+                          t=res.statistic if res else np.nan, p=res.pvalue if res else np.nan, n=int(len(a))))
+    return ValidationResult(table, pd.DataFrame(tests), float(fit), int((~ok).sum()))
+
