@@ -24,7 +24,7 @@ import numpy as np
 
 from .constants import DEFAULT_CONSTANTS
 
-__all__ = ["ParameterSpec", "PARAMETERS", "PARAMETER_NAMES", "Morphology", "paper_optimum"]
+__all__ = ["ParameterSpec", "PARAMETERS", "PARAMETER_NAMES", "Morphology", "paper_optimum", "widened_box"]
 
 _G = DEFAULT_CONSTANTS.geometry
 _INF = math.inf
@@ -255,6 +255,22 @@ class Morphology:
             raise ValueError(
                 f"unknown morphology parameter {name!r}; valid names: {', '.join(PARAMETER_NAMES)}"
             ) from None
+
+
+def widened_box(widen: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """The search box widened by ``widen`` × its width on each side, cut to physical validity.
+
+    Every point inside is a valid ``Morphology`` (open validity bounds keep a margin of 1e-6 of the width);
+    used to test designs nobody has tried.
+    """
+    lo, hi = [], []
+    for p in PARAMETERS:
+        span = p.upper - p.lower
+        vlo, vhi, lo_inc, hi_inc = p.valid
+        eps = 1e-6 * span
+        lo.append(max(p.lower - widen * span, vlo if lo_inc else vlo + eps))
+        hi.append(min(p.upper + widen * span, vhi if hi_inc else vhi - eps))
+    return np.array(lo), np.array(hi)
 
 
 def paper_optimum(column: str = "two_step_second_120x40") -> Morphology:

@@ -105,6 +105,7 @@ class Simulation:
         self.period_power = np.zeros(n)
         self.k = 0
         self.termination = ""
+        self.error = ""
         self._ns = c.simulation.substeps
         self._ramp_w = (np.arange(1, self._ns + 1) / self._ns)[:, None]
         self._control_dt = c.simulation.control_dt
@@ -135,11 +136,17 @@ class Simulation:
         fb, vb = self._force[k], self._vel[k]
         self._vlim[k] = self._vmax[0]
         dctrl, force, vel, step = d.ctrl, d.actuator_force, d.actuator_velocity, mujoco.mj_step
-        for j in range(self._ns):
-            dctrl[:] = ramp[j]
-            step(m, d)
-            fb[j] = force
-            vb[j] = vel
+        try:
+            for j in range(self._ns):
+                dctrl[:] = ramp[j]
+                step(m, d)
+                fb[j] = force
+                vb[j] = vel
+        except mujoco.FatalError as exc:  # e.g. the constraint arena overflowing: a diverged design
+            self.error = str(exc)
+            self.termination = "diverged"
+            self.k = k + 1
+            return
         self._qpos[k] = d.qpos
         self._qvel[k] = d.qvel
         self._sens[k] = d.sensordata

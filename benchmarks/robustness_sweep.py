@@ -1,0 +1,80 @@
+"""Robustness sweep (issue 9): random morphologies from a box wider than the search limits, full protocol.
+
+Each morphology is drawn uniformly from the paper's search box widened by ``--widen`` × its width on
+each side and cut to physical validity (``hexapod_gym.morphology.widened_box``), and evaluated on one of the paper's three scenarios (chosen
+at random).  Counts how many walked, fell, failed IK, made no progress or diverged, and checks that none
+raised, every fitness is finite and every penalty is flagged.
+
+Run ``python benchmarks/robustness_sweep.py [--n 500]``; ``--quick`` for 20.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import math
+import sys
+import time
+
+import numpy as np
+
+from hexapod_gym.evaluate import evaluate
+from hexapod_gym.morphology import Morphology, widened_box
+from hexapod_gym.scenarios import PAPER_SET
+
+
+def sample(rng, widen: float) -> Morphology:
+    lo, hi = widened_box(widen)
+    return Morphology.from_vector(rng.uniform(lo, hi))
+
+
+def classify(obj) -> str:
+    if obj.diverged:
+        return "diverged"
+    if obj.fell:
+        return "fell"
+    if obj.dexterity > 0:
+        return "ik_failure"
+    if obj.no_progress:
+        return "no_progress"
+    return "walked"
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=500)
+    ap.add_argument("--widen", type=float, default=0.5)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    n = 20 if args.quick else args.n
+    rng = np.random.default_rng(args.seed)
+    counts = collections.Counter()
+    problems = []
+    t0 = time.perf_counter()
+    for i in range(n):
+        m = sample(rng, args.widen)
+        ws = PAPER_SET[int(rng.integers(len(PAPER_SET)))]
+        try:
+            res = evaluate(m, [ws])
+        except Exception as exc:  # the sweep exists to find these
+            counts["raised"] += 1
+            problems.append((i, repr(exc)))
+            continue
+        obj = res.objectives[ws.name]
+        kind = classify(obj)
+        counts[kind] += 1
+        if not math.isfinite(res.multi_fitness):
+            problems.append((i, "non-finite fitness"))
+        if kind != "walked" and not res.flags[ws.name]:
+            problems.append((i, f"{kind} without a flag"))
+    el = time.perf_counter() - t0
+    print(f"{n} morphologies in {el:.0f} s: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    for p in problems:
+        print("PROBLEM", *p)
+    return {"counts": dict(counts), "problems": problems, "seconds": el}
+
+
+if __name__ == "__main__":
+    out = main()
+    sys.exit(1 if out["problems"] else 0)

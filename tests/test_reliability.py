@@ -1,0 +1,84 @@
+"""Reliability of the simulation and evaluation (issue 9): bad designs end flagged and finite, never raise."""
+
+import json
+import math
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from hexapod_gym.evaluate import evaluate
+from hexapod_gym.fitness import Settings
+from hexapod_gym.morphology import Morphology, widened_box
+from hexapod_gym.scenario import Scenario
+from hexapod_gym.scenarios import PAPER_SET
+from hexapod_gym.simulation import Simulation
+
+ONE_CYCLE = Settings(measured_cycles=1)
+_WLO, _WHI = widened_box(0.5)
+
+
+def _wide_morphology(u):
+    return Morphology.from_vector(_WLO + np.asarray(u) * (_WHI - _WLO))
+
+
+@settings(max_examples=500, deadline=None)
+@given(u=st.lists(st.floats(0.0, 1.0), min_size=19, max_size=19), which=st.integers(0, 2))
+def test_random_wide_morphologies_never_raise_and_every_penalty_is_flagged(u, which):
+    m = _wide_morphology(u)
+    ws = PAPER_SET[which]
+    res = evaluate(m, [ws], ONE_CYCLE)
+    obj, flags = res.objectives[ws.name], res.flags[ws.name]
+    assert math.isfinite(res.multi_fitness)
+    assert ("fall" in flags) == obj.fell
+    assert ("diverged" in flags) == obj.diverged
+    assert ("ik_failure" in flags) == (obj.dexterity > 0)
+    assert ("no_progress" in flags) == obj.no_progress
+    if obj.fell or obj.diverged:
+        assert ONE_CYCLE.fall_penalty <= res.fitness[ws.name] <= 2 * ONE_CYCLE.fall_penalty
+
+
+def test_an_unstable_design_diverges_into_a_flagged_finite_penalty():
+    # a 1e9 N/m foot spring on a 20 g foot cannot be integrated at 1 ms (ω·Δt ≈ 220)
+    res = evaluate(Morphology(foot_spring_stiffness=1e9), [Scenario()], ONE_CYCLE)
+    obj = res.objectives["flat"]
+    assert obj.diverged and "diverged" in res.flags["flat"]
+    assert res.fitness["flat"] == pytest.approx(ONE_CYCLE.fall_penalty * (2 - obj.completed_fraction))
+    assert math.isfinite(res.multi_fitness)
+
+
+def test_a_body_on_the_ground_is_a_flagged_fall():
+    # electronics hanging 7.5 cm below the body centre, body 7 cm high: the box is in the ground
+    res = evaluate(Morphology(electronics_cog_z_offset=-0.075, body_height=0.07), [Scenario()], ONE_CYCLE)
+    obj = res.objectives["flat"]
+    assert obj.fell and "fall" in res.flags["flat"] and res.fitness["flat"] >= ONE_CYCLE.fall_penalty
+
+
+def test_a_mujoco_fatal_error_ends_the_run_as_diverged(monkeypatch):
+    sim = Simulation(None, Scenario(), measured_cycles=1)
+    calls = {"n": 0}
+    real = mujoco.mj_step
+
+    def failing(m, d, *a):
+        calls["n"] += 1
+        if calls["n"] > 500:
+            raise mujoco.FatalError("mj_stackAlloc: insufficient memory")
+        return real(m, d, *a)
+
+    monkeypatch.setattr(mujoco, "mj_step", failing)
+    tr = sim.run()
+    assert tr.termination == "diverged" and "insufficient memory" in sim.error
+    assert np.isfinite(tr.qpos).all()
+
+
+def test_same_fitness_bit_for_bit_in_two_fresh_processes():
+    code = ("from hexapod_gym.evaluate import evaluate; from hexapod_gym.fitness import Settings;"
+            "r = evaluate({'body_height': 0.095, 'foot_damping': 310.0}, settings=Settings(measured_cycles=1));"
+            "import json; print(json.dumps({k: v.hex() for k, v in r.fitness.items()} | {'multi': r.multi_fitness.hex()}))")
+    runs = [json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+            for _ in range(2)]
+    here = evaluate({"body_height": 0.095, "foot_damping": 310.0}, settings=ONE_CYCLE)
+    assert runs[0] == runs[1] == {k: v.hex() for k, v in here.fitness.items()} | {"multi": here.multi_fitness.hex()}
