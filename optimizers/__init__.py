@@ -1,1 +1,44 @@
-"""Black-box optimiser plugins for hexapod-gym (SPEC §7)."""
+"""Black-box optimiser plugins for hexapod-gym (SPEC §7).
+
+``minimize(problem, budget, optimizer="pso", …)`` runs any registered plugin — ``pso`` (the paper's
+particle swarm), ``cmaes`` (the ``cma`` package), ``ga`` (pymoo's real-coded GA), ``random``, and
+``ng:<name>`` for any nevergrad optimiser — on a :class:`Problem`, in parallel on a serial, process or Dask
+backend, recording every evaluation in a resumable SQLite run store.  New plugins subclass
+:class:`Optimizer` and are added with :func:`register` or the entry-point group ``hexapod_gym.optimizers``.
+
+The plugin modules are imported on first use (``cma`` and ``nevergrad`` take about a second each to
+import), so a worker process that only evaluates a problem never pays for them.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from .base import ConfiguredOptimizer, Optimizer, Option
+from .minimize import TIMING_COLUMNS, GenerationInfo, Result, minimize, resume
+from .problem import PENALTY_FITNESS, Evaluation, ParameterSpace, Problem, QuadraticProblem, SubspaceProblem
+from .registry import ENTRY_POINT_GROUP, available, create, register
+from .store import RunStore
+
+#: The plugin classes, imported when first used.
+_LAZY = {"PSO": "pso", "CMAES": "cmaes", "GA": "ga", "RandomSearch": "random_search",
+         "NevergradOptimizer": "nevergrad_plugin"}
+
+__all__ = [
+    "minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS",
+    "Optimizer", "Option", "ConfiguredOptimizer", "register", "available", "create", "ENTRY_POINT_GROUP",
+    "RunStore", "Problem", "ParameterSpace", "Evaluation", "QuadraticProblem", "SubspaceProblem",
+    "PENALTY_FITNESS", *_LAZY,
+]
+
+
+def __getattr__(name: str):
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
