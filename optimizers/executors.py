@@ -1,0 +1,329 @@
+"""Where evaluations run: in this process, in local worker processes, on a Dask cluster, or on any executor.
+
+:func:`make_backend` turns ``minimize``'s ``executor``/``n_workers`` arguments into a :class:`Backend`:
+
+=============================== =====================================================================
+``None``                        ``"serial"`` if ``n_workers == 1``, else ``"processes"``
+``"serial"``                    one evaluation at a time, in this process
+``"processes"``                 ``n_workers`` local processes (``spawn`` context: MuJoCo and threads do
+                                not survive ``fork``); the problem is pickled once per worker
+``"dask-local"``                a new ``distributed.LocalCluster(n_workers, threads_per_worker=1,
+                                processes=True, host="127.0.0.1")``, closed at the end
+``"dask://HOST:PORT"``          a running scheduler (``dask scheduler`` / ``dask worker tcp://HOST:PORT``)
+a ``concurrent.futures.Executor`` used as is (not shut down)
+a ``distributed.Client``        used as is (not closed)
+=============================== =====================================================================
+
+:meth:`Backend.run` evaluates a batch and yields each :class:`Outcome` as it completes; the caller records
+and tells in ask order, so results never depend on the backend.  Faults:
+
+- an exception raised by ``problem.evaluate`` (or a non-``Evaluation`` return) is caught in the worker;
+  the outcome has ``fitness = PENALTY_FITNESS``, flag ``"evaluation_error"`` and the traceback as ``error``.
+- a worker process that dies (``BrokenProcessPool``, Dask's ``KilledWorker``) fails the evaluations in
+  flight.  The pool is replaced and each of them is retried once, *alone* (so an innocent bystander of a
+  crash is never blamed); one that kills its worker again is recorded with ``PENALTY_FITNESS`` and flag
+  ``"worker_failed"``.  At most as many evaluations as there are workers are in flight, so the in-flight set
+  is exactly the set of suspects.  On the ``dask-local`` cluster the scheduler's ``allowed-failures`` is 0,
+  so the first death reaches us; a remote scheduler applies its own ``allowed-failures`` (Dask's default: 3
+  reschedules) before we see a ``KilledWorker``.  A user-supplied ``concurrent.futures`` executor cannot be
+  replaced: a worker death there raises ``RuntimeError``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import logging
+import multiprocessing
+import pickle
+import signal
+import time
+import traceback
+from abc import ABC, abstractmethod
+from collections import deque
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .problem import PENALTY_FITNESS, Evaluation, Problem
+
+__all__ = ["Outcome", "Backend", "SerialBackend", "ProcessBackend", "ExecutorBackend", "DaskBackend",
+           "evaluate_point", "make_backend"]
+
+WORKER_FAILED = "worker_failed"
+EVALUATION_ERROR = "evaluation_error"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One finished evaluation: ``index`` in the run (ask order), the point, and what came of it.
+
+    ``eval_time_s`` is the time ``problem.evaluate`` took in the worker (0 if the worker died);
+    ``attempts`` is 2 when the evaluation was retried after a worker death.
+    """
+
+    index: int
+    x: np.ndarray
+    evaluation: Evaluation
+    error: str | None
+    eval_time_s: float
+    attempts: int = 1
+
+
+def evaluate_point(problem: Problem, x) -> tuple[Evaluation | None, str | None, float]:
+    """Run in the worker: ``(evaluation, None, seconds)`` or ``(None, traceback, seconds)``."""
+    start = time.perf_counter()
+    try:
+        evaluation = problem.evaluate(np.asarray(x, dtype=float))
+        if not isinstance(evaluation, Evaluation):
+            raise TypeError(f"{type(problem).__name__}.evaluate returned {type(evaluation).__name__}, not an Evaluation")
+        return evaluation, None, time.perf_counter() - start
+    except Exception:
+        return None, traceback.format_exc(), time.perf_counter() - start
+
+
+def _outcome(index: int, x, raw, attempts: int = 1) -> Outcome:
+    evaluation, error, seconds = raw
+    if evaluation is None:
+        evaluation = Evaluation(PENALTY_FITNESS, {}, (EVALUATION_ERROR,))
+    return Outcome(index, np.asarray(x, float), evaluation, error, float(seconds), attempts)
+
+
+def _worker_failed(index: int, x) -> Outcome:
+    return Outcome(index, np.asarray(x, float), Evaluation(PENALTY_FITNESS, {}, (WORKER_FAILED,)),
+                   "the worker process died twice while evaluating this point", 0.0, 2)
+
+
+class Backend(ABC):
+    """Evaluates batches of points of one problem; a context manager that releases what it started."""
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+
+    @abstractmethod
+    def run(self, items: Sequence[tuple[int, np.ndarray]]) -> Iterator[Outcome]:
+        """Evaluate ``(index, x)`` items; yield each outcome as it completes (any order)."""
+
+    def close(self, cancel: bool = False) -> None:
+        """Release workers this backend started (``cancel``: do not wait for evaluations in flight)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, *_):
+        self.close(cancel=exc_type is not None)
+
+
+class SerialBackend(Backend):
+    """Evaluations one after another in this process (no protection against a crash of the process)."""
+
+    def run(self, items):
+        for index, x in items:
+            yield _outcome(index, x, evaluate_point(self.problem, x))
+
+
+class _WorkerDied(Exception):
+    pass
+
+
+class _FuturesBackend(Backend):
+    """Futures machinery shared by the parallel backends: bounded in-flight set, retry after a worker death."""
+
+    @abstractmethod
+    def _submit(self, x): ...
+
+    @abstractmethod
+    def _wait_first(self, futures) -> set: ...
+
+    @abstractmethod
+    def _is_worker_death(self, exc: BaseException) -> bool: ...
+
+    @abstractmethod
+    def _replace(self) -> None:
+        """Make the backend usable again after a worker died."""
+
+    def _capacity(self) -> int:
+        return self.n_workers
+
+    def _result(self, future):
+        try:
+            return future.result()
+        except Exception as exc:
+            if self._is_worker_death(exc):
+                raise _WorkerDied from exc
+            raise
+
+    def run(self, items):
+        queue, in_flight, suspects = deque(items), {}, []
+        capacity = self._capacity()
+        while queue or in_flight:
+            while queue and len(in_flight) < capacity and not suspects:
+                index, x = queue.popleft()
+                in_flight[self._submit(x)] = (index, x)
+            for future in self._wait_first(list(in_flight)):
+                index, x = in_flight.pop(future)
+                try:
+                    yield _outcome(index, x, self._result(future))
+                except _WorkerDied:
+                    suspects.append((index, x))
+            if suspects and not in_flight:
+                self._replace()
+                for index, x in sorted(suspects, key=lambda item: item[0]):
+                    yield self._retry_alone(index, x)
+                suspects = []
+
+    def _retry_alone(self, index: int, x) -> Outcome:
+        future = self._submit(x)
+        self._wait_first([future])
+        try:
+            return _outcome(index, x, self._result(future), attempts=2)
+        except _WorkerDied:
+            self._replace()
+            return _worker_failed(index, x)
+
+
+def _install_problem(problem_bytes: bytes) -> None:
+    """Worker initializer: keep the problem for the worker's lifetime; leave Ctrl-C to the parent."""
+    global _WORKER_PROBLEM
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _WORKER_PROBLEM = pickle.loads(problem_bytes)
+
+
+def _evaluate_installed(x):
+    return evaluate_point(_WORKER_PROBLEM, x)
+
+
+class ProcessBackend(_FuturesBackend):
+    """``n_workers`` local processes (a ``ProcessPoolExecutor``), replaced when one of them dies."""
+
+    def __init__(self, problem: Problem, n_workers: int, *, start_method: str = "spawn"):
+        super().__init__(problem)
+        self.n_workers = n_workers
+        self._context = multiprocessing.get_context(start_method)
+        self._problem_bytes = pickle.dumps(problem)
+        self.pool = self._new_pool()
+        self.replacements = 0
+
+    def _new_pool(self) -> cf.ProcessPoolExecutor:
+        return cf.ProcessPoolExecutor(self.n_workers, mp_context=self._context,
+                                      initializer=_install_problem, initargs=(self._problem_bytes,))
+
+    def _submit(self, x):
+        try:
+            return self.pool.submit(_evaluate_installed, x)
+        except cf.process.BrokenProcessPool as exc:
+            failed = cf.Future()
+            failed.set_exception(exc)
+            return failed
+
+    def _wait_first(self, futures):
+        return cf.wait(futures, return_when=cf.FIRST_COMPLETED).done
+
+    def _is_worker_death(self, exc):
+        return isinstance(exc, cf.process.BrokenProcessPool)
+
+    def _replace(self):
+        self.pool.shutdown(wait=True, cancel_futures=True)
+        self.pool = self._new_pool()
+        self.replacements += 1
+
+    def close(self, cancel=False):
+        self.pool.shutdown(wait=not cancel, cancel_futures=True)
+
+
+class ExecutorBackend(_FuturesBackend):
+    """A user-supplied ``concurrent.futures.Executor`` (never shut down here; cannot be replaced)."""
+
+    def __init__(self, problem: Problem, executor: cf.Executor, n_workers: int):
+        super().__init__(problem)
+        self.executor = executor
+        self.n_workers = getattr(executor, "_max_workers", n_workers)
+
+    def _submit(self, x):
+        return self.executor.submit(evaluate_point, self.problem, x)
+
+    def _wait_first(self, futures):
+        return cf.wait(futures, return_when=cf.FIRST_COMPLETED).done
+
+    def _is_worker_death(self, exc):
+        return isinstance(exc, cf.BrokenExecutor)
+
+    def _replace(self):
+        raise RuntimeError("a worker of the executor passed to minimize died and that executor cannot be "
+                           "replaced; use executor='processes' (or 'dask-local') for fault tolerance")
+
+
+class DaskBackend(_FuturesBackend):
+    """A ``distributed.Client``; dead workers are restarted by their nanny, the scheduler re-routes tasks."""
+
+    def __init__(self, problem: Problem, client, *, cluster=None, owns_client: bool = False):
+        super().__init__(problem)
+        self.client, self.cluster, self._owns_client = client, cluster, owns_client
+
+    def _capacity(self):
+        return max(1, sum(self.client.nthreads().values()))
+
+    def _submit(self, x):
+        return self.client.submit(evaluate_point, self.problem, x, pure=False)
+
+    def _wait_first(self, futures):
+        from distributed import wait
+
+        return wait(futures, return_when="FIRST_COMPLETED").done
+
+    def _is_worker_death(self, exc):
+        from distributed import KilledWorker
+
+        return isinstance(exc, KilledWorker)
+
+    def _replace(self):
+        pass
+
+    def close(self, cancel=False):
+        if self._owns_client:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def _local_dask(problem: Problem, n_workers: int) -> DaskBackend:
+    import dask
+    from distributed import Client, LocalCluster
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None, silence_logs=logging.ERROR)
+    return DaskBackend(problem, Client(cluster), cluster=cluster, owns_client=True)
+
+
+def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
+    """The backend for ``minimize(executor=…, n_workers=…)`` (see the module docstring for the forms)."""
+    if isinstance(n_workers, bool) or not isinstance(n_workers, int) or n_workers < 1:
+        raise ValueError(f"n_workers must be an integer in [1, inf), got {n_workers!r}")
+    if executor is None:
+        executor = "serial" if n_workers == 1 else "processes"
+    if isinstance(executor, str):
+        if executor != "serial":
+            try:
+                pickle.dumps(problem)
+            except Exception as exc:
+                raise ValueError(f"executor {executor!r} ships the problem to workers, but "
+                                 f"{type(problem).__name__} cannot be pickled: {exc}") from exc
+        if executor == "serial":
+            if n_workers != 1:
+                raise ValueError(f"executor='serial' evaluates one point at a time; n_workers must be 1, got {n_workers}")
+            return SerialBackend(problem)
+        if executor == "processes":
+            return ProcessBackend(problem, n_workers)
+        if executor == "dask-local":
+            return _local_dask(problem, n_workers)
+        if executor.startswith("dask://"):
+            from distributed import Client
+
+            return DaskBackend(problem, Client("tcp://" + executor[len("dask://"):]), owns_client=True)
+    elif isinstance(executor, cf.Executor):
+        return ExecutorBackend(problem, executor, n_workers)
+    elif type(executor).__module__.split(".")[0] == "distributed" and type(executor).__name__ == "Client":
+        return DaskBackend(problem, executor)
+    raise ValueError(f"executor must be None, 'serial', 'processes', 'dask-local', 'dask://HOST:PORT', a "
+                     f"concurrent.futures.Executor or a distributed.Client, got {executor!r}")

@@ -1,0 +1,278 @@
+"""``minimize``: run an optimiser plugin on a problem within an exact budget, resumably.
+
+Each generation: ``optimizer.ask()`` → truncate to the remaining budget → evaluate the batch on the backend
+(in parallel; each evaluation is written to the store the moment it completes) → ``tell`` the fitnesses *in
+ask order* → checkpoint the optimiser's state → ``callback``.  Because records and tells follow ask order,
+the same seed gives the same history bit for bit whatever the executor, the number of workers or the order
+in which evaluations complete.
+
+Resume (``store=path, resume=True``): the stored metadata must match the run (problem description,
+optimiser, options, seed, budget), else a ``ValueError``.  The optimiser is restored from the latest
+checkpoint and asks the next generation again; the asks are checked against the evaluations already
+stored for that generation (bit for bit: a mismatch means a non-deterministic plugin and raises), the
+stored results are reused and only the missing points are evaluated.  So no completed evaluation is lost
+or run twice, and a resumed run ends with the same history as an uninterrupted one.
+
+Ctrl-C (``KeyboardInterrupt``): the store write in progress is finished, the store is marked
+``interrupted`` and closed, workers are released, and the ``KeyboardInterrupt`` is re-raised; resume later.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import platform
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from . import registry
+from .base import Optimizer
+from .executors import make_backend
+from .problem import Problem
+from .store import EvaluationRecord, RunStore, normalise
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS"]
+
+#: History columns that measure time (they differ between runs; everything else is reproducible).
+TIMING_COLUMNS = ("wall_time_s", "eval_time_s")
+
+#: Metadata that must match for a store to be resumed.
+_IDENTITY = ("problem", "optimizer", "options", "seed", "budget")
+
+
+@dataclass(frozen=True)
+class GenerationInfo:
+    """What ``callback`` receives after each generation has been told; return ``True`` to stop the run."""
+
+    generation: int
+    n_evaluations: int  # evaluations recorded so far (this run and resumed sessions)
+    budget: int
+    fitnesses: np.ndarray  # this generation's, in ask order
+    best_fitness: float
+    best_x: np.ndarray
+    wall_time_s: float
+    optimizer: Optimizer
+
+
+@dataclass
+class Result:
+    """The outcome of :func:`minimize`.
+
+    ``history`` has one row per evaluation, index ``eval`` (0 … n−1, ask order), columns ``generation``,
+    every parameter by name (``problem.parameters(x)``: fixed ones of a ``SubspaceProblem`` too), every
+    objectives key, ``fitness``, ``flags`` (tuple of str), ``wall_time_s`` (run time in s when it completed)
+    and ``eval_time_s`` (s spent in ``problem.evaluate``).  ``stopped_early`` is set when ``callback``
+    stopped the run before the budget was spent.
+    """
+
+    best_parameters: dict[str, float]
+    best_fitness: float
+    best_x: np.ndarray
+    best_eval: int
+    history: "pd.DataFrame"
+    n_evaluations: int
+    optimizer: str
+    options: dict[str, Any]
+    seed: int
+    budget: int
+    wall_time_s: float
+    store_path: Path | None = None
+    stopped_early: bool = False
+    n_generations: int = field(default=0)
+
+    def __repr__(self) -> str:
+        return (f"Result(optimizer={self.optimizer!r}, best_fitness={self.best_fitness:.6g}, "
+                f"n_evaluations={self.n_evaluations}/{self.budget}, wall_time_s={self.wall_time_s:.3g})")
+
+
+def _resolve(optimizer) -> tuple[str, Callable[..., Optimizer]]:
+    if isinstance(optimizer, str):
+        return optimizer, registry.factory(optimizer)
+    name = getattr(optimizer, "name", None)
+    if callable(optimizer) and isinstance(name, str) and name and not isinstance(optimizer, Optimizer):
+        return name, optimizer
+    raise ValueError(f"optimizer must be a registered name ({', '.join(registry.available())}, 'ng:<name>') or "
+                     f"an optimiser factory with a name, got {optimizer!r}")
+
+
+def _versions(opt: Optimizer) -> dict[str, str]:
+    versions = {"python": platform.python_version()}
+    for dist in ("hexapod-gym", "numpy", *opt.libraries):
+        try:
+            versions[dist] = importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            pass
+    return versions
+
+
+def _open_store(path, meta: dict, resume: bool) -> tuple[RunStore, bool]:
+    path = Path(path)
+    if not (resume and path.exists()):
+        return RunStore.create(path, meta), False
+    store = RunStore.open(path)
+    stored = store.meta
+    diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
+    if diffs:
+        store.close()
+        detail = "; ".join(f"{k}: stored {stored.get(k)!r}, now {normalise(meta[k])!r}" for k in diffs if k != "problem")
+        raise ValueError(f"cannot resume {path}: it was written for a different {', '.join(diffs)}"
+                         + (f" ({detail})" if detail else " (problem.describe() differs)"))
+    return store, True
+
+
+def _history(records: Mapping[int, EvaluationRecord]) -> "pd.DataFrame":
+    import pandas as pd
+
+    ordered = [records[i] for i in sorted(records)]
+    params = list(dict.fromkeys(k for r in ordered for k in r.parameters))
+    objectives = list(dict.fromkeys(k for r in ordered for k in r.objectives))
+    nan = float("nan")
+    data = {"generation": [r.generation for r in ordered]}
+    data.update({k: [r.parameters.get(k, nan) for r in ordered] for k in params})
+    data.update({k: [r.objectives.get(k, nan) for r in ordered] for k in objectives if k not in data})
+    data["fitness"] = [r.fitness for r in ordered]
+    data["flags"] = [tuple(r.flags) for r in ordered]
+    data["wall_time_s"] = [r.wall_time_s for r in ordered]
+    data["eval_time_s"] = [r.eval_time_s for r in ordered]
+    return pd.DataFrame(data, index=pd.Index([r.eval for r in ordered], name="eval"))
+
+
+def _check_stored(records, indices: range, xs, generation: int, name: str) -> None:
+    for i, x in zip(indices, xs):
+        if i in records and not (np.array_equal(records[i].x, x) and records[i].generation == generation):
+            raise RuntimeError(f"cannot resume: evaluation {i} in the store is not what {name} asks now "
+                               f"(is the plugin deterministic given its seed?)")
+    if any(i >= indices.stop for i in records):
+        raise RuntimeError("cannot resume: the store holds evaluations beyond the generation in flight")
+
+
+def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", options: Mapping[str, Any] | None = None,
+             executor=None, n_workers: int = 1, callback: Callable[[GenerationInfo], bool | None] | None = None,
+             seed: int = 0, store: str | Path | None = None, resume: bool = False, progress: bool = True) -> Result:
+    """Minimise ``problem.evaluate(x).fitness`` with the optimiser plugin ``optimizer``.
+
+    Parameters
+    ----------
+    problem:
+        The :class:`~optimizers.problem.Problem` (deterministic; picklable for parallel executors).
+    budget:
+        Exactly this many evaluations (the last generation is truncated to fit).  ``None``: the plugin's
+        default (PSO with ``generations``: ``popsize × generations``), else a ``ValueError``.
+    optimizer, options:
+        A registered name (``optimizers.available()``, ``"ng:<name>"``) or a factory, and its options.
+    executor, n_workers:
+        Where evaluations run (see :mod:`optimizers.executors`): ``None``/``"serial"``/``"processes"``/
+        ``"dask-local"``/``"dask://HOST:PORT"``/an executor/a ``distributed.Client``.
+    callback:
+        Called with a :class:`GenerationInfo` after each generation; returning ``True`` stops the run
+        (``Result.stopped_early``; a resume continues it).
+    seed:
+        Seed of the optimiser; the same seed gives the same history.
+    store, resume:
+        Path of the SQLite run store (see :mod:`optimizers.store`); ``resume=True`` continues the run stored
+        there (or starts it, if the file does not exist yet).  Without ``resume`` the file must not exist.
+    progress:
+        Show a tqdm bar (evaluations done / budget, best fitness, ETA).
+    """
+    name, make = _resolve(optimizer)
+    options = dict(options or {})
+    space = problem.space
+    opt = make(space, seed, budget=budget, **options)
+    if budget is None:
+        budget = opt.default_budget()
+        if budget is None:
+            raise ValueError(f"budget is required for optimizer {name!r} (it has no default budget)")
+        opt = make(space, seed, budget=budget, **options)
+    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1:
+        raise ValueError(f"budget must be an integer in [1, inf), got {budget!r}")
+    budget = int(budget)
+    meta = {"problem": problem.describe(), "optimizer": name, "options": opt.config, "seed": int(seed),
+            "budget": budget, "versions": _versions(opt), "created_at": time.time(), "status": "running"}
+
+    run_store, resumed = _open_store(store, meta, resume) if store is not None else (None, False)
+    records: dict[int, EvaluationRecord] = {}
+    generation, n_told, offset_s = 0, 0, 0.0
+    status = "failed"
+    try:
+        if resumed:
+            records = run_store.evaluations()
+            offset_s = run_store.elapsed_s()
+            checkpoint = run_store.latest_checkpoint()
+            if checkpoint is not None:
+                opt.load_state_dict(checkpoint.state)
+                generation, n_told = checkpoint.generation + 1, checkpoint.n_told
+            run_store.set_meta("status", "running")
+        start = time.perf_counter()
+        best = min(records.values(), key=lambda r: (r.fitness, r.eval), default=None)
+        bar = tqdm(total=budget, initial=len(records), unit="eval", desc=name, disable=not progress)
+        stopped, verify = False, resumed
+        with make_backend(executor, n_workers, problem) as backend, bar:
+            if best is not None:
+                bar.set_postfix(best=f"{best.fitness:.6g}")
+            while n_told < budget and not stopped:
+                xs = opt.ask()[: budget - n_told]
+                indices = range(n_told, n_told + len(xs))
+                if verify:  # the first generation after a resume: reuse what the store already has
+                    _check_stored(records, indices, xs, generation, name)
+                    verify = False
+                missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
+                for outcome in backend.run(missing):
+                    ev = outcome.evaluation
+                    record = EvaluationRecord(outcome.index, generation, outcome.x, problem.parameters(outcome.x),
+                                              dict(ev.objectives), ev.fitness, ev.flags, outcome.error,
+                                              outcome.attempts, outcome.eval_time_s,
+                                              offset_s + time.perf_counter() - start, time.time())
+                    if run_store is not None:
+                        run_store.write_evaluation(record)
+                    records[record.eval] = record
+                    if best is None or (record.fitness, record.eval) < (best.fitness, best.eval):
+                        best = record
+                        bar.set_postfix(best=f"{best.fitness:.6g}", refresh=False)
+                    bar.update(1)
+                fitnesses = np.array([records[i].fitness for i in indices])
+                opt.tell(xs, fitnesses)
+                n_told += len(xs)
+                if run_store is not None:
+                    run_store.write_checkpoint(generation, n_told, opt.state_dict())
+                if callback is not None:
+                    info = GenerationInfo(generation, n_told, budget, fitnesses, best.fitness, best.x.copy(),
+                                          offset_s + time.perf_counter() - start, opt)
+                    stopped = bool(callback(info))
+                generation += 1
+        status = "complete" if n_told >= budget else "stopped"
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    finally:
+        if run_store is not None:
+            run_store.set_meta("status", status)
+            run_store.close()
+    return Result(best_parameters=problem.parameters(best.x), best_fitness=best.fitness, best_x=best.x.copy(),
+                  best_eval=best.eval, history=_history(records), n_evaluations=len(records), optimizer=name,
+                  options=dict(opt.config), seed=int(seed), budget=budget,
+                  wall_time_s=offset_s + time.perf_counter() - start,
+                  store_path=None if store is None else Path(store), stopped_early=status == "stopped",
+                  n_generations=generation)
+
+
+def resume(path: str | Path, problem: Problem, *, optimizer=None, **kwargs) -> Result:
+    """Continue the run stored at ``path`` with its own optimiser, options, seed and budget.
+
+    ``optimizer`` is needed only when the run used a factory that is not registered under its name;
+    ``kwargs`` go to :func:`minimize` (``executor``, ``n_workers``, ``callback``, ``progress``).
+    """
+    store = RunStore.open(path)
+    try:
+        meta = store.meta
+    finally:
+        store.close()
+    return minimize(problem, meta["budget"], optimizer=optimizer or meta["optimizer"], options=meta["options"],
+                    seed=meta["seed"], store=path, resume=True, **kwargs)
