@@ -1,0 +1,108 @@
+"""The contract every optimiser plugin honours, checked for every plugin on every contract problem.
+
+Adding a problem (the real-environment one) is one more entry in ``PROBLEMS``; adding a plugin is one more
+entry in ``PLUGINS``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import optimizers
+from optimizers import TIMING_COLUMNS, QuadraticProblem, SubspaceProblem
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples"))
+from third_party_plugin import OnePlusLambdaES  # noqa: E402
+
+#: plugin → (optimizer argument, small-run options).  Every registered built-in must appear here.
+PLUGINS = {
+    "pso": ("pso", {"popsize": 6}),
+    "cmaes": ("cmaes", {"popsize": 6}),
+    "ga": ("ga", {"popsize": 6}),
+    "random": ("random", {"popsize": 6}),
+    "ng:NGOpt": ("ng:NGOpt", {"popsize": 6}),
+    "ng:DE": ("ng:DE", {"popsize": 6}),
+    "third-party": (OnePlusLambdaES, {"popsize": 6}),
+}
+
+
+def _subspace():
+    base = QuadraticProblem(6, x0=np.ones(6))
+    return SubspaceProblem(base, ["x1", "x3", "x4"], fixed={"x0": 0.25, "x2": 0.5, "x5": 0.75})
+
+
+#: problem → (factory, a budget that is a multiple of every popsize above, one that is not).
+PROBLEMS = {
+    "quadratic": (lambda: QuadraticProblem(4, x0=np.ones(4)), 18, 17),
+    "subspace": (_subspace, 12, 13),
+}
+
+
+def test_every_registered_builtin_is_in_the_contract():
+    assert set(optimizers.available()) <= set(PLUGINS)
+
+
+def _run(plugin, problem, budget, seed):
+    optimizer, options = PLUGINS[plugin]
+    return optimizers.minimize(problem, budget, optimizer=optimizer, options=options, seed=seed, progress=False)
+
+
+def _reproducible(history):
+    return history.drop(columns=list(TIMING_COLUMNS))
+
+
+@pytest.fixture(params=list(PROBLEMS))
+def problem_case(request):
+    make, budget_full, budget_partial = PROBLEMS[request.param]
+    return make(), budget_full, budget_partial
+
+
+@pytest.mark.parametrize("plugin", list(PLUGINS))
+def test_plugin_contract(plugin, problem_case):
+    problem, budget_full, budget_partial = problem_case
+    space = problem.space
+    runs = {(budget, seed): _run(plugin, problem, budget, seed)
+            for budget, seed in ((budget_partial, 0), (budget_partial, 0), (budget_partial, 1), (budget_full, 0))}
+    first = _run(plugin, problem, budget_partial, 0)
+
+    for (budget, seed), result in runs.items():
+        history = result.history
+        # budget respected exactly, history in ask order
+        assert result.n_evaluations == len(history) == budget
+        assert list(history.index) == list(range(budget)) and history.index.name == "eval"
+        assert history["generation"].is_monotonic_increasing and history["generation"].iloc[0] == 0
+        # schema: every parameter (fixed ones too), every objective, fitness, flags, timings
+        names = list(problem.parameters(space.x0))
+        for column in [*names, "quadratic_part", "fitness", "flags", *TIMING_COLUMNS]:
+            assert column in history.columns, column
+        assert (history["wall_time_s"] >= 0).all() and (history["eval_time_s"] >= 0).all()
+        # every point inside the box; each recorded fitness is the problem's at that point
+        xs = history[list(space.names)].to_numpy()
+        assert np.all(xs >= space.lower) and np.all(xs <= space.upper)
+        for x, fitness in zip(xs[:5], history["fitness"][:5]):
+            assert problem.evaluate(x).fitness == fitness
+        # the result describes the best evaluation
+        assert result.best_fitness == history["fitness"].min()
+        assert history["fitness"].iloc[result.best_eval] == result.best_fitness
+        assert np.array_equal(result.best_x, xs[result.best_eval])
+        assert result.best_parameters == problem.parameters(result.best_x)
+        assert (result.seed, result.budget, result.stopped_early) == (seed, budget, False)
+        assert isinstance(result.options, dict) and result.options.get("popsize") == PLUGINS[plugin][1]["popsize"]
+
+    same = runs[(budget_partial, 0)]
+    assert _reproducible(same.history).equals(_reproducible(first.history)), "same seed, different history"
+    other = runs[(budget_partial, 1)]
+    assert not np.array_equal(other.history["fitness"].to_numpy(), same.history["fitness"].to_numpy())
+
+
+@pytest.mark.parametrize("plugin", list(PLUGINS))
+def test_plugin_improves_on_a_poor_start(plugin):
+    problem = QuadraticProblem(4, x0=np.ones(4))  # the far corner from the optimum at 0.3 of the box
+    start = problem.evaluate(problem.space.x0).fitness
+    result = _run(plugin, problem, 60, seed=0)
+    # at least halfway from the start to the optimum (offset 1.0) within 60 evaluations
+    assert result.best_fitness < problem.offset + 0.5 * (start - problem.offset)

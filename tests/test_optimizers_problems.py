@@ -1,0 +1,120 @@
+"""Problems with deliberate behaviour (slow, crashing, killing their worker) for the optimiser tests.
+
+They live in a module of their own, importable by name, because worker processes (spawned, and Dask's)
+unpickle them by reference.  The tests at the bottom check the helpers themselves.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import multiprocessing
+import os
+import pickle
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from optimizers import Problem, QuadraticProblem
+
+
+class SlowQuadratic(QuadraticProblem):
+    """``QuadraticProblem`` that sleeps ``sleep_s`` per evaluation and logs each call to ``log_path``.
+
+    Neither changes the results, so neither is part of ``describe()``: a run with a slow instance can be
+    resumed with a fast one.
+    """
+
+    def __init__(self, dim: int = 4, *, sleep_s: float = 0.0, log_path: str | None = None, **kwargs):
+        super().__init__(dim, **kwargs)
+        self.sleep_s, self.log_path = sleep_s, log_path
+
+    def evaluate(self, x):
+        if self.sleep_s:
+            time.sleep(self.sleep_s)
+        if self.log_path is not None:
+            fd = os.open(self.log_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT)
+            try:
+                os.write(fd, (repr(np.asarray(x).tolist()) + "\n").encode())
+            finally:
+                os.close(fd)
+        return super().evaluate(x)
+
+    def describe(self):
+        return {**super().describe(), "class": "QuadraticProblem"}
+
+
+def calls(log_path) -> list[str]:
+    path = Path(log_path)
+    return path.read_text().splitlines() if path.exists() else []
+
+
+def _point_key(x) -> str:
+    return hashlib.sha1(np.asarray(x, float).tobytes()).hexdigest()
+
+
+class KillingProblem(Problem):
+    """``base``, except that evaluating a point with ``x[0] ≥ kill_from`` SIGKILLs the worker process.
+
+    With ``once_dir`` each such point kills only on its first evaluation (a marker file per point
+    remembers it across processes); without it, every time.  Refuses to kill the main process.
+    """
+
+    def __init__(self, base: Problem, kill_from: float, once_dir: str | None = None):
+        self.base, self.kill_from, self.once_dir = base, kill_from, once_dir
+        self.space = base.space
+
+    def evaluate(self, x):
+        if x[0] >= self.kill_from:
+            if multiprocessing.parent_process() is None:
+                raise RuntimeError("KillingProblem must run in a worker process")
+            first = True
+            if self.once_dir is not None:
+                try:
+                    os.close(os.open(Path(self.once_dir) / _point_key(x), os.O_CREAT | os.O_EXCL))
+                except FileExistsError:
+                    first = False
+            if first:
+                os.kill(os.getpid(), signal.SIGKILL)
+        return self.base.evaluate(x)
+
+    def describe(self):
+        return self.base.describe()
+
+
+class FailingProblem(Problem):
+    """``base``, except that ``evaluate`` raises ``ValueError`` for points with ``x[0] ≥ fail_from``."""
+
+    def __init__(self, base: Problem, fail_from: float):
+        self.base, self.fail_from = base, fail_from
+        self.space = base.space
+
+    def evaluate(self, x):
+        if x[0] >= self.fail_from:
+            raise ValueError(f"deliberate failure at x[0]={x[0]:.3f}")
+        return self.base.evaluate(x)
+
+    def describe(self):
+        return self.base.describe()
+
+
+def test_helpers_are_picklable_and_deterministic(tmp_path):
+    log = tmp_path / "calls.txt"
+    for problem in (SlowQuadratic(3, log_path=str(log)), KillingProblem(QuadraticProblem(3), 2.0),
+                    FailingProblem(QuadraticProblem(3), 2.0)):
+        clone = pickle.loads(pickle.dumps(problem))
+        x = np.array([0.1, 0.5, 0.9])
+        assert clone.evaluate(x).fitness == problem.evaluate(x).fitness == QuadraticProblem(3).evaluate(x).fitness
+    assert len(calls(log)) == 2
+
+
+def test_killing_problem_never_kills_the_main_process():
+    with pytest.raises(RuntimeError, match="worker process"):
+        KillingProblem(QuadraticProblem(2), 0.5).evaluate(np.array([0.7, 0.1]))
+
+
+def test_failing_problem_raises_above_threshold():
+    with pytest.raises(ValueError, match="deliberate"):
+        FailingProblem(QuadraticProblem(2), 0.5).evaluate(np.array([0.7, 0.1]))
