@@ -8,14 +8,13 @@ a uniformly random point with the same options (``restart=True``), so a run alwa
 Partial last generation: a truncated batch is not told to cma (its update needs at least μ = λ/2
 solutions, and nothing is asked afterwards); it still counts for :meth:`recommend`.
 
-Seeding: cma draws from NumPy's *global* generator; the plugin keeps that generator's state as its own and
-swaps it in only around cma calls, so a run does not disturb (nor depend on) the caller's ``np.random`` and
-a checkpointed optimiser asks exactly what the uninterrupted one would have.
+Seeding: by default cma draws from NumPy's *global* generator, whose state a checkpoint cannot capture;
+the plugin passes cma's ``randn`` option a :class:`_Randn` that draws from a NumPy ``Generator`` seeded
+from ``seed``.  It travels with the pickled strategy, so a restored optimiser asks exactly what the
+uninterrupted one would have, and the caller's ``np.random`` is neither used nor disturbed.
 """
 
 from __future__ import annotations
-
-from contextlib import contextmanager
 
 import cma
 import numpy as np
@@ -23,6 +22,16 @@ import numpy as np
 from .base import Optimizer, Option
 
 __all__ = ["CMAES"]
+
+
+class _Randn:
+    """cma's ``randn(n, dim)`` option: standard normal samples from a seeded ``np.random.Generator``."""
+
+    def __init__(self, rng: np.random.Generator):
+        self.rng = rng
+
+    def __call__(self, *shape: int) -> np.ndarray:
+        return self.rng.standard_normal(shape)
 
 
 class CMAES(Optimizer):
@@ -38,39 +47,26 @@ class CMAES(Optimizer):
 
     def _setup(self) -> None:
         self.rng = np.random.default_rng(self.seed)
-        self._np_state = np.random.RandomState(self.seed).get_state()
         self.restarts = 0
         self._pending: list[np.ndarray] = []
         self.es = self._new_es(self.space.to_unit(self.space.x0_in_box()))
 
-    @contextmanager
-    def _own_global_rng(self):
-        saved = np.random.get_state()
-        np.random.set_state(self._np_state)
-        try:
-            yield
-        finally:
-            self._np_state = np.random.get_state()
-            np.random.set_state(saved)
-
     def _new_es(self, start: np.ndarray) -> cma.CMAEvolutionStrategy:
-        opts = {"bounds": [0.0, 1.0], "seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0}
+        randn = _Randn(np.random.default_rng(self.rng.integers(2**63)))
+        opts = {"bounds": [0.0, 1.0], "randn": randn, "seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0}
         if self.config["popsize"] is not None:
             opts["popsize"] = self.config["popsize"]
-        with self._own_global_rng():
-            return cma.CMAEvolutionStrategy(np.asarray(start, float), self.config["sigma0"], opts)
+        return cma.CMAEvolutionStrategy(np.asarray(start, float), self.config["sigma0"], opts)
 
     def _ask(self) -> np.ndarray:
-        with self._own_global_rng():
-            self._pending = self.es.ask()
+        self._pending = self.es.ask()
         return np.array(self._pending)
 
     def _tell(self, units: np.ndarray, fitnesses: np.ndarray) -> None:
         pending, self._pending = self._pending, []
         if len(units) < len(pending):
             return
-        with self._own_global_rng():
-            self.es.tell(pending, fitnesses.tolist())
+        self.es.tell(pending, fitnesses.tolist())
         if self.config["restart"] and self.es.stop():
             self.restarts += 1
             self.es = self._new_es(self.rng.random(self.space.dim))

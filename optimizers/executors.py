@@ -8,7 +8,8 @@
 ``"processes"``                 ``n_workers`` local processes (``spawn`` context: MuJoCo and threads do
                                 not survive ``fork``); the problem is pickled once per worker
 ``"dask-local"``                a new ``distributed.LocalCluster(n_workers, threads_per_worker=1,
-                                processes=True, host="127.0.0.1")``, closed at the end
+                                processes=True, host="127.0.0.1")`` (its HTTP server on a free port),
+                                closed at the end
 ``"dask://HOST:PORT"``          a running scheduler (``dask scheduler`` / ``dask worker tcp://HOST:PORT``)
 a ``concurrent.futures.Executor`` used as is (not shut down)
 a ``distributed.Client``        used as is (not closed)
@@ -292,7 +293,7 @@ def _local_dask(problem: Problem, n_workers: int) -> DaskBackend:
 
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=":0", silence_logs=logging.ERROR)
     return DaskBackend(problem, Client(cluster), cluster=cluster, owns_client=True)
 
 

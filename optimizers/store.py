@@ -202,3 +202,9 @@ class RunStore:
         if self._db is not None:
             self._db.close()
             self._db = None
+
+    def __enter__(self) -> "RunStore":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

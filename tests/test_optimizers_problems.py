@@ -100,6 +100,27 @@ class FailingProblem(Problem):
         return self.base.describe()
 
 
+class SimulatedCrash(BaseException):
+    """Stands for the process dying: not an ``Exception``, so nothing records it as a failed evaluation."""
+
+
+class CrashingProblem(Problem):
+    """``base``, except that the ``crash_at``-th call of ``evaluate`` (0-based) raises :class:`SimulatedCrash`."""
+
+    def __init__(self, base: Problem, crash_at: int):
+        self.base, self.crash_at, self.n_calls = base, crash_at, 0
+        self.space = base.space
+
+    def evaluate(self, x):
+        self.n_calls += 1
+        if self.n_calls - 1 == self.crash_at:
+            raise SimulatedCrash(f"crash at call {self.crash_at}")
+        return self.base.evaluate(x)
+
+    def describe(self):
+        return self.base.describe()
+
+
 def test_helpers_are_picklable_and_deterministic(tmp_path):
     log = tmp_path / "calls.txt"
     for problem in (SlowQuadratic(3, log_path=str(log)), KillingProblem(QuadraticProblem(3), 2.0),
@@ -108,6 +129,14 @@ def test_helpers_are_picklable_and_deterministic(tmp_path):
         x = np.array([0.1, 0.5, 0.9])
         assert clone.evaluate(x).fitness == problem.evaluate(x).fitness == QuadraticProblem(3).evaluate(x).fitness
     assert len(calls(log)) == 2
+
+
+def test_crashing_problem_crashes_once_at_the_given_call():
+    problem = CrashingProblem(QuadraticProblem(2), crash_at=1)
+    problem.evaluate(np.zeros(2))
+    with pytest.raises(SimulatedCrash):
+        problem.evaluate(np.zeros(2))
+    problem.evaluate(np.zeros(2))
 
 
 def test_killing_problem_never_kills_the_main_process():

@@ -1,0 +1,126 @@
+"""Backends: identical results on every executor; worker deaths and evaluation errors never stop a run."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import logging
+
+import numpy as np
+import pytest
+
+import optimizers
+from optimizers import PENALTY_FITNESS, TIMING_COLUMNS, QuadraticProblem, RunStore
+from optimizers.executors import make_backend
+from test_optimizers_problems import FailingProblem, KillingProblem
+
+PROBLEM = QuadraticProblem(4, x0=np.ones(4))
+RUN = {"optimizer": "pso", "options": {"popsize": 6}, "seed": 2, "progress": False}
+BUDGET = 20
+
+
+@pytest.fixture(scope="module")
+def dask_client():
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                       dashboard_address=":0", silence_logs=logging.ERROR)
+    client = distributed.Client(cluster)
+    yield client
+    client.close()
+    cluster.close()
+
+
+def _reproducible(result):
+    return result.history.drop(columns=list(TIMING_COLUMNS))
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return optimizers.minimize(PROBLEM, BUDGET, **RUN)
+
+
+def test_two_processes_give_the_serial_history(serial):
+    parallel = optimizers.minimize(PROBLEM, BUDGET, executor="processes", n_workers=2, **RUN)
+    assert _reproducible(parallel).equals(_reproducible(serial))
+
+
+def test_dask_local_cluster_gives_the_serial_history(serial):
+    on_dask = optimizers.minimize(PROBLEM, BUDGET, executor="dask-local", n_workers=2, **RUN)
+    assert _reproducible(on_dask).equals(_reproducible(serial))
+
+
+def test_a_user_client_and_a_user_executor_give_the_serial_history(serial, dask_client):
+    assert _reproducible(optimizers.minimize(PROBLEM, BUDGET, executor=dask_client, **RUN)).equals(_reproducible(serial))
+    with cf.ThreadPoolExecutor(3) as pool:
+        assert _reproducible(optimizers.minimize(PROBLEM, BUDGET, executor=pool, **RUN)).equals(_reproducible(serial))
+    assert dask_client.status == "running"  # a user's client is not closed
+
+
+def _random_points(budget=BUDGET):
+    """The points random search asks with seed 2 (they do not depend on the fitnesses)."""
+    return optimizers.minimize(PROBLEM, budget, optimizer="random", options={"popsize": 6}, seed=2, progress=False)
+
+
+def _killer_threshold(reference, n_killers):
+    return np.sort(reference.history["x0"].to_numpy())[-n_killers]
+
+
+def test_a_worker_killed_once_is_replaced_and_the_evaluation_retried(tmp_path):
+    reference = _random_points()
+    problem = KillingProblem(PROBLEM, _killer_threshold(reference, 1), once_dir=str(tmp_path))
+    result = optimizers.minimize(problem, BUDGET, optimizer="random", options={"popsize": 6}, seed=2,
+                                 executor="processes", n_workers=2, store=tmp_path / "run.db", progress=False)
+    assert _reproducible(result).equals(_reproducible(reference))  # nothing lost, nothing penalised
+    with RunStore.open(tmp_path / "run.db") as store:
+        evals = store.evaluations()
+    killer = int(reference.history["x0"].idxmax())
+    assert evals[killer].attempts == 2 and evals[killer].flags == ()
+    assert len(list(tmp_path.glob("[0-9a-f]" * 40))) == 1  # the marker: it really did kill its worker
+
+
+@pytest.mark.parametrize("executor", ["processes", "dask-local"])
+def test_a_point_that_always_kills_its_worker_is_penalised_and_the_run_goes_on(executor):
+    reference = _random_points()
+    threshold = _killer_threshold(reference, 1)
+    result = optimizers.minimize(KillingProblem(PROBLEM, threshold), BUDGET, optimizer="random",
+                                 options={"popsize": 6}, seed=2, executor=executor, n_workers=2, progress=False)
+    history, expected = result.history, reference.history
+    killed = history["x0"] >= threshold
+    assert killed.sum() == 1 and result.n_evaluations == BUDGET
+    assert (history.loc[killed, "fitness"] == PENALTY_FITNESS).all()
+    assert history.loc[killed, "flags"].tolist() == [("worker_failed",)]
+    assert history.loc[~killed, "fitness"].equals(expected.loc[~killed, "fitness"])
+    assert (history.loc[~killed, "flags"] == ()).all()
+
+
+@pytest.mark.parametrize("executor, n_workers", [("serial", 1), ("processes", 2)])
+def test_an_exception_in_evaluate_is_recorded_not_raised(tmp_path, executor, n_workers):
+    reference = _random_points()
+    threshold = _killer_threshold(reference, 3)
+    result = optimizers.minimize(FailingProblem(PROBLEM, threshold), BUDGET, optimizer="random",
+                                 options={"popsize": 6}, seed=2, executor=executor, n_workers=n_workers,
+                                 store=tmp_path / "run.db", progress=False)
+    failed = result.history["x0"] >= threshold
+    assert failed.sum() == 3
+    assert (result.history.loc[failed, "fitness"] == PENALTY_FITNESS).all()
+    assert set(result.history.loc[failed, "flags"]) == {("evaluation_error",)}
+    assert result.history.loc[failed, "quadratic_part"].isna().all()
+    with RunStore.open(tmp_path / "run.db") as store:
+        errors = [r.error for r in store.evaluations().values() if r.error]
+    assert len(errors) == 3 and all("ValueError: deliberate failure" in e for e in errors)
+
+
+def test_executor_arguments_are_validated():
+    with pytest.raises(ValueError, match=r"n_workers must be an integer in \[1, inf\), got 0"):
+        make_backend(None, 0, PROBLEM)
+    with pytest.raises(ValueError, match="n_workers must be 1"):
+        make_backend("serial", 2, PROBLEM)
+    with pytest.raises(ValueError, match="executor must be None, 'serial', 'processes'"):
+        make_backend("threads", 1, PROBLEM)
+
+    class Local(QuadraticProblem):
+        pass
+
+    unpicklable = Local(2)
+    unpicklable.hook = lambda: None
+    with pytest.raises(ValueError, match="cannot be pickled"):
+        make_backend("processes", 2, unpicklable)
