@@ -23,8 +23,9 @@ and tells in ask order, so results never depend on the backend.  Faults:
 - a worker process that dies (``BrokenProcessPool``, Dask's ``KilledWorker``) fails the evaluations in
   flight.  The pool is replaced and each of them is retried once, *alone* (so an innocent bystander of a
   crash is never blamed); one that kills its worker again is recorded with ``PENALTY_FITNESS`` and flag
-  ``"worker_failed"``.  At most as many evaluations as there are workers are in flight, so the in-flight set
-  is exactly the set of suspects.  On the ``dask-local`` cluster the scheduler's ``allowed-failures`` is 0,
+  ``"worker_failed"``.  With local processes at most as many evaluations as there are workers are in flight,
+  so the in-flight set is exactly the set of suspects (on Dask, two per worker thread: the scheduler itself
+  knows which tasks were on the dead worker).  On the ``dask-local`` cluster the scheduler's ``allowed-failures`` is 0,
   so the first death reaches us; a remote scheduler applies its own ``allowed-failures`` (Dask's default: 3
   reschedules) before we see a ``KilledWorker``.  A user-supplied ``concurrent.futures`` executor cannot be
   replaced: a worker death there raises ``RuntimeError``.
@@ -262,7 +263,9 @@ class DaskBackend(_FuturesBackend):
         self.client, self.cluster, self._owns_client = client, cluster, owns_client
 
     def _capacity(self):
-        return max(1, sum(self.client.nthreads().values()))
+        # Two tasks per worker thread, so that each worker has its next task at hand when one finishes (the
+        # scheduler's round trip costs ~10 ms); the scheduler knows which tasks were on a worker that died.
+        return 2 * max(1, sum(self.client.nthreads().values()))
 
     def _submit(self, x):
         return self.client.submit(evaluate_point, self.problem, x, pure=False)

@@ -128,24 +128,60 @@ def _open_store(path, meta: dict, resume: bool) -> tuple[RunStore, bool]:
     return store, True
 
 
-def _history(records: Mapping[int, EvaluationRecord]) -> "pd.DataFrame":
-    import pandas as pd
+class _Row:
+    """One evaluation in memory, compactly (about 1 kB whatever the number of objectives): values in arrays
+    aligned to name tuples shared by all rows that have the same names."""
 
-    ordered = [records[i] for i in sorted(records)]
-    params = list(dict.fromkeys(k for r in ordered for k in r.parameters))
-    objectives = list(dict.fromkeys(k for r in ordered for k in r.objectives))
-    nan = float("nan")
-    data = {"generation": [r.generation for r in ordered]}
-    data.update({k: [r.parameters.get(k, nan) for r in ordered] for k in params})
-    data.update({k: [r.objectives.get(k, nan) for r in ordered] for k in objectives if k not in data})
-    data["fitness"] = [r.fitness for r in ordered]
-    data["flags"] = [tuple(r.flags) for r in ordered]
-    data["wall_time_s"] = [r.wall_time_s for r in ordered]
-    data["eval_time_s"] = [r.eval_time_s for r in ordered]
-    return pd.DataFrame(data, index=pd.Index([r.eval for r in ordered], name="eval"))
+    __slots__ = ("eval", "generation", "x", "fitness", "flags", "wall_time_s", "eval_time_s",
+                 "parameter_names", "parameter_values", "objective_names", "objective_values")
+
+    def __init__(self, record: EvaluationRecord, names: dict[tuple, tuple]):
+        self.eval, self.generation, self.x = record.eval, record.generation, np.asarray(record.x, float)
+        self.fitness, self.flags = float(record.fitness), tuple(record.flags)
+        self.wall_time_s, self.eval_time_s = record.wall_time_s, record.eval_time_s
+        self.parameter_names = names.setdefault(tuple(record.parameters), tuple(record.parameters))
+        self.parameter_values = np.fromiter(record.parameters.values(), float, len(record.parameters))
+        self.objective_names = names.setdefault(tuple(record.objectives), tuple(record.objectives))
+        self.objective_values = np.fromiter(record.objectives.values(), float, len(record.objectives))
 
 
-def _check_stored(records, indices: range, xs, generation: int, name: str) -> None:
+class _History:
+    """The rows of a run by evaluation index, and the ``Result.history`` DataFrame built from them."""
+
+    def __init__(self, records=()):
+        self.rows: dict[int, _Row] = {}
+        self._names: dict[tuple, tuple] = {}
+        for record in records:
+            self.add(record)
+
+    def add(self, record: EvaluationRecord) -> _Row:
+        row = self.rows[record.eval] = _Row(record, self._names)
+        return row
+
+    def best(self) -> _Row | None:
+        return min(self.rows.values(), key=lambda r: (r.fitness, r.eval), default=None)
+
+    def frame(self) -> "pd.DataFrame":
+        import pandas as pd
+
+        ordered = [self.rows[i] for i in sorted(self.rows)]
+        parameters: dict[str, np.ndarray] = {}
+        objectives: dict[str, np.ndarray] = {}
+        for j, row in enumerate(ordered):
+            for columns, names, values in ((parameters, row.parameter_names, row.parameter_values),
+                                           (objectives, row.objective_names, row.objective_values)):
+                for name, value in zip(names, values):
+                    columns.setdefault(name, np.full(len(ordered), np.nan))[j] = value
+        data = {"generation": [r.generation for r in ordered], **parameters}
+        data.update({k: v for k, v in objectives.items() if k not in data})
+        data["fitness"] = [r.fitness for r in ordered]
+        data["flags"] = [r.flags for r in ordered]
+        data["wall_time_s"] = [r.wall_time_s for r in ordered]
+        data["eval_time_s"] = [r.eval_time_s for r in ordered]
+        return pd.DataFrame(data, index=pd.Index([r.eval for r in ordered], name="eval"))
+
+
+def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: int, name: str) -> None:
     for i, x in zip(indices, xs):
         if i in records and not (np.array_equal(records[i].x, x) and records[i].generation == generation):
             raise RuntimeError(f"cannot resume: evaluation {i} in the store is not what {name} asks now "
@@ -198,12 +234,12 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
             "budget": budget, "versions": _versions(opt), "created_at": time.time(), "status": "running"}
 
     run_store, resumed = _open_store(store, meta, resume) if store is not None else (None, False)
-    records: dict[int, EvaluationRecord] = {}
+    history = _History()
     generation, n_told, offset_s = 0, 0, 0.0
     status = "failed"
     try:
         if resumed:
-            records = run_store.evaluations()
+            history = _History(run_store.evaluations().values())
             offset_s = run_store.elapsed_s()
             checkpoint = run_store.latest_checkpoint()
             if checkpoint is not None:
@@ -211,7 +247,8 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                 generation, n_told = checkpoint.generation + 1, checkpoint.n_told
             run_store.set_meta("status", "running")
         start = time.perf_counter()
-        best = min(records.values(), key=lambda r: (r.fitness, r.eval), default=None)
+        best = history.best()
+        records = history.rows
         bar = tqdm(total=budget, initial=len(records), unit="eval", desc=name, disable=not progress)
         stopped, verify = False, resumed
         with make_backend(executor, n_workers, problem) as backend, bar:
@@ -232,9 +269,9 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                                               offset_s + time.perf_counter() - start, time.time())
                     if run_store is not None:
                         run_store.write_evaluation(record)
-                    records[record.eval] = record
-                    if best is None or (record.fitness, record.eval) < (best.fitness, best.eval):
-                        best = record
+                    row = history.add(record)
+                    if best is None or (row.fitness, row.eval) < (best.fitness, best.eval):
+                        best = row
                         bar.set_postfix(best=f"{best.fitness:.6g}", refresh=False)
                     bar.update(1)
                 fitnesses = np.array([records[i].fitness for i in indices])
@@ -256,7 +293,7 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
             run_store.set_meta("status", status)
             run_store.close()
     return Result(best_parameters=problem.parameters(best.x), best_fitness=best.fitness, best_x=best.x.copy(),
-                  best_eval=best.eval, history=_history(records), n_evaluations=len(records), optimizer=name,
+                  best_eval=best.eval, history=history.frame(), n_evaluations=len(records), optimizer=name,
                   options=dict(opt.config), seed=int(seed), budget=budget,
                   wall_time_s=offset_s + time.perf_counter() - start,
                   store_path=None if store is None else Path(store), stopped_early=status == "stopped",
