@@ -6,8 +6,10 @@ Measures
    serial, in-process, for reference): PSO (popsize 16) over ``--evals`` evaluations of the problem.
    ``steady`` counts from the completion of the first ``2 × workers`` evaluations to the last (pool start-up
    excluded), ``total`` is the whole ``minimize`` call.  Target (SPEC §8): 2 processes ≥ 1.8 × 1.
-2. peak RSS of this (the optimiser's) process, ``ru_maxrss``, sampled every 100 evaluations of a serial run
-   of ``--memory-evals`` cheap evaluations with a run store.  Target: < 10 % growth after the first 200.
+2. peak RSS of this (the optimiser's) process, ``ru_maxrss``, sampled every 100 evaluations of a serial PSO
+   run (popsize 50) of ``--memory-evals`` evaluations with a run store.  Target: < 10 % growth after the
+   first 200.  Always on the burn stand-in with zero work (19 parameters, 30 objectives: the shape of the
+   hexapod problem's rows), since the optimiser's memory does not depend on the cost of an evaluation.
 3. the run store's size per 1000 evaluations (that run's SQLite file after it is closed).
 
 Problems (``--problem``):
@@ -81,14 +83,13 @@ class BurnProblem(Problem):
         return {**self.quadratic.describe(), "class": "BurnProblem", "work": self.work}
 
 
-def make_problem(name: str, eval_seconds: float) -> tuple[Problem, Problem]:
-    """The problem to time, and a cheap one of the same shape for the memory and store run."""
+def make_problem(name: str, eval_seconds: float) -> Problem:
+    """The problem to time."""
     if name == "hexapod":
         from optimizers.hexapod import HexapodProblem
 
-        problem = HexapodProblem()
-        return problem, problem
-    return BurnProblem(calibrate(eval_seconds)), BurnProblem(0)
+        return HexapodProblem()
+    return BurnProblem(calibrate(eval_seconds))
 
 
 def throughput(problem: Problem, evals: int, executor: str, n_workers: int) -> dict[str, float]:
@@ -133,7 +134,7 @@ def main(argv=None) -> None:
 
     import pandas as pd
 
-    problem, cheap = make_problem(args.problem, args.eval_seconds)
+    problem = make_problem(args.problem, args.eval_seconds)
     rows = []
     for executor, n in (("serial", 1), ("processes", 1), ("processes", 2), ("dask-local", 2)):
         r = throughput(problem, args.evals, executor, n)
@@ -146,7 +147,7 @@ def main(argv=None) -> None:
              ("throughput", "dask-local×2 / processes×1", "speed-up", rate["dask-local×2"] / rate["processes×1"], "×")]
 
     with tempfile.TemporaryDirectory() as tmp:
-        samples, store_bytes = memory_and_store(cheap, args.memory_evals, Path(tmp))
+        samples, store_bytes = memory_and_store(BurnProblem(0), args.memory_evals, Path(tmp))
     rows += [("memory", "serial", f"peak_rss_at_{n}", mb, "MB") for n, mb in samples]
     at_200 = dict(samples).get(200)
     if at_200 is not None:

@@ -6,7 +6,8 @@
 ``None``                        ``"serial"`` if ``n_workers == 1``, else ``"processes"``
 ``"serial"``                    one evaluation at a time, in this process
 ``"processes"``                 ``n_workers`` local processes (``spawn`` context: MuJoCo and threads do
-                                not survive ``fork``); the problem is pickled once per worker
+                                not survive ``fork``); the problem is pickled once per worker and kept
+                                there (what it caches survives from one evaluation to the next)
 ``"dask-local"``                a new ``distributed.LocalCluster(n_workers, threads_per_worker=1,
                                 processes=True, host="127.0.0.1")`` (its HTTP server on a free port),
                                 closed at the end
@@ -14,6 +15,9 @@
 a ``concurrent.futures.Executor`` used as is (not shut down)
 a ``distributed.Client``        used as is (not closed)
 =============================== =====================================================================
+
+On Dask the problem is scattered to every worker once and shared by that worker's tasks (so it must be
+thread-safe on workers with several threads); a user executor gets ``(problem, x)`` with every task.
 
 :meth:`Backend.run` evaluates a batch and yields each :class:`Outcome` as it completes; the caller records
 and tells in ask order, so results never depend on the backend.  Faults:
@@ -184,6 +188,10 @@ class _FuturesBackend(Backend):
             return _worker_failed(index, x)
 
 
+#: The problem of a worker process of a :class:`ProcessBackend` (set by its initializer).
+_WORKER_PROBLEM: Problem | None = None
+
+
 def _install_problem(problem_bytes: bytes) -> None:
     """Worker initializer: keep the problem for the worker's lifetime; leave Ctrl-C to the parent."""
     global _WORKER_PROBLEM
@@ -261,6 +269,12 @@ class DaskBackend(_FuturesBackend):
     def __init__(self, problem: Problem, client, *, cluster=None, owns_client: bool = False):
         super().__init__(problem)
         self.client, self.cluster, self._owns_client = client, cluster, owns_client
+        self._scatter()
+
+    def _scatter(self) -> None:
+        # One copy of the problem per worker, kept there: every task on a worker gets the same object, so
+        # whatever the problem caches (compiled models, environments) is built once per worker.
+        self._problem_future = self.client.scatter(self.problem, broadcast=True, hash=False)
 
     def _capacity(self):
         # Two tasks per worker thread, so that each worker has its next task at hand when one finishes (the
@@ -268,7 +282,7 @@ class DaskBackend(_FuturesBackend):
         return 2 * max(1, sum(self.client.nthreads().values()))
 
     def _submit(self, x):
-        return self.client.submit(evaluate_point, self.problem, x, pure=False)
+        return self.client.submit(evaluate_point, self._problem_future, x, pure=False)
 
     def _wait_first(self, futures):
         from distributed import wait
@@ -281,7 +295,7 @@ class DaskBackend(_FuturesBackend):
         return isinstance(exc, KilledWorker)
 
     def _replace(self):
-        pass
+        self._scatter()  # the dead worker's copy is gone; make sure every worker (and its restart) has one
 
     def close(self, cancel=False):
         if self._owns_client:

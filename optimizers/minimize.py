@@ -23,7 +23,7 @@ import importlib.metadata
 import platform
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -68,9 +68,12 @@ class Result:
 
     ``history`` has one row per evaluation, index ``eval`` (0 … n−1, ask order), columns ``generation``,
     every parameter by name (``problem.parameters(x)``: fixed ones of a ``SubspaceProblem`` too), every
-    objectives key, ``fitness``, ``flags`` (tuple of str), ``wall_time_s`` (run time in s when it completed)
-    and ``eval_time_s`` (s spent in ``problem.evaluate``).  ``stopped_early`` is set when ``callback``
-    stopped the run before the budget was spent.
+    objectives key (NaN where an evaluation failed), ``fitness``, ``flags`` (tuple of str; read it as
+    ``history["flags"]``, since ``DataFrame.flags`` is a pandas attribute), ``wall_time_s`` (run time in s
+    when it completed, summed over resumed sessions) and ``eval_time_s`` (s spent in ``problem.evaluate``).
+    ``best_eval`` is the row of the best evaluation (the first, on ties); ``options`` are all the plugin's
+    options, defaults included; ``stopped_early`` is set when ``callback`` stopped the run before the budget
+    was spent; ``n_generations`` counts the generations told.
     """
 
     best_parameters: dict[str, float]
@@ -86,7 +89,7 @@ class Result:
     wall_time_s: float
     store_path: Path | None = None
     stopped_early: bool = False
-    n_generations: int = field(default=0)
+    n_generations: int = 0
 
     def __repr__(self) -> str:
         return (f"Result(optimizer={self.optimizer!r}, best_fitness={self.best_fitness:.6g}, "

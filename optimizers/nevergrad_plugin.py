@@ -5,8 +5,9 @@ bouncing bounds, σ = 1/6 of the box), seeded through its ``random_state``.  It 
 for a bounded array, the centre of the box; ``start_at_x0=True`` starts it at ``space.x0_in_box()``
 instead.  (nevergrad centres its sampling on the start: from a corner of the box, where ``x0_in_box`` puts
 every component of ``x0`` that lies outside, NGOpt on the 4-d quadratic reached fitness ≈ 2.0–2.4 after 60
-evaluations, against ≈ 1.02–1.06 from the centre.)  The
-optimiser is built with ``budget`` (the run's budget, which ``NGOpt`` uses to pick an algorithm) and
+evaluations, against ≈ 1.02–1.06 from the centre; 4 seeds each.)
+
+The optimiser is built with ``budget`` (the run's budget, which ``NGOpt`` uses to pick an algorithm) and
 ``num_workers = popsize``: each batch is ``popsize`` successive ``ask()`` calls, told one by one in order.
 Partial last batch: only the evaluated candidates are told (nevergrad allows asked-but-untold ones).
 
@@ -90,4 +91,6 @@ class NevergradOptimizer(Optimizer):
 
 def nevergrad_factory(name: str) -> ConfiguredOptimizer:
     """The factory of ``"ng:<name>"``: :class:`NevergradOptimizer` with ``optimizer=name`` preset."""
-    return NevergradOptimizer.configure(optimizer=name)
+    factory = NevergradOptimizer.configure(optimizer=name)
+    factory.name = f"ng:{name}"
+    return factory

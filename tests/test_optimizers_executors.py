@@ -11,7 +11,7 @@ import pytest
 import optimizers
 from optimizers import PENALTY_FITNESS, TIMING_COLUMNS, QuadraticProblem, RunStore
 from optimizers.executors import make_backend
-from test_optimizers_problems import FailingProblem, KillingProblem
+from test_optimizers_problems import CountingProblem, FailingProblem, KillingProblem
 
 PROBLEM = QuadraticProblem(4, x0=np.ones(4))
 RUN = {"optimizer": "pso", "options": {"popsize": 6}, "seed": 2, "progress": False}
@@ -53,6 +53,15 @@ def test_a_user_client_and_a_user_executor_give_the_serial_history(serial, dask_
     with cf.ThreadPoolExecutor(3) as pool:
         assert _reproducible(optimizers.minimize(PROBLEM, BUDGET, executor=pool, **RUN)).equals(_reproducible(serial))
     assert dask_client.status == "running"  # a user's client is not closed
+
+
+@pytest.mark.parametrize("executor", ["processes", "client"])
+def test_each_worker_keeps_one_copy_of_the_problem(executor, dask_client):
+    result = optimizers.minimize(CountingProblem(4), 12, optimizer="random", options={"popsize": 6},
+                                 executor=dask_client if executor == "client" else executor, n_workers=2,
+                                 progress=False)
+    calls = result.history["calls_of_this_copy"]
+    assert calls.max() >= 6 and sorted(calls.value_counts().index.astype(int))[:2] == [1, 2]
 
 
 def _random_points(budget=BUDGET):

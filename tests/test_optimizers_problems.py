@@ -100,6 +100,17 @@ class FailingProblem(Problem):
         return self.base.describe()
 
 
+class CountingProblem(QuadraticProblem):
+    """Reports, as objective ``"calls_of_this_copy"``, how many times this copy of the problem has evaluated
+    (not deterministic on purpose: it shows whether a worker keeps one copy of the problem)."""
+
+    def evaluate(self, x):
+        self.calls = getattr(self, "calls", 0) + 1
+        evaluation = super().evaluate(x)
+        evaluation.objectives["calls_of_this_copy"] = float(self.calls)
+        return evaluation
+
+
 class SimulatedCrash(BaseException):
     """Stands for the process dying: not an ``Exception``, so nothing records it as a failed evaluation."""
 
