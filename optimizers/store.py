@@ -15,7 +15,8 @@ Tables:
 
 WAL with ``synchronous=NORMAL``: a committed evaluation survives the death of the process (SIGKILL); a power
 failure can lose the last commits but never corrupts the file.  Writes are made with SIGINT deferred, so
-Ctrl-C never interrupts a transaction half-way.
+Ctrl-C never interrupts a transaction half-way.  One run writes to a store at a time (a second one fails on
+its first duplicate evaluation index, leaving the file intact).
 """
 
 from __future__ import annotations
@@ -95,8 +96,8 @@ def _sigint_deferred():
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
-        if caught and callable(previous):
-            previous(*caught[0])
+        if caught:
+            signal.raise_signal(signal.SIGINT)  # delivered to the restored handler: KeyboardInterrupt by default
 
 
 class RunStore:

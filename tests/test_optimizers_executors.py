@@ -48,7 +48,9 @@ def test_dask_local_cluster_gives_the_serial_history(serial):
     assert _reproducible(on_dask).equals(_reproducible(serial))
 
 
-def test_a_user_client_and_a_user_executor_give_the_serial_history(serial, dask_client):
+def test_a_scheduler_address_a_user_client_and_a_user_executor_give_the_serial_history(serial, dask_client):
+    address = "dask://" + dask_client.scheduler.address.removeprefix("tcp://")
+    assert _reproducible(optimizers.minimize(PROBLEM, BUDGET, executor=address, **RUN)).equals(_reproducible(serial))
     assert _reproducible(optimizers.minimize(PROBLEM, BUDGET, executor=dask_client, **RUN)).equals(_reproducible(serial))
     with cf.ThreadPoolExecutor(3) as pool:
         assert _reproducible(optimizers.minimize(PROBLEM, BUDGET, executor=pool, **RUN)).equals(_reproducible(serial))

@@ -216,3 +216,22 @@ def test_store_contents(tmp_path):
     assert result.store_path == path
     assert not any(p.name.endswith(("-wal", "-shm")) for p in tmp_path.iterdir())
     os.remove(path)
+
+
+def test_ctrl_c_during_a_write_is_held_until_the_write_is_committed(tmp_path, monkeypatch):
+    store = RunStore.create(tmp_path / "run.db", {"budget": 1})
+    execute = store._db.execute
+
+    def execute_with_ctrl_c(sql, *args):
+        if sql.startswith("INSERT INTO evaluations"):
+            signal.raise_signal(signal.SIGINT)  # Ctrl-C in the middle of the transaction
+        return execute(sql, *args)
+
+    monkeypatch.setattr(store, "_db", type("Db", (), {"execute": staticmethod(execute_with_ctrl_c)})())
+    record = optimizers.store.EvaluationRecord(0, 0, np.zeros(2), {"a": 0.0, "b": 0.0}, {}, 1.0, (), None, 1, 0.0,
+                                               0.0, 0.0)
+    with pytest.raises(KeyboardInterrupt):
+        store.write_evaluation(record)
+    monkeypatch.undo()
+    assert store.count() == 1  # committed before the KeyboardInterrupt was raised
+    store.close()
