@@ -133,20 +133,23 @@ class _WorkerDied(Exception):
 
 
 class _FuturesBackend(Backend):
-    """Futures machinery shared by the parallel backends: bounded in-flight set, retry after a worker death."""
+    """Futures machinery shared by the parallel backends: bounded in-flight set, retry after a worker death.
+
+    The defaults are for ``concurrent.futures``; the Dask backend overrides them.
+    """
 
     @abstractmethod
     def _submit(self, x): ...
 
     @abstractmethod
-    def _wait_first(self, futures) -> set: ...
-
-    @abstractmethod
-    def _is_worker_death(self, exc: BaseException) -> bool: ...
-
-    @abstractmethod
     def _replace(self) -> None:
         """Make the backend usable again after a worker died."""
+
+    def _wait_first(self, futures) -> set:
+        return cf.wait(futures, return_when=cf.FIRST_COMPLETED).done
+
+    def _is_worker_death(self, exc: BaseException) -> bool:
+        return isinstance(exc, cf.BrokenExecutor)  # BrokenProcessPool is one
 
     def _capacity(self) -> int:
         return self.n_workers
@@ -226,12 +229,6 @@ class ProcessBackend(_FuturesBackend):
             failed.set_exception(exc)
             return failed
 
-    def _wait_first(self, futures):
-        return cf.wait(futures, return_when=cf.FIRST_COMPLETED).done
-
-    def _is_worker_death(self, exc):
-        return isinstance(exc, cf.process.BrokenProcessPool)
-
     def _replace(self):
         self.pool.shutdown(wait=True, cancel_futures=True)
         self.pool = self._new_pool()
@@ -251,12 +248,6 @@ class ExecutorBackend(_FuturesBackend):
 
     def _submit(self, x):
         return self.executor.submit(evaluate_point, self.problem, x)
-
-    def _wait_first(self, futures):
-        return cf.wait(futures, return_when=cf.FIRST_COMPLETED).done
-
-    def _is_worker_death(self, exc):
-        return isinstance(exc, cf.BrokenExecutor)
 
     def _replace(self):
         raise RuntimeError("a worker of the executor passed to minimize died and that executor cannot be "

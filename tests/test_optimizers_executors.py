@@ -135,3 +135,13 @@ def test_executor_arguments_are_validated():
     unpicklable.hook = lambda: None
     with pytest.raises(ValueError, match="cannot be pickled"):
         make_backend("processes", 2, unpicklable)
+
+
+def test_a_worker_death_in_a_user_executor_is_a_clear_error():
+    import multiprocessing
+
+    threshold = _killer_threshold(_random_points(), 1)
+    with cf.ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        with pytest.raises(RuntimeError, match="cannot be replaced; use executor='processes'"):
+            optimizers.minimize(KillingProblem(PROBLEM, threshold), BUDGET, optimizer="random",
+                                options={"popsize": 6}, seed=2, executor=pool, progress=False)
