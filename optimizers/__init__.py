@@ -2,7 +2,8 @@
 
 ``minimize(problem, budget, optimizer="pso", …)`` runs any registered plugin — ``pso`` (the paper's
 particle swarm), ``cmaes`` (the ``cma`` package), ``ga`` (pymoo's real-coded GA), ``random``, and
-``ng:<name>`` for any nevergrad optimiser — on a :class:`Problem`, in parallel on a serial, process or Dask
+``ng:<name>`` for any nevergrad optimiser, and ``two-step``, the paper's convergence-rate strategy wrapping
+any of them — on a :class:`Problem`, in parallel on a serial, process or Dask
 backend, recording every evaluation in a resumable SQLite run store.  New plugins subclass
 :class:`Optimizer` and are added with :func:`register` or the entry-point group ``hexapod_gym.optimizers``.
 
@@ -22,7 +23,7 @@ from .store import RunStore
 
 #: The plugin classes, imported when first used.
 _LAZY = {"PSO": "pso", "CMAES": "cmaes", "GA": "ga", "RandomSearch": "random_search",
-         "NevergradOptimizer": "nevergrad_plugin"}
+         "NevergradOptimizer": "nevergrad_plugin", "TwoStep": "two_step", "convergence_rate": "convergence"}
 
 __all__ = [
     "minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS",

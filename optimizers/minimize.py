@@ -23,7 +23,7 @@ import importlib.metadata
 import platform
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -90,6 +90,8 @@ class Result:
     store_path: Path | None = None
     stopped_early: bool = False
     n_generations: int = 0
+    #: What the plugin reports about the run (its ``report()``, e.g. two-step's CR table and phases).
+    extra: dict[str, Any] = field(default_factory=dict)
 
     def __repr__(self) -> str:
         return (f"Result(optimizer={self.optimizer!r}, best_fitness={self.best_fitness:.6g}, "
@@ -300,7 +302,7 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                   options=dict(opt.config), seed=int(seed), budget=budget,
                   wall_time_s=offset_s + time.perf_counter() - start,
                   store_path=None if store is None else Path(store), stopped_early=status == "stopped",
-                  n_generations=generation)
+                  n_generations=generation, extra=opt.report() if hasattr(opt, "report") else {})
 
 
 def resume(path: str | Path, problem: Problem, *, optimizer=None, **kwargs) -> Result:

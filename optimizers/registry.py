@@ -29,7 +29,7 @@ Factory = Callable[..., Optimizer]
 
 #: Built-ins as ``"module:attribute"``, imported when first looked up.
 _BUILTIN = {"pso": "optimizers.pso:PSO", "cmaes": "optimizers.cmaes:CMAES", "ga": "optimizers.ga:GA",
-            "random": "optimizers.random_search:RandomSearch"}
+            "random": "optimizers.random_search:RandomSearch", "two-step": "optimizers.two_step:TwoStep"}
 _REGISTRY: dict[str, Factory] = {}
 _NG_PREFIX = "ng:"
 

@@ -27,6 +27,7 @@ PLUGINS = {
     "ng:NGOpt": ("ng:NGOpt", {"popsize": 6}),
     "ng:DE": ("ng:DE", {"popsize": 6}),
     "third-party": (OnePlusLambdaES, {"popsize": 6}),
+    "two-step": ("two-step", {"top_k": 2, "inner_options": {"popsize": 4}}),
 }
 
 
@@ -35,10 +36,20 @@ def _subspace():
     return SubspaceProblem(base, ["x1", "x3", "x4"], fixed={"x0": 0.25, "x2": 0.5, "x5": 0.75})
 
 
-#: problem → (factory, a budget that is a multiple of every popsize above, one that is not).
+def _hexapod():
+    """One tiny real-environment problem: four parameters, flat ground, one measured cycle."""
+    from hexapod_gym.fitness import Settings
+    from optimizers.hexapod import HexapodProblem
+
+    return HexapodProblem(["flat"], Settings(measured_cycles=1),
+                          parameters=["body_height", "trajectory_height", "foot_damping", "inner_femur_length"])
+
+
+#: problem → (factory, a budget that is a multiple of every popsize above, one that is not, an objective column).
 PROBLEMS = {
-    "quadratic": (lambda: QuadraticProblem(4, x0=np.ones(4)), 18, 17),
-    "subspace": (_subspace, 12, 13),
+    "quadratic": (lambda: QuadraticProblem(4, x0=np.ones(4)), 18, 17, "quadratic_part"),
+    "subspace": (_subspace, 12, 13, "quadratic_part"),
+    "hexapod": (_hexapod, 12, 7, "flat.energy"),
 }
 
 
@@ -57,13 +68,13 @@ def _reproducible(history):
 
 @pytest.fixture(params=list(PROBLEMS))
 def problem_case(request):
-    make, budget_full, budget_partial = PROBLEMS[request.param]
-    return make(), budget_full, budget_partial
+    make, budget_full, budget_partial, column = PROBLEMS[request.param]
+    return make(), budget_full, budget_partial, column
 
 
 @pytest.mark.parametrize("plugin", list(PLUGINS))
 def test_plugin_contract(plugin, problem_case):
-    problem, budget_full, budget_partial = problem_case
+    problem, budget_full, budget_partial, objective_column = problem_case
     space = problem.space
     runs = {(budget, seed): _run(plugin, problem, budget, seed)
             for budget, seed in ((budget_partial, 0), (budget_partial, 0), (budget_partial, 1), (budget_full, 0))}
@@ -77,7 +88,7 @@ def test_plugin_contract(plugin, problem_case):
         assert history["generation"].is_monotonic_increasing and history["generation"].iloc[0] == 0
         # schema: every parameter (fixed ones too), every objective, fitness, flags, timings
         names = list(problem.parameters(space.x0))
-        for column in [*names, "quadratic_part", "fitness", "flags", *TIMING_COLUMNS]:
+        for column in [*names, objective_column, "fitness", "flags", *TIMING_COLUMNS]:
             assert column in history.columns, column
         assert (history["wall_time_s"] >= 0).all() and (history["eval_time_s"] >= 0).all()
         # every point inside the box; each recorded fitness is the problem's at that point
@@ -91,7 +102,9 @@ def test_plugin_contract(plugin, problem_case):
         assert np.array_equal(result.best_x, xs[result.best_eval])
         assert result.best_parameters == problem.parameters(result.best_x)
         assert (result.seed, result.budget, result.stopped_early) == (seed, budget, False)
-        assert isinstance(result.options, dict) and result.options.get("popsize") == PLUGINS[plugin][1]["popsize"]
+        assert isinstance(result.options, dict)
+        for key, value in PLUGINS[plugin][1].items():
+            assert result.options[key] == value, key
 
     same = runs[(budget_partial, 0)]
     assert _reproducible(same.history).equals(_reproducible(first.history)), "same seed, different history"
