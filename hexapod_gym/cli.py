@@ -170,6 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--paper", action="store_true", help="the paper's settings: PSO 80 particles × 30 generations per step")
     o.add_argument("--scenario", action="append", default=[], metavar="SCENARIO",
                    help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
+    o.add_argument("--cycles", type=int, help="measured gait cycles per evaluation (default 3)")
     o.add_argument("--quiet", action="store_true", help="no progress bar")
     o.add_argument("--no-figures", action="store_true", help="skip the figures and renders")
     o.set_defaults(func=cmd_optimize)

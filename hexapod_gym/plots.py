@@ -120,10 +120,10 @@ def plot_parameters(best: dict[str, float], path, *, title: str = "Parameters ag
     labels = [f"{p.name} [{p.unit}]\n{p.lower:g} … {p.upper:g}" for p in PARAMETERS]
     ax.set_yticks(y, labels, fontsize=7)
     ax.set_xlabel("position in the search box (0 = lower limit, 1 = upper limit) [-]")
-    ax.set_title(title)
+    ax.set_title(title, pad=28)
     ax.grid(axis="x", alpha=0.3)
     ax.set_xlim(-1.1, 1.6)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.02), ncol=4, frameon=False)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -108,3 +108,75 @@ def test_validate_runs_the_54_scenarios_and_writes_tables(tmp_path, capsys):
     assert len(table) == 108 and set(table.structure) == {"original", "candidate"}
     tests = pd.read_csv(tmp_path / "validation_tests.csv")
     assert set(tests.objective) >= {"energy", "torque", "rotation"} and tests.p.between(0, 1).all()
+
+
+TINY = ["--budget", "12", "--population", "3", "--scenario", "flat", "--cycles", "1", "--quiet"]
+
+
+def test_optimize_writes_the_run_directory(tmp_path, capsys):
+    import pandas as pd
+
+    run = tmp_path / "run"
+    assert main(["optimize", *TINY, "--workers", "2", "--out", str(run)]) == 0
+    assert "best multi-scenario fitness" in capsys.readouterr().out
+    for name in ("config.json", "store.sqlite", "history.csv", "history.parquet", "summary.json", "convergence.png",
+                 "objectives.png", "parameters.png", "robot.png"):
+        assert (run / name).exists(), name
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["n_evaluations"] == 12 and summary["optimizer"] == "two-step" and summary["seed"] == 0
+    assert summary["best_parameters"]["body_height"]["unit"] == "m"
+    assert summary["best_fitness"] <= summary["initial_fitness"] + 20  # finite, a real number
+    assert set(summary["optimizer_report"]["groups"]) == {"step1", "step2", "carry_over"}
+    hist = pd.read_parquet(run / "history.parquet")
+    assert len(hist) == 12 and {"phase", "fitness", "flat.energy", "body_height"} <= set(hist.columns)
+    assert len(pd.read_csv(run / "history.csv")) == 12
+    # an existing run is not overwritten
+    assert main(["optimize", *TINY, "--out", str(run)]) == 2
+    assert "already holds a run" in capsys.readouterr().err
+
+
+def test_optimize_resume_finishes_a_killed_run(tmp_path):
+    import signal
+    import sqlite3
+    import time
+
+    run = tmp_path / "killed"
+    argv = ["hexapod-gym", "optimize", "--optimizer", "pso", "--budget", "30", "--population", "4", "--scenario",
+            "flat", "--cycles", "1", "--workers", "1", "--executor", "serial", "--quiet", "--no-figures",
+            "--out", str(run)]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    done = 0
+    while time.time() < deadline and done < 8:
+        time.sleep(0.2)
+        if (run / "store.sqlite").exists():
+            try:
+                with sqlite3.connect(run / "store.sqlite") as con:
+                    done = con.execute("select count(*) from evaluations").fetchone()[0]
+            except sqlite3.Error:
+                pass
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert 8 <= done < 30
+    out = subprocess.run(["hexapod-gym", "optimize", "--resume", str(run), "--quiet", "--no-figures"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["n_evaluations"] == 30
+    with sqlite3.connect(run / "store.sqlite") as con:
+        assert con.execute("select count(distinct eval) from evaluations").fetchone()[0] == 30
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["optimize", "--optimizer", "simplex"], "unknown optimiser 'simplex'"),
+    (["optimize", "--budget", "0"], "--budget must be a positive"),
+    (["optimize", "--workers", "0"], "--workers must be at least 1"),
+    (["optimize", "--resume", "/no/such/run"], "is not a run directory"),
+    (["optimize", "--scenario", "mars"], "unknown scenario name 'mars'"),
+])
+def test_optimize_errors(argv, message, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())

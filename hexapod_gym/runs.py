@@ -1,0 +1,183 @@
+"""The main job, ``hexapod-gym optimize``: one optimisation run and its run directory.
+
+A run directory holds::
+
+    config.json              what was asked (optimiser, options, budget, seed, scenarios) — read by --resume
+    store.sqlite             every evaluation as it completed, and the optimiser's checkpoints
+    history.csv, history.parquet
+    summary.json             best parameters by name with units, objectives before/after, budget, seed,
+                             versions, wall time
+    convergence.png          fitness per evaluation and best so far
+    objectives.png           objectives before/after per scenario and the change in % (paper Fig. 8)
+    parameters.png           the parameters against their limits and the paper's Table 7
+    robot.png                the robot before and after, rendered (paper Fig. 7)
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import platform
+import time
+from pathlib import Path
+
+from .morphology import PARAMETERS, Morphology
+
+__all__ = ["run_optimization", "DEFAULT_BUDGET", "PAPER_POPULATION", "PAPER_GENERATIONS"]
+
+#: Default budget of ``optimize``: about 10 minutes on a 2-core machine (2 workers, ≈ 0.4 s per
+#: evaluation each including overheads; measured, see the README's performance table).
+DEFAULT_BUDGET = 1200
+#: Default population of the inner PSO (and of population-based plugins).
+DEFAULT_POPULATION = 40
+#: The paper's PSO settings for ``--paper`` (§5.4: 80 × 30 per step).
+PAPER_POPULATION, PAPER_GENERATIONS = 80, 30
+
+
+def _config_from_args(args) -> dict:
+    population = args.population if args.population is not None else (
+        PAPER_POPULATION if args.paper else DEFAULT_POPULATION)
+    if args.budget is not None:
+        budget = args.budget
+    elif args.paper:
+        # pilot, step 1 and step 2 each a full 80 × 30 PSO (the paper reused earlier runs as its pilot)
+        budget = 3 * PAPER_POPULATION * PAPER_GENERATIONS
+    else:
+        budget = DEFAULT_BUDGET
+    if budget < 1:
+        raise ValueError(f"--budget must be a positive number of evaluations, got {budget}")
+    if population < 2:
+        raise ValueError(f"--population must be at least 2, got {population}")
+    if args.workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {args.workers}")
+    from optimizers import registry
+
+    registry.factory(args.optimizer)  # unknown names fail here, before a run directory is made
+    _scenario_arg(args.scenario)
+    if args.optimizer == "two-step":
+        registry.factory(args.inner)
+    options = {}
+    if args.optimizer == "two-step":
+        options = {"inner": args.inner, "inner_options": {"popsize": population}}
+    elif args.optimizer in ("pso", "cmaes", "ga"):
+        options = {"popsize": population}
+    if args.cycles is not None and args.cycles < 1:
+        raise ValueError(f"--cycles must be a positive integer, got {args.cycles}")
+    return dict(optimizer=args.optimizer, options=options, budget=int(budget), seed=int(args.seed),
+                workers=int(args.workers), executor=args.executor, scenarios=list(args.scenario),
+                measured_cycles=args.cycles, paper=bool(args.paper))
+
+
+def _versions() -> dict:
+    import importlib.metadata as md
+
+    out = {"python": platform.python_version()}
+    for dist in ("hexapod-gym", "mujoco", "gymnasium", "numpy", "cma", "nevergrad", "pymoo", "dask", "pandas"):
+        try:
+            out[dist] = md.version(dist)
+        except md.PackageNotFoundError:
+            pass
+    return out
+
+
+def _scenario_arg(names):
+    from .cli import _scenarios
+
+    return _scenarios(names)
+
+
+def run_optimization(args) -> dict:
+    """Run (or resume) the optimisation that ``args`` describes; write the run directory; return the summary."""
+    from optimizers import minimize
+    from optimizers.hexapod import HexapodProblem
+
+    if args.resume:
+        run_dir = Path(args.resume)
+        cfg_path = run_dir / "config.json"
+        if not cfg_path.exists():
+            raise FileNotFoundError(f"{str(run_dir)!r} is not a run directory (no config.json)")
+        config = json.loads(cfg_path.read_text())
+    else:
+        config = _config_from_args(args)
+        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        run_dir = Path(args.out) if args.out else Path("runs") / f"{stamp}-{config['optimizer']}-seed{config['seed']}"
+        if (run_dir / "store.sqlite").exists():
+            raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "config.json").write_text(json.dumps(config, indent=2))
+
+    from .fitness import Settings
+
+    scenarios = _scenario_arg(config["scenarios"])
+    problem = HexapodProblem(scenarios, Settings(measured_cycles=config.get("measured_cycles")))
+    t0 = time.perf_counter()
+    result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
+                      executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
+                      store=run_dir / "store.sqlite", resume=bool(args.resume), progress=not args.quiet)
+    wall = time.perf_counter() - t0
+    summary = write_run_outputs(run_dir, problem, result, config, wall, figures=not getattr(args, "no_figures", False))
+    return summary
+
+
+def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s: float, figures: bool = True) -> dict:
+    """History files, ``summary.json`` and the figures of a finished run."""
+    from . import plots
+    from .evaluate import evaluate
+
+    run_dir = Path(run_dir)
+    history = result.history.copy()
+    history["flags"] = [";".join(f) for f in history["flags"]]
+    if "phase_evaluations" in result.extra:
+        from optimizers.two_step import phase_of
+
+        history.insert(1, "phase", [phase_of(int(i), result.extra) for i in history.index])
+    history.to_csv(run_dir / "history.csv")
+    history.to_parquet(run_dir / "history.parquet")
+
+    best = Morphology.from_mapping(result.best_parameters)
+    before = evaluate(Morphology(), problem.scenarios, problem.settings)
+    after = evaluate(best, problem.scenarios, problem.settings)
+    units = {p.name: p.unit for p in PARAMETERS}
+    summary = {
+        "run_dir": str(run_dir),
+        "optimizer": config["optimizer"],
+        "options": config["options"],
+        "budget": config["budget"],
+        "n_evaluations": int(len(history)),
+        "seed": config["seed"],
+        "workers": config["workers"],
+        "executor": config["executor"],
+        "best_fitness": float(result.best_fitness),
+        "initial_fitness": float(before.multi_fitness),
+        "best_parameters": {k: {"value": v, "unit": units[k]} for k, v in best.to_dict().items()},
+        "objectives_before": before.to_frame().drop(columns=["flags"]).to_dict(orient="records"),
+        "objectives_after": after.to_frame().drop(columns=["flags"]).to_dict(orient="records"),
+        "flags_after": after.flags,
+        "wall_time_s": wall_time_s,
+        "versions": _versions(),
+        "finished": _dt.datetime.now().isoformat(timespec="seconds"),
+    }
+    if result.extra:
+        summary["optimizer_report"] = result.extra
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
+    if figures:
+        plots.plot_convergence(history, run_dir / "convergence.png", initial_fitness=before.multi_fitness,
+                               title=f"Convergence of {config['optimizer']} (seed {config['seed']})")
+        plots.plot_objectives_before_after(before.to_frame(), after.to_frame(), run_dir / "objectives.png")
+        plots.plot_parameters(best.to_dict(), run_dir / "parameters.png")
+        from .render import snapshot
+
+        plots.plot_before_after_images(snapshot(Morphology()), snapshot(best), run_dir / "robot.png")
+    return summary
+
+
+def _json_default(o):
+    import numpy as np
+
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if hasattr(o, "to_dict"):
+        return o.to_dict()
+    return str(o)
