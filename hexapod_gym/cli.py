@@ -37,26 +37,9 @@ def _morphology(args):
 
 
 def _scenarios(names):
-    from .evaluate import as_weighted_scenarios
-    from .scenarios import PAPER_SET
+    from .evaluate import scenario_set
 
-    if not names:
-        return PAPER_SET
-    items = []
-    for n in names:
-        if "=" in n:  # custom: slope_deg=20,payload_kg=1,friction=0.8,gait=tripod[,weight=2]
-            from .scenario import Scenario
-
-            kv = dict(part.split("=", 1) for part in n.split(","))
-            weight = float(kv.pop("weight", 1.0))
-            try:
-                sc = Scenario(**{k: (v if k == "gait" else float(v)) for k, v in kv.items()})
-            except TypeError:
-                raise ValueError(f"custom scenario {n!r}: valid keys are slope_deg, payload_kg, friction, gait, weight") from None
-            items.append((sc, weight))
-        else:
-            items.append(n)
-    return as_weighted_scenarios(items)
+    return scenario_set(names)
 
 
 # ---------------------------------------------------------------------------------------------- commands

@@ -13,7 +13,7 @@ from .scenarios import PAPER_SET, NamedScenario, WeightedScenario, scenario_by_i
 from .simulation import simulate
 from .trace import Trace
 
-__all__ = ["evaluate", "EvaluationResult", "as_weighted_scenarios", "flags_of"]
+__all__ = ["evaluate", "EvaluationResult", "as_weighted_scenarios", "scenario_set", "flags_of"]
 
 
 def as_weighted_scenarios(scenarios) -> tuple[WeightedScenario, ...]:
@@ -49,6 +49,32 @@ def as_weighted_scenarios(scenarios) -> tuple[WeightedScenario, ...]:
     if not out:
         raise ValueError("at least one scenario is needed")
     return tuple(out)
+
+
+def scenario_set(specs) -> tuple[WeightedScenario, ...]:
+    """Scenarios from command-line words: names, Gymnasium ids, or ``slope_deg=20,payload_kg=1[,weight=2]``.
+
+    No words: the paper's Eq. 13 set.
+    """
+    if not specs:
+        return PAPER_SET
+    items = []
+    for spec in specs:
+        if "=" not in spec:
+            items.append(spec)
+            continue
+        try:
+            kv = dict(part.split("=", 1) for part in spec.split(","))
+        except ValueError:
+            raise ValueError(f"custom scenario {spec!r}: write key=value pairs separated by commas") from None
+        weight = float(kv.pop("weight", 1.0))
+        try:
+            sc = Scenario(**{k: (v if k == "gait" else float(v)) for k, v in kv.items()})
+        except TypeError:
+            raise ValueError(f"custom scenario {spec!r}: valid keys are slope_deg, payload_kg, friction, gait, "
+                             f"weight") from None
+        items.append((sc, weight))
+    return as_weighted_scenarios(items)
 
 
 def _auto_name(s: Scenario) -> str:

@@ -131,14 +131,15 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
     spec.option.gravity = [0.0, 0.0, -GRAVITY]
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1080
+    spec.visual.map.shadowclip = 0.3  # a tight shadow frustum: no shadow-map specks on the far ground
     spec.compiler.degree = False
 
     # ----------------------------------------------------------------- ground, tilted for the slope
     tex = spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
-                           builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=256, height=256,
+                           builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=64, height=64,
                            rgb1=[0.55, 0.57, 0.6], rgb2=[0.42, 0.44, 0.47])
     spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-                     width=256, height=256, rgb1=[0.55, 0.7, 0.9], rgb2=[0.95, 0.97, 1.0])
+                     width=32, height=32, rgb1=[0.55, 0.7, 0.9], rgb2=[0.95, 0.97, 1.0])
     mat = spec.add_material(name="ground")
     mat.textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = tex.name
     mat.texrepeat = [20, 20]
@@ -163,10 +164,12 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
                    size=[g.body_length / 2, lay.body_width / 2, g.body_height_shell / 2],
                    rgba=[0.85, 0.55, 0.15, 1], **robot)
     ex, ey, ez = g.electronics_size
+    epos = [morphology.electronics_cog_x_offset, 0.0, morphology.electronics_cog_z_offset]
     torso.add_geom(name="electronics", type=mujoco.mjtGeom.mjGEOM_BOX, mass=ms.electronics,
-                   size=[ex / 2, ey / 2, ez / 2],
-                   pos=[morphology.electronics_cog_x_offset, 0.0, morphology.electronics_cog_z_offset],
-                   rgba=[0.15, 0.3, 0.7, 1], **robot)
+                   size=[ex / 2, ey / 2, ez / 2], pos=epos, group=3, rgba=[0.15, 0.3, 0.7, 1], **robot)
+    # what is drawn of it: 1 mm smaller, so faces flush with the shell's do not flicker (no mass, no contact)
+    torso.add_geom(name="electronics_visual", type=mujoco.mjtGeom.mjGEOM_BOX, mass=0.0,
+                   size=[ex / 2 - 1e-3, ey / 2 - 1e-3, ez / 2 - 1e-3], pos=epos, rgba=[0.15, 0.3, 0.7, 1], **visual)
     px, py, pz = g.payload_size
     torso.add_geom(name="payload", type=mujoco.mjtGeom.mjGEOM_BOX, mass=scenario.payload_kg,
                    size=[px / 2, py / 2, pz / 2], pos=[0.0, 0.0, g.body_height_shell / 2 + pz / 2],

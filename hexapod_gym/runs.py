@@ -21,6 +21,7 @@ import platform
 import time
 from pathlib import Path
 
+from .evaluate import scenario_set
 from .morphology import PARAMETERS, Morphology
 
 __all__ = ["run_optimization", "DEFAULT_BUDGET", "PAPER_POPULATION", "PAPER_GENERATIONS"]
@@ -53,7 +54,7 @@ def _config_from_args(args) -> dict:
     from optimizers import registry
 
     registry.factory(args.optimizer)  # unknown names fail here, before a run directory is made
-    _scenario_arg(args.scenario)
+    scenario_set(args.scenario)
     if args.optimizer == "two-step":
         registry.factory(args.inner)
     options = {}
@@ -80,12 +81,6 @@ def _versions() -> dict:
     return out
 
 
-def _scenario_arg(names):
-    from .cli import _scenarios
-
-    return _scenarios(names)
-
-
 def run_optimization(args) -> dict:
     """Run (or resume) the optimisation that ``args`` describes; write the run directory; return the summary."""
     from optimizers import minimize
@@ -108,7 +103,7 @@ def run_optimization(args) -> dict:
 
     from .fitness import Settings
 
-    scenarios = _scenario_arg(config["scenarios"])
+    scenarios = scenario_set(config["scenarios"])
     problem = HexapodProblem(scenarios, Settings(measured_cycles=config.get("measured_cycles")))
     t0 = time.perf_counter()
     result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],

@@ -112,8 +112,6 @@ class Simulation:
         self._half_step = c.simulation.timestep / 2
         self._last_ctrl = self.ctrl_plan[0].copy()
         self._kt = c.motor.torque_constant
-        self._u0 = c.battery.open_circuit_voltage
-        self._rint = c.battery.internal_resistance_ohm
         self._n = n
         self._normal = r.ground_normal
         self._contact_adr = r.sensor_body_contact
@@ -156,8 +154,8 @@ class Simulation:
         else:
             i_fine = em.battery_current(fb / self._kt, em.motor_voltage(fb, vb, self.constants), self.constants, "pwm")
         i_sum = float(i_fine.mean())
-        self.period_power[k] = float(np.dot(self._u0 - self._rint * i_fine, i_fine)) / self._ns
-        self._vmax[:] = self._u0 - self._rint * i_sum
+        self.period_power[k] = float(np.dot(em.battery_voltage(i_fine, self.constants), i_fine)) / self._ns
+        self._vmax[:] = em.battery_voltage(i_sum, self.constants)
         self.k = k + 1
         self._check(d)
 
