@@ -10,8 +10,9 @@ battery current, ``U_bat = U₀ − R_int·I_sum``, as the clamp of every drive 
 the battery sag; the drives react to it within one control period).
 
 A run ends early, flagged, when the body touches the ground or tilts by more than 45° from its
-slope-aligned orientation (a fall), or when MuJoCo reports an unstable integration or the state stops
-being finite (diverged).  It never raises for a valid morphology.
+slope-aligned orientation (a fall), or, as diverged, when MuJoCo reports an unstable integration (its
+reset), drops contacts or constraints (arena full), raises an engine error, or the state stops being
+finite.  It never raises for a valid morphology.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ __all__ = ["Simulation", "simulate", "joint_to_motor"]
 
 #: MuJoCo warnings recorded in the trace (the first three come with MuJoCo's own reset: diverged).
 _WARNINGS = ("BADQACC", "BADQVEL", "BADQPOS", "BADCTRL", "CONTACTFULL", "CNSTRFULL")
+_CONTACTFULL = int(mujoco.mjtWarning.mjWARN_CONTACTFULL)
+_CNSTRFULL = int(mujoco.mjtWarning.mjWARN_CNSTRFULL)
 
 
 def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarray:
@@ -140,7 +143,7 @@ class Simulation:
                 step(m, d)
                 fb[j] = force
                 vb[j] = vel
-        except mujoco.FatalError as exc:  # e.g. the constraint arena overflowing: a diverged design
+        except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
             self.error = str(exc)
             self.termination = "diverged"
             self.k = k + 1
@@ -164,6 +167,11 @@ class Simulation:
         # a clock behind this period's end means the step diverged.
         if d.time < self.k * self._control_dt - self._half_step or not math.isfinite(d.qpos[2] + d.qvel[0] + d.qvel[5]):
             self.termination = "diverged"
+            return
+        w = d.warning
+        if w[_CONTACTFULL].number or w[_CNSTRFULL].number:  # contacts or constraints dropped: not to be trusted
+            self.termination = "diverged"
+            self.error = "MuJoCo dropped contacts or constraints (arena full)"
             return
         if not self.stop_on_fall:
             return

@@ -74,6 +74,32 @@ def test_a_mujoco_fatal_error_ends_the_run_as_diverged(monkeypatch):
     assert np.isfinite(tr.qpos).all()
 
 
+def test_a_mujoco_engine_error_and_dropped_contacts_end_the_run_as_diverged(monkeypatch):
+    sim = Simulation(None, Scenario(), measured_cycles=1)
+    real = mujoco.mj_step
+    calls = {"n": 0}
+
+    def out_of_memory(m, d, *a):
+        calls["n"] += 1
+        if calls["n"] > 300:
+            raise ValueError("Error: engine error: mj_stackAlloc: out of memory")
+        return real(m, d, *a)
+
+    monkeypatch.setattr(mujoco, "mj_step", out_of_memory)
+    tr = sim.run()
+    assert tr.termination == "diverged" and "out of memory" in sim.error
+    monkeypatch.setattr(mujoco, "mj_step", real)
+
+    sim = Simulation(None, Scenario(), measured_cycles=1)
+    for _ in range(40):
+        sim.advance()
+    sim.data.warning[int(mujoco.mjtWarning.mjWARN_CONTACTFULL)].number = 1  # as MuJoCo does when it drops contacts
+    sim.advance()
+    assert sim.termination == "diverged" and "arena full" in sim.error
+    res_flags = evaluate(None, [Scenario()], ONE_CYCLE).flags  # and a normal run is not flagged
+    assert res_flags["flat"] == ()
+
+
 def test_same_fitness_bit_for_bit_in_two_fresh_processes():
     code = ("from hexapod_gym.evaluate import evaluate; from hexapod_gym.fitness import Settings;"
             "r = evaluate({'body_height': 0.095, 'foot_damping': 310.0}, settings=Settings(measured_cycles=1));"
