@@ -62,7 +62,7 @@ def cmd_evaluate(args) -> int:
     from .fitness import Settings
 
     m = _morphology(args)
-    settings = Settings(measured_cycles=args.cycles) if args.cycles else Settings()
+    settings = Settings(measured_cycles=args.cycles) if args.cycles is not None else Settings()
     res = evaluate(m, _scenarios(args.scenario), settings)
     df = res.to_frame()
     cols = ["scenario", "weight", "energy", "cost_of_transport", "rotation", "torque", "dexterity", "translation",
@@ -86,7 +86,7 @@ def cmd_validate(args) -> int:
     from .fitness import Settings
 
     m = _morphology(args)
-    res = validate(m, settings=Settings(measured_cycles=args.cycles) if args.cycles else Settings(),
+    res = validate(m, settings=Settings(measured_cycles=args.cycles) if args.cycles is not None else Settings(),
                    n_workers=args.workers)
     with pd.option_context("display.width", 200, "display.float_format", "{:.4g}".format):
         print(res.tests.to_string(index=False))

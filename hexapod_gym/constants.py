@@ -56,16 +56,15 @@ class MotorConstants:
     rated_torque: float = 0.010
     #: Reduction ratio of the reductor (SPEC §2: Faulhaber 26A class, 134:1).
     gear_ratio: float = 134.0
+    # Inductance is not modelled: its electrical time constant L/R ≈ 33 µs (SPEC §2) is negligible at the
+    # 1 ms step.  ``nominal_voltage`` and ``rated_torque`` are recorded for reference (the drives are limited
+    # by the battery voltage, not by a torque limit).
 
     @property
     def reflected_inertia(self) -> float:
         """Rotor inertia seen at the unit output, ``J·N²`` [kg·m²] (the armature of the joint/tendon)."""
         return self.rotor_inertia * self.gear_ratio**2
 
-    @property
-    def electrical_time_constant_s(self) -> float:
-        """L/R would be ≈ 33 µs (SPEC §2): negligible at the 1 ms step, so inductance is not modelled."""
-        return 33e-6
 
 
 @dataclass(frozen=True)
@@ -88,10 +87,17 @@ class FrictionConstants:
     coulomb: float = 0.5
     #: Viscous friction [N·m·s/rad] (paper Table 2).
     viscous: float = 0.25
-    #: Stribeck friction [N·m] (paper Table 2: 0, so not modelled).
+    #: Stribeck friction [N·m] (paper Table 2: 0, so not modelled; recorded for reference).
     stribeck: float = 0.0
     #: Foot-ground Coulomb friction coefficient (paper Table 2 / §4.4: dry rubber on concrete).
     foot_ground: float = 1.0
+    #: Torsional and rolling friction of the contact [m] (MuJoCo's defaults, 0.005 and 0.0001; assumed: the
+    #: small rubber contact patch of a spherical foot).
+    torsional: float = 0.005
+    rolling: float = 0.0001
+    #: Ground contact (time constant [s], damping ratio) (assumed: concrete is far stiffer than the foot
+    #: spring; MuJoCo asks for a time constant of at least two time steps for stable contacts).
+    ground_solref: tuple[float, float] = (0.004, 1.0)
 
 
 @dataclass(frozen=True)
@@ -231,6 +237,18 @@ class SimulationConstants:
     jacobian: str = "sparse"
     #: Tilt of the body from its slope-aligned nominal orientation that counts as a fall [rad] (SPEC §5).
     fall_tilt_rad: float = 0.7853981633974483  # 45°
+
+    def __post_init__(self) -> None:
+        steps = 1.0 / (self.control_rate_hz * self.timestep)
+        if not (self.timestep > 0 and self.control_rate_hz > 0) or abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+            raise ValueError(f"the control period 1/control_rate_hz = {1 / self.control_rate_hz:g} s must be a whole "
+                             f"number of timesteps ({self.timestep:g} s)")
+        settle = self.settle_s * self.control_rate_hz
+        if self.settle_s < 0 or abs(settle - round(settle)) > 1e-9:
+            raise ValueError(f"settle_s = {self.settle_s:g} s must be a whole number of control periods "
+                             f"({1 / self.control_rate_hz:g} s) ≥ 0")
+        if self.warmup_cycles < 0 or self.measured_cycles < 1:
+            raise ValueError("warmup_cycles must be ≥ 0 and measured_cycles ≥ 1")
 
     @property
     def substeps(self) -> int:

@@ -163,9 +163,9 @@ def evaluate(morphology=None, scenarios=PAPER_SET, settings: Settings = Settings
     weighted = as_weighted_scenarios(scenarios)
     objectives, references, fitness, traces = {}, {}, {}, {}
     for ws in weighted:
+        ref = reference_objectives(ws.scenario, settings)  # first: it raises if the scenario cannot normalise
         trace = simulate(m, ws.scenario, **settings.simulation_kwargs())
         obj = objectives_from_trace(trace, **settings.objective_kwargs())
-        ref = reference_objectives(ws.scenario, settings)
         objectives[ws.name], references[ws.name] = obj, ref
         fitness[ws.name] = scenario_fitness(obj, ref, settings)
         if return_traces:

@@ -10,9 +10,14 @@ settings*; the dexterity penalty ``f_d`` is not normalised (paper §5.2).  So th
 exactly 3 per scenario.  Multi-scenario (Eq. 13): ``Σ_s W_s·f_s``; for the paper's set 2·flat + Uphill30 +
 Downhill30, 12 for the initial structure.
 
-A run that falls or diverges scores ``fall_penalty·(2 − c)`` in that scenario, ``c`` being the completed
-fraction of the measured window: at least ``fall_penalty`` (default 10, the magnitude of the dexterity
-penalty), up to twice that for a fall before the window opens — earlier falls score worse.
+A run that fails scores ``fall_penalty·(2 − c)`` in that scenario, at least ``fall_penalty`` (default 10, the
+magnitude of the dexterity penalty) and at most twice that: a fall or a divergence with ``c`` the completed
+fraction of the measured window (earlier falls score worse), a completed run that does not walk
+(progress below ``min_progress`` of the commanded distance, see ``objectives.MIN_PROGRESS``) with ``c`` its
+progress over ``min_progress`` (sliding back scores worst).  Sliding or standing is thus scored like
+falling, never better than walking.  (A completed walk can still score above the penalty if its terms are
+huge — a stride of millimetres costs a great deal of energy per metre — but not within the paper's search
+box, whose strides are 45–50 mm.)
 
 The normalisation constants are computed (never typed in) by simulating the initial structure; they are
 cached per process under a key of everything that changes them: the scenario, the simulation settings and
@@ -28,7 +33,7 @@ from dataclasses import dataclass, field, fields, replace
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .electromechanics import DRIVERS
 from .morphology import Morphology
-from .objectives import MIN_DISPLACEMENT_M, OBJECTIVE_NAMES, Objectives, objectives_from_trace
+from .objectives import MIN_DISPLACEMENT_M, MIN_PROGRESS, OBJECTIVE_NAMES, Objectives, objectives_from_trace
 from .scenario import Scenario
 
 __all__ = ["Settings", "EQ12_WEIGHTS", "reference_objectives", "scenario_fitness", "normalised_terms",
@@ -60,7 +65,8 @@ class Settings:
     ``measured_cycles`` and ``cycle_period_s`` default (``None``) to the constants' protocol.
     ``weights``: objective → weight (Eq. 11); default Eq. 12.  ``torque_units``: ``"differential"``
     (paper §5.2, 12 units) or ``"leg"`` (18).  ``vibration_kind``: ``"peak"`` (Eq. 8) or ``"rms"`` (Eq. 9).
-    ``driver``: ``"linear"`` (I_sum = Σ|i|) or ``"pwm"``.
+    ``driver``: ``"linear"`` (I_sum = Σ|i|) or ``"pwm"``.  ``fall_penalty`` and ``min_progress``: see the
+    module docstring.
     """
 
     measured_cycles: int | None = None
@@ -71,6 +77,7 @@ class Settings:
     dexterity_penalty: float = 10.0
     fall_penalty: float = 10.0
     min_displacement: float = MIN_DISPLACEMENT_M
+    min_progress: float = MIN_PROGRESS
     weights: tuple[tuple[str, float], ...] = field(default_factory=lambda: _weights_tuple(EQ12_WEIGHTS))
     constants: PhysicalConstants = DEFAULT_CONSTANTS
 
@@ -82,7 +89,7 @@ class Settings:
             raise ValueError(f"torque_units {self.torque_units!r} is unknown; valid: 'differential', 'leg'")
         if self.vibration_kind not in ("peak", "rms"):
             raise ValueError(f"vibration_kind {self.vibration_kind!r} is unknown; valid: 'peak', 'rms'")
-        for name in ("dexterity_penalty", "fall_penalty", "min_displacement"):
+        for name in ("dexterity_penalty", "fall_penalty", "min_displacement", "min_progress"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
@@ -107,7 +114,8 @@ class Settings:
 
     def objective_kwargs(self) -> dict:
         return dict(dexterity_penalty=self.dexterity_penalty, vibration_kind=self.vibration_kind,
-                    torque_units=self.torque_units, min_displacement=self.min_displacement)
+                    torque_units=self.torque_units, min_displacement=self.min_displacement,
+                    min_progress=self.min_progress)
 
     def reference_key(self, scenario: Scenario) -> tuple:
         """Everything that changes the initial structure's objectives in ``scenario``."""
@@ -133,7 +141,7 @@ def reference_objectives(scenario: Scenario, settings: Settings = Settings()) ->
         trace = simulate(Morphology(), scenario, **settings.simulation_kwargs())
         ref = objectives_from_trace(trace, **settings.objective_kwargs())
         _REFERENCE_CACHE[key] = ref
-    if ref.fell or ref.diverged:
+    if ref.fell or ref.diverged or ref.no_progress:
         raise ValueError(
             f"the initial structure does not complete scenario ({scenario.label}), so the fitness "
             f"normalisation by it is undefined there; compare raw objectives instead")
@@ -158,4 +166,6 @@ def scenario_fitness(obj: Objectives, ref: Objectives, settings: Settings = Sett
     """Fitness of one scenario (Eq. 12 / Eq. 11), with the fall penalty of this module's docstring."""
     if obj.fell or obj.diverged:
         return settings.fall_penalty * (2.0 - obj.completed_fraction)
+    if obj.no_progress:
+        return settings.fall_penalty * (2.0 - min(max(obj.progress / settings.min_progress, 0.0), 1.0))
     return float(sum(normalised_terms(obj, ref, settings).values()))

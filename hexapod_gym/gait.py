@@ -9,8 +9,10 @@ Foot trajectory of each leg over one cycle, body frame, relative to its trajecto
 
 * stance (a fraction ``duty`` of the cycle): a straight line of length ``trajectory_length`` along −x at
   constant speed, ``x: +L/2 → −L/2``, ``z = 0``, so the body advances at ``v = L / (duty·T)``;
-* swing: ``x = −L/2 + L·(s − sin(2πs)/2π)``, ``z = h·(1 − cos 2πs)/2`` for ``s ∈ [0, 1]``, a smooth lift of
-  ``trajectory_height`` with zero velocity at lift-off and touch-down.
+* swing: ``x`` a cubic Hermite from −L/2 to +L/2 whose end velocities equal the stance velocity (the foot
+  leaves and meets the ground at zero speed relative to it; it overshoots ±L/2 by 0.6 % of L for the wave,
+  2.9 % for the ripple and 8.9 % for the tripod gait), and ``z = h·(1 − cos 2πs)/2`` for ``s ∈ [0, 1]``, a
+  smooth lift of ``trajectory_height`` with zero vertical speed at lift-off and touch-down.
 
 The protocol: settle (targets held at the gait's first sample), ``warmup_cycles`` cycles, then
 ``measured_cycles`` cycles (SPEC §3).
@@ -115,9 +117,9 @@ def plan_gait(m: Morphology, scenario: Scenario, layout: LegLayout, constants: P
         raise ValueError(f"cycle_period_s = {period} s must be a whole number of {dt} s control periods")
     n_total = n_settle + (n_warm + n_meas) * n_cycle
     k = np.arange(n_total)
-    # The target of control period k is the trajectory at the end of that period (zero-order hold).
+    # The target of control period k is the trajectory at the end of that period; the drives ramp to it
+    # over the period (first-order hold, ``Simulation.advance``).
     time = (k - n_settle + 1) * dt
-    time[:n_settle] = (k[:n_settle] - n_settle + 1) * dt
 
     offsets, stance = foot_trajectory(time, period, scenario.gait, m.trajectory_length, m.trajectory_height)
     centres = layout.slope_centres(scenario.slope_rad)

@@ -42,9 +42,10 @@ class LegLayout:
         """Trajectory centres on a slope, with each leg's axis aligned with gravity (paper §4.4).
 
         The 4th DOF turns the leg module by the slope angle so its vertical axis is along gravity; the
-        stance line stays parallel to the ground (body x) and is centred where the hip's plumb line meets
-        it: shifted by ``(z_foot − z_hip)·tan(slope)`` along the body x axis — downhill on an uphill slope,
-        which moves the centre of gravity forward over the feet.
+        stance line stays parallel to the ground (body x) and its centre moves by ``(z_foot − z_hip)·tan(slope)``
+        along the body x axis — downhill on an uphill slope, which moves the centre of gravity forward over
+        the feet.  With a zero trajectory x offset the centre is on the hip's plumb line; an offset keeps its
+        length along the ground.
         """
         c = self.trajectory_centre.copy()
         c[:, 0] += (c[:, 2] - self.attachment[:, 2]) * math.tan(slope_rad)

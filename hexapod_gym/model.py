@@ -35,9 +35,6 @@ UNIT_KINDS: tuple[str, ...] = ("body_module", "diff_a", "diff_b", "knee")
 # Collision classes: the ground collides with the robot; the robot does not collide with itself.
 _GROUND_TYPE, _GROUND_AFFINITY = 1, 2
 _ROBOT_TYPE, _ROBOT_AFFINITY = 2, 0
-#: Ground contact (time constant [s], damping ratio) (assumed: concrete is far stiffer than the foot
-#: spring; MuJoCo asks for a time constant of at least two time steps for stable contacts).
-GROUND_SOLREF = (0.004, 1.0)
 
 
 def differential_matrix(g: float) -> np.ndarray:
@@ -79,8 +76,6 @@ class RobotModel:
         """Total mass of the robot with its payload [kg] (paper Eq. 4 plus the payload)."""
         return float(self.model.body_subtreemass[self.torso_body])
 
-    def unit_gear(self) -> float:
-        return self.constants.motor.gear_ratio
 
 
 def _pitch_quat(slope_rad: float) -> np.ndarray:
@@ -147,8 +142,8 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
     world.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1], type=int(mujoco.mjtLightType.mjLIGHT_DIRECTIONAL))
     ground_q = _pitch_quat(scenario.slope_rad)
     world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1], quat=ground_q,
-                   material="ground", friction=[scenario.friction, 0.005, 0.0001], priority=1,
-                   solref=list(GROUND_SOLREF), contype=_GROUND_TYPE, conaffinity=_GROUND_AFFINITY)
+                   material="ground", friction=[scenario.friction, fr.torsional, fr.rolling], priority=1,
+                   solref=list(fr.ground_solref), contype=_GROUND_TYPE, conaffinity=_GROUND_AFFINITY)
 
     rot = _rotation(ground_q)
     normal = rot[:, 2]
@@ -203,7 +198,7 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
         tibia.add_joint(name=f"{leg}_knee", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[-s, 0, 0],
                         armature=armature, frictionloss=fr.coulomb, damping=fr.viscous)
         tibia.add_geom(name=f"{leg}_tibia", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[g.segment_radius * 0.8, 0, 0],
-                       fromto=[0, 0, 0, 0, s * (lt - g.foot_radius - g.foot_travel), 0],
+                       fromto=[0, 0, 0, 0, s * max(lt - g.foot_radius - g.foot_travel, 1e-3), 0],
                        mass=ms.tibia_per_m * lt, rgba=[0.75, 0.75, 0.78, 1], **robot)
 
         foot = tibia.add_body(name=f"{leg}_foot", pos=[0, s * lt, 0])
@@ -211,7 +206,7 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
                        stiffness=morphology.foot_spring_stiffness, damping=morphology.foot_damping,
                        range=[-g.foot_travel, g.foot_travel], limited=mujoco.mjtLimited.mjLIMITED_TRUE)
         foot.add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[g.foot_radius, 0, 0],
-                      mass=ms.foot, friction=[scenario.friction, 0.005, 0.0001], rgba=[0.1, 0.1, 0.1, 1], **robot)
+                      mass=ms.foot, friction=[scenario.friction, fr.torsional, fr.rolling], rgba=[0.1, 0.1, 0.1, 1], **robot)
         foot.add_site(name=f"{leg}_foot_site", size=[g.foot_radius * 1.05, 0, 0])
 
         for unit, sign in (("diff_a", 1.0), ("diff_b", -1.0)):

@@ -62,6 +62,10 @@ class ParameterSpec:
 
 # Physical validity per parameter: (low, high, low_inclusive, high_inclusive), reason.
 _POSITIVE = (0.0, _INF, False, False)
+_FEMUR = (2 * _G.segment_radius, _INF, False, False)
+_FEMUR_WHY = f"the femur tube is longer than its {2 * _G.segment_radius:g} m diameter"
+_TIBIA = (_G.foot_radius + _G.foot_travel, _INF, False, False)
+_TIBIA_WHY = f"the tibia holds the {_G.foot_travel:g} m spring travel and the {_G.foot_radius:g} m foot"
 _VALIDITY: dict[str, tuple[tuple[float, float, bool, bool], str]] = {
     "outer_leg_y_distance": (_POSITIVE, "a distance between two legs is positive"),
     "inner_leg_y_distance": (_POSITIVE, "a distance between two legs is positive"),
@@ -73,22 +77,22 @@ _VALIDITY: dict[str, tuple[tuple[float, float, bool, bool], str]] = {
         (-_G.body_height_shell / 2, _G.body_height_shell / 2, True, True),
         "the middle coxa is mounted on the 0.05 m high body shell",
     ),
-    "outer_femur_length": (_POSITIVE, "a segment length is positive"),
-    "inner_femur_length": (_POSITIVE, "a segment length is positive"),
-    "outer_tibia_length": (_POSITIVE, "a segment length is positive"),
-    "inner_tibia_length": (_POSITIVE, "a segment length is positive"),
+    "outer_femur_length": (_FEMUR, _FEMUR_WHY),
+    "inner_femur_length": (_FEMUR, _FEMUR_WHY),
+    "outer_tibia_length": (_TIBIA, _TIBIA_WHY),
+    "inner_tibia_length": (_TIBIA, _TIBIA_WHY),
     "electronics_cog_x_offset": (
         (-(_G.body_length - _G.electronics_size[0]) / 2, (_G.body_length - _G.electronics_size[0]) / 2, True, True),
         "the 0.10 m electronics box stays within the 0.40 m body",
     ),
     "electronics_cog_z_offset": (
         (
-            -(_G.body_height_shell / 2 + _G.electronics_size[2]),
-            _G.body_height_shell / 2 + _G.electronics_size[2],
+            -(_G.body_height_shell / 2 + _G.electronics_size[2] / 2),
+            _G.body_height_shell / 2 + _G.electronics_size[2] / 2,
             True,
             True,
         ),
-        "the 0.05 m electronics box stays attached to the 0.05 m body shell",
+        "the 0.05 m electronics box stays attached to the 0.05 m body shell (it may stick out, not float)",
     ),
     "foot_spring_stiffness": (_POSITIVE, "a spring constant is positive"),
     "foot_damping": ((0.0, _INF, True, False), "a damping coefficient is not negative"),

@@ -25,6 +25,7 @@ from .constants import GRAVITY
 __all__ = [
     "OBJECTIVE_NAMES",
     "MIN_DISPLACEMENT_M",
+    "MIN_PROGRESS",
     "energy_per_metre",
     "cost_of_transport",
     "dexterity",
@@ -42,10 +43,15 @@ __all__ = [
 #: The objectives of Eq. 11, by the names used in weights and tables.
 OBJECTIVE_NAMES: tuple[str, ...] = ("energy", "mass", "dexterity", "translation", "rotation", "vibration", "torque")
 
-#: Floor of the travelled distance in f_E and CoT [m].  A design that does not advance at least this far
-#: (or walks backwards) is charged its energy per millimetre: finite, flagged ``no_progress``, and worse
-#: the more energy it spends.  Never infinite.
+#: Floor of the travelled distance in f_E and CoT [m]: a design that does not advance at least this far
+#: (or walks backwards) is charged its energy per millimetre, so f_E is finite, never infinite.
 MIN_DISPLACEMENT_M = 1e-3
+
+#: Progress below which a completed run counts as not walking [-]: the distance travelled over the window
+#: as a fraction of the distance the gait commands.  Assumed: a design that covers less than a quarter of
+#: its commanded stride is not walking the scenario (it slides back, or its feet slip); it is flagged
+#: ``no_progress`` and scored like a fall (``fitness.py``), so creeping is never rewarded over walking.
+MIN_PROGRESS = 0.25
 
 
 def energy_per_metre(power, dt: float, displacement: float, min_displacement: float = MIN_DISPLACEMENT_M) -> float:
@@ -121,12 +127,14 @@ def amplitude_spectrum(signal, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Single-sided amplitude spectrum of each column, DC removed: frequencies [Hz] and amplitudes.
 
     ``A(f_k) = 2·|X_k| / n`` for ``k = 1 … n//2`` (``X = rfft(x − mean x)``), so a sinusoid of amplitude a
-    at a bin frequency has ``A = a``.
+    at a bin frequency has ``A = a``; the Nyquist bin of an even ``n`` has no mirror and is not doubled.
     """
     x = np.asarray(signal, dtype=float)
     x = x - x.mean(axis=0)
     n = len(x)
     spec = np.abs(np.fft.rfft(x, axis=0)) * 2.0 / n
+    if n % 2 == 0:
+        spec[-1] /= 2.0
     freq = np.fft.rfftfreq(n, dt)
     return freq[1:], spec[1:]
 
@@ -179,26 +187,30 @@ class Objectives:
     vibration: float  #: f_v [m/s²]
     torque: float  #: f_τ [N·m]
     displacement: float  #: Δx over the window [m]
+    commanded_displacement: float  #: what the gait commands over the window [m]
+    progress: float  #: Δx / commanded Δx [-]
     speed: float  #: mean speed along the walking direction [m/s]
     energy_j: float  #: E over the window [J]
     completed_fraction: float  #: recorded part of the planned measured window, 1 unless it fell
     fell: bool
     diverged: bool
-    no_progress: bool  #: Δx below the floor
+    no_progress: bool  #: progress below ``min_progress``
 
     def as_dict(self) -> dict:
         return asdict(self)
 
 
 def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_kind: str = "peak",
-                          torque_units: str = "differential",
-                          min_displacement: float = MIN_DISPLACEMENT_M) -> Objectives:
+                          torque_units: str = "differential", min_displacement: float = MIN_DISPLACEMENT_M,
+                          min_progress: float = MIN_PROGRESS) -> Objectives:
     """Evaluate every objective on the trace's measured window."""
     w = trace.window
     n_rec = max(trace.measure_stop - trace.measure_start, 0)
     n_plan = trace.planned_stop - trace.measure_start
     dt = trace.dt
     disp = trace.displacement() if n_rec > 0 else 0.0
+    commanded = trace.commanded_speed * n_plan * dt
+    progress = disp / commanded if commanded > 0 else 0.0
     power = trace.battery_power[w]
     rms = np.sqrt(trace.unit_torque_mean_square[w].mean(axis=0)) if n_rec else np.full(24, np.nan)
     return Objectives(
@@ -212,10 +224,12 @@ def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_k
         vibration=vibration(trace.body_acceleration[w], dt, vibration_kind),
         torque=torque_differences(rms[selected_units(torque_units)]),
         displacement=disp,
-        speed=disp / (n_rec * dt) if n_rec else 0.0,
+        commanded_displacement=commanded,
+        progress=progress,
+        speed=trace.speed(),
         energy_j=float(np.sum(power) * dt),
         completed_fraction=n_rec / n_plan if n_plan > 0 else 0.0,
         fell=trace.fell,
         diverged=trace.diverged,
-        no_progress=disp < min_displacement,
+        no_progress=progress < min_progress,
     )

@@ -40,6 +40,10 @@ def rollout(env_id: str, morphology=None, *, seed: int | None = 0, keep_trace: b
     """
     import hexapod_gym  # noqa: F401  (registers the ids)
 
+    for key, why in (("trace_in_info", "use keep_trace=True"), ("control", "a rollout runs the built-in gait"),
+                     ("reward", "a rollout's return is −fitness")):
+        if key in env_kwargs:
+            raise ValueError(f"rollout() does not take {key!r}: {why}")
     env = _env(env_id, dict(env_kwargs))
     env.reset(seed=seed, options={"morphology": morphology})
     zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)

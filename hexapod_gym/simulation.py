@@ -25,7 +25,7 @@ import numpy as np
 from . import electromechanics as em
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .gait import GaitPlan, plan_gait
-from .model import RobotModel, build_model
+from .model import RobotModel, build_model, differential_matrix
 from .morphology import Morphology
 from .scenario import Scenario
 from .trace import Trace
@@ -44,9 +44,9 @@ def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarr
     Per leg: body module ``N·q4``; differential ``N·g·(ψ + α)`` and ``N·g·(ψ − α)``; knee ``N·β``.
     """
     n = constants.motor.gear_ratio
-    g = constants.drive.differential_coefficient
+    G = differential_matrix(constants.drive.differential_coefficient)
     q4, psi, alpha, beta = (angles[..., i] for i in range(4))
-    out = np.stack([q4, g * (psi + alpha), g * (psi - alpha), beta], axis=-1)
+    out = np.stack([q4, G[0, 0] * psi + G[0, 1] * alpha, G[1, 0] * psi + G[1, 1] * alpha, beta], axis=-1)
     return (n * out).reshape(out.shape[:-2] + (24,))
 
 
@@ -95,6 +95,7 @@ class Simulation:
         d.qpos[r.qpos_knee] = first[:, 3]
         self._vmax[:] = c.battery.open_circuit_voltage
         mujoco.mj_forward(m, d)
+        self._qpos0 = d.qpos.copy()
         self._qvel0 = d.qvel.copy()
         n = self.plan.n_samples
         self._qpos = np.zeros((n, m.nq))
@@ -104,6 +105,7 @@ class Simulation:
         self._vel = np.zeros((n, ns, m.nu))
         self._sens = np.zeros((n, m.nsensordata))
         self._vlim = np.zeros(n)
+        self._targets = self.desired.copy()  # the joint targets actually commanded (an env may override)
         #: Mean battery power U_bat·I_sum of each control period [W] (the same 1 kHz product as the trace's).
         self.period_power = np.zeros(n)
         self.k = 0
@@ -115,6 +117,7 @@ class Simulation:
         self._half_step = c.simulation.timestep / 2
         self._last_ctrl = self.ctrl_plan[0].copy()
         self._kt = c.motor.torque_constant
+        self._u_open = c.battery.open_circuit_voltage
         self._n = n
         self._normal = r.ground_normal
         self._contact_adr = r.sensor_body_contact
@@ -123,13 +126,17 @@ class Simulation:
     def done(self) -> bool:
         return self.k >= self._n or self.termination != ""
 
-    def advance(self, ctrl: np.ndarray | None = None) -> None:
+    def advance(self, ctrl: np.ndarray | None = None, joint_targets: np.ndarray | None = None) -> None:
         """Run one control period towards the motor set-points ``ctrl`` (default: the built-in gait's).
 
-        The drives interpolate linearly from the previous set-point to the new one over the period's
-        physics steps (first-order hold), as a servo running faster than its trajectory generator does.
+        ``joint_targets`` (6, 4): the joint angles ``ctrl`` stands for, recorded in the trace as the desired
+        angles (default: the built-in gait's).  The drives interpolate linearly from the previous set-point
+        to the new one over the period's physics steps (first-order hold), as a servo running faster than
+        its trajectory generator does.  A period that diverges is not recorded.
         """
         k, m, d = self.k, self.model, self.data
+        if joint_targets is not None:
+            self._targets[k] = joint_targets
         target = self.ctrl_plan[k] if ctrl is None else ctrl
         start = self._last_ctrl
         ramp = start + self._ramp_w * (target - start)
@@ -146,7 +153,6 @@ class Simulation:
         except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
             self.error = str(exc)
             self.termination = "diverged"
-            self.k = k + 1
             return
         self._qpos[k] = d.qpos
         self._qvel[k] = d.qvel
@@ -158,7 +164,8 @@ class Simulation:
             i_fine = em.battery_current(fb / self._kt, em.motor_voltage(fb, vb, self.constants), self.constants, "pwm")
         i_sum = float(i_fine.mean())
         self.period_power[k] = float(np.dot(em.battery_voltage(i_fine, self.constants), i_fine)) / self._ns
-        self._vmax[:] = em.battery_voltage(i_sum, self.constants)
+        # a battery cannot drive its terminals below 0 V, whatever the drives ask
+        self._vmax[:] = min(max(float(em.battery_voltage(i_sum, self.constants)), 0.0), self._u_open)
         self.k = k + 1
         self._check(d)
 
@@ -167,11 +174,14 @@ class Simulation:
         # a clock behind this period's end means the step diverged.
         if d.time < self.k * self._control_dt - self._half_step or not math.isfinite(d.qpos[2] + d.qvel[0] + d.qvel[5]):
             self.termination = "diverged"
+            self.error = "MuJoCo found the state unstable (bad qpos/qvel/qacc) and reset it"
+            self.k -= 1  # the reset state is not a sample of this robot
             return
         w = d.warning
         if w[_CONTACTFULL].number or w[_CNSTRFULL].number:  # contacts or constraints dropped: not to be trusted
             self.termination = "diverged"
             self.error = "MuJoCo dropped contacts or constraints (arena full)"
+            self.k -= 1
             return
         if not self.stop_on_fall:
             return
@@ -206,9 +216,9 @@ class Simulation:
             time=p.time[:k], measure_start=p.measure_start, measure_stop=min(p.measure_stop, k),
             planned_stop=p.measure_stop,
             qpos=self._qpos[:k], qvel=self._qvel[:k], actuator_force=self._force[:k],
-            actuator_velocity=self._vel[:k], sensordata=self._sens[:k], qvel_initial=self._qvel0,
-            drive_voltage_limit=self._vlim[:k],
-            desired_angles=self.desired[:k], ik_failed=p.ik_failed[:k], stance=p.stance[:k],
+            actuator_velocity=self._vel[:k], sensordata=self._sens[:k], qpos_initial=self._qpos0,
+            qvel_initial=self._qvel0, drive_voltage_limit=self._vlim[:k], period_power=self.period_power[:k],
+            desired_angles=self._targets[:k], ik_failed=p.ik_failed[:k], stance=p.stance[:k],
             total_mass=r.total_mass, commanded_speed=p.commanded_speed,
             slope_rotation=rot.reshape(3, 3), nominal_quat=r.torso_quat0.copy(),
             qpos_joint_index=np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1),

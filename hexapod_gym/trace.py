@@ -65,8 +65,11 @@ class Trace:
     actuator_force: np.ndarray
     actuator_velocity: np.ndarray  #: motor-shaft speeds [rad/s], (n, substeps, 24)
     sensordata: np.ndarray
+    qpos_initial: np.ndarray  #: the state before the first sample (the nominal pose)
     qvel_initial: np.ndarray  #: velocities before the first sample (the robot starts at rest)
     drive_voltage_limit: np.ndarray  #: the battery voltage the drives were clamped to in each period [V], (n,)
+    #: Mean battery power ``U_bat·I_sum`` of each period, the 1 kHz product averaged [W], (n,) (Simulation.advance).
+    period_power: np.ndarray
     desired_angles: np.ndarray  #: (n, 6, 4) [rad], JOINT_KINDS order
     ik_failed: np.ndarray  #: (n, 6) bool
     stance: np.ndarray  #: (n, 6) bool, the gait's stance phase
@@ -138,8 +141,9 @@ class Trace:
     def body_acceleration(self) -> np.ndarray:
         """Mean linear acceleration of the body centre over each control period, slope frame [m/s²], (n, 3).
 
-        ``(v_k − v_{k−1}) / Δt`` from the 100 Hz velocity samples: the exact average over the period, so
-        the 1 kHz impacts are averaged, not aliased.  Gravity is not included.
+        ``(v_k − v_{k−1}) / Δt`` from the 100 Hz velocity samples: the exact average over the period (a box
+        filter, so the 1 kHz foot impacts are averaged rather than point-sampled; aliasing is reduced, not
+        removed).  Gravity is not included.
         """
         v = np.vstack([self.qvel_initial[None, 0:3], self.qvel[:, 0:3]]) @ self.slope_rotation
         return np.diff(v, axis=0) / self.dt
@@ -199,11 +203,10 @@ class Trace:
         """``U_bat = U₀ − R_int·I_sum`` [V], (n,), mean over each control period."""
         return em.battery_voltage(self.battery_current, self.constants)
 
-    @cached_property
+    @property
     def battery_power(self) -> np.ndarray:
         """``U_bat·I_sum`` [W], (n,), mean over each control period of the 1 kHz product (paper Eq. 2)."""
-        i = self._battery_current_fine
-        return (em.battery_voltage(i, self.constants) * i).mean(axis=1)
+        return self.period_power
 
     # ---------------------------------------------------------------- legs
     @cached_property
@@ -228,8 +231,11 @@ class Trace:
 
     def displacement(self) -> float:
         """Distance travelled along the walking direction over the measured window [m]."""
+        if self.measure_stop <= self.measure_start:
+            return 0.0
         x = self.position_slope[:, 0]
-        return float(x[self.measure_stop - 1] - x[self.measure_start - 1])
+        x0 = x[self.measure_start - 1] if self.measure_start > 0 else float(self.qpos_initial[0:3] @ self.slope_rotation[:, 0])
+        return float(x[self.measure_stop - 1] - x0)
 
     def speed(self) -> float:
         """Mean speed along the walking direction over the measured window [m/s]."""

@@ -5,9 +5,8 @@ step 0.5 kg); raw (not normalised) objectives are compared pairwise with scipy's
 paper, energy is also compared after removing the direct effect of the slope, ``f_E − c·slope_deg``, with
 the paper's c = 39 J/m per degree and with ``c`` fitted by least squares to the original structure's
 energies (ours); in a *paired* test the slope term cancels, so this only changes the distributions
-(Fig. 9a), not the p-value.  Scenarios where either structure fell are left out of the tests and
-counted.  A structure that slides back on a slope is charged its energy per millimetre (see
-``objectives.MIN_DISPLACEMENT_M``), which dominates means: the medians are reported beside them.
+(Fig. 9a), not the p-value.  Scenarios where either structure fails (falls, diverges, or does
+not walk: progress below ``objectives.MIN_PROGRESS``) are left out of the tests and the fit, and counted.
 """
 
 from __future__ import annotations
@@ -47,7 +46,7 @@ class ValidationResult:
     table: pd.DataFrame  #: one row per (structure, scenario) with every objective
     tests: pd.DataFrame  #: one row per compared objective: means, change %, t, p, n
     fitted_slope_coefficient: float  #: c fitted to the original structure [J/m per degree]
-    excluded: int  #: scenarios left out because a structure fell or diverged
+    excluded: int  #: scenarios left out because a structure failed (fell, diverged or made no progress)
 
 
 def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Settings = Settings(),
@@ -66,7 +65,7 @@ def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Sett
     table.insert(0, "structure", ["original"] * len(scenarios) + ["candidate"] * len(scenarios))
     o = table[table.structure == "original"].reset_index(drop=True)
     c = table[table.structure == "candidate"].reset_index(drop=True)
-    ok = ~(o.fell | o.diverged | c.fell | c.diverged).to_numpy()
+    ok = ~(o.fell | o.diverged | o.no_progress | c.fell | c.diverged | c.no_progress).to_numpy()
     fit = np.polyfit(o.slope_deg[ok], o.energy[ok], 1)[0] if ok.sum() >= 2 else float("nan")
     for df in (table,):
         df["energy_norm_paper"] = df.energy - PAPER_SLOPE_COEFFICIENT * df.slope_deg

@@ -193,3 +193,29 @@ def test_final_info_carries_objectives_fitness_and_trace():
     assert info["fitness"] == pytest.approx(3.0, abs=1e-12) and total == pytest.approx(-3.0, rel=1e-9)
     assert len(info["trace"]) > 100 and "U_bat" in info["trace"].columns
     assert "reward_correction" in info
+
+
+def test_the_fitness_reward_is_spread_over_the_window_and_its_last_correction_is_tiny():
+    env = gym.make("Szabadka3-Uphill30-v0", measured_cycles=2)
+    total, info, _ = run_episode(env, seed=0, options={"morphology": paper_optimum()})
+    assert total == pytest.approx(-info["fitness"], rel=1e-12)
+    assert abs(info["reward_correction"]) < 1e-9  # the running sums reach the exact objectives
+
+
+def test_residual_actions_are_what_the_trace_records_as_desired():
+    env = gym.make("Szabadka3-Flat-v0", measured_cycles=1)
+    env.reset(seed=0)
+    sim = env.unwrapped.simulation
+    act = np.zeros(24, np.float32)
+    act[2] = 0.5  # L1 lift +0.1 rad
+    for _ in range(30):
+        env.step(act)
+    tr = env.unwrapped.episode_trace()
+    np.testing.assert_allclose(tr.desired_angles[:30, 0, 2] - sim.desired[:30, 0, 2], 0.1, atol=1e-7)
+
+
+def test_rollout_refuses_what_it_cannot_do():
+    with pytest.raises(ValueError, match="does not take 'control'"):
+        hexapod_gym.rollout("Szabadka3-Flat-v0", None, control="joint")
+    with pytest.raises(ValueError, match="use keep_trace=True"):
+        hexapod_gym.rollout("Szabadka3-Flat-v0", None, trace_in_info=True)

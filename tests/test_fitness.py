@@ -3,7 +3,7 @@ import pytest
 
 from hexapod_gym.evaluate import as_weighted_scenarios, evaluate
 from hexapod_gym.fitness import Settings, reference_objectives, scenario_fitness
-from hexapod_gym.morphology import Morphology
+from hexapod_gym.morphology import Morphology, paper_optimum
 from hexapod_gym.objectives import Objectives
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.scenarios import CATALOGUE, PAPER_SET, VALIDATION_GRID, scenario_by_id
@@ -98,3 +98,20 @@ def test_catalogue_and_validation_grid():
         scenario_by_id("Szabadka3-Moon-v0")
     with pytest.raises(ValueError, match="scenario names must be unique"):
         as_weighted_scenarios(["flat", "flat"])
+
+
+def test_a_design_that_does_not_walk_scores_like_a_fall_never_better():
+    # the paper's optimum slides back down a 40° slope (our model): it completes but makes no progress
+    res = evaluate(paper_optimum(), ["uphill40"], Settings(measured_cycles=1))
+    obj = res.objectives["uphill40"]
+    assert not obj.fell and obj.no_progress and obj.progress < 0.25 and "no_progress" in res.flags["uphill40"]
+    s = Settings()
+    assert s.fall_penalty <= res.fitness["uphill40"] <= 2 * s.fall_penalty
+    standing = evaluate(Morphology(trajectory_length=0.0), [Scenario()], Settings(measured_cycles=1))
+    assert standing.objectives["flat"].progress == 0.0
+    assert standing.fitness["flat"] == pytest.approx(2 * s.fall_penalty)  # no stride at all: the worst
+    # the penalty falls as the progress rises towards the threshold
+    ref = reference_objectives(Scenario())
+    base = ref.as_dict()
+    scores = [scenario_fitness(Objectives(**dict(base, no_progress=True, progress=p)), ref, s) for p in (-0.1, 0.0, 0.1, 0.2)]
+    assert scores == sorted(scores, reverse=True) and scores[0] == pytest.approx(20.0)

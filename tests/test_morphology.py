@@ -49,14 +49,15 @@ def test_unknown_name_is_named(bad):
 
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
 def test_non_finite_rejected_with_name_and_range(value):
-    with pytest.raises(ValueError, match=r"'outer_femur_length' must be finite.*valid range \(0, inf\) m"):
+    with pytest.raises(ValueError, match=r"'outer_femur_length' must be finite.*valid range \(0.016, inf\) m"):
         Morphology(outer_femur_length=value)
 
 
-@pytest.mark.parametrize("name", ["outer_femur_length", "inner_tibia_length", "outer_leg_y_distance",
-                                  "foot_spring_stiffness", "inner_trajectory_y_offset"])
-def test_non_positive_rejected(name):
-    with pytest.raises(ValueError, match=f"'{name}' = 0 .*not physically valid: valid range \\(0, inf\\)"):
+@pytest.mark.parametrize("name,low", [("outer_femur_length", "0.016"), ("inner_tibia_length", "0.025"),
+                                      ("outer_leg_y_distance", "0"), ("foot_spring_stiffness", "0"),
+                                      ("inner_trajectory_y_offset", "0")])
+def test_non_positive_rejected(name, low):
+    with pytest.raises(ValueError, match=f"'{name}' = 0 .*not physically valid: valid range \\({low}, inf\\)"):
         Morphology(**{name: 0.0})
 
 

@@ -101,3 +101,10 @@ def test_objectives_from_trace_use_the_measured_window(initial_traces):
     assert obj.dexterity == 0.0 and obj.completed_fraction == 1.0 and not obj.fell
     leg = ob.objectives_from_trace(tr, torque_units="leg")
     assert leg.torque != obj.torque  # the knee units change the spread
+
+
+def test_nyquist_bin_is_not_doubled():
+    n, dt = 100, 0.01
+    a = 0.7 * np.cos(np.pi * np.arange(n))  # amplitude 0.7 at the Nyquist frequency, 50 Hz
+    freq, spec = ob.amplitude_spectrum(a[:, None], dt)
+    assert freq[-1] == pytest.approx(50.0) and spec[-1, 0] == pytest.approx(0.7)

@@ -51,8 +51,8 @@ def test_an_unstable_design_diverges_into_a_flagged_finite_penalty():
 
 
 def test_a_body_on_the_ground_is_a_flagged_fall():
-    # electronics hanging 7.5 cm below the body centre, body 7 cm high: the box is in the ground
-    res = evaluate(Morphology(electronics_cog_z_offset=-0.075, body_height=0.07), [Scenario()], ONE_CYCLE)
+    # electronics centred 5 cm below the body centre (its bottom 7.5 cm below), body 7 cm high: in the ground
+    res = evaluate(Morphology(electronics_cog_z_offset=-0.05, body_height=0.07), [Scenario()], ONE_CYCLE)
     obj = res.objectives["flat"]
     assert obj.fell and "fall" in res.flags["flat"] and res.fitness["flat"] >= ONE_CYCLE.fall_penalty
 
@@ -108,3 +108,31 @@ def test_same_fitness_bit_for_bit_in_two_fresh_processes():
             for _ in range(2)]
     here = evaluate({"body_height": 0.095, "foot_damping": 310.0}, settings=ONE_CYCLE)
     assert runs[0] == runs[1] == {k: v.hex() for k, v in here.fitness.items()} | {"multi": here.multi_fitness.hex()}
+
+
+def test_a_diverged_period_is_not_recorded(monkeypatch):
+    sim = Simulation(None, Scenario(), measured_cycles=1)
+    for _ in range(30):
+        sim.advance()
+    real = mujoco.mj_step
+
+    def boom(m, d, *a):
+        raise mujoco.FatalError("boom")
+
+    monkeypatch.setattr(mujoco, "mj_step", boom)
+    sim.advance()
+    tr = sim.trace()
+    assert tr.termination == "diverged" and tr.n_samples == 30
+    assert np.all(np.abs(np.linalg.norm(tr.quaternion, axis=1) - 1) < 1e-9)  # every row is a real state
+    monkeypatch.setattr(mujoco, "mj_step", real)
+
+
+def test_constants_refuse_periods_that_are_not_whole_steps():
+    from dataclasses import replace
+
+    from hexapod_gym.constants import DEFAULT_CONSTANTS
+
+    with pytest.raises(ValueError, match="whole number of timesteps"):
+        replace(DEFAULT_CONSTANTS.simulation, timestep=0.0015)
+    with pytest.raises(ValueError, match="settle_s = 0.255 s must be a whole number of control periods"):
+        replace(DEFAULT_CONSTANTS.simulation, settle_s=0.255)

@@ -17,6 +17,7 @@ from ..morphology import Morphology
 from ..objectives import objectives_from_trace
 from ..scenario import Scenario
 from ..simulation import Simulation, joint_to_motor
+from .running_fitness import RunningFitness
 
 __all__ = ["SzabadkaEnv"]
 
@@ -60,12 +61,12 @@ class SzabadkaEnv(gym.Env):
     ## Rewards
     ``reward="fitness"`` (default): per-step terms whose sum over the episode is **−fitness** of the
     scenario (paper Eq. 12; objective set and weights configurable, Eq. 11).  Steps before the measured
-    window earn 0.  In the window, step k of N earns
-    ``−[w_E·P_k/(v_cmd·f_E⁰) + w_r·|e_k|/f_r⁰ + w_τ·σ_k/f_τ⁰ + w_d·penalty·n_fail,k/6 + w_m·m/m⁰] / N``
-    — battery power at the commanded speed, the largest body angle off its nominal, the spread of the
-    selected units' |torque|, the IK failures — instantaneous estimates of each term; the last step adds
-    the correction that makes the sum exact (``info["reward_correction"]``).  A fall ends the episode
-    (terminated) and the fitness is the fall penalty ``fall_penalty·(2 − completed fraction)``.
+    window earn 0.  Step m of the window's N earns ``−(F_m − F_{m−1})`` with ``F_m = (m/N)·e_m`` and
+    ``e_m`` the fitness of the window so far from running sums (energy per metre, RMS rotation, spread of
+    the units' RMS torques, IK failures, mass, translation — see ``envs/running_fitness.py``); the terms
+    are in ``info`` as ``reward_<objective>``.  The last step replaces the estimate by the exact fitness
+    (``info["reward_correction"]``): it brings the vibration term, if weighted, and a fall's or a
+    no-progress penalty (``fall_penalty·(2 − completed fraction)``).  A fall ends the episode (terminated).
 
     ``reward="dense"``: a shaped locomotion reward for RL, each step
     ``forward·Δx/(v_cmd·Δt) − energy·P/P_ref − rotation·(|roll| + |pitch|)/0.1 rad − fall·[fell]`` with
@@ -183,6 +184,11 @@ class SzabadkaEnv(gym.Env):
         r = self._sim.robot
         self._walk, self._normal = r.walk_dir, r.ground_normal
         self._q0_conj = r.torso_quat0 * np.array([1.0, -1.0, -1.0, -1.0])
+        rot = np.zeros(9)
+        import mujoco
+
+        mujoco.mju_quat2Mat(rot, r.torso_quat0)
+        self._rot_t = rot.reshape(3, 3).T.copy()  # world → slope frame
         self._qidx = np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1).ravel()
         self._vidx = r.qvel_joints.ravel()
         self._touch = r.sensor_foot_touch
@@ -222,8 +228,8 @@ class SzabadkaEnv(gym.Env):
         obs[11:35] = qpos[self._qidx]
         obs[35:59] = qvel[self._vidx]
         obs[59:65] = d.sensordata[self._touch] > 0.0
-        k = min(self._sim.k, self._sim.plan.n_samples - 1)
-        phase = max(self._sim.plan.time[k], 0.0) / self._period
+        k = self._sim.k  # the state is at the end of period k − 1
+        phase = max(self._sim.plan.time[k - 1], 0.0) / self._period if k > 0 else 0.0
         obs[65] = math.sin(2 * math.pi * phase)
         obs[66] = math.cos(2 * math.pi * phase)
         return obs
@@ -256,22 +262,14 @@ class SzabadkaEnv(gym.Env):
         self._n_meas = sim.plan.measure_stop - sim.plan.measure_start
         self._return_so_far = 0.0
         self._x_prev = float(np.dot(sim.data.qpos[0:3], self._walk))
-        ref = self._reference() if self.reward_mode == "fitness" else None
-        if ref is not None:
-            self._scale = self._per_step_scales(ref)
+        if self.reward_mode == "fitness":
+            ref = self._reference()
+            p = sim.plan
+            self._running = RunningFitness(self.settings.weight_map, ref, p.measure_stop - p.measure_start, self.dt,
+                                           self.constants.motor.gear_ratio, self.settings.dexterity_penalty,
+                                           self.settings.min_displacement,
+                                           sim.robot.total_mass - self.scenario.payload_kg)
         return self._observation(), {"morphology": self.morphology.to_dict()}
-
-    def _per_step_scales(self, ref) -> dict[str, float]:
-        w = self.settings.weight_map
-        v_cmd = self._sim.plan.commanded_speed
-        n = self._n_meas
-        return {
-            "energy": w.get("energy", 0.0) / (v_cmd * ref.energy * n) if v_cmd > 0 else 0.0,
-            "rotation": w.get("rotation", 0.0) / (ref.rotation * n),
-            "torque": w.get("torque", 0.0) / (ref.torque * n),
-            "dexterity": w.get("dexterity", 0.0) * self.settings.dexterity_penalty / (6 * n),
-            "mass": w.get("mass", 0.0) * (self._sim.robot.total_mass - self.scenario.payload_kg) / (ref.mass * n),
-        }
 
     def step(self, action):
         sim = self.simulation
@@ -289,11 +287,12 @@ class SzabadkaEnv(gym.Env):
                 raise ValueError("action must be finite")
             if np.any(a < lo - 1e-6) or np.any(a > hi + 1e-6):
                 raise ValueError(f"action outside the action space [{lo.min():g}, {hi.max():g}] (control={self.control!r})")
-            if self.control == "residual":
-                ctrl = joint_to_motor(sim.desired[k] + self.action_scale * a.reshape(6, 4), self.constants)
-            else:
-                ctrl = joint_to_motor(a.reshape(6, 4), self.constants)
-        sim.advance(ctrl)
+            targets = sim.desired[k] + self.action_scale * a.reshape(6, 4) if self.control == "residual" \
+                else a.reshape(6, 4)
+            ctrl = joint_to_motor(targets, self.constants)
+        if k == sim.plan.measure_start and self.reward_mode == "fitness":
+            self._running.start(float(self._rot_t[0] @ sim.data.qpos[0:3]))
+        sim.advance(ctrl, None if ctrl is None else targets)
         q = self._relative_quat()
         terminated = sim.termination != ""
         truncated = (not terminated) and sim.k >= sim.plan.n_samples
@@ -318,21 +317,17 @@ class SzabadkaEnv(gym.Env):
         sim = self._sim
         if k < sim.plan.measure_start:
             return 0.0
-        c = self._scale
-        roll, pitch = self._roll_pitch(q)
-        tau = np.abs(sim._force[k][-1, self._units])
-        n = len(tau)
-        mean = float(tau.sum()) / n
-        spread = math.sqrt(max(float(np.dot(tau, tau)) / n - mean * mean, 0.0))
-        terms = {
-            "energy": c["energy"] * sim.period_power[k],
-            "rotation": c["rotation"] * math.degrees(max(abs(roll), abs(pitch))),
-            "torque": c["torque"] * self.constants.motor.gear_ratio * spread,
-            "dexterity": c["dexterity"] * float(sim.plan.ik_failed[k].sum()) if self.control == "residual" else 0.0,
-            "mass": c["mass"],
-        }
-        info.update({f"reward_{n}": -v for n, v in terms.items()})
-        return -sum(terms.values())
+        rw, rx, ry, rz = q
+        roll = math.atan2(2 * (rw * rx + ry * rz), 1 - 2 * (rx * rx + ry * ry))
+        pitch = math.asin(max(-1.0, min(1.0, 2 * (rw * ry - rz * rx))))
+        yaw = math.atan2(2 * (rw * rz + rx * ry), 1 - 2 * (ry * ry + rz * rz))
+        position = self._rot_t @ sim.data.qpos[0:3]
+        torque_ms = np.square(sim._force[k][:, self._units]).mean(axis=0)
+        failed = int(sim.plan.ik_failed[k].sum()) if self.control == "residual" else 0
+        reward, terms = self._running.update(float(sim.period_power[k]), position, (roll, pitch, yaw), torque_ms,
+                                             failed)
+        info.update({f"reward_{n}": v for n, v in terms.items()})
+        return reward
 
     def _dense_reward(self, k: int, q, terminated: bool, info: dict) -> float:
         sim = self._sim
