@@ -23,81 +23,93 @@ __all__ = ["RunningFitness"]
 
 class RunningFitness:
     def __init__(self, weights: dict, ref, n_window: int, dt: float, gear: float, dexterity_penalty: float,
-                 min_displacement: float, robot_mass: float):
-        self.w = weights
-        self.ref = ref
+                 min_displacement: float, robot_mass: float, units):
+        w = weights
         self.n = n_window
         self.dt = dt
-        self.gear2 = gear * gear
-        self.penalty = dexterity_penalty
         self.floor = min_displacement
-        self.mass_term = weights.get("mass", 0.0) * robot_mass / ref.mass
+        self.units = np.asarray(units)
+        self.gear2 = gear * gear
+        # each term's weight over its normalisation (Eq. 11/12)
+        self.k_energy = w.get("energy", 0.0) / ref.energy
+        self.k_rotation = w.get("rotation", 0.0) / ref.rotation
+        self.k_torque = w.get("torque", 0.0) / ref.torque
+        self.k_dexterity = w.get("dexterity", 0.0) * dexterity_penalty / 6.0
+        self.mass_term = w.get("mass", 0.0) * robot_mass / ref.mass
+        self.k_translation = w.get("translation", 0.0) / ref.translation if w.get("translation") else 0.0
         self.m = 0
         self.energy = 0.0
-        self.x0 = None
-        self.rot1 = [0.0, 0.0, 0.0]
-        self.rot2 = [0.0, 0.0, 0.0]
-        self.tq = None
+        self.x0 = 0.0
+        self.r1 = [0.0, 0.0, 0.0]
+        self.r2 = [0.0, 0.0, 0.0]
+        self.sq = np.zeros(24)
         self.fails = 0
         self.tr = [0.0] * 9  # Σt, Σt², Σx, Σx², Σtx, Σ(y−y0)², Σz, Σz², y0
         self.previous = 0.0
-        self.terms_previous: dict[str, float] = {}
+        self.terms_previous = {"energy": 0.0, "rotation": 0.0, "torque": 0.0, "dexterity": 0.0, "mass": 0.0,
+                               "translation": 0.0}
 
     def start(self, x_before: float) -> None:
         """The position along the slope just before the window's first sample (Δx counts from it)."""
         self.x0 = float(x_before)
 
-    def update(self, power: float, position, rpy, torque_mean_square, n_failed: int) -> tuple[float, dict]:
-        """Add one sample of the window; return (reward, per-term rewards)."""
+    def update(self, power: float, position, roll: float, pitch: float, yaw: float, forces, n_failed: int):
+        """Add one sample of the window — battery power [W], slope-frame position, relative roll/pitch/yaw
+        [rad], the period's motor torques (substeps × 24) [N·m], IK failures — and return
+        ``(reward, {objective: reward share})``."""
         m = self.m = self.m + 1
-        x = float(position[0])
         self.energy += power * self.dt
-        for i in range(3):
-            self.rot1[i] += rpy[i]
-            self.rot2[i] += rpy[i] * rpy[i]
-        tq = torque_mean_square
-        self.tq = tq.copy() if self.tq is None else self.tq + tq
+        r1, r2 = self.r1, self.r2
+        r1[0] += roll
+        r1[1] += pitch
+        r1[2] += yaw
+        r2[0] += roll * roll
+        r2[1] += pitch * pitch
+        r2[2] += yaw * yaw
+        self.sq += np.einsum("ij,ij->j", forces, forces) / len(forces)
         self.fails += n_failed
-        w, ref = self.w, self.ref
-        terms = {}
-        if w.get("energy"):
-            terms["energy"] = w["energy"] * self.energy / max(x - self.x0, self.floor) / ref.energy
-        if w.get("rotation"):
-            var = max(self.rot2[i] / m - (self.rot1[i] / m) ** 2 for i in range(3))
-            terms["rotation"] = w["rotation"] * math.degrees(math.sqrt(max(var, 0.0))) / ref.rotation
-        if w.get("torque"):
-            rms = np.sqrt(self.tq * (self.gear2 / m))
-            mean = float(rms.mean())
-            terms["torque"] = w["torque"] * math.sqrt(max(float(np.dot(rms, rms)) / len(rms) - mean * mean, 0.0)) / ref.torque
-        if w.get("dexterity"):
-            terms["dexterity"] = w["dexterity"] * self.penalty * self.fails / (6 * m)
-        if w.get("mass"):
-            terms["mass"] = self.mass_term
-        if w.get("translation"):
-            terms["translation"] = w["translation"] * self._translation(m, position) / ref.translation
+        terms = self.terms_previous
+        new = {}
+        if self.k_energy:
+            new["energy"] = self.k_energy * self.energy / max(float(position[0]) - self.x0, self.floor)
+        if self.k_rotation:
+            var = max(r2[0] / m - (r1[0] / m) ** 2, r2[1] / m - (r1[1] / m) ** 2, r2[2] / m - (r1[2] / m) ** 2)
+            new["rotation"] = self.k_rotation * math.degrees(math.sqrt(max(var, 0.0)))
+        if self.k_torque:
+            rms = np.sqrt(self.sq[self.units] * (self.gear2 / m))
+            mean = float(rms.sum()) / len(rms)
+            new["torque"] = self.k_torque * math.sqrt(max(float(np.dot(rms, rms)) / len(rms) - mean * mean, 0.0))
+        if self.k_dexterity:
+            new["dexterity"] = self.k_dexterity * self.fails / m
+        if self.mass_term:
+            new["mass"] = self.mass_term
+        if self.k_translation:
+            new["translation"] = self.k_translation * self._translation(m, position)
         scale = m / self.n
-        per_term = {}
-        for name, value in terms.items():
+        shares = {}
+        total = 0.0
+        for name, value in new.items():
             now = scale * value
-            per_term[name] = -(now - self.terms_previous.get(name, 0.0))
-            self.terms_previous[name] = now
-        total = scale * sum(terms.values())
-        reward, self.previous = -(total - self.previous), total
-        return reward, per_term
+            shares[name] = terms[name] - now
+            terms[name] = now
+            total += now
+        reward, self.previous = self.previous - total, total
+        return reward, shares
 
     def _translation(self, m: int, p) -> float:
         t = m * self.dt
         s = self.tr
         if m == 1:
             s[8] = float(p[1])
+        x, y, z = float(p[0]), float(p[1]), float(p[2])
         s[0] += t
         s[1] += t * t
-        s[2] += p[0]
-        s[3] += p[0] * p[0]
-        s[4] += t * p[0]
-        s[5] += (p[1] - s[8]) ** 2
-        s[6] += p[2]
-        s[7] += p[2] * p[2]
+        s[2] += x
+        s[3] += x * x
+        s[4] += t * x
+        s[5] += (y - s[8]) ** 2
+        s[6] += z
+        s[7] += z * z
         if m < 2:
             return 0.0
         stt = s[1] - s[0] ** 2 / m

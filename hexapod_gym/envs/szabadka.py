@@ -268,7 +268,8 @@ class SzabadkaEnv(gym.Env):
             self._running = RunningFitness(self.settings.weight_map, ref, p.measure_stop - p.measure_start, self.dt,
                                            self.constants.motor.gear_ratio, self.settings.dexterity_penalty,
                                            self.settings.min_displacement,
-                                           sim.robot.total_mass - self.scenario.payload_kg)
+                                           sim.robot.total_mass - self.scenario.payload_kg, self._units)
+            self._fails_per_sample = p.ik_failed.sum(axis=1)
         return self._observation(), {"morphology": self.morphology.to_dict()}
 
     def step(self, action):
@@ -322,11 +323,11 @@ class SzabadkaEnv(gym.Env):
         pitch = math.asin(max(-1.0, min(1.0, 2 * (rw * ry - rz * rx))))
         yaw = math.atan2(2 * (rw * rz + rx * ry), 1 - 2 * (ry * ry + rz * rz))
         position = self._rot_t @ sim.data.qpos[0:3]
-        torque_ms = np.square(sim._force[k][:, self._units]).mean(axis=0)
-        failed = int(sim.plan.ik_failed[k].sum()) if self.control == "residual" else 0
-        reward, terms = self._running.update(float(sim.period_power[k]), position, (roll, pitch, yaw), torque_ms,
-                                             failed)
-        info.update({f"reward_{n}": v for n, v in terms.items()})
+        failed = int(self._fails_per_sample[k]) if self.control == "residual" else 0
+        reward, terms = self._running.update(float(sim.period_power[k]), position, roll, pitch, yaw,
+                                             sim._force[k], failed)
+        for n, v in terms.items():
+            info["reward_" + n] = v
         return reward
 
     def _dense_reward(self, k: int, q, terminated: bool, info: dict) -> float:
