@@ -145,3 +145,22 @@ def test_a_worker_death_in_a_user_executor_is_a_clear_error():
         with pytest.raises(RuntimeError, match="cannot be replaced; use executor='processes'"):
             optimizers.minimize(KillingProblem(PROBLEM, threshold), BUDGET, optimizer="random",
                                 options={"popsize": 6}, seed=2, executor=pool, progress=False)
+
+
+def test_the_real_simulation_gives_the_same_bits_on_every_executor():
+    """Issue 9: same morphology and scenario, same fitness bit for bit, serially, on processes and on Dask."""
+    from hexapod_gym.fitness import Settings
+    from optimizers.hexapod import HexapodProblem
+
+    problem = HexapodProblem(["uphill30"], Settings(measured_cycles=1),
+                             parameters=["body_height", "foot_damping", "outer_femur_length"])
+    run = {"optimizer": "random", "options": {"popsize": 4}, "seed": 3, "progress": False}
+    histories = [optimizers.minimize(problem, 4, executor=ex, n_workers=n, **run).history
+                 for ex, n in (("serial", 1), ("processes", 2), ("dask-local", 2))]
+    bits = [[f.hex() for f in h["fitness"]] for h in histories]
+    assert bits[0] == bits[1] == bits[2]
+    assert _reproducible_frame(histories[0]).equals(_reproducible_frame(histories[2]))
+
+
+def _reproducible_frame(history):
+    return history.drop(columns=list(TIMING_COLUMNS))
