@@ -10,7 +10,10 @@ Measured, for the same compiled model and the same trajectory (medians over ``--
   and divergence checks, 100 Hz state recording);
 * ``env_step``: the Gymnasium environment's ``step`` (when the env module is available);
 * one model build (MjSpec + compile), one 3-scenario set (flat, Uphill30, Downhill30) of simulations,
-  and the peak resident memory of this process.
+  and the peak resident memory of this process;
+* evaluations per second of the 3-scenario problem (``optimizers.hexapod.HexapodProblem``) with 1 and 2
+  worker processes and a 2-worker Dask ``LocalCluster`` (``--evaluations`` each; the same measurement as
+  ``optimizer_throughput.py --problem hexapod``, which also covers memory and the store).
 
 Run ``python benchmarks/simulation_speed.py`` (``--quick`` for a smoke run).  Writes
 ``benchmarks/results/simulation_speed.csv`` and prints a table.
@@ -101,12 +104,24 @@ def env_step_rate(scenario: Scenario) -> float | None:
     return n * env.unwrapped.constants.simulation.substeps / el
 
 
+def _throughput_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("optimizer_throughput", Path(__file__).with_name("optimizer_throughput.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def main(argv=None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--quick", action="store_true", help="2 repeats, for a smoke test")
     ap.add_argument("--out", type=Path, default=RESULTS / "simulation_speed.csv")
+    ap.add_argument("--evaluations", type=int, default=24, help="evaluations per executor for the evals/s rows")
     args = ap.parse_args(argv)
+    if args.evaluations < 8:
+        ap.error(f"--evaluations must be at least 8 (got {args.evaluations}): the first 2 per worker are warm-up")
     repeats = 2 if args.quick else args.repeats
 
     rows = []
@@ -151,6 +166,24 @@ def main(argv=None) -> list[dict]:
     record("three_scenario_set_s", sets, "s")
     rows.append(dict(metric="peak_rss_mb", median=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                      min="", max="", repeats=1, unit="MB"))
+
+    from hexapod_gym.fitness import Settings
+    from optimizers.hexapod import HexapodProblem
+
+    throughput = _throughput_module().throughput
+    if args.quick:  # flat ground, one measured cycle: exercises the path, not the paper problem's cost
+        problem = HexapodProblem(["flat"], Settings(measured_cycles=1))
+    else:
+        problem = HexapodProblem()
+    n_evals = 8 if args.quick else args.evaluations
+    rates = {}
+    for executor, workers in (("processes", 1), ("processes", 2), ("dask-local", 2)):
+        rates[(executor, workers)] = throughput(problem, n_evals, executor, workers)["steady"]
+        rows.append(dict(metric=f"evaluations_per_s[{executor}x{workers}]", median=rates[(executor, workers)],
+                         min="", max="", repeats=n_evals, unit="1/s"))
+    for key in (("processes", 2), ("dask-local", 2)):
+        rows.append(dict(metric=f"speedup[{key[0]}x{key[1]}/processes x1]",
+                         median=rates[key] / rates[("processes", 1)], min="", max="", repeats=1, unit="ratio"))
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with open(args.out, "w", newline="") as f:
