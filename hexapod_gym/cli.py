@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sqlite3
 import sys
 from pathlib import Path
 
@@ -139,19 +140,20 @@ def build_parser() -> argparse.ArgumentParser:
     o = sub.add_parser("optimize", help="optimise the morphology (the main job)",
                        description="Optimise the 19 parameters on the paper's 3-scenario fitness (Eq. 13) and write a "
                                    "run directory: store, history (CSV, Parquet), summary.json and figures.")
-    o.add_argument("--optimizer", default="two-step", help="a registered optimiser: two-step (default), pso, cmaes, ga, "
+    o.add_argument("--optimizer", help="a registered optimiser: two-step (default), pso, cmaes, ga, "
                    "random, ng:<nevergrad name>, or a plugin")
-    o.add_argument("--inner", default="pso", help="the inner optimiser of two-step (default: pso)")
+    o.add_argument("--inner", help="the inner optimiser of two-step (default: pso)")
     o.add_argument("--budget", type=int, help="number of evaluations (default: about 10 minutes on 2 cores)")
-    o.add_argument("--population", type=int, help="population / swarm size")
-    o.add_argument("--workers", type=int, default=2, help="parallel evaluations (default: 2)")
-    o.add_argument("--executor", default="processes",
+    o.add_argument("--population", type=int, help="population / swarm size (default 40, --paper 80; cmaes: its own "
+                   "4 + 3 ln d unless given)")
+    o.add_argument("--workers", type=int, help="parallel evaluations (default: 2; 1 with --executor serial)")
+    o.add_argument("--executor",
                    help="processes (default), serial, dask-local, or dask://HOST:PORT of a running scheduler")
-    o.add_argument("--seed", type=int, default=0)
+    o.add_argument("--seed", type=int, help="random seed (default 0)")
     o.add_argument("--out", metavar="RUN_DIR", help="run directory (default: runs/<time>-<optimizer>-seed<seed>)")
     o.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory")
     o.add_argument("--paper", action="store_true", help="the paper's settings: PSO 80 particles × 30 generations per step")
-    o.add_argument("--scenario", action="append", default=[], metavar="SCENARIO",
+    o.add_argument("--scenario", action="append", metavar="SCENARIO",
                    help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
     o.add_argument("--cycles", type=int, help="measured gait cycles per evaluation (default 3)")
     o.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -198,7 +200,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError, _UserError) as exc:
+    except (ValueError, OSError, sqlite3.DatabaseError, _UserError) as exc:
+        # OSError: missing/unreadable files, an unreachable Dask scheduler; DatabaseError: a corrupt store
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"hexapod-gym {args.command}: error: {msg}", file=sys.stderr)
         return EXIT_USER_ERROR

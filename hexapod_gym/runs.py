@@ -36,36 +36,50 @@ PAPER_POPULATION, PAPER_GENERATIONS = 80, 30
 
 
 def _config_from_args(args) -> dict:
+    from optimizers import registry
+    from optimizers.executors import check_executor
+
+    optimizer = args.optimizer if args.optimizer is not None else "two-step"
+    executor = args.executor if args.executor is not None else "processes"
+    seed = args.seed if args.seed is not None else 0
+    two_step = optimizer == "two-step"
+    factory = registry.factory(optimizer)  # unknown names fail here, before a run directory is made
+    if args.inner is not None and not two_step:
+        raise ValueError(f"--inner is two-step's inner optimiser; it does not apply to --optimizer {optimizer}")
+    inner = args.inner if args.inner is not None else "pso"
+    takes_population = getattr(registry.factory(inner) if two_step else factory, "options", {})
+    if args.population is not None and "popsize" not in takes_population:
+        raise ValueError(f"--population does not apply to {inner if two_step else optimizer} (it has no "
+                         f"population option)")
     population = args.population if args.population is not None else (
         PAPER_POPULATION if args.paper else DEFAULT_POPULATION)
     if args.budget is not None:
         budget = args.budget
     elif args.paper:
-        # pilot, step 1 and step 2 each a full 80 × 30 PSO (the paper reused earlier runs as its pilot)
-        budget = 3 * PAPER_POPULATION * PAPER_GENERATIONS
+        # two-step: pilot, step 1 and step 2 each a full 80 × 30 PSO (the paper reused earlier runs as its
+        # pilot); any other optimiser: one 80 × 30 run
+        budget = (3 if two_step else 1) * PAPER_POPULATION * PAPER_GENERATIONS
     else:
         budget = DEFAULT_BUDGET
     if budget < 1:
         raise ValueError(f"--budget must be a positive number of evaluations, got {budget}")
     if population < 2:
         raise ValueError(f"--population must be at least 2, got {population}")
-    if args.workers < 1:
-        raise ValueError(f"--workers must be at least 1, got {args.workers}")
-    from optimizers import registry
-
-    registry.factory(args.optimizer)  # unknown names fail here, before a run directory is made
-    scenario_set(args.scenario)
-    if args.optimizer == "two-step":
-        registry.factory(args.inner)
+    workers = args.workers if args.workers is not None else (1 if executor == "serial" else 2)
+    if workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {workers}")
+    check_executor(executor, workers)  # a bad executor fails here too, not after the store is made
+    scenarios = list(args.scenario or [])
+    scenario_set(scenarios)
     options = {}
-    if args.optimizer == "two-step":
-        options = {"inner": args.inner, "inner_options": {"popsize": population}}
-    elif args.optimizer in ("pso", "cmaes", "ga"):
-        options = {"popsize": population}
+    if two_step:
+        options = {"inner": inner, "inner_options": {"popsize": population} if "popsize" in takes_population else {}}
+    elif "popsize" in takes_population and (args.population is not None or optimizer != "cmaes"):
+        options = {"popsize": population}  # cmaes keeps its own default λ unless --population is given
     if args.cycles is not None and args.cycles < 1:
         raise ValueError(f"--cycles must be a positive integer, got {args.cycles}")
-    return dict(optimizer=args.optimizer, options=options, budget=int(budget), seed=int(args.seed),
-                workers=int(args.workers), executor=args.executor, scenarios=list(args.scenario),
+    return dict(optimizer=optimizer, options=options, budget=int(budget), seed=int(seed),
+                workers=int(workers), executor=executor, scenarios=scenarios,
                 measured_cycles=args.cycles, paper=bool(args.paper))
 
 
@@ -87,6 +101,15 @@ def run_optimization(args) -> dict:
     from optimizers.hexapod import HexapodProblem
 
     if args.resume:
+        given = [flag for flag, value in (("--optimizer", args.optimizer), ("--inner", args.inner),
+                                          ("--budget", args.budget), ("--population", args.population),
+                                          ("--workers", args.workers), ("--executor", args.executor),
+                                          ("--seed", args.seed), ("--scenario", args.scenario or None),
+                                          ("--cycles", args.cycles), ("--out", args.out),
+                                          ("--paper", args.paper or None)) if value is not None]
+        if given:
+            raise ValueError(f"--resume continues the run exactly as configured in its config.json; "
+                             f"{', '.join(given)} cannot be given with it")
         run_dir = Path(args.resume)
         cfg_path = run_dir / "config.json"
         if not cfg_path.exists():

@@ -305,12 +305,36 @@ def _local_dask(problem: Problem, n_workers: int) -> DaskBackend:
     return DaskBackend(problem, Client(cluster), cluster=cluster, owns_client=True)
 
 
-def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
-    """The backend for ``minimize(executor=…, n_workers=…)`` (see the module docstring for the forms)."""
+_EXECUTOR_NAMES = "'serial', 'processes', 'dask-local', 'dask://HOST:PORT'"
+
+
+def check_executor(executor, n_workers: int) -> None:
+    """Raise a ``ValueError`` naming the problem if ``executor``/``n_workers`` cannot work; starts nothing.
+
+    Strings are checked fully (name, ``serial`` with one worker, ``dask://HOST:PORT`` with an integer port);
+    executor and client objects are accepted as they are (:func:`make_backend` checks their type).
+    """
     if isinstance(n_workers, bool) or not isinstance(n_workers, int) or n_workers < 1:
         raise ValueError(f"n_workers must be an integer in [1, inf), got {n_workers!r}")
-    if executor is None:
+    if not isinstance(executor, str):
+        return
+    if executor == "serial":
+        if n_workers != 1:
+            raise ValueError(f"executor='serial' evaluates one point at a time; n_workers must be 1, got {n_workers}")
+    elif executor.startswith("dask://"):
+        host, _, port = executor[len("dask://"):].rpartition(":")
+        if not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise ValueError(f"executor {executor!r}: expected dask://HOST:PORT with a port in [1, 65535]")
+    elif executor not in ("processes", "dask-local"):
+        raise ValueError(f"executor must be None, {_EXECUTOR_NAMES}, a concurrent.futures.Executor or a "
+                         f"distributed.Client, got {executor!r}")
+
+
+def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
+    """The backend for ``minimize(executor=…, n_workers=…)`` (see the module docstring for the forms)."""
+    if executor is None and isinstance(n_workers, int) and not isinstance(n_workers, bool):
         executor = "serial" if n_workers == 1 else "processes"
+    check_executor(executor, n_workers)
     if isinstance(executor, str):
         if executor != "serial":
             try:
@@ -319,8 +343,6 @@ def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
                 raise ValueError(f"executor {executor!r} ships the problem to workers, but "
                                  f"{type(problem).__name__} cannot be pickled: {exc}") from exc
         if executor == "serial":
-            if n_workers != 1:
-                raise ValueError(f"executor='serial' evaluates one point at a time; n_workers must be 1, got {n_workers}")
             return SerialBackend(problem)
         if executor == "processes":
             return ProcessBackend(problem, n_workers)
@@ -329,7 +351,12 @@ def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
         if executor.startswith("dask://"):
             from distributed import Client
 
-            return DaskBackend(problem, Client("tcp://" + executor[len("dask://"):]), owns_client=True)
+            address = "tcp://" + executor[len("dask://"):]
+            try:
+                client = Client(address, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise ConnectionError(f"executor {executor!r}: no Dask scheduler answers at {address} ({exc})") from exc
+            return DaskBackend(problem, client, owns_client=True)
     elif isinstance(executor, cf.Executor):
         return ExecutorBackend(problem, executor, n_workers)
     elif type(executor).__module__.split(".")[0] == "distributed" and type(executor).__name__ == "Client":

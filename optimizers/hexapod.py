@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from hexapod_gym.evaluate import as_weighted_scenarios
-from hexapod_gym.fitness import Settings
+from hexapod_gym.fitness import Settings, reference_objectives
 from hexapod_gym.morphology import PARAMETER_NAMES, Morphology
 from hexapod_gym.rollout import rollout
 from hexapod_gym.scenarios import GENERIC_ID, PAPER_SET
@@ -51,10 +51,25 @@ class HexapodProblem(Problem):
         bad = [n for n in bounds if n not in names]
         if bad:
             raise ValueError(f"bounds given for parameter(s) not optimised: {', '.join(bad)}")
+        for n, bound in bounds.items():
+            spec = Morphology.spec(n)
+            try:
+                b_lo, b_hi = (float(v) for v in bound)
+            except (TypeError, ValueError):
+                raise ValueError(f"bounds[{n!r}] must be a pair of numbers (low, high), got {bound!r}") from None
+            if not (np.isfinite(b_lo) and np.isfinite(b_hi) and b_lo < b_hi):
+                raise ValueError(f"bounds[{n!r}] = ({b_lo:g}, {b_hi:g}) must be finite with low < high")
+            if not (spec.is_valid(b_lo) and spec.is_valid(b_hi)):
+                raise ValueError(f"bounds[{n!r}] = ({b_lo:g}, {b_hi:g}) reach outside the physically valid range of "
+                                 f"{n}, {spec.valid_range_text()}")
         lo = np.array([bounds.get(n, (Morphology.spec(n).lower, None))[0] for n in names], dtype=float)
         hi = np.array([bounds.get(n, (None, Morphology.spec(n).upper))[1] for n in names], dtype=float)
         x0 = np.array([base.to_dict()[n] for n in names])
         self.space = ParameterSpace(names, lo, hi, x0)
+        # The normalisation (the initial structure in each scenario) now, not at the first evaluation: a
+        # scenario the initial structure cannot complete raises here instead of failing every evaluation.
+        for ws in self.scenarios:
+            reference_objectives(ws.scenario, settings)
 
     def morphology(self, x) -> Morphology:
         values = dict(self.fixed)

@@ -134,8 +134,11 @@ class RunStore:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"no run store at {path}")
-        store = cls(path, cls._connect(path))
-        tables = {r[0] for r in store._db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        try:
+            store = cls(path, cls._connect(path))
+            tables = {r[0] for r in store._db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        except sqlite3.DatabaseError as exc:  # not SQLite at all, or a damaged file
+            raise ValueError(f"{path} is not a readable run store: {exc}") from exc
         if not {"meta", "evaluations", "checkpoints"} <= tables:
             store.close()
             raise ValueError(f"{path} is not a hexapod-gym run store")

@@ -49,6 +49,14 @@ def _read_history(path: str) -> pd.DataFrame:
     return pd.read_parquet(p) if p.suffix == ".parquet" else pd.read_csv(p)
 
 
+def _carry_names(option: str) -> list[str]:
+    """The explicit parameter names of a ``carry_over`` option (none for ``'paper'`` / ``'none'``)."""
+    option = option.strip()
+    if option in ("paper", "none", ""):
+        return []
+    return [n.strip() for n in option.split(",") if n.strip()]
+
+
 class TwoStep(Optimizer):
     """Pilot → CR ranking → step 1 (top-k) → step 2 (rest + carry-overs); options in :attr:`options`."""
 
@@ -92,6 +100,10 @@ class TwoStep(Optimizer):
         if c["top_k"] >= self.space.dim:
             raise ValueError(f"two-step: option 'top_k' must be below the number of parameters ({self.space.dim}), "
                              f"got {c['top_k']}")
+        unknown = [n for n in _carry_names(c["carry_over"]) if n not in self.space.names]
+        if unknown:
+            raise ValueError(f"two-step: option 'carry_over' names unknown parameter(s) {', '.join(map(repr, unknown))}; "
+                             f"valid: 'paper', 'none' or names among {', '.join(self.space.names)}")
         if c["pilot_history"] is not None:
             n_pilot = 0
         else:
@@ -142,11 +154,9 @@ class TwoStep(Optimizer):
         elif carry_opt == "none" or carry_opt == "":
             carry = []
         else:
-            carry = [n.strip() for n in carry_opt.split(",") if n.strip()]
-            bad = [n for n in carry if n not in step1]
-            if bad:
-                raise ValueError(f"two-step: carry_over names must be step-1 parameters ({', '.join(step1)}); "
-                                 f"not so for {', '.join(bad)}")
+            # names checked in _setup; a name that the ranking did not put in step 1 is a step-2 parameter
+            # anyway, so it is optimised in step 2 either way and nothing fails after the pilot
+            carry = [n for n in _carry_names(carry_opt) if n in step1]
         rest = [n for n in ranked if n not in step1]
         self.groups = {"step1": step1, "step2": rest + [n for n in carry if n not in rest], "carry_over": carry}
 

@@ -125,10 +125,11 @@ def test_optimize_writes_the_run_directory(tmp_path, capsys):
     summary = json.loads((run / "summary.json").read_text())
     assert summary["n_evaluations"] == 12 and summary["optimizer"] == "two-step" and summary["seed"] == 0
     assert summary["best_parameters"]["body_height"]["unit"] == "m"
-    assert summary["best_fitness"] <= summary["initial_fitness"] + 20  # finite, a real number
+    assert summary["initial_fitness"] == pytest.approx(3.0, abs=1e-12)  # one flat scenario, Eq. 12
     assert set(summary["optimizer_report"]["groups"]) == {"step1", "step2", "carry_over"}
     hist = pd.read_parquet(run / "history.parquet")
     assert len(hist) == 12 and {"phase", "fitness", "flat.energy", "body_height"} <= set(hist.columns)
+    assert summary["best_fitness"] == hist.fitness.min()  # the summary reports the history's best
     assert len(pd.read_csv(run / "history.csv")) == 12
     # an existing run is not overwritten
     assert main(["optimize", *TINY, "--out", str(run)]) == 2
@@ -142,7 +143,7 @@ def test_optimize_resume_finishes_a_killed_run(tmp_path):
 
     run = tmp_path / "killed"
     argv = ["hexapod-gym", "optimize", "--optimizer", "pso", "--budget", "30", "--population", "4", "--scenario",
-            "flat", "--cycles", "1", "--workers", "1", "--executor", "serial", "--quiet", "--no-figures",
+            "flat", "--cycles", "1", "--executor", "serial", "--quiet", "--no-figures",  # serial: 1 worker
             "--out", str(run)]
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
@@ -173,6 +174,11 @@ def test_optimize_resume_finishes_a_killed_run(tmp_path):
     (["optimize", "--workers", "0"], "--workers must be at least 1"),
     (["optimize", "--resume", "/no/such/run"], "is not a run directory"),
     (["optimize", "--scenario", "mars"], "unknown scenario name 'mars'"),
+    (["optimize", "--executor", "threads"], "executor must be None, 'serial', 'processes'"),
+    (["optimize", "--executor", "dask://scheduler"], "expected dask://HOST:PORT"),
+    (["optimize", "--executor", "serial", "--workers", "2"], "n_workers must be 1"),
+    (["optimize", "--optimizer", "pso", "--inner", "ga"], "--inner is two-step's inner optimiser"),
+    (["optimize", "--resume", "runs/x", "--budget", "10"], "--budget cannot be given with it"),
 ])
 def test_optimize_errors(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -180,3 +186,29 @@ def test_optimize_errors(argv, message, capsys, tmp_path, monkeypatch):
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
+
+
+def test_optimize_paper_budget_per_optimizer():
+    from hexapod_gym.cli import build_parser
+    from hexapod_gym.runs import _config_from_args
+
+    parse = lambda *a: _config_from_args(build_parser().parse_args(["optimize", *a]))  # noqa: E731
+    two = parse("--paper")
+    assert two["budget"] == 3 * 80 * 30 and two["options"]["inner_options"] == {"popsize": 80}
+    pso = parse("--paper", "--optimizer", "pso")
+    assert pso["budget"] == 80 * 30 and pso["options"] == {"popsize": 80}
+    assert parse("--optimizer", "cmaes")["options"] == {}  # cma's own population unless --population
+    assert parse("--optimizer", "cmaes", "--population", "12")["options"] == {"popsize": 12}
+    assert parse("--executor", "serial")["workers"] == 1 and parse()["workers"] == 2
+
+
+def test_optimize_resume_of_a_corrupt_store_is_a_one_line_error(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps({"optimizer": "pso", "options": {}, "budget": 4, "seed": 0,
+                                                 "workers": 1, "executor": "serial", "scenarios": ["flat"],
+                                                 "measured_cycles": 1, "paper": False}))
+    (run / "store.sqlite").write_bytes(b"this is not a database" * 100)
+    assert main(["optimize", "--resume", str(run), "--quiet", "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    assert "is not a readable run store" in err and "Traceback" not in err and err.count("\n") == 1

@@ -158,3 +158,20 @@ def test_killing_problem_never_kills_the_main_process():
 def test_failing_problem_raises_above_threshold():
     with pytest.raises(ValueError, match="deliberate"):
         FailingProblem(QuadraticProblem(2), 0.5).evaluate(np.array([0.7, 0.1]))
+
+
+def test_hexapod_problem_checks_bounds_and_scenarios_up_front():
+    from hexapod_gym.fitness import Settings
+    from hexapod_gym.scenario import Scenario
+    from optimizers.hexapod import HexapodProblem
+
+    one = (["flat"], Settings(measured_cycles=1))
+    with pytest.raises(ValueError, match=r"bounds\['body_height'\] = \(0, 0.1\) reach outside .* \(0.025, inf\) m"):
+        HexapodProblem(*one, bounds={"body_height": (0.0, 0.1)})
+    with pytest.raises(ValueError, match=r"bounds\['body_height'\] = \(-inf, 0.1\) must be finite"):
+        HexapodProblem(*one, bounds={"body_height": (float("-inf"), 0.1)})
+    with pytest.raises(ValueError, match=r"bounds\['foot_damping'\] must be a pair of numbers"):
+        HexapodProblem(*one, bounds={"foot_damping": 5.0})
+    # the initial structure slides down a 30° slope of friction 0.3: no normalisation, so no problem
+    with pytest.raises(ValueError, match="initial structure does not complete scenario"):
+        HexapodProblem([Scenario(slope_deg=30, friction=0.3)], Settings(measured_cycles=1))

@@ -121,8 +121,21 @@ def test_explicit_carry_over_and_pilot_history(tmp_path):
     assert rep["phase_evaluations"] == {"step1": [0, 50], "step2": [50, 100]}
     assert rep["groups"]["carry_over"] == ["x3"] and "x3" in rep["groups"]["step2"]
     assert set(rep["groups"]["step1"][:4]) == set(INFLUENTIAL)
-    with pytest.raises(ValueError, match="carry_over names must be step-1 parameters"):
-        minimize(q, 100, optimizer="two-step", options={"pilot_history": str(path), "carry_over": "x18"}, progress=False)
+    # a carry-over that the ranking leaves out of step 1 is a step-2 parameter anyway: no late failure
+    r = minimize(q, 100, optimizer="two-step", seed=0, progress=False,
+                 options={"pilot_history": str(path), "carry_over": "x3,x18", "inner_options": {"popsize": 10}})
+    assert "x18" not in r.extra["groups"]["step1"] and "x18" in r.extra["groups"]["step2"]
+    assert r.extra["groups"]["carry_over"] == ["x3"]
+
+
+def test_unknown_carry_over_fails_before_any_evaluation():
+    q = _problem()
+    calls = []
+    original = q.evaluate
+    q.evaluate = lambda x: calls.append(1) or original(x)
+    with pytest.raises(ValueError, match=r"'carry_over' names unknown parameter\(s\) 'body_heigth'"):
+        minimize(q, 60, optimizer="two-step", options={"carry_over": "x3,body_heigth"}, progress=False)
+    assert calls == []
 
 
 def test_bad_options_are_named():
