@@ -185,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", required=True, help="output file: .png/.jpg (a picture) or .mp4/.gif (a video)")
     r.add_argument("--width", type=int, default=640)
     r.add_argument("--height", type=int, default=480)
-    r.add_argument("--fps", type=int, default=25)
+    r.add_argument("--fps", type=int, default=25, help="video frame rate, a divisor of the 100 Hz control rate (default 25)")
     r.add_argument("--seconds", type=float, help="video length [s] (default: the whole protocol)")
     r.add_argument("--at", type=float, default=1.0, help="time of the picture [s]")
     r.set_defaults(func=cmd_render)

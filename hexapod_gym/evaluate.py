@@ -67,12 +67,21 @@ def scenario_set(specs) -> tuple[WeightedScenario, ...]:
             kv = dict(part.split("=", 1) for part in spec.split(","))
         except ValueError:
             raise ValueError(f"custom scenario {spec!r}: write key=value pairs separated by commas") from None
-        weight = float(kv.pop("weight", 1.0))
-        try:
-            sc = Scenario(**{k: (v if k == "gait" else float(v)) for k, v in kv.items()})
-        except TypeError:
-            raise ValueError(f"custom scenario {spec!r}: valid keys are slope_deg, payload_kg, friction, gait, "
-                             f"weight") from None
+        keys = ("slope_deg", "payload_kg", "friction", "gait", "weight")
+        unknown = [k for k in kv if k not in keys]
+        if unknown:
+            raise ValueError(f"custom scenario {spec!r}: unknown key {unknown[0]!r}; valid keys are {', '.join(keys)}")
+        values = {}
+        for k, v in kv.items():
+            if k == "gait":
+                values[k] = v
+                continue
+            try:
+                values[k] = float(v)
+            except ValueError:
+                raise ValueError(f"custom scenario {spec!r}: {k} must be a number, got {v!r}") from None
+        weight = values.pop("weight", 1.0)
+        sc = Scenario(**values)
         items.append((sc, weight))
     return as_weighted_scenarios(items)
 

@@ -30,6 +30,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 
+from ._validate import is_whole
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .electromechanics import DRIVERS
 from .morphology import Morphology
@@ -93,9 +94,7 @@ class Settings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-        if self.measured_cycles is not None and (isinstance(self.measured_cycles, bool) or
-                                                 int(self.measured_cycles) != self.measured_cycles or
-                                                 self.measured_cycles < 1):
+        if self.measured_cycles is not None and not is_whole(self.measured_cycles, minimum=1):
             raise ValueError(f"measured_cycles must be a positive integer, got {self.measured_cycles!r}")
         if self.cycle_period_s is not None and not (isinstance(self.cycle_period_s, (int, float)) and
                                                     math.isfinite(self.cycle_period_s) and self.cycle_period_s > 0):

@@ -20,7 +20,10 @@ def load_morphology_file(path) -> Morphology:
     p = Path(path)
     if not p.exists():
         raise FileNotFoundError(f"morphology file {str(p)!r} does not exist")
-    text = p.read_text()
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ValueError(f"morphology file {str(p)!r} is not a text file (JSON or YAML, UTF-8)") from None
     try:
         if p.suffix.lower() in (".yaml", ".yml"):
             import yaml

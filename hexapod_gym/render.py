@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
+from .constants import DEFAULT_CONSTANTS
 from .envs.szabadka import SzabadkaEnv
 from .morphology import Morphology
 from .scenario import Scenario
 
-__all__ = ["walk_frames", "snapshot", "save_video", "save_picture"]
+__all__ = ["walk_frames", "snapshot", "save_video", "save_picture", "VIDEO_FPS"]
+
+#: Frames are taken at control steps, so a video's frame rate divides the control rate.
+CONTROL_RATE_HZ = int(round(DEFAULT_CONSTANTS.simulation.control_rate_hz))
+#: The frame rates a video can have (a frame every k control steps).
+VIDEO_FPS = tuple(f for f in range(1, CONTROL_RATE_HZ + 1) if CONTROL_RATE_HZ % f == 0)
 
 
 def _env(morphology, scenario, width, height, measured_cycles):
@@ -19,19 +26,30 @@ def _env(morphology, scenario, width, height, measured_cycles):
                        render_mode="rgb_array", width=width, height=height, trace_in_info=False, reward="dense")
 
 
+def _check_time(name: str, value, env) -> None:
+    """``value`` [s] must lie within the episode (settle, warm-up and measured cycles)."""
+    end = env.unwrapped.simulation.plan.n_samples / CONTROL_RATE_HZ
+    if value is not None and value > end + 1e-9:
+        raise ValueError(f"{name} = {value:g} s is past the end of the episode; valid: up to {end:g} s")
+
+
 def walk_frames(morphology=None, scenario: Scenario = Scenario(), *, width: int = 640, height: int = 480,
                 fps: int = 25, measured_cycles: int = 1, seconds: float | None = None) -> list[np.ndarray]:
     """RGB frames of the built-in gait, every ``100/fps`` control steps, from the tracking camera.
 
     The whole protocol (settle, warm-up, ``measured_cycles``) unless ``seconds`` cuts it short.
     """
-    if not (1 <= fps <= 100):
-        raise ValueError(f"fps must be in [1, 100], got {fps}")
+    if isinstance(fps, bool) or not isinstance(fps, int) or fps < 1 or CONTROL_RATE_HZ % fps:
+        raise ValueError(f"fps must divide the {CONTROL_RATE_HZ} Hz control rate (frames are control steps), "
+                         f"one of {', '.join(map(str, VIDEO_FPS))}; got {fps!r}")
+    if seconds is not None and not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
+        raise ValueError(f"seconds must be a positive number, got {seconds!r}")
     env = _env(morphology, scenario, width, height, measured_cycles)
     try:
         env.reset(seed=0)
-        every = max(1, round(100 / fps))
-        limit = None if seconds is None else int(round(seconds * 100))
+        _check_time("seconds", seconds, env)
+        every = CONTROL_RATE_HZ // fps
+        limit = None if seconds is None else int(round(seconds * CONTROL_RATE_HZ))
         zero = np.zeros(24, dtype=np.float32)
         frames, k = [env.render()], 0
         while True:
@@ -48,11 +66,14 @@ def walk_frames(morphology=None, scenario: Scenario = Scenario(), *, width: int 
 def snapshot(morphology=None, scenario: Scenario = Scenario(), *, width: int = 640, height: int = 480,
              at_s: float = 1.0) -> np.ndarray:
     """One frame ``at_s`` seconds into the episode (settled, mid-stride)."""
+    if not (isinstance(at_s, (int, float)) and math.isfinite(at_s) and at_s >= 0):
+        raise ValueError(f"at_s must be a time ≥ 0 s, got {at_s!r}")
     env = _env(morphology, scenario, width, height, 1)
     try:
         env.reset(seed=0)
+        _check_time("at_s", at_s, env)
         zero = np.zeros(24, dtype=np.float32)
-        for _ in range(int(round(at_s * 100))):
+        for _ in range(int(round(at_s * CONTROL_RATE_HZ))):
             _, _, term, trunc, _ = env.step(zero)
             if term or trunc:
                 break

@@ -14,9 +14,13 @@ GAITS: dict[str, float] = {"ripple": 2.0 / 3.0, "tripod": 1.0 / 2.0, "wave": 5.0
 
 #: Slopes beyond this cannot be walked by a 4-DOF leg whose body joint is limited to ±45° [deg].
 MAX_SLOPE_DEG = 45.0
-#: Payload limit [kg]: the paper's design load is 2 kg and its validation grid goes to 2.5 kg; we allow
-#: up to 10 kg (beyond that the payload box would be denser than steel).
+#: Payload limit [kg].  Assumed: the paper's design load is 2 kg and its validation grid goes to 2.5 kg;
+#: 10 kg (5× the design load) leaves room for stress tests while catching unit mistakes (grams for kg).
+#: The payload is a box of fixed size (``MassConstants.payload_size``); only its mass matters.
 MAX_PAYLOAD_KG = 10.0
+#: Friction limit.  Assumed: far above any real foot–ground pair (dry rubber on concrete ≈ 1, the paper's
+#: value); it only catches typos.
+MAX_FRICTION = 10.0
 
 
 def _check(name: str, value, lo: float, hi: float, unit: str, lo_open: bool = False) -> float:
@@ -48,8 +52,8 @@ class Scenario:
     def __post_init__(self) -> None:
         object.__setattr__(self, "slope_deg", _check("slope_deg", self.slope_deg, -MAX_SLOPE_DEG, MAX_SLOPE_DEG, "deg"))
         object.__setattr__(self, "payload_kg", _check("payload_kg", self.payload_kg, 0.0, MAX_PAYLOAD_KG, "kg"))
-        object.__setattr__(self, "friction", _check("friction", self.friction, 0.0, 10.0, "", lo_open=True))
-        if self.gait not in GAITS:
+        object.__setattr__(self, "friction", _check("friction", self.friction, 0.0, MAX_FRICTION, "", lo_open=True))
+        if not isinstance(self.gait, str) or self.gait not in GAITS:
             raise ValueError(f"scenario gait {self.gait!r} is unknown; valid: {', '.join(GAITS)}")
 
     @property

@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 
 from . import electromechanics as em
+from ._validate import is_whole
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .gait import GaitPlan, plan_gait
 from .model import RobotModel, build_model, differential_matrix
@@ -58,8 +59,7 @@ class Simulation:
                  measured_cycles: int | None = None, driver: str = "linear", stop_on_fall: bool = True):
         if driver not in em.DRIVERS:
             raise ValueError(f"driver {driver!r} is unknown; valid: {', '.join(em.DRIVERS)}")
-        if measured_cycles is not None and (isinstance(measured_cycles, bool) or int(measured_cycles) != measured_cycles
-                                            or measured_cycles < 1):
+        if measured_cycles is not None and not is_whole(measured_cycles, minimum=1):
             raise ValueError(f"measured_cycles must be a positive integer, got {measured_cycles!r}")
         if cycle_period_s is not None and not (math.isfinite(cycle_period_s) and cycle_period_s > 0):
             raise ValueError(f"cycle_period_s must be a positive number of seconds, got {cycle_period_s!r}")

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from ._validate import is_whole
 from .fitness import Settings
 from .morphology import Morphology
 from .objectives import objectives_from_trace
@@ -52,6 +53,8 @@ class ValidationResult:
 def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Settings = Settings(),
              n_workers: int = 1) -> ValidationResult:
     """Run both structures on every scenario and test the paired differences."""
+    if not is_whole(n_workers, minimum=1):
+        raise ValueError(f"n_workers must be an integer in [1, inf), got {n_workers!r}")
     cand = Morphology.coerce(candidate)
     orig = Morphology.coerce(original)
     scenarios = tuple(scenarios)

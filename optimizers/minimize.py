@@ -226,6 +226,8 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
     name, make = _resolve(optimizer)
     options = dict(options or {})
     space = problem.space
+    if budget is not None and (isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1):
+        raise ValueError(f"budget must be an integer in [1, inf), got {budget!r}")
     opt = make(space, seed, budget=budget, **options)
     if budget is None:
         budget = opt.default_budget()

@@ -63,6 +63,13 @@ def test_evaluate_reads_json_and_yaml_files(tmp_path, capsys):
     (["evaluate", "--initial", "--paper-optimum"], "choose one of"),
     (["render", "--out", "x.bmp"], "--out must end in"),
     (["validate", "--paper-optimum", "nosuchcolumn"], "unknown Table 7 column"),
+    (["validate", "--workers", "0"], "n_workers must be an integer in [1, inf), got 0"),
+    (["evaluate", "--scenario", "slope_deg=abc"], "slope_deg must be a number, got 'abc'"),
+    (["evaluate", "--scenario", "slope=10"], "unknown key 'slope'; valid keys are slope_deg"),
+    (["evaluate", "--scenario", "slope_deg=10,gait=gallop"], "scenario gait 'gallop' is unknown"),
+    (["render", "--out", "x.mp4", "--fps", "30"], "fps must divide the 100 Hz control rate"),
+    (["render", "--out", "x.mp4", "--seconds", "-1"], "seconds must be a positive number, got -1.0"),
+    (["render", "--out", "x.png", "--at", "99"], "at_s = 99 s is past the end of the episode; valid: up to 2.35 s"),
 ])
 def test_user_errors_are_one_line_with_nonzero_exit(argv, message, capsys):
     assert main(argv) == 2
@@ -78,6 +85,9 @@ def test_malformed_file(tmp_path, capsys):
     (tmp_path / "list.json").write_text("[1, 2]")
     assert main(["evaluate", "--file", str(tmp_path / "list.json")]) == 2
     assert "must hold a mapping" in capsys.readouterr().err
+    (tmp_path / "binary.json").write_bytes(bytes(range(128, 256)))
+    assert main(["evaluate", "--file", str(tmp_path / "binary.json")]) == 2
+    assert "binary.json' is not a text file" in capsys.readouterr().err
 
 
 def test_render_writes_a_picture_and_a_video(tmp_path):

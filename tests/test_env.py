@@ -28,10 +28,22 @@ def run_episode(env, action=ZERO, **reset_kw):
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_check_env_passes_for_every_registered_id(env_id):
-    kwargs = gym.spec(env_id).kwargs
-    env = SzabadkaEnv(**kwargs, render_mode="rgb_array", width=64, height=48, measured_cycles=1)
+    from hexapod_gym.scenarios import GENERIC_ID, scenario_by_id
+
+    # through the registered entry point (check_env wants the unwrapped env)
+    env = gym.make(env_id, render_mode="rgb_array", width=64, height=48, measured_cycles=1).unwrapped
+    assert isinstance(env, SzabadkaEnv)
+    assert env.scenario == (Scenario() if env_id == GENERIC_ID else scenario_by_id(env_id).scenario)
+    env.spec = None  # else check_env re-makes it with render_mode="human", which needs a display here
     check_env(env)
     env.close()
+
+
+def test_a_named_id_refuses_to_be_another_scenario():
+    with pytest.raises(ValueError, match=r"Szabadka3-Flat-v0 fixes slope_deg; .*Szabadka3-v0"):
+        gym.make("Szabadka3-Flat-v0", slope_deg=30)
+    env = gym.make("Szabadka3-Uphill30-v0", friction=0.8)  # friction is not in the name: allowed
+    assert env.unwrapped.scenario == Scenario(slope_deg=30, friction=0.8)
 
 
 def test_ids_reachable_without_import_prefix():
@@ -139,12 +151,12 @@ def test_record_video_writes_a_playable_file(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
     env = RecordVideo(gym.make("Szabadka3-Flat-v0", render_mode="rgb_array", width=96, height=64, measured_cycles=1),
-                      str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
+                      str(tmp_path / "videos"), episode_trigger=lambda e: True, disable_logger=True)
     env.reset(seed=0)
     for _ in range(30):
         env.step(ZERO)
     env.close()
-    files = list(tmp_path.glob("*.mp4"))
+    files = list((tmp_path / "videos").glob("*.mp4"))
     assert len(files) == 1
     frames = iio.imread(files[0], index=None)
     assert frames.shape[0] >= 30 and frames.shape[1:3] == (64, 96)

@@ -144,7 +144,10 @@ class SzabadkaEnv(gym.Env):
             unknown = set(dense_weights) - set(dw)
             if unknown:
                 raise ValueError(f"unknown dense reward term(s) {sorted(unknown)}; valid: {sorted(dw)}")
-            dw.update({k: float(v) for k, v in dense_weights.items()})
+            for k, v in dense_weights.items():
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ValueError(f"dense_weights[{k!r}] must be a finite number, got {v!r}")
+                dw[k] = float(v)
         self.dense_weights = dw
         self.reset_noise_scale = float(reset_noise_scale)
         self.render_mode = render_mode
