@@ -173,8 +173,17 @@ class GeometryConstants:
     foot_radius: float = 0.015
     #: Foot spring-damper travel, each way [m] (SPEC §2: ±0.01 m).
     foot_travel: float = 0.01
-    #: Visual/collision radius of the femur and tibia tubes [m] (assumed; 3D-printed PLA/Al tubes).
+    #: Visual/collision radius of the femur tube [m] (assumed; 3D-printed PLA/Al tubes).
     segment_radius: float = 0.008
+    #: Tibia tube radius as a fraction of ``segment_radius`` (assumed: the lighter, thinner distal segment).
+    tibia_radius_ratio: float = 0.8
+    #: Body-module unit geom: a cylinder (radius, half-length) [m].  Assumed: the size of a 20 mm gearmotor
+    #: housing; with the unit's mass (MassConstants) it sets the unit's moments of inertia.
+    body_module_geom: tuple[float, float] = (0.018, 0.012)
+    #: Differential-drive housing: a sphere radius [m] (assumed: it encloses two 20 mm gearmotors).
+    differential_radius: float = 0.02
+    #: Knee unit housing: a sphere radius [m] (assumed: one 20 mm gearmotor and its reducer).
+    knee_unit_radius: float = 0.016
 
 
 @dataclass(frozen=True)

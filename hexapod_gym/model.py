@@ -178,12 +178,12 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
         lf, lt = float(lay.femur_length[i]), float(lay.tibia_length[i])
         attach = lay.attachment[i].tolist()
         torso.add_geom(name=f"{leg}_body_module_unit", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                       mass=ms.body_module_unit, size=[0.018, 0.012, 0], pos=attach,
+                       mass=ms.body_module_unit, size=[*g.body_module_geom, 0], pos=attach,
                        quat=[math.sqrt(0.5), math.sqrt(0.5), 0, 0], rgba=[0.2, 0.2, 0.2, 1], **visual)
         module = torso.add_body(name=f"{leg}_module", pos=attach)
         module.add_joint(name=f"{leg}_body_module", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0],
                          armature=armature, frictionloss=fr.coulomb, damping=fr.viscous)
-        module.add_geom(name=f"{leg}_differential", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.02, 0, 0],
+        module.add_geom(name=f"{leg}_differential", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[g.differential_radius, 0, 0],
                         mass=ms.differential_unit, rgba=[0.3, 0.3, 0.3, 1], **visual)
 
         femur = module.add_body(name=f"{leg}_femur")
@@ -191,13 +191,13 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
         femur.add_joint(name=f"{leg}_lift", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[s, 0, 0])
         femur.add_geom(name=f"{leg}_femur", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[g.segment_radius, 0, 0],
                        fromto=[0, 0, 0, 0, s * lf, 0], mass=ms.femur_per_m * lf, rgba=[0.75, 0.75, 0.78, 1], **robot)
-        femur.add_geom(name=f"{leg}_knee_unit", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.016, 0, 0],
+        femur.add_geom(name=f"{leg}_knee_unit", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[g.knee_unit_radius, 0, 0],
                        pos=[0, s * lf, 0], mass=ms.knee_unit, rgba=[0.3, 0.3, 0.3, 1], **visual)
 
         tibia = femur.add_body(name=f"{leg}_tibia", pos=[0, s * lf, 0])
         tibia.add_joint(name=f"{leg}_knee", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[-s, 0, 0],
                         armature=armature, frictionloss=fr.coulomb, damping=fr.viscous)
-        tibia.add_geom(name=f"{leg}_tibia", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[g.segment_radius * 0.8, 0, 0],
+        tibia.add_geom(name=f"{leg}_tibia", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[g.segment_radius * g.tibia_radius_ratio, 0, 0],
                        fromto=[0, 0, 0, 0, s * max(lt - g.foot_radius - g.foot_travel, 1e-3), 0],
                        mass=ms.tibia_per_m * lt, rgba=[0.75, 0.75, 0.78, 1], **robot)
 
