@@ -6,7 +6,8 @@ counted in evaluations.  Every run keeps its own resumable store under ``--out``
 benchmark continues where it stopped.  Outputs (in ``--out``):
 
 * ``runs.csv`` — tidy: optimiser, seed, evaluation, fitness, best-so-far;
-* ``final.csv`` — one row per run: final best fitness and the best parameters;
+* ``final.csv`` — one row per run: its final best fitness (its best parameters and the optimiser's report
+  are in ``runs/<optimizer>-seed<k>/best.json``);
 * ``iohprofiler/`` — the runs in IOHprofiler's format (``.info`` + ``.dat``), for IOHanalyzer;
 * ``report.md`` with ``fixed_budget.png`` (median best-so-far, interquartile band), ``ecdf.png`` (ECDF of
   runtimes over the targets), the expected running time (ERT) to each target, the pairwise win-rate

@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from hexapod_gym.evaluate import evaluate
+from hexapod_gym.fitness import Settings
 from hexapod_gym.morphology import Morphology, widened_box
 from hexapod_gym.scenarios import PAPER_SET
 
@@ -28,16 +29,23 @@ def sample(rng, widen: float) -> Morphology:
     return Morphology.from_vector(rng.uniform(lo, hi))
 
 
-def classify(obj) -> str:
-    if obj.diverged:
+def classify(trace, min_progress: float = Settings().min_progress) -> str:
+    """The outcome read from the raw trace (termination, IK flags, positions), not from the objectives."""
+    if trace.termination == "diverged":
         return "diverged"
-    if obj.fell:
+    if trace.termination.startswith("fall"):
         return "fell"
-    if obj.dexterity > 0:
+    if trace.ik_failed[trace.measure_start:trace.measure_stop].any():
         return "ik_failure"
-    if obj.no_progress:
+    x = trace.position_slope[:, 0]
+    commanded = trace.commanded_speed * (trace.planned_stop - trace.measure_start) * trace.dt
+    if x[trace.measure_stop - 1] - x[trace.measure_start - 1] < min_progress * commanded:
         return "no_progress"
     return "walked"
+
+
+#: The flag each outcome must carry in the evaluation result.
+EXPECTED_FLAG = {"diverged": "diverged", "fell": "fall", "ik_failure": "ik_failure", "no_progress": "no_progress"}
 
 
 def main(argv=None) -> dict:
@@ -51,23 +59,26 @@ def main(argv=None) -> dict:
     rng = np.random.default_rng(args.seed)
     counts = collections.Counter()
     problems = []
+    penalty = Settings().fall_penalty
     t0 = time.perf_counter()
     for i in range(n):
         m = sample(rng, args.widen)
         ws = PAPER_SET[int(rng.integers(len(PAPER_SET)))]
         try:
-            res = evaluate(m, [ws])
+            res = evaluate(m, [ws], return_traces=True)
         except Exception as exc:  # the sweep exists to find these
             counts["raised"] += 1
             problems.append((i, repr(exc)))
             continue
-        obj = res.objectives[ws.name]
-        kind = classify(obj)
+        kind = classify(res.traces[ws.name])
         counts[kind] += 1
         if not math.isfinite(res.multi_fitness):
             problems.append((i, "non-finite fitness"))
-        if kind != "walked" and not res.flags[ws.name]:
-            problems.append((i, f"{kind} without a flag"))
+        if kind != "walked" and EXPECTED_FLAG[kind] not in res.flags[ws.name]:
+            problems.append((i, f"{kind} without its flag (flags: {res.flags[ws.name]})"))
+        if kind in ("diverged", "fell", "no_progress") and not penalty <= res.multi_fitness <= 2 * penalty:
+            problems.append((i, f"{kind} scored {res.multi_fitness}, outside the penalty range "
+                                f"[{penalty:g}, {2 * penalty:g}]"))
     el = time.perf_counter() - t0
     print(f"{n} morphologies in {el:.0f} s: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
     for p in problems:

@@ -175,3 +175,23 @@ def test_hexapod_problem_checks_bounds_and_scenarios_up_front():
     # the initial structure slides down a 30° slope of friction 0.3: no normalisation, so no problem
     with pytest.raises(ValueError, match="initial structure does not complete scenario"):
         HexapodProblem([Scenario(slope_deg=30, friction=0.3)], Settings(measured_cycles=1))
+
+
+def test_a_real_fall_is_flagged_and_penalised_in_the_history_and_the_store(tmp_path):
+    import optimizers
+    from hexapod_gym.fitness import Settings
+    from optimizers.hexapod import HexapodProblem
+    from optimizers.store import RunStore
+
+    # electronics centred 5 cm below the body centre on a 7 cm high body: the body sits in the ground
+    problem = HexapodProblem(["flat"], Settings(measured_cycles=1), parameters=["foot_damping"],
+                             fixed={"electronics_cog_z_offset": -0.05, "body_height": 0.07})
+    path = tmp_path / "fall.sqlite"
+    result = optimizers.minimize(problem, 3, optimizer="random", options={"popsize": 3}, store=path, progress=False)
+    assert all("flat:fall" in f for f in result.history["flags"])
+    assert result.history.fitness.between(10.0, 20.0).all()
+    store = RunStore.open(path)
+    records = store.evaluations()
+    store.close()
+    assert len(records) == 3
+    assert all("flat:fall" in r.flags and 10.0 <= r.fitness <= 20.0 for r in records.values())

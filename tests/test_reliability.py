@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from hexapod_gym.evaluate import evaluate
-from hexapod_gym.fitness import Settings
+from hexapod_gym.fitness import Settings, normalised_terms, reference_objectives
 from hexapod_gym.morphology import Morphology, widened_box
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.scenarios import PAPER_SET
@@ -30,15 +30,26 @@ def _wide_morphology(u):
 def test_random_wide_morphologies_never_raise_and_every_penalty_is_flagged(u, which):
     m = _wide_morphology(u)
     ws = PAPER_SET[which]
-    res = evaluate(m, [ws], ONE_CYCLE)
-    obj, flags = res.objectives[ws.name], res.flags[ws.name]
+    res = evaluate(m, [ws], ONE_CYCLE, return_traces=True)
+    flags, fitness, tr = res.flags[ws.name], res.fitness[ws.name], res.traces[ws.name]
     assert math.isfinite(res.multi_fitness)
-    assert ("fall" in flags) == obj.fell
-    assert ("diverged" in flags) == obj.diverged
-    assert ("ik_failure" in flags) == (obj.dexterity > 0)
-    assert ("no_progress" in flags) == obj.no_progress
-    if obj.fell or obj.diverged:
-        assert ONE_CYCLE.fall_penalty <= res.fitness[ws.name] <= 2 * ONE_CYCLE.fall_penalty
+    # the flags against the raw trace, not against the objectives they were made from
+    assert ("fall" in flags) == tr.termination.startswith("fall")
+    assert ("diverged" in flags) == (tr.termination == "diverged")
+    assert ("ik_failure" in flags) == bool(tr.ik_failed[tr.measure_start:tr.measure_stop].any())
+    if tr.termination == "":
+        x = tr.position_slope[:, 0]
+        walked = x[tr.measure_stop - 1] - x[tr.measure_start - 1]
+        commanded = tr.commanded_speed * (tr.planned_stop - tr.measure_start) * tr.dt
+        assert ("no_progress" in flags) == (walked < ONE_CYCLE.min_progress * commanded)
+    # every penalty is flagged, and every flagged failure is penalised within its documented range
+    failed = {"fall", "diverged", "no_progress"} & set(flags)
+    if failed:
+        assert ONE_CYCLE.fall_penalty <= fitness <= 2 * ONE_CYCLE.fall_penalty
+    else:
+        assert np.all(np.isfinite(tr.qpos)) and fitness == pytest.approx(
+            sum(normalised_terms(res.objectives[ws.name], reference_objectives(ws.scenario, ONE_CYCLE),
+                                 ONE_CYCLE).values()), rel=1e-12)
 
 
 def test_an_unstable_design_diverges_into_a_flagged_finite_penalty():
