@@ -147,7 +147,7 @@ def main(argv=None) -> dict:
     rng = {k: battery / e for k, e in flat.items()}
 
     lines = ["# The paper's results and ours", "",
-             f"Command: `python benchmarks/paper_reproduction.py{' --quick' if args.quick else ''}`; "
+             f"Command: `python benchmarks/paper_reproduction.py{''.join(' ' + a for a in (sys.argv[1:] if argv is None else argv))}`; "
              f"{len(grid)} validation scenarios; measured cycles {settings.measured_cycles or 3}.",
              f"Our optimum: {ours_desc or 'none found (run optimizer_comparison.py first or pass --optimum)'}.", "",
              "## Table 8 analog (3-scenario average, normalised to the initial structure)", "",
@@ -167,7 +167,7 @@ def main(argv=None) -> dict:
     for label, v in validations.items():
         lines += [f"### {label}", "", v.tests.to_markdown(index=False, floatfmt=".4g"), "",
                   f"Fitted slope coefficient of the original's energy: {v.fitted_slope_coefficient:.1f} J/m per degree "
-                  f"(paper: {PAPER_SLOPE_COEFFICIENT:g}); scenarios excluded for a fall: {v.excluded}.", ""]
+                  f"(paper: {PAPER_SLOPE_COEFFICIENT:g}); scenarios excluded from the tests because either structure fell, diverged or made no progress: {v.excluded}.", ""]
     lines += ["![validation](validation.png)", ""]
     text = "\n".join(lines)
     (args.out / "report.md").write_text(text)

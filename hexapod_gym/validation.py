@@ -6,7 +6,8 @@ paper, energy is also compared after removing the direct effect of the slope, ``
 the paper's c = 39 J/m per degree and with ``c`` fitted by least squares to the original structure's
 energies (ours); in a *paired* test the slope term cancels, so this only changes the distributions
 (Fig. 9a), not the p-value.  Scenarios where either structure fails (falls, diverges, or does
-not walk: progress below ``objectives.MIN_PROGRESS``) are left out of the tests and the fit, and counted.
+not walk: progress below ``objectives.MIN_PROGRESS``) are left out of the tests, and counted; the fit uses
+every scenario the original walks, so ``c`` does not depend on the candidate.
 """
 
 from __future__ import annotations
@@ -68,8 +69,11 @@ def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Sett
     table.insert(0, "structure", ["original"] * len(scenarios) + ["candidate"] * len(scenarios))
     o = table[table.structure == "original"].reset_index(drop=True)
     c = table[table.structure == "candidate"].reset_index(drop=True)
-    ok = ~(o.fell | o.diverged | o.no_progress | c.fell | c.diverged | c.no_progress).to_numpy()
-    fit = np.polyfit(o.slope_deg[ok], o.energy[ok], 1)[0] if ok.sum() >= 2 else float("nan")
+    walked_o = ~(o.fell | o.diverged | o.no_progress).to_numpy()
+    ok = walked_o & ~(c.fell | c.diverged | c.no_progress).to_numpy()
+    # the slope coefficient is the original structure's own (every scenario it walks), so it does not depend
+    # on which candidate it is compared with
+    fit = np.polyfit(o.slope_deg[walked_o], o.energy[walked_o], 1)[0] if walked_o.sum() >= 2 else float("nan")
     for df in (table,):
         df["energy_norm_paper"] = df.energy - PAPER_SLOPE_COEFFICIENT * df.slope_deg
         df["energy_norm_fitted"] = df.energy - fit * df.slope_deg
