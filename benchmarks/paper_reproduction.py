@@ -78,27 +78,29 @@ def per_scenario(results: dict) -> pd.DataFrame:
 
 
 def plot_validation(tables: dict, fitted: dict, path: Path) -> None:
+    """Fig. 9-like histograms over the scenarios that both structures walk (the ones the t-tests use)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cols = [("energy_norm_paper", f"f_E − {PAPER_SLOPE_COEFFICIENT:g}·slope [J/m]"), ("energy", "f_E [J/m]"),
+    cols = [("energy_norm_paper", f"f_E − {PAPER_SLOPE_COEFFICIENT:g}·slope [J/m] (paper's c)"),
+            ("energy_norm_fitted", "f_E − c·slope [J/m] (our fitted c)"), ("energy", "f_E [J/m]"),
             ("torque", "f_τ [N·m]"), ("rotation", "f_r [deg]")]
-    fig, axes = plt.subplots(len(tables), 4, figsize=(16, 3.6 * len(tables)), dpi=100, squeeze=False)
+    fig, axes = plt.subplots(len(tables), len(cols), figsize=(20, 3.8 * len(tables)), dpi=100, squeeze=False)
     for row, (label, table) in enumerate(tables.items()):
+        o = table[table.structure == "original"].reset_index(drop=True)
+        c = table[table.structure == "candidate"].reset_index(drop=True)
+        ok = ~(o.fell | o.diverged | o.no_progress | c.fell | c.diverged | c.no_progress)
         for ax, (col, xlabel) in zip(axes[row], cols):
-            o = table[table.structure == "original"][col]
-            c = table[table.structure == "candidate"][col]
-            lo, hi = np.nanpercentile(np.r_[o, c], [0, 95])
-            bins = np.linspace(lo, hi, 16)
-            ax.hist(np.clip(o, lo, hi), bins, alpha=0.55, color="tab:blue", label="original")
-            ax.hist(np.clip(c, lo, hi), bins, alpha=0.55, color="tab:red", label=label)
-            ax.set_xlabel(xlabel + " (top 5 % clipped)")
+            bins = np.histogram_bin_edges(np.r_[o[col][ok], c[col][ok]], 16)
+            ax.hist(o[col][ok], bins, alpha=0.55, color="tab:blue", label="original")
+            ax.hist(c[col][ok], bins, alpha=0.55, color="tab:red", label=label)
+            ax.set_xlabel(xlabel)
             ax.set_ylabel("scenarios")
             ax.grid(alpha=0.3)
-            if col == "energy_norm_paper":
-                ax.set_title(f"{label}: normalised energy (fitted slope {fitted[label]:.1f} J/m/deg)", fontsize=9)
+        axes[row][0].set_title(f"{label}: {int(ok.sum())} of {len(ok)} scenarios walked by both "
+                               f"(fitted c = {fitted[label]:.1f} J/m/deg)", fontsize=9, loc="left")
         axes[row][0].legend(fontsize=8)
     fig.suptitle("54-scenario validation: distributions of the objectives (like the paper's Fig. 9)")
     fig.tight_layout()
