@@ -76,8 +76,9 @@ def main(argv=None) -> dict:
             problems.append((i, "non-finite fitness"))
         if kind != "walked" and EXPECTED_FLAG[kind] not in res.flags[ws.name]:
             problems.append((i, f"{kind} without its flag (flags: {res.flags[ws.name]})"))
-        if kind in ("diverged", "fell", "no_progress") and not penalty <= res.multi_fitness <= 2 * penalty:
-            problems.append((i, f"{kind} scored {res.multi_fitness}, outside the penalty range "
+        scored = res.fitness[ws.name]  # the scenario's own fitness (multi_fitness carries its weight)
+        if kind in ("diverged", "fell", "no_progress") and not penalty <= scored <= 2 * penalty:
+            problems.append((i, f"{kind} scored {scored}, outside the penalty range "
                                 f"[{penalty:g}, {2 * penalty:g}]"))
     el = time.perf_counter() - t0
     print(f"{n} morphologies in {el:.0f} s: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
