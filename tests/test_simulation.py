@@ -141,3 +141,11 @@ def test_bad_settings_are_named():
         simulate(None, measured_cycles=0)
     with pytest.raises(ValueError, match="cycle_period_s must be a positive"):
         simulate(None, cycle_period_s=-1.0)
+
+
+def test_scalar_rpy_matches_the_trace_convention():
+    from hexapod_gym.trace import quat_to_rpy, rpy_of
+
+    q = np.random.default_rng(3).normal(size=(50, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    assert np.allclose([rpy_of(*row) for row in q], quat_to_rpy(q), atol=1e-12)

@@ -17,6 +17,7 @@ from ..morphology import Morphology
 from ..objectives import objectives_from_trace
 from ..scenario import Scenario
 from ..simulation import Simulation, joint_to_motor
+from ..trace import rpy_of
 from .running_fitness import RunningFitness
 
 __all__ = ["SzabadkaEnv"]
@@ -212,12 +213,6 @@ class SzabadkaEnv(gym.Env):
         return (w0 * w - x0 * x - y0 * y - z0 * z, w0 * x + x0 * w + y0 * z - z0 * y,
                 w0 * y - x0 * z + y0 * w + z0 * x, w0 * z + x0 * y - y0 * x + z0 * w)
 
-    def _roll_pitch(self, q=None) -> tuple[float, float]:
-        rw, rx, ry, rz = self._relative_quat() if q is None else q
-        roll = math.atan2(2 * (rw * rx + ry * rz), 1 - 2 * (rx * rx + ry * ry))
-        pitch = math.asin(max(-1.0, min(1.0, 2 * (rw * ry - rz * rx))))
-        return roll, pitch
-
     def _observation(self, q=None) -> np.ndarray:
         d = self._sim.data
         qpos, qvel = d.qpos, d.qvel
@@ -321,10 +316,7 @@ class SzabadkaEnv(gym.Env):
         sim = self._sim
         if k < sim.plan.measure_start:
             return 0.0
-        rw, rx, ry, rz = q
-        roll = math.atan2(2 * (rw * rx + ry * rz), 1 - 2 * (rx * rx + ry * ry))
-        pitch = math.asin(max(-1.0, min(1.0, 2 * (rw * ry - rz * rx))))
-        yaw = math.atan2(2 * (rw * rz + rx * ry), 1 - 2 * (ry * ry + rz * rz))
+        roll, pitch, yaw = rpy_of(*q)
         position = self._rot_t @ sim.data.qpos[0:3]
         failed = int(self._fails_per_sample[k]) if self.control == "residual" else 0
         reward, terms = self._running.update(float(sim.period_power[k]), position, roll, pitch, yaw,
@@ -339,7 +331,7 @@ class SzabadkaEnv(gym.Env):
         dx, self._x_prev = x - self._x_prev, x
         v_cmd = sim.plan.commanded_speed
         power = sim.period_power[k]
-        roll, pitch = self._roll_pitch(q)
+        roll, pitch, _ = rpy_of(*q)
         w = self.dense_weights
         terms = {
             "forward": w["forward"] * dx / (v_cmd * self.dt) if v_cmd > 0 else 0.0,
