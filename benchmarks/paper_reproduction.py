@@ -77,7 +77,7 @@ def per_scenario(results: dict) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
-def plot_validation(tables: dict, fitted: dict, path: Path) -> None:
+def plot_validation(validations: dict, path: Path) -> None:
     """Fig. 9-like histograms over the scenarios that both structures walk (the ones the t-tests use)."""
     import matplotlib
 
@@ -87,11 +87,12 @@ def plot_validation(tables: dict, fitted: dict, path: Path) -> None:
     cols = [("energy_norm_paper", f"f_E − {PAPER_SLOPE_COEFFICIENT:g}·slope [J/m] (paper's c)"),
             ("energy_norm_fitted", "f_E − c·slope [J/m] (our fitted c)"), ("energy", "f_E [J/m]"),
             ("torque", "f_τ [N·m]"), ("rotation", "f_r [deg]")]
-    fig, axes = plt.subplots(len(tables), len(cols), figsize=(20, 3.8 * len(tables)), dpi=100, squeeze=False)
-    for row, (label, table) in enumerate(tables.items()):
-        o = table[table.structure == "original"].reset_index(drop=True)
-        c = table[table.structure == "candidate"].reset_index(drop=True)
-        ok = ~(o.fell | o.diverged | o.no_progress | c.fell | c.diverged | c.no_progress)
+    fig, axes = plt.subplots(len(validations), len(cols), figsize=(20, 3.8 * len(validations)), dpi=100,
+                             squeeze=False)
+    for row, (label, v) in enumerate(validations.items()):
+        o = v.table[v.table.structure == "original"].reset_index(drop=True)
+        c = v.table[v.table.structure == "candidate"].reset_index(drop=True)
+        ok = v.compared
         for ax, (col, xlabel) in zip(axes[row], cols):
             bins = np.histogram_bin_edges(np.r_[o[col][ok], c[col][ok]], 16)
             ax.hist(o[col][ok], bins, alpha=0.55, color="tab:blue", label="original")
@@ -100,7 +101,7 @@ def plot_validation(tables: dict, fitted: dict, path: Path) -> None:
             ax.set_ylabel("scenarios")
             ax.grid(alpha=0.3)
         axes[row][0].set_title(f"{label}: {int(ok.sum())} of {len(ok)} scenarios walked by both "
-                               f"(fitted c = {fitted[label]:.1f} J/m/deg)", fontsize=9, loc="left")
+                               f"(fitted c = {v.fitted_slope_coefficient:.1f} J/m/deg)", fontsize=9, loc="left")
         axes[row][0].legend(fontsize=8)
     fig.suptitle("54-scenario validation: distributions of the objectives (like the paper's Fig. 9)")
     fig.tight_layout()
@@ -136,13 +137,13 @@ def main(argv=None) -> dict:
     t8.to_csv(args.out / "table8.csv", index=False)
     scen.to_csv(args.out / "objectives_per_scenario.csv", index=False)
 
-    validations, tables, fitted = {}, {}, {}
+    validations = {}
     for label in [k for k in structures if k != "initial"]:
         v = validate(structures[label], scenarios=grid, settings=settings, n_workers=args.workers)
-        validations[label], tables[label], fitted[label] = v, v.table, v.fitted_slope_coefficient
+        validations[label] = v
         v.table.to_csv(args.out / f"validation_{label}.csv", index=False)
         v.tests.to_csv(args.out / f"validation_tests_{label}.csv", index=False)
-    plot_validation(tables, fitted, args.out / "validation.png")
+    plot_validation(validations, args.out / "validation.png")
 
     battery = DEFAULT_CONSTANTS.battery.stored_energy_j
     flat = {k: r.objectives["flat"].energy for k, r in results.items()}

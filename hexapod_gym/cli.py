@@ -92,7 +92,7 @@ def cmd_validate(args) -> int:
     with pd.option_context("display.width", 200, "display.float_format", "{:.4g}".format):
         print(res.tests.to_string(index=False))
     print(f"slope coefficient of the energy: fitted {res.fitted_slope_coefficient:.3g} J/m/deg "
-          f"(paper: {PAPER_SLOPE_COEFFICIENT:g}); scenarios excluded (a fall): {res.excluded}")
+          f"(paper: {PAPER_SLOPE_COEFFICIENT:g}); scenarios excluded (a structure fell, diverged or made no progress): {res.excluded}")
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)

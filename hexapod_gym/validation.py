@@ -48,7 +48,13 @@ class ValidationResult:
     table: pd.DataFrame  #: one row per (structure, scenario) with every objective
     tests: pd.DataFrame  #: one row per compared objective: means, change %, t, p, n
     fitted_slope_coefficient: float  #: c fitted to the original structure [J/m per degree]
-    excluded: int  #: scenarios left out because a structure failed (fell, diverged or made no progress)
+    #: Per scenario (grid order): both structures walked it, so the tests compare it.
+    compared: np.ndarray
+
+    @property
+    def excluded(self) -> int:
+        """Scenarios left out because a structure failed (fell, diverged or made no progress)."""
+        return int((~self.compared).sum())
 
 
 def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Settings = Settings(),
@@ -74,11 +80,10 @@ def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Sett
     # the slope coefficient is the original structure's own (every scenario it walks), so it does not depend
     # on which candidate it is compared with
     fit = np.polyfit(o.slope_deg[walked_o], o.energy[walked_o], 1)[0] if walked_o.sum() >= 2 else float("nan")
-    for df in (table,):
-        df["energy_norm_paper"] = df.energy - PAPER_SLOPE_COEFFICIENT * df.slope_deg
-        df["energy_norm_fitted"] = df.energy - fit * df.slope_deg
-    o = table[table.structure == "original"].reset_index(drop=True)
-    c = table[table.structure == "candidate"].reset_index(drop=True)
+    for frame in (o, c):
+        frame["energy_norm_paper"] = frame.energy - PAPER_SLOPE_COEFFICIENT * frame.slope_deg
+        frame["energy_norm_fitted"] = frame.energy - fit * frame.slope_deg
+    table = pd.concat([o, c], ignore_index=True)
     tests = []
     for name in _COMPARED:
         a, b = o[name][ok].to_numpy(float), c[name][ok].to_numpy(float)
@@ -89,5 +94,5 @@ def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Sett
                           median_candidate=np.median(b) if len(b) else np.nan,
                           change_percent=100 * (b.mean() / a.mean() - 1) if len(a) and a.mean() != 0 else np.nan,
                           t=res.statistic if res else np.nan, p=res.pvalue if res else np.nan, n=int(len(a))))
-    return ValidationResult(table, pd.DataFrame(tests), float(fit), int((~ok).sum()))
+    return ValidationResult(table, pd.DataFrame(tests), float(fit), ok)
 
