@@ -63,8 +63,8 @@ def _mid_stance_slip(slope_deg: float) -> np.ndarray:
 def test_stance_feet_hold_the_ground(initial_traces):
     """No slip: a loaded foot in mid-stance stays put in the world.
 
-    Measured (initial structure, 18 stances each): flat median 0.08 mm, max 0.24 mm; Uphill30 median 1.9 mm,
-    max 3.9 mm — against a 50 mm stride.  Without the elliptic cone, impratio and the no-slip pass
+    Measured (initial structure, 18 stances each): flat median 0.17 mm, max 0.34 mm; Uphill30 median 1.9 mm,
+    max 4.2 mm — against a 50 mm stride.  Without the elliptic cone and a large impratio
     (constants.SimulationConstants) the feet creep by centimetres on the slope.
     """
     flat = _mid_stance_slip(0.0)
@@ -74,6 +74,22 @@ def test_stance_feet_hold_the_ground(initial_traces):
     tr = initial_traces[0.0]
     assert (tr.foot_force[tr.window] > 2.0).mean() > 0.5  # the feet are loaded most of the time
     assert abs(_walk_report(tr) - 1.0) < 0.05
+
+
+def test_standing_robot_holds_on_30_degrees():
+    """MuJoCo's soft friction lets a loaded foot creep inside the friction cone; the contact settings keep
+    that creep of the initial structure standing on 30° below 1 mm/s (measured 0.49 mm/s; 2.3 mm/s with
+    MuJoCo's impratio 10, 23 mm/s with its default 1)."""
+    import mujoco
+
+    sim = Simulation(Morphology(), Scenario(slope_deg=30.0))
+    m, d = sim.model, sim.data
+    d.ctrl[:] = sim.ctrl_plan[0]
+    mujoco.mj_step(m, d, 1000)  # settle
+    before = d.qpos[0:3].copy()
+    mujoco.mj_step(m, d, 2000)
+    creep = np.linalg.norm(d.qpos[0:3] - before) / 2.0
+    assert creep < 1e-3
 
 
 def test_energy_rises_uphill_and_falls_downhill(initial_traces):
