@@ -74,6 +74,11 @@ class Simulation:
         p = self.plan
         self.desired = np.stack([p.body_module, p.swing, p.lift, p.knee], axis=-1)  # (n, 6, 4)
         self.ctrl_plan = joint_to_motor(self.desired, constants)  # (n, 24)
+        ns = constants.simulation.substeps
+        w = (np.arange(1, ns + 1) / ns)[None, :, None]
+        previous = np.vstack([self.ctrl_plan[:1], self.ctrl_plan[:-1]])
+        #: Each period's per-physics-step set-points along the built-in plan (first-order hold), (n, ns, 24).
+        self.ramp_plan = previous[:, None, :] + w * (self.ctrl_plan - previous)[:, None, :]
         self.model = self.robot.model
         self._vmax = self.model.actuator_gainprm[:, 7]
         self._cos_fall = math.cos(constants.simulation.fall_tilt_rad)
@@ -111,16 +116,22 @@ class Simulation:
         self.k = 0
         self.termination = ""
         self.error = ""
-        self._ns = c.simulation.substeps
-        self._ramp_w = (np.arange(1, self._ns + 1) / self._ns)[:, None]
+        self._ns = ns
+        self._ramp_w = (np.arange(1, ns + 1) / ns)[:, None]
         self._control_dt = c.simulation.control_dt
         self._half_step = c.simulation.timestep / 2
         self._last_ctrl = self.ctrl_plan[0].copy()
+        self._on_plan = True  # the last period followed the built-in plan (its precomputed ramp applies)
         self._kt = c.motor.torque_constant
         self._u_open = c.battery.open_circuit_voltage
+        self._r_int = c.battery.internal_resistance_ohm
+        self._i_fine = np.zeros(ns)  # battery current of each physics step of the period [A]
+        self._u_fine = np.zeros(ns)  # battery voltage of each physics step [V]
+        self._abs = np.zeros((ns, m.nu))
         self._n = n
         self._normal = r.ground_normal
         self._contact_adr = r.sensor_body_contact
+        self._warn_contact, self._warn_constraint = d.warning[_CONTACTFULL], d.warning[_CNSTRFULL]
 
     @property
     def done(self) -> bool:
@@ -137,9 +148,13 @@ class Simulation:
         k, m, d = self.k, self.model, self.data
         if joint_targets is not None:
             self._targets[k] = joint_targets
-        target = self.ctrl_plan[k] if ctrl is None else ctrl
-        start = self._last_ctrl
-        ramp = start + self._ramp_w * (target - start)
+        if ctrl is None and self._on_plan:
+            ramp = self.ramp_plan[k]
+        else:
+            target = self.ctrl_plan[k] if ctrl is None else ctrl
+            start = self._last_ctrl
+            ramp = start + self._ramp_w * (target - start)
+            self._on_plan = ctrl is None
         self._last_ctrl = ramp[-1]
         fb, vb = self._force[k], self._vel[k]
         self._vlim[k] = self._vmax[0]
@@ -157,15 +172,21 @@ class Simulation:
         self._qpos[k] = d.qpos
         self._qvel[k] = d.qvel
         self._sens[k] = d.sensordata
-        # Battery voltage of the next period: U₀ − R·(mean battery current of this one).
+        # Battery voltage of the next period: U₀ − R·(mean battery current of this one).  In place, with the
+        # same arithmetic as electromechanics.battery_current / battery_voltage (tests check the trace).
+        i_fine, u_fine = self._i_fine, self._u_fine
         if self.driver == "linear":
-            i_fine = np.abs(fb).sum(axis=1) / self._kt
+            np.abs(fb, out=self._abs).sum(axis=1, out=i_fine)
+            i_fine /= self._kt
         else:
-            i_fine = em.battery_current(fb / self._kt, em.motor_voltage(fb, vb, self.constants), self.constants, "pwm")
-        i_sum = float(i_fine.mean())
-        self.period_power[k] = float(np.dot(em.battery_voltage(i_fine, self.constants), i_fine)) / self._ns
+            i_fine[:] = em.battery_current(fb / self._kt, em.motor_voltage(fb, vb, self.constants), self.constants,
+                                           "pwm")
+        i_sum = float(i_fine.sum()) / self._ns
+        np.multiply(i_fine, self._r_int, out=u_fine)
+        np.subtract(self._u_open, u_fine, out=u_fine)
+        self.period_power[k] = float(np.dot(u_fine, i_fine)) / self._ns
         # a battery cannot drive its terminals below 0 V, whatever the drives ask
-        self._vmax[:] = min(max(float(em.battery_voltage(i_sum, self.constants)), 0.0), self._u_open)
+        self._vmax[:] = min(max(self._u_open - self._r_int * i_sum, 0.0), self._u_open)
         self.k = k + 1
         self._check(d)
 
@@ -177,8 +198,7 @@ class Simulation:
             self.error = "MuJoCo found the state unstable (bad qpos/qvel/qacc) and reset it"
             self.k -= 1  # the reset state is not a sample of this robot
             return
-        w = d.warning
-        if w[_CONTACTFULL].number or w[_CNSTRFULL].number:  # contacts or constraints dropped: not to be trusted
+        if self._warn_contact.number or self._warn_constraint.number:  # contacts or constraints dropped
             self.termination = "diverged"
             self.error = "MuJoCo dropped contacts or constraints (arena full)"
             self.k -= 1
@@ -188,7 +208,7 @@ class Simulation:
         if d.sensordata[self._contact_adr] > 0:
             self.termination = "fall_contact"
             return
-        qw, qx, qy, qz = d.qpos[3], d.qpos[4], d.qpos[5], d.qpos[6]
+        qw, qx, qy, qz = d.qpos[3:7].tolist()
         n = self._normal
         # Body z axis in world coordinates, dotted with the ground normal.
         cos_tilt = (2 * (qx * qz + qw * qy)) * n[0] + (2 * (qy * qz - qw * qx)) * n[1] + (1 - 2 * (qx * qx + qy * qy)) * n[2]
