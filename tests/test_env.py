@@ -231,3 +231,34 @@ def test_rollout_refuses_what_it_cannot_do():
         hexapod_gym.rollout("Szabadka3-Flat-v0", None, control="joint")
     with pytest.raises(ValueError, match="use keep_trace=True"):
         hexapod_gym.rollout("Szabadka3-Flat-v0", None, trace_in_info=True)
+
+
+def test_observation_is_the_documented_state():
+    """Each block of the observation against the state it documents, computed independently of the env."""
+    import mujoco
+
+    env = gym.make("Szabadka3-Uphill30-v0", measured_cycles=1).unwrapped
+    env.reset(seed=0)
+    for _ in range(60):  # into the gait: moving, some feet lifted
+        obs, *_ = env.step(ZERO)
+    sim = env.simulation
+    d, r = sim.data, sim.robot
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, r.torso_quat0)
+    slope_frame = rot.reshape(3, 3)  # columns: along the slope, lateral, normal (world)
+    assert obs[0] == pytest.approx(float(d.qpos[0:3] @ r.ground_normal), abs=1e-12)
+    conj, rel = np.zeros(4), np.zeros(4)
+    mujoco.mju_negQuat(conj, r.torso_quat0)
+    mujoco.mju_mulQuat(rel, conj, d.qpos[3:7])
+    np.testing.assert_allclose(obs[1:5], rel, atol=1e-12)
+    np.testing.assert_allclose(obs[5:8], slope_frame.T @ d.qvel[0:3], atol=1e-12)
+    assert obs[5] > 0.02  # walking up the slope
+    np.testing.assert_array_equal(obs[8:11], d.qvel[3:6])
+    tr = env.episode_trace()
+    np.testing.assert_allclose(obs[11:35], tr.actual_angles[-1].ravel(), atol=1e-12)
+    np.testing.assert_array_equal(obs[35:59], d.qvel[r.qvel_joints.ravel()])
+    touch = d.sensordata[r.sensor_foot_touch] > 0
+    np.testing.assert_array_equal(obs[59:65], touch)
+    assert 0 < touch.sum() < 6
+    phase = sim.plan.time[sim.k - 1] / env.constants.simulation.cycle_period_s
+    np.testing.assert_allclose(obs[65:67], [np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], atol=1e-12)

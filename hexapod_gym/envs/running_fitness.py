@@ -22,6 +22,8 @@ __all__ = ["RunningFitness"]
 
 
 class RunningFitness:
+    _TERMS = ("energy", "rotation", "torque", "dexterity", "mass", "translation")
+
     def __init__(self, weights: dict, ref, n_window: int, dt: float, gear: float, dexterity_penalty: float,
                  min_displacement: float, robot_mass: float, units):
         w = weights
@@ -37,26 +39,31 @@ class RunningFitness:
         self.k_dexterity = w.get("dexterity", 0.0) * dexterity_penalty / 6.0
         self.mass_term = w.get("mass", 0.0) * robot_mass / ref.mass
         self.k_translation = w.get("translation", 0.0) / ref.translation if w.get("translation") else 0.0
+        gains = (self.k_energy, self.k_rotation, self.k_torque, self.k_dexterity, self.mass_term, self.k_translation)
+        #: the weighted terms, in order, with their ``info`` keys
+        self.active = tuple((i, "reward_" + name) for i, (name, g) in enumerate(zip(self._TERMS, gains)) if g)
         self.m = 0
         self.energy = 0.0
         self.x0 = 0.0
         self.r1 = [0.0, 0.0, 0.0]
         self.r2 = [0.0, 0.0, 0.0]
-        self.sq = np.zeros(24)
+        self.sq = np.zeros(24)  # Σ over the window's physics steps of each motor torque² [N²·m²]
+        self._sq_step = np.zeros(24)
+        self.n_steps = 0
         self.fails = 0
         self.tr = [0.0] * 9  # Σt, Σt², Σx, Σx², Σtx, Σ(y−y0)², Σz, Σz², y0
         self.previous = 0.0
-        self.terms_previous = {"energy": 0.0, "rotation": 0.0, "torque": 0.0, "dexterity": 0.0, "mass": 0.0,
-                               "translation": 0.0}
+        self.now = [0.0] * len(self._TERMS)  # each term's share of the estimate F_m
 
     def start(self, x_before: float) -> None:
         """The position along the slope just before the window's first sample (Δx counts from it)."""
         self.x0 = float(x_before)
 
-    def update(self, power: float, position, roll: float, pitch: float, yaw: float, forces, n_failed: int):
+    def update(self, power: float, position, roll: float, pitch: float, yaw: float, forces, n_failed: int,
+               info: dict | None = None) -> float:
         """Add one sample of the window — battery power [W], slope-frame position, relative roll/pitch/yaw
-        [rad], the period's motor torques (substeps × 24) [N·m], IK failures — and return
-        ``(reward, {objective: reward share})``."""
+        [rad], the period's motor torques (substeps × 24) [N·m], IK failures — and return the reward; each
+        objective's share of it goes to ``info["reward_<objective>"]``."""
         m = self.m = self.m + 1
         self.energy += power * self.dt
         r1, r2 = self.r1, self.r2
@@ -66,35 +73,35 @@ class RunningFitness:
         r2[0] += roll * roll
         r2[1] += pitch * pitch
         r2[2] += yaw * yaw
-        self.sq += np.einsum("ij,ij->j", forces, forces) / len(forces)
+        self.sq += np.einsum("ij,ij->j", forces, forces, out=self._sq_step)
+        self.n_steps += len(forces)
         self.fails += n_failed
-        terms = self.terms_previous
-        new = {}
-        if self.k_energy:
-            new["energy"] = self.k_energy * self.energy / max(float(position[0]) - self.x0, self.floor)
-        if self.k_rotation:
-            var = max(r2[0] / m - (r1[0] / m) ** 2, r2[1] / m - (r1[1] / m) ** 2, r2[2] / m - (r1[2] / m) ** 2)
-            new["rotation"] = self.k_rotation * math.degrees(math.sqrt(max(var, 0.0)))
-        if self.k_torque:
-            rms = np.sqrt(self.sq[self.units] * (self.gear2 / m))
-            mean = float(rms.sum()) / len(rms)
-            new["torque"] = self.k_torque * math.sqrt(max(float(np.dot(rms, rms)) / len(rms) - mean * mean, 0.0))
-        if self.k_dexterity:
-            new["dexterity"] = self.k_dexterity * self.fails / m
-        if self.mass_term:
-            new["mass"] = self.mass_term
-        if self.k_translation:
-            new["translation"] = self.k_translation * self._translation(m, position)
         scale = m / self.n
-        shares = {}
+        now = self.now
         total = 0.0
-        for name, value in new.items():
-            now = scale * value
-            shares[name] = terms[name] - now
-            terms[name] = now
-            total += now
+        for i, key in self.active:
+            if i == 0:
+                value = self.k_energy * self.energy / max(float(position[0]) - self.x0, self.floor)
+            elif i == 1:
+                var = max(r2[0] / m - (r1[0] / m) ** 2, r2[1] / m - (r1[1] / m) ** 2, r2[2] / m - (r1[2] / m) ** 2)
+                value = self.k_rotation * math.degrees(math.sqrt(max(var, 0.0)))
+            elif i == 2:
+                rms = np.sqrt(self.sq[self.units] * (self.gear2 / self.n_steps))
+                mean = float(rms.sum()) / len(rms)
+                value = self.k_torque * math.sqrt(max(float(np.dot(rms, rms)) / len(rms) - mean * mean, 0.0))
+            elif i == 3:
+                value = self.k_dexterity * self.fails / m
+            elif i == 4:
+                value = self.mass_term
+            else:
+                value = self.k_translation * self._translation(m, position)
+            value *= scale
+            if info is not None:
+                info[key] = now[i] - value
+            now[i] = value
+            total += value
         reward, self.previous = self.previous - total, total
-        return reward, shares
+        return reward
 
     def _translation(self, m: int, p) -> float:
         t = m * self.dt

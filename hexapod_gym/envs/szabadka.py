@@ -8,13 +8,14 @@ from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium import spaces
 
 from ..evaluate import flags_of
 from ..fitness import EQ12_WEIGHTS, Settings, reference_objectives, scenario_fitness
 from ..morphology import Morphology
-from ..objectives import objectives_from_trace
+from ..objectives import objectives_from_trace, selected_units
 from ..scenario import Scenario
 from ..simulation import Simulation, joint_to_motor
 from ..trace import rpy_of
@@ -23,6 +24,7 @@ from .running_fitness import RunningFitness
 __all__ = ["SzabadkaEnv"]
 
 _N_OBS = 67
+_N_LINEAR = 59  # observations 0–58: a linear map of (qpos, qvel)
 
 
 class SzabadkaEnv(gym.Env):
@@ -186,50 +188,47 @@ class SzabadkaEnv(gym.Env):
             self._renderer.close()
             self._renderer = None
         r = self._sim.robot
+        m = self._sim.model
         self._walk, self._normal = r.walk_dir, r.ground_normal
-        self._q0_conj = r.torso_quat0 * np.array([1.0, -1.0, -1.0, -1.0])
         rot = np.zeros(9)
-        import mujoco
-
         mujoco.mju_quat2Mat(rot, r.torso_quat0)
         self._rot_t = rot.reshape(3, 3).T.copy()  # world → slope frame
         self._qidx = np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1).ravel()
         self._vidx = r.qvel_joints.ravel()
         self._touch = r.sensor_foot_touch
-        from ..objectives import selected_units
-
         self._units = selected_units(self.settings.torque_units)
+        # Observations 0–58 are linear in (qpos, qvel): one matrix, applied to the state each step.
+        nq = m.nq
+        A = np.zeros((_N_LINEAR, nq + m.nv))
+        A[0, 0:3] = self._normal
+        w0, x0, y0, z0 = r.torso_quat0 * np.array([1.0, -1.0, -1.0, -1.0])  # conj(q0) ⊗ q, as a matrix on q
+        A[1:5, 3:7] = [[w0, -x0, -y0, -z0], [x0, w0, -z0, y0], [y0, z0, w0, -x0], [z0, -y0, x0, w0]]
+        A[5, nq:nq + 3] = self._walk
+        A[6, nq + 1] = 1.0
+        A[7, nq:nq + 3] = self._normal
+        A[8:11, nq + 3:nq + 6] = np.eye(3)
+        A[np.arange(11, 35), self._qidx] = 1.0
+        A[np.arange(35, 59), nq + self._vidx] = 1.0
+        self._obs_matrix = A
+        self._state = np.zeros(nq + m.nv)
+        self._state_spec = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
+        # gait phase of the state after each period (k periods done; φ = 0 while settling)
+        p, period = self._sim.plan, self.settings.cycle_period_s or self.constants.simulation.cycle_period_s
+        phase = np.r_[0.0, np.maximum(p.time, 0.0) / period]
+        self._phase_obs = np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], axis=-1)
 
     def _reference(self):
         if self._ref is None:
             self._ref = reference_objectives(self.scenario, self.settings)
         return self._ref
 
-    def _relative_quat(self) -> tuple[float, float, float, float]:
-        """Body orientation relative to the slope-aligned nominal one, (w, x, y, z)."""
-        q = self._sim.data.qpos
-        w0, x0, y0, z0 = self._q0_conj
-        w, x, y, z = q[3], q[4], q[5], q[6]
-        return (w0 * w - x0 * x - y0 * y - z0 * z, w0 * x + x0 * w + y0 * z - z0 * y,
-                w0 * y - x0 * z + y0 * w + z0 * x, w0 * z + x0 * y - y0 * x + z0 * w)
-
-    def _observation(self, q=None) -> np.ndarray:
-        d = self._sim.data
-        qpos, qvel = d.qpos, d.qvel
+    def _observation(self) -> np.ndarray:
+        sim = self._sim
+        mujoco.mj_getState(sim.model, sim.data, self._state, self._state_spec)
         obs = np.empty(_N_OBS)
-        obs[0] = float(np.dot(qpos[0:3], self._normal))
-        obs[1:5] = self._relative_quat() if q is None else q
-        obs[5] = float(np.dot(qvel[0:3], self._walk))
-        obs[6] = qvel[1]
-        obs[7] = float(np.dot(qvel[0:3], self._normal))
-        obs[8:11] = qvel[3:6]
-        obs[11:35] = qpos[self._qidx]
-        obs[35:59] = qvel[self._vidx]
-        obs[59:65] = d.sensordata[self._touch] > 0.0
-        k = self._sim.k  # the state is at the end of period k − 1
-        phase = max(self._sim.plan.time[k - 1], 0.0) / self._period if k > 0 else 0.0
-        obs[65] = math.sin(2 * math.pi * phase)
-        obs[66] = math.cos(2 * math.pi * phase)
+        np.dot(self._obs_matrix, self._state, out=obs[:_N_LINEAR])
+        np.greater(sim.data.sensordata[self._touch], 0.0, out=obs[59:65])
+        obs[65:67] = self._phase_obs[sim.k]  # the state is at the end of period k − 1
         return obs
 
     # ------------------------------------------------------------------ API
@@ -253,11 +252,9 @@ class SzabadkaEnv(gym.Env):
             d = sim.data
             noise = self.np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 24)
             d.qpos[self._qidx] += noise
-            import mujoco
-
             mujoco.mj_forward(sim.model, d)
-        self._period = self.settings.cycle_period_s or self.constants.simulation.cycle_period_s
         self._n_meas = sim.plan.measure_stop - sim.plan.measure_start
+        self._measure_start, self._n_samples = sim.plan.measure_start, sim.plan.n_samples
         self._return_so_far = 0.0
         self._x_prev = float(np.dot(sim.data.qpos[0:3], self._walk))
         if self.reward_mode == "fitness":
@@ -278,7 +275,7 @@ class SzabadkaEnv(gym.Env):
         if a.shape != (24,):
             raise ValueError(f"action must have shape (24,), got {a.shape}")
         k = sim.k
-        if self.control == "residual" and not a.any():
+        if self.control == "residual" and not np.count_nonzero(a):
             ctrl = None  # the built-in gait exactly
         else:
             lo, hi = self.action_space.low, self.action_space.high
@@ -289,12 +286,13 @@ class SzabadkaEnv(gym.Env):
             targets = sim.desired[k] + self.action_scale * a.reshape(6, 4) if self.control == "residual" \
                 else a.reshape(6, 4)
             ctrl = joint_to_motor(targets, self.constants)
-        if k == sim.plan.measure_start and self.reward_mode == "fitness":
+        if k == self._measure_start and self.reward_mode == "fitness":
             self._running.start(float(self._rot_t[0] @ sim.data.qpos[0:3]))
         sim.advance(ctrl, None if ctrl is None else targets)
-        q = self._relative_quat()
+        obs = self._observation()
+        q = obs[1:5].tolist()  # orientation relative to the nominal one
         terminated = sim.termination != ""
-        truncated = (not terminated) and sim.k >= sim.plan.n_samples
+        truncated = (not terminated) and sim.k >= self._n_samples
         info: dict[str, Any] = {}
         if self.reward_mode == "fitness":
             reward = self._fitness_step_reward(k, q, info)
@@ -307,23 +305,19 @@ class SzabadkaEnv(gym.Env):
                 reward += correction
                 info["reward_correction"] = correction
         self._return_so_far += reward
-        obs = self._observation(q)
         if self.render_mode == "human":
             self.render()
         return obs, float(reward), terminated, truncated, info
 
     def _fitness_step_reward(self, k: int, q, info: dict) -> float:
         sim = self._sim
-        if k < sim.plan.measure_start:
+        if k < self._measure_start:
             return 0.0
         roll, pitch, yaw = rpy_of(*q)
         position = self._rot_t @ sim.data.qpos[0:3]
         failed = int(self._fails_per_sample[k]) if self.control == "residual" else 0
-        reward, terms = self._running.update(float(sim.period_power[k]), position, roll, pitch, yaw,
-                                             sim._force[k], failed)
-        for n, v in terms.items():
-            info["reward_" + n] = v
-        return reward
+        return self._running.update(float(sim.period_power[k]), position, roll, pitch, yaw, sim._force[k], failed,
+                                    info)
 
     def _dense_reward(self, k: int, q, terminated: bool, info: dict) -> float:
         sim = self._sim
