@@ -39,7 +39,8 @@ def unit_torque(force, c: PhysicalConstants) -> np.ndarray:
 
 
 def battery_current(current, voltage, c: PhysicalConstants, driver: str = "linear") -> np.ndarray:
-    """Battery current ``I_sum`` [A] from per-motor currents and voltages (last axis = motors)."""
+    """Battery current ``I_sum`` [A] from per-motor currents and voltages (last axis = motors; the voltages
+    are used by ``driver="pwm"`` only and may be ``None`` for ``"linear"``)."""
     if driver == "linear":
         return np.abs(current).sum(axis=-1)
     if driver == "pwm":

@@ -169,8 +169,12 @@ class Trace:
         return em.motor_current(self.actuator_force, self.constants)
 
     @cached_property
+    def _voltage_fine(self) -> np.ndarray:
+        return em.motor_voltage(self.actuator_force, self.actuator_velocity, self.constants)
+
+    @cached_property
     def _battery_current_fine(self) -> np.ndarray:
-        volt = em.motor_voltage(self.actuator_force, self.actuator_velocity, self.constants)
+        volt = self._voltage_fine if self.driver == "pwm" else None  # linear drivers: Σ|i| only
         return em.battery_current(self._current_fine, volt, self.constants, self.driver)
 
     @cached_property
@@ -181,12 +185,12 @@ class Trace:
     @cached_property
     def motor_voltage(self) -> np.ndarray:
         """Motor terminal voltages [V], (n, 24), mean over each control period."""
-        return em.motor_voltage(self.actuator_force, self.actuator_velocity, self.constants).mean(axis=1)
+        return self._voltage_fine.mean(axis=1)
 
     @cached_property
     def motor_voltage_peak(self) -> np.ndarray:
         """Largest |terminal voltage| in each control period [V], (n, 24)."""
-        return np.abs(em.motor_voltage(self.actuator_force, self.actuator_velocity, self.constants)).max(axis=1)
+        return np.abs(self._voltage_fine).max(axis=1)
 
     @cached_property
     def saturated(self) -> np.ndarray:

@@ -49,6 +49,10 @@ class RunningFitness:
         self.r2 = [0.0, 0.0, 0.0]
         self.sq = np.zeros(24)  # Σ over the window's physics steps of each motor torque² [N²·m²]
         self._sq_step = np.zeros(24)
+        self._root = np.zeros(24)
+        self._unit_mask = np.zeros(24)
+        self._unit_mask[self.units] = 1.0  # the units the torque objective spreads over
+        self._n_units = len(self.units)
         self.n_steps = 0
         self.fails = 0
         self.tr = [0.0] * 9  # Σt, Σt², Σx, Σx², Σtx, Σ(y−y0)², Σz, Σz², y0
@@ -85,10 +89,12 @@ class RunningFitness:
             elif i == 1:
                 var = max(r2[0] / m - (r1[0] / m) ** 2, r2[1] / m - (r1[1] / m) ** 2, r2[2] / m - (r1[2] / m) ** 2)
                 value = self.k_rotation * math.degrees(math.sqrt(max(var, 0.0)))
-            elif i == 2:
-                rms = np.sqrt(self.sq[self.units] * (self.gear2 / self.n_steps))
-                mean = float(rms.sum()) / len(rms)
-                value = self.k_torque * math.sqrt(max(float(np.dot(rms, rms)) / len(rms) - mean * mean, 0.0))
+            elif i == 2:  # spread of the units' RMS output torques N·sqrt(Σ τ²/n)
+                c = self.gear2 / self.n_steps
+                root = np.sqrt(self.sq, out=self._root)
+                mean = math.sqrt(c) * float(root @ self._unit_mask) / self._n_units
+                mean_square = c * float(self.sq @ self._unit_mask) / self._n_units
+                value = self.k_torque * math.sqrt(max(mean_square - mean * mean, 0.0))
             elif i == 3:
                 value = self.k_dexterity * self.fails / m
             elif i == 4:

@@ -268,7 +268,9 @@ class SzabadkaEnv(gym.Env):
         return self._observation(), {"morphology": self.morphology.to_dict()}
 
     def step(self, action):
-        sim = self.simulation
+        sim = self._sim
+        if sim is None:
+            raise gym.error.ResetNeeded("call reset() before using the environment")
         if sim.done:
             raise gym.error.ResetNeeded("the episode has ended; call reset()")
         a = np.asarray(action, dtype=float)
