@@ -219,8 +219,9 @@ class SimulationConstants:
     #: failure and no drive saturated at the battery voltage.  ``benchmarks/choose_cycle_period.py``
     #: reproduces the sweep.
     cycle_period_s: float = 1.05
-    #: Settling time at the nominal pose before the warm-up cycle [s].  Measured: after 0.25 s the body
-    #: moves at < 0.1 mm/s and the measured objectives agree with a 0.5 s settle to four digits.
+    #: Settling time at the nominal pose before the warm-up cycle [s].  Measured (initial structure, flat
+    #: and ±30°): after 0.25 s the body moves at 0.5–0.7 mm/s and the measured objectives agree with a
+    #: 0.5 s settle to four digits.
     settle_s: float = 0.25
     #: Gait cycles run before measuring (SPEC §3).
     warmup_cycles: int = 1

@@ -2,12 +2,14 @@
 
 Per control period (10 ms): the drives move their set-points linearly to the period's new motor
 set-points over 10 physics steps of 1 ms (the dcmotor PD runs inside each step, in C), and the state is
-copied into
-pre-allocated buffers: the body and joint state once per period (100 Hz, paper §3), the motor torques
-and speeds after every physics step, because the drive currents peak right after each new set-point
-and a 100 Hz point sample of them underestimates the energy by about a quarter (measured).  Then the battery voltage of the next period is set from this period's
-battery current, ``U_bat = U₀ − R_int·I_sum``, as the clamp of every drive (a 10 ms zero-order hold of
-the battery sag; the drives react to it within one control period).
+copied into pre-allocated buffers: the body and joint state once per period (100 Hz, paper §3), the motor
+torques and speeds after every physics step, so that the energy integrates the battery power at the
+physics rate and each period's peak drive voltage (the saturation flag) is exact.  (With the interpolated
+set-points the currents are smooth: a 100 Hz point sample of them gives the initial structure's flat-ground
+energy within 0.2 %; with set-points stepped each period, a sample at the period's end underestimates it by 23 %, measured.)
+Then the battery voltage of the next period is set from this period's battery current,
+``U_bat = U₀ − R_int·I_sum``, as the clamp of every drive (a 10 ms zero-order hold of the battery sag; the
+drives react to it within one control period).
 
 A run ends early, flagged, when the body touches the ground or tilts by more than 45° from its
 slope-aligned orientation (a fall), or, as diverged, when MuJoCo reports an unstable integration (its
