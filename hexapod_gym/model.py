@@ -63,6 +63,9 @@ class RobotModel:
     #: Sensor addresses.
     sensor_foot_touch: np.ndarray
     sensor_body_contact: int
+    #: First address of the 24 actuator-force and of the 24 actuator-velocity sensors (actuator order).
+    sensor_actuator_force: int
+    sensor_actuator_velocity: int
     torso_body: int
     #: Nominal torso pose at the start (world frame): position and quaternion (w, x, y, z).
     torso_pos0: np.ndarray
@@ -227,6 +230,13 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
                         objname=f"{leg}_foot_site")
     spec.add_sensor(name="body_contact", type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_BODY,
                     objname="torso", reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="ground", intprm=[1, 0, 1])
+    # Every actuator's force and velocity as sensors, in actuator order: one copy of sensordata per
+    # physics step records all the simulation needs at 1 kHz.
+    for kind, stype in (("force", mujoco.mjtSensor.mjSENS_ACTUATORFRC), ("velocity", mujoco.mjtSensor.mjSENS_ACTUATORVEL)):
+        for leg in LEG_NAMES:
+            for unit in UNIT_KINDS:
+                spec.add_sensor(name=f"{leg}_{unit}_{kind}", type=stype, objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
+                                objname=f"{leg}_{unit}")
     # World-aligned camera following the robot's centre of mass (the world's subtree COM), so a slope
     # shows as a slope.
     world.add_camera(name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=(pos0 + [0.6, -0.9, 0.45]).tolist(),
@@ -270,6 +280,8 @@ def build_model(morphology: Morphology, scenario: Scenario, constants: PhysicalC
         actuator=actuator,
         sensor_foot_touch=np.array([model.sensor_adr[model.sensor(f"{leg}_touch").id] for leg in LEG_NAMES]),
         sensor_body_contact=int(model.sensor_adr[model.sensor("body_contact").id]),
+        sensor_actuator_force=int(model.sensor_adr[model.sensor(f"{LEG_NAMES[0]}_{UNIT_KINDS[0]}_force").id]),
+        sensor_actuator_velocity=int(model.sensor_adr[model.sensor(f"{LEG_NAMES[0]}_{UNIT_KINDS[0]}_velocity").id]),
         torso_body=model.body("torso").id,
         torso_pos0=rot[:, 2] * morphology.body_height,
         torso_quat0=ground_q,

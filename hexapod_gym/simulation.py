@@ -108,9 +108,13 @@ class Simulation:
         self._qpos = np.zeros((n, m.nq))
         self._qvel = np.zeros((n, m.nv))
         ns = c.simulation.substeps
-        self._force = np.zeros((n, ns, m.nu))  # every physics step: energy is integrated at 1 kHz
-        self._vel = np.zeros((n, ns, m.nu))
-        self._sens = np.zeros((n, m.nsensordata))
+        # sensordata after every physics step (energy is integrated at 1 kHz); the actuator forces and
+        # velocities are views of it, and the 100 Hz sensor record is each period's last step
+        self._fine = np.zeros((n, ns, m.nsensordata))
+        af, av = r.sensor_actuator_force, r.sensor_actuator_velocity
+        self._force = self._fine[:, :, af:af + m.nu]
+        self._vel = self._fine[:, :, av:av + m.nu]
+        self._sens = self._fine[:, -1, :]
         self._vlim = np.zeros(n)
         self._targets = self.desired.copy()  # the joint targets actually commanded (an env may override)
         #: Mean battery power U_bat·I_sum of each control period [W] (the same 1 kHz product as the trace's).
@@ -158,22 +162,21 @@ class Simulation:
             ramp = start + self._ramp_w * (target - start)
             self._on_plan = ctrl is None
         self._last_ctrl = ramp[-1]
-        fb, vb = self._force[k], self._vel[k]
+        fine = self._fine[k]
         self._vlim[k] = self._vmax[0]
-        dctrl, force, vel, step = d.ctrl, d.actuator_force, d.actuator_velocity, mujoco.mj_step
+        dctrl, sens, step = d.ctrl, d.sensordata, mujoco.mj_step
         try:
             for j in range(self._ns):
                 dctrl[:] = ramp[j]
                 step(m, d)
-                fb[j] = force
-                vb[j] = vel
+                fine[j] = sens
         except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
             self.error = str(exc)
             self.termination = "diverged"
             return
         self._qpos[k] = d.qpos
         self._qvel[k] = d.qvel
-        self._sens[k] = d.sensordata
+        fb, vb = self._force[k], self._vel[k]
         # Battery voltage of the next period: U₀ − R·(mean battery current of this one).  In place, with the
         # same arithmetic as electromechanics.battery_current / battery_voltage (tests check the trace).
         i_fine, u_fine = self._i_fine, self._u_fine

@@ -96,3 +96,22 @@ def test_friction_of_the_scenario_is_the_contact_friction():
     mujoco.mj_forward(m, d)
     assert m.geom_friction[m.geom("ground").id][0] == 0.4
     assert m.geom_priority[m.geom("ground").id] > m.geom_priority[m.geom("L1_foot").id]
+
+
+def test_actuator_sensors_are_the_actuator_forces_and_velocities_in_actuator_order():
+    """The simulation records the drives at 1 kHz through these sensors; they must be MuJoCo's own values."""
+    from hexapod_gym.simulation import Simulation
+
+    sim = Simulation(Morphology(), Scenario(slope_deg=15.0))
+    for _ in range(40):
+        sim.advance()
+    d, r, m = sim.data, sim.robot, sim.model
+    af, av = r.sensor_actuator_force, r.sensor_actuator_velocity
+    assert np.abs(d.actuator_force).max() > 0 and np.abs(d.actuator_velocity).max() > 0
+    np.testing.assert_array_equal(d.sensordata[af:af + m.nu], d.actuator_force)
+    np.testing.assert_array_equal(d.sensordata[av:av + m.nu], d.actuator_velocity)
+    # and the trace's last physics step of the last period is the state MuJoCo ended with
+    tr = sim.trace()
+    np.testing.assert_array_equal(tr.actuator_force[-1, -1], d.actuator_force)
+    np.testing.assert_array_equal(tr.actuator_velocity[-1, -1], d.actuator_velocity)
+    np.testing.assert_array_equal(tr.sensordata[-1], d.sensordata)  # the 100 Hz record: each period's last step
