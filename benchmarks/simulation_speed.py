@@ -42,16 +42,8 @@ RESULTS = Path(__file__).parent / "results"
 PAPER_SET = (Scenario(slope_deg=0.0), Scenario(slope_deg=30.0), Scenario(slope_deg=-30.0))
 
 
-def _replayed_controls(sim: Simulation) -> np.ndarray:
-    """The exact per-physics-step set-points ``Simulation.advance`` applies (first-order hold)."""
-    ns = sim.constants.simulation.substeps
-    w = (np.arange(1, ns + 1) / ns)[None, :, None]
-    prev = np.vstack([sim.ctrl_plan[:1], sim.ctrl_plan[:-1]])
-    return (prev[:, None, :] + w * (sim.ctrl_plan - prev)[:, None, :]).reshape(-1, sim.model.nu)
-
-
 def raw_replay_rate(sim: Simulation) -> float:
-    controls = _replayed_controls(sim)
+    controls = sim.ramp_plan.reshape(-1, sim.model.nu)  # the exact per-physics-step set-points of simulate
     sim.reset()
     m, d = sim.model, sim.data
     ctrl, step = d.ctrl, mujoco.mj_step

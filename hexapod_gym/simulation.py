@@ -77,10 +77,10 @@ class Simulation:
         self.desired = np.stack([p.body_module, p.swing, p.lift, p.knee], axis=-1)  # (n, 6, 4)
         self.ctrl_plan = joint_to_motor(self.desired, constants)  # (n, 24)
         ns = constants.simulation.substeps
-        w = (np.arange(1, ns + 1) / ns)[None, :, None]
+        self._ramp_w = (np.arange(1, ns + 1) / ns)[:, None]  # first-order hold: step j of ns reaches (j+1)/ns
         previous = np.vstack([self.ctrl_plan[:1], self.ctrl_plan[:-1]])
         #: Each period's per-physics-step set-points along the built-in plan (first-order hold), (n, ns, 24).
-        self.ramp_plan = previous[:, None, :] + w * (self.ctrl_plan - previous)[:, None, :]
+        self.ramp_plan = previous[:, None, :] + self._ramp_w * (self.ctrl_plan - previous)[:, None, :]
         self.model = self.robot.model
         self._vmax = self.model.actuator_gainprm[:, 7]
         self._cos_fall = math.cos(constants.simulation.fall_tilt_rad)
@@ -123,7 +123,6 @@ class Simulation:
         self.termination = ""
         self.error = ""
         self._ns = ns
-        self._ramp_w = (np.arange(1, ns + 1) / ns)[:, None]
         self._control_dt = c.simulation.control_dt
         self._half_step = c.simulation.timestep / 2
         self._last_ctrl = self.ctrl_plan[0].copy()

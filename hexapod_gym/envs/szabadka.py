@@ -253,7 +253,6 @@ class SzabadkaEnv(gym.Env):
             noise = self.np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 24)
             d.qpos[self._qidx] += noise
             mujoco.mj_forward(sim.model, d)
-        self._n_meas = sim.plan.measure_stop - sim.plan.measure_start
         self._measure_start, self._n_samples = sim.plan.measure_start, sim.plan.n_samples
         self._return_so_far = 0.0
         self._x_prev = float(np.dot(sim.data.qpos[0:3], self._walk))
