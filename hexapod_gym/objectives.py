@@ -16,7 +16,7 @@ Conventions (SPEC §5):
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -197,7 +197,7 @@ class Objectives:
     no_progress: bool  #: progress below ``min_progress``
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        return {f.name: getattr(self, f.name) for f in fields(self)}  # all scalars: no deep copy needed
 
 
 def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_kind: str = "peak",

@@ -36,7 +36,8 @@ def rollout(env_id: str, morphology=None, *, seed: int | None = 0, keep_trace: b
 
     Returns ``(episode_return, final_info)``; ``episode_return == −final_info["fitness"]`` for the
     default fitness reward.  Environments are cached per process (keyed by id and kwargs), so repeated
-    calls only rebuild the model.  ``keep_trace=True`` adds the trace DataFrame to ``final_info``.
+    calls only rebuild the model.  ``keep_trace=True`` adds the episode's ``Trace`` to ``final_info`` (``.to_frame()``
+    for the DataFrame).
     """
     import hexapod_gym  # noqa: F401  (registers the ids)
 
@@ -54,5 +55,5 @@ def rollout(env_id: str, morphology=None, *, seed: int | None = 0, keep_trace: b
         if terminated or truncated:
             break
     if keep_trace:
-        info["trace"] = env.episode_trace().to_frame()
+        info["trace"] = env.episode_trace()
     return total, info

@@ -105,8 +105,13 @@ class Simulation:
         self._qpos0 = d.qpos.copy()
         self._qvel0 = d.qvel.copy()
         n = self.plan.n_samples
-        self._qpos = np.zeros((n, m.nq))
-        self._qvel = np.zeros((n, m.nv))
+        #: (qpos, qvel) after each period (one ``mj_getState`` per period); ``_qpos``/``_qvel`` are views.
+        self.state = np.zeros((n, m.nq + m.nv))
+        self._qpos = self.state[:, :m.nq]
+        self._qvel = self.state[:, m.nq:]
+        self._state_spec = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
+        nq = m.nq
+        self._i_height, self._i_vel0, self._i_vel5 = 2, nq, nq + 5  # the finiteness probe of _check
         ns = c.simulation.substeps
         # sensordata after every physics step (energy is integrated at 1 kHz); the actuator forces and
         # velocities are views of it, and the 100 Hz sensor record is each period's last step
@@ -173,31 +178,33 @@ class Simulation:
             self.error = str(exc)
             self.termination = "diverged"
             return
-        self._qpos[k] = d.qpos
-        self._qvel[k] = d.qvel
-        fb, vb = self._force[k], self._vel[k]
+        state = self.state[k]
+        mujoco.mj_getState(m, d, state, self._state_spec)
+        fb = self._force[k]
         # Battery voltage of the next period: U₀ − R·(mean battery current of this one).  In place, with the
         # same arithmetic as electromechanics.battery_current / battery_voltage (tests check the trace).
-        i_fine, u_fine = self._i_fine, self._u_fine
+        i_fine, u_fine, add = self._i_fine, self._u_fine, np.add.reduce  # add.reduce is ndarray.sum, minus a wrapper
         if self.driver == "linear":
-            np.abs(fb, out=self._abs).sum(axis=1, out=i_fine)
+            add(np.abs(fb, out=self._abs), axis=1, out=i_fine)
             i_fine /= self._kt
         else:
-            i_fine[:] = em.battery_current(fb / self._kt, em.motor_voltage(fb, vb, self.constants), self.constants,
-                                           "pwm")
-        i_sum = float(i_fine.sum()) / self._ns
+            i_fine[:] = em.battery_current(fb / self._kt, em.motor_voltage(fb, self._vel[k], self.constants),
+                                           self.constants, "pwm")
+        i_sum = float(add(i_fine)) / self._ns
         np.multiply(i_fine, self._r_int, out=u_fine)
         np.subtract(self._u_open, u_fine, out=u_fine)
         self.period_power[k] = float(np.dot(u_fine, i_fine)) / self._ns
         # a battery cannot drive its terminals below 0 V, whatever the drives ask
         self._vmax[:] = min(max(self._u_open - self._r_int * i_sum, 0.0), self._u_open)
         self.k = k + 1
-        self._check(d)
+        self._check(d, state, fine[-1])
 
-    def _check(self, d: mujoco.MjData) -> None:
+    def _check(self, d: mujoco.MjData, state: np.ndarray, sensors: np.ndarray) -> None:
+        """Flag the period just recorded (``state``: its (qpos, qvel), ``sensors``: its last sensordata)."""
         # MuJoCo answers a bad qpos/qvel/qacc with a warning and resets the data, which restarts its clock:
         # a clock behind this period's end means the step diverged.
-        if d.time < self.k * self._control_dt - self._half_step or not math.isfinite(d.qpos[2] + d.qvel[0] + d.qvel[5]):
+        if d.time < self.k * self._control_dt - self._half_step or not math.isfinite(
+                state[self._i_height] + state[self._i_vel0] + state[self._i_vel5]):
             self.termination = "diverged"
             self.error = "MuJoCo found the state unstable (bad qpos/qvel/qacc) and reset it"
             self.k -= 1  # the reset state is not a sample of this robot
@@ -209,10 +216,10 @@ class Simulation:
             return
         if not self.stop_on_fall:
             return
-        if d.sensordata[self._contact_adr] > 0:
+        if sensors[self._contact_adr] > 0:
             self.termination = "fall_contact"
             return
-        qw, qx, qy, qz = d.qpos[3:7].tolist()
+        qw, qx, qy, qz = state[3:7].tolist()
         n = self._normal
         # Body z axis in world coordinates, dotted with the ground normal.
         cos_tilt = (2 * (qx * qz + qw * qy)) * n[0] + (2 * (qy * qz - qw * qx)) * n[1] + (1 - 2 * (qx * qx + qy * qy)) * n[2]

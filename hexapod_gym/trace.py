@@ -53,9 +53,13 @@ def rpy_of(w: float, x: float, y: float, z: float) -> tuple[float, float, float]
     return roll, pitch, yaw
 
 
-@dataclass
+@dataclass(repr=False)
 class Trace:
-    """One simulation, sampled at the control rate (100 Hz) from the first settling sample on."""
+    """One simulation, sampled at the control rate (100 Hz) from the first settling sample on.
+
+    Plain numpy arrays (it pickles, e.g. across a vector env's processes); the derived quantities are
+    computed on first use and :meth:`to_frame` gives the pandas table.
+    """
 
     morphology: Morphology
     scenario: Scenario
@@ -95,6 +99,12 @@ class Trace:
     termination: str = ""
     #: MuJoCo warnings seen (name → count), e.g. {"BADQACC": 1}.
     warnings: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        s = self.scenario
+        end = f", termination={self.termination!r}" if self.termination else ""
+        return (f"Trace({self.n_samples} samples at {1 / self.dt:g} Hz, slope {s.slope_deg:+g}°, payload "
+                f"{s.payload_kg:g} kg, gait {s.gait!r}, window [{self.measure_start}, {self.measure_stop}){end})")
 
     # ---------------------------------------------------------------- status
     @property

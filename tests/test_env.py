@@ -10,7 +10,9 @@ import hexapod_gym
 from hexapod_gym.envs import ENV_IDS, SzabadkaEnv
 from hexapod_gym.evaluate import evaluate
 from hexapod_gym.morphology import PARAMETERS, Morphology, paper_optimum
+from hexapod_gym.objectives import objectives_from_trace
 from hexapod_gym.scenario import Scenario
+from hexapod_gym.trace import Trace
 
 ZERO = np.zeros(24, dtype=np.float32)
 
@@ -60,8 +62,9 @@ def test_zero_action_return_is_minus_fitness_of_evaluate(env_id, name):
         res = evaluate(morph, [name])
         assert ret == pytest.approx(-res.fitness[name], rel=1e-9)
         assert info["fitness"] == res.fitness[name]
-    ret0, _ = hexapod_gym.rollout(env_id, None)
+    ret0, info0 = hexapod_gym.rollout(env_id, None, keep_trace=True)
     assert ret0 == pytest.approx(-3.0, rel=1e-9)
+    assert "trace" not in info and objectives_from_trace(info0["trace"]).as_dict() == info0["objectives"]
 
 
 _LO = np.array([p.lower for p in PARAMETERS])
@@ -185,6 +188,21 @@ def test_joint_control_follows_direct_targets():
         env.step(np.full(24, 5.0, np.float32))
 
 
+def test_bad_actions_raise_clear_errors():
+    env = gym.make("Szabadka3-Flat-v0", measured_cycles=1)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"24 numbers .*got shape \(23,\)"):
+        env.step(np.zeros(23, np.float32))
+    with pytest.raises(ValueError, match=r"24 numbers .*<U1"):
+        env.step(["a"] * 24)
+    bad = np.zeros(24, np.float32)
+    bad[3] = np.nan
+    with pytest.raises(ValueError, match="must be finite"):
+        env.step(bad)
+    obs, *_ = env.step([0] * 24)  # a list of ints is the zero action
+    assert obs.shape == (67,) and env.unwrapped.simulation.k == 1
+
+
 def test_dense_reward_terms_and_forward_progress():
     env = gym.make("Szabadka3-Flat-v0", reward="dense", measured_cycles=1)
     env.reset(seed=0)
@@ -203,7 +221,12 @@ def test_final_info_carries_objectives_fitness_and_trace():
     total, info, _ = run_episode(env, seed=0)
     assert set(info["objectives"]) >= {"energy", "rotation", "torque", "dexterity"}
     assert info["fitness"] == pytest.approx(3.0, abs=1e-12) and total == pytest.approx(-3.0, rel=1e-9)
-    assert len(info["trace"]) > 100 and "U_bat" in info["trace"].columns
+    tr = info["trace"]
+    assert isinstance(tr, Trace) and tr.n_samples == env.unwrapped.simulation.k
+    assert objectives_from_trace(tr).as_dict() == info["objectives"]  # the episode's own record
+    frame = tr.to_frame()
+    assert len(frame) == tr.n_samples and "U_bat" in frame.columns
+    assert "samples" in repr(tr) and len(repr(tr)) < 200
     assert "reward_correction" in info
 
 

@@ -58,6 +58,7 @@ class RunningFitness:
         self.tr = [0.0] * 9  # Σt, Σt², Σx, Σx², Σtx, Σ(y−y0)², Σz, Σz², y0
         self.previous = 0.0
         self.now = [0.0] * len(self._TERMS)  # each term's share of the estimate F_m
+        self._next = [0.0] * len(self._TERMS)
 
     def start(self, x_before: float) -> None:
         """The position along the slope just before the window's first sample (Δx counts from it)."""
@@ -81,31 +82,29 @@ class RunningFitness:
         self.n_steps += len(forces)
         self.fails += n_failed
         scale = m / self.n
+        v = self._next  # each term's share of F_m (inactive terms stay 0)
+        if self.k_energy:
+            v[0] = self.k_energy * self.energy / max(float(position[0]) - self.x0, self.floor) * scale
+        if self.k_rotation:
+            var = max(r2[0] / m - (r1[0] / m) ** 2, r2[1] / m - (r1[1] / m) ** 2, r2[2] / m - (r1[2] / m) ** 2)
+            v[1] = self.k_rotation * math.degrees(math.sqrt(max(var, 0.0))) * scale
+        if self.k_torque:  # spread of the units' RMS output torques N·sqrt(Σ τ²/n)
+            c = self.gear2 / self.n_steps
+            root = np.sqrt(self.sq, out=self._root)
+            mean = math.sqrt(c) * float(root @ self._unit_mask) / self._n_units
+            mean_square = c * float(self.sq @ self._unit_mask) / self._n_units
+            v[2] = self.k_torque * math.sqrt(max(mean_square - mean * mean, 0.0)) * scale
+        if self.k_dexterity:
+            v[3] = self.k_dexterity * self.fails / m * scale
+        v[4] = self.mass_term * scale
+        if self.k_translation:
+            v[5] = self.k_translation * self._translation(m, position) * scale
         now = self.now
-        total = 0.0
-        for i, key in self.active:
-            if i == 0:
-                value = self.k_energy * self.energy / max(float(position[0]) - self.x0, self.floor)
-            elif i == 1:
-                var = max(r2[0] / m - (r1[0] / m) ** 2, r2[1] / m - (r1[1] / m) ** 2, r2[2] / m - (r1[2] / m) ** 2)
-                value = self.k_rotation * math.degrees(math.sqrt(max(var, 0.0)))
-            elif i == 2:  # spread of the units' RMS output torques N·sqrt(Σ τ²/n)
-                c = self.gear2 / self.n_steps
-                root = np.sqrt(self.sq, out=self._root)
-                mean = math.sqrt(c) * float(root @ self._unit_mask) / self._n_units
-                mean_square = c * float(self.sq @ self._unit_mask) / self._n_units
-                value = self.k_torque * math.sqrt(max(mean_square - mean * mean, 0.0))
-            elif i == 3:
-                value = self.k_dexterity * self.fails / m
-            elif i == 4:
-                value = self.mass_term
-            else:
-                value = self.k_translation * self._translation(m, position)
-            value *= scale
-            if info is not None:
-                info[key] = now[i] - value
-            now[i] = value
-            total += value
+        if info is not None:
+            for i, key in self.active:
+                info[key] = now[i] - v[i]
+        self.now, self._next = v, now
+        total = v[0] + v[1] + v[2] + v[3] + v[4] + v[5]
         reward, self.previous = self.previous - total, total
         return reward
 

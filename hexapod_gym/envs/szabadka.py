@@ -25,6 +25,7 @@ __all__ = ["SzabadkaEnv"]
 
 _N_OBS = 67
 _N_LINEAR = 59  # observations 0–58: a linear map of (qpos, qvel)
+_N_POS = 3  # the slope-frame body position, computed with them
 
 
 class SzabadkaEnv(gym.Env):
@@ -79,8 +80,9 @@ class SzabadkaEnv(gym.Env):
     ## Episode End
     Truncated after the last measured sample; terminated when the body touches the ground, tilts more
     than 45° from its nominal orientation, or the simulation diverges.  The final ``info`` carries
-    ``objectives`` (a dict), ``fitness``, ``flags`` and, unless ``trace_in_info=False``, ``trace`` (a pandas
-    DataFrame of the 100 Hz outputs).
+    ``objectives`` (a dict), ``fitness``, ``flags`` and, unless ``trace_in_info=False``, ``trace``: the
+    episode's :class:`~hexapod_gym.trace.Trace` (numpy arrays, 100 Hz state and 1 kHz drives; its
+    ``to_frame()`` is the pandas DataFrame of the outputs, built only when asked for, ≈ 4 ms).
 
     ## Arguments
     | Argument             | Default       | Meaning                                                      |
@@ -101,7 +103,7 @@ class SzabadkaEnv(gym.Env):
     | ``reset_noise_scale``| 0.0           | uniform noise on the initial joint angles [rad] (seeded)     |
     | ``render_mode``      | None          | ``rgb_array`` or ``human``                                   |
     | ``width``, ``height``| 480, 360      | render size [px]                                             |
-    | ``trace_in_info``    | True          | put the trace DataFrame in the final ``info``                |
+    | ``trace_in_info``    | True          | put the episode's ``Trace`` in the final ``info``            |
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
@@ -195,20 +197,24 @@ class SzabadkaEnv(gym.Env):
         self._rot_t = rot.reshape(3, 3).T.copy()  # world → slope frame
         self._qidx = np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1).ravel()
         self._vidx = r.qvel_joints.ravel()
-        self._touch = r.sensor_foot_touch
+        t = r.sensor_foot_touch
+        contiguous = np.array_equal(t, np.arange(t[0], t[0] + len(t)))
+        self._touch = slice(int(t[0]), int(t[0]) + len(t)) if contiguous else t
         self._units = selected_units(self.settings.torque_units)
-        # Observations 0–58 are linear in (qpos, qvel): one matrix, applied to the state each step.
-        nq = m.nq
-        A = np.zeros((_N_LINEAR, nq + m.nv))
-        A[0, 0:3] = self._normal
+        # The slope-frame body position (the fitness reward's) and observations 0–58 are linear in
+        # (qpos, qvel): one matrix, applied each step to the state the simulation recorded.
+        nq, o = m.nq, _N_POS
+        A = np.zeros((_N_POS + _N_LINEAR, nq + m.nv))
+        A[0:3, 0:3] = self._rot_t
+        A[o + 0, 0:3] = self._normal
         w0, x0, y0, z0 = r.torso_quat0 * np.array([1.0, -1.0, -1.0, -1.0])  # conj(q0) ⊗ q, as a matrix on q
-        A[1:5, 3:7] = [[w0, -x0, -y0, -z0], [x0, w0, -z0, y0], [y0, z0, w0, -x0], [z0, -y0, x0, w0]]
-        A[5, nq:nq + 3] = self._walk
-        A[6, nq + 1] = 1.0
-        A[7, nq:nq + 3] = self._normal
-        A[8:11, nq + 3:nq + 6] = np.eye(3)
-        A[np.arange(11, 35), self._qidx] = 1.0
-        A[np.arange(35, 59), nq + self._vidx] = 1.0
+        A[o + 1:o + 5, 3:7] = [[w0, -x0, -y0, -z0], [x0, w0, -z0, y0], [y0, z0, w0, -x0], [z0, -y0, x0, w0]]
+        A[o + 5, nq:nq + 3] = self._walk
+        A[o + 6, nq + 1] = 1.0
+        A[o + 7, nq:nq + 3] = self._normal
+        A[o + 8:o + 11, nq + 3:nq + 6] = np.eye(3)
+        A[o + np.arange(11, 35), self._qidx] = 1.0
+        A[o + np.arange(35, 59), nq + self._vidx] = 1.0
         self._obs_matrix = A
         self._state = np.zeros(nq + m.nv)
         self._state_spec = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
@@ -223,12 +229,20 @@ class SzabadkaEnv(gym.Env):
         return self._ref
 
     def _observation(self) -> np.ndarray:
+        """The observation of the state after ``sim.k`` periods; its slope-frame position goes to ``_position``."""
         sim = self._sim
-        mujoco.mj_getState(sim.model, sim.data, self._state, self._state_spec)
-        obs = np.empty(_N_OBS)
-        np.dot(self._obs_matrix, self._state, out=obs[:_N_LINEAR])
-        np.greater(sim.data.sensordata[self._touch], 0.0, out=obs[59:65])
-        obs[65:67] = self._phase_obs[sim.k]  # the state is at the end of period k − 1
+        k = sim.k
+        if k:  # the state and sensors the simulation recorded at the end of period k − 1
+            state, sensors = sim.state[k - 1], sim._sens[k - 1]
+        else:  # the initial state (after any reset noise)
+            mujoco.mj_getState(sim.model, sim.data, self._state, self._state_spec)
+            state, sensors = self._state, sim.data.sensordata
+        buf = np.empty(_N_POS + _N_OBS)
+        np.dot(self._obs_matrix, state, out=buf[:_N_POS + _N_LINEAR])
+        obs = buf[_N_POS:]
+        np.greater(sensors[self._touch], 0.0, out=obs[59:65])
+        obs[65:67] = self._phase_obs[k]
+        self._position = buf[:_N_POS]
         return obs
 
     # ------------------------------------------------------------------ API
@@ -263,7 +277,7 @@ class SzabadkaEnv(gym.Env):
                                            self.constants.motor.gear_ratio, self.settings.dexterity_penalty,
                                            self.settings.min_displacement,
                                            sim.robot.total_mass - self.scenario.payload_kg, self._units)
-            self._fails_per_sample = p.ik_failed.sum(axis=1)
+            self._fails_per_sample = p.ik_failed.sum(axis=1).tolist()
         return self._observation(), {"morphology": self.morphology.to_dict()}
 
     def step(self, action):
@@ -272,13 +286,14 @@ class SzabadkaEnv(gym.Env):
             raise gym.error.ResetNeeded("call reset() before using the environment")
         if sim.done:
             raise gym.error.ResetNeeded("the episode has ended; call reset()")
-        a = np.asarray(action, dtype=float)
-        if a.shape != (24,):
-            raise ValueError(f"action must have shape (24,), got {a.shape}")
+        a = np.asarray(action)
+        if a.shape != (24,) or a.dtype.kind not in "fiub":
+            raise ValueError(f"action must be 24 numbers (shape (24,)), got shape {a.shape} of {a.dtype}")
         k = sim.k
-        if self.control == "residual" and not np.count_nonzero(a):
+        if self.control == "residual" and not a.any():
             ctrl = None  # the built-in gait exactly
         else:
+            a = a.astype(float)
             lo, hi = self.action_space.low, self.action_space.high
             if not np.all(np.isfinite(a)):
                 raise ValueError("action must be finite")
@@ -315,8 +330,8 @@ class SzabadkaEnv(gym.Env):
         if k < self._measure_start:
             return 0.0
         roll, pitch, yaw = rpy_of(*q)
-        position = self._rot_t @ sim.data.qpos[0:3]
-        failed = int(self._fails_per_sample[k]) if self.control == "residual" else 0
+        position = self._position.tolist()
+        failed = self._fails_per_sample[k] if self.control == "residual" else 0
         return self._running.update(float(sim.period_power[k]), position, roll, pitch, yaw, sim._force[k], failed,
                                     info)
 
@@ -362,7 +377,7 @@ class SzabadkaEnv(gym.Env):
         if ref is not None:
             info["reference_objectives"] = ref.as_dict()
         if self.trace_in_info:
-            info["trace"] = tr.to_frame()
+            info["trace"] = tr
         return info
 
     def render(self):
