@@ -8,7 +8,11 @@ Measured, for the same compiled model and the same trajectory (medians over ``--
   reference of the issue; a slightly different trajectory, since the set-points are not interpolated);
 * ``simulate``: the library's loop (interpolated set-points, 1 kHz motor recording, battery update, fall
   and divergence checks, 100 Hz state recording);
-* ``env_step``: the Gymnasium environment's ``step`` (when the env module is available);
+* ``env_step``: the Gymnasium environment's ``step`` through one zero-action episode (the default env:
+  fitness reward, the episode's ``Trace`` in the final ``info``), and ``env_step_with_frame``: the same
+  episode plus building that trace's DataFrame once.  One env per scenario, reset before each episode and
+  run once before the repeats (warm-up), as an RL or optimisation loop uses it; its ratio is to the raw
+  replay on the env's own compiled model, measured just before and just after each episode (their mean);
 * one model build (MjSpec + compile), one 3-scenario set (flat, Uphill30, Downhill30) of simulations,
   and the peak resident memory of this process;
 * evaluations per second of the 3-scenario problem (``optimizers.hexapod.HexapodProblem``) with 1 and 2
@@ -72,7 +76,9 @@ def simulate_rate(sim: Simulation) -> float:
     return sim.k * sim.constants.simulation.substeps / (time.perf_counter() - t)
 
 
-def env_step_rate(scenario: Scenario) -> float | None:
+def make_env(scenario: Scenario):
+    """The default env of ``scenario`` (fitness reward, the episode's ``Trace`` in the final ``info``), reset
+    and run once (warm-up), or ``None`` without Gymnasium."""
     try:
         import gymnasium as gym
 
@@ -82,18 +88,29 @@ def env_step_rate(scenario: Scenario) -> float | None:
     if "Szabadka3-v0" not in gym.registry:
         return None
     env = gym.make("Szabadka3-v0", slope_deg=scenario.slope_deg).unwrapped
+    env_step_rate(env)
+    return env
+
+
+def env_step_rate(env) -> tuple[float, float]:
+    """Physics steps per second of one zero-action episode through ``env.step``, and the same with the
+    trace's DataFrame built once at the end (``info["trace"].to_frame()``, for a user who wants the table
+    every episode)."""
     env.reset(seed=0)
     zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
     n = 0
     t = time.perf_counter()
     done = False
     while not done:
-        _, _, term, trunc, _ = env.step(zero)
+        _, _, term, trunc, info = env.step(zero)
         n += 1
         done = term or trunc
     el = time.perf_counter() - t
-    env.close()
-    return n * env.unwrapped.constants.simulation.substeps / el
+    t = time.perf_counter()
+    info["trace"].to_frame()
+    frame = time.perf_counter() - t
+    steps = n * env.constants.simulation.substeps
+    return steps / el, steps / (el + frame)
 
 
 def _throughput_module():
@@ -125,14 +142,21 @@ def main(argv=None) -> list[dict]:
     for scenario in PAPER_SET:
         sim = Simulation(Morphology(), scenario)
         tag = f"slope{scenario.slope_deg:+g}"
-        replay, held, loop, env = [], [], [], []
+        replay, held, loop, env, env_frame, env_raw = [], [], [], [], [], []
+        gym_env = make_env(scenario)
         for _ in range(repeats):
             replay.append(raw_replay_rate(sim))
             held.append(raw_held_rate(sim))
             loop.append(simulate_rate(sim))
-            e = env_step_rate(scenario)
-            if e is not None:
-                env.append(e)
+            if gym_env is not None:
+                # raw replay on the env's own compiled model, just before and just after its episode
+                before = raw_replay_rate(gym_env.simulation)
+                e = env_step_rate(gym_env)
+                env_raw.append((before + raw_replay_rate(gym_env.simulation)) / 2)
+                env.append(e[0])
+                env_frame.append(e[1])
+        if gym_env is not None:
+            gym_env.close()
         record(f"raw_replay_steps_per_s[{tag}]", replay, "1/s")
         record(f"raw_held_steps_per_s[{tag}]", held, "1/s")
         record(f"simulate_steps_per_s[{tag}]", loop, "1/s")
@@ -140,7 +164,9 @@ def main(argv=None) -> list[dict]:
         record(f"simulate_over_raw_held[{tag}]", [a / b for a, b in zip(loop, held)], "ratio")
         if env:
             record(f"env_step_steps_per_s[{tag}]", env, "1/s")
-            record(f"env_step_over_raw_replay[{tag}]", [a / b for a, b in zip(env, replay)], "ratio")
+            record(f"raw_replay_env_model_steps_per_s[{tag}]", env_raw, "1/s")
+            record(f"env_step_over_raw_replay[{tag}]", [a / b for a, b in zip(env, env_raw)], "ratio")
+            record(f"env_step_with_frame_over_raw_replay[{tag}]", [a / b for a, b in zip(env_frame, env_raw)], "ratio")
 
     builds = []
     for _ in range(max(repeats, 5) * 4):

@@ -122,8 +122,8 @@ class Simulation:
         self._sens = self._fine[:, -1, :]
         self._vlim = np.zeros(n)
         self._targets = self.desired.copy()  # the joint targets actually commanded (an env may override)
-        #: Mean battery power U_bat·I_sum of each control period [W] (the same 1 kHz product as the trace's).
-        self.period_power = np.zeros(n)
+        self._power = np.zeros(0)  # period_power, computed when asked for
+        self._i_mean = 0.0  # mean battery current of the last period [A]
         self.k = 0
         self.termination = ""
         self.error = ""
@@ -136,7 +136,6 @@ class Simulation:
         self._u_open = c.battery.open_circuit_voltage
         self._r_int = c.battery.internal_resistance_ohm
         self._i_fine = np.zeros(ns)  # battery current of each physics step of the period [A]
-        self._u_fine = np.zeros(ns)  # battery voltage of each physics step [V]
         self._abs = np.zeros((ns, m.nu))
         self._n = n
         self._normal = r.ground_normal
@@ -177,27 +176,56 @@ class Simulation:
         except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
             self.error = str(exc)
             self.termination = "diverged"
+            self._i_fine[:] = 0.0
+            self._i_mean = 0.0
             return
         state = self.state[k]
         mujoco.mj_getState(m, d, state, self._state_spec)
         fb = self._force[k]
         # Battery voltage of the next period: U₀ − R·(mean battery current of this one).  In place, with the
-        # same arithmetic as electromechanics.battery_current / battery_voltage (tests check the trace).
-        i_fine, u_fine, add = self._i_fine, self._u_fine, np.add.reduce  # add.reduce is ndarray.sum, minus a wrapper
+        # arithmetic of period_power (which recomputes the currents from the record, batched).
+        i_fine, add = self._i_fine, np.add.reduce  # add.reduce is ndarray.sum, minus a wrapper
         if self.driver == "linear":
             add(np.abs(fb, out=self._abs), axis=1, out=i_fine)
             i_fine /= self._kt
         else:
             i_fine[:] = em.battery_current(fb / self._kt, em.motor_voltage(fb, self._vel[k], self.constants),
                                            self.constants, "pwm")
-        i_sum = float(add(i_fine)) / self._ns
-        np.multiply(i_fine, self._r_int, out=u_fine)
-        np.subtract(self._u_open, u_fine, out=u_fine)
-        self.period_power[k] = float(np.dot(u_fine, i_fine)) / self._ns
+        self._i_mean = i_mean = float(add(i_fine)) / self._ns
         # a battery cannot drive its terminals below 0 V, whatever the drives ask
-        self._vmax[:] = min(max(self._u_open - self._r_int * i_sum, 0.0), self._u_open)
+        self._vmax[:] = min(max(self._u_open - self._r_int * i_mean, 0.0), self._u_open)
         self.k = k + 1
         self._check(d, state, fine[-1])
+
+    def _battery_current_fine(self, k0: int, k1: int) -> np.ndarray:
+        """Battery current after each physics step of periods ``k0 … k1 − 1`` [A], (k1 − k0, substeps)."""
+        f = self._force[k0:k1]
+        if self.driver == "linear":
+            return np.add.reduce(np.abs(f), axis=2) / self._kt
+        return em.battery_current(f / self._kt, em.motor_voltage(f, self._vel[k0:k1], self.constants),
+                                  self.constants, "pwm")
+
+    @property
+    def period_power(self) -> np.ndarray:
+        """Mean battery power ``U_bat·I_sum`` of each recorded control period [W], (k,): the product after
+        every physics step averaged over the period (computed from the record when asked for; the loop itself
+        only needs each period's mean current, for the next period's battery voltage)."""
+        done = len(self._power)
+        if done != self.k:
+            if done > self.k:  # a diverged period was dropped
+                self._power = self._power[:self.k]
+            else:
+                i = self._battery_current_fine(done, self.k)
+                u = self._u_open - i * self._r_int
+                new = np.array([np.dot(a, b) for a, b in zip(u, i)]) / self._ns
+                self._power = np.concatenate([self._power, new])
+        return self._power
+
+    def last_period_power(self) -> float:
+        """Mean battery power of the period just run [W], ``U₀·Ī − R·mean(i²)`` from its currents after each
+        physics step: ``period_power[-1]`` up to rounding, without recomputing (the envs' per-step rewards)."""
+        i = self._i_fine
+        return self._u_open * self._i_mean - self._r_int * float(np.dot(i, i)) / self._ns
 
     def _check(self, d: mujoco.MjData, state: np.ndarray, sensors: np.ndarray) -> None:
         """Flag the period just recorded (``state``: its (qpos, qvel), ``sensors``: its last sensordata)."""
@@ -248,7 +276,7 @@ class Simulation:
             planned_stop=p.measure_stop,
             qpos=self._qpos[:k], qvel=self._qvel[:k], actuator_force=self._force[:k],
             actuator_velocity=self._vel[:k], sensordata=self._sens[:k], qpos_initial=self._qpos0,
-            qvel_initial=self._qvel0, drive_voltage_limit=self._vlim[:k], period_power=self.period_power[:k],
+            qvel_initial=self._qvel0, drive_voltage_limit=self._vlim[:k], period_power=self.period_power,
             desired_angles=self._targets[:k], ik_failed=p.ik_failed[:k], stance=p.stance[:k],
             total_mass=r.total_mass, commanded_speed=p.commanded_speed,
             slope_rotation=rot.reshape(3, 3), nominal_quat=r.torso_quat0.copy(),

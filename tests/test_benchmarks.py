@@ -23,6 +23,7 @@ def test_simulation_speed_quick(tmp_path):
     text = _run("simulation_speed.py", "--quick", "--out", str(out), cwd=tmp_path)
     table = pd.read_csv(out).set_index("metric")
     for metric in ("simulate_over_raw_replay[slope+0]", "env_step_over_raw_replay[slope+30]",
+                   "env_step_with_frame_over_raw_replay[slope-30]",
                    "three_scenario_set_s", "model_build_s", "peak_rss_mb", "evaluations_per_s[processesx2]",
                    "evaluations_per_s[dask-localx2]"):
         assert table.loc[metric, "median"] > 0, metric

@@ -332,7 +332,7 @@ class SzabadkaEnv(gym.Env):
         roll, pitch, yaw = rpy_of(*q)
         position = self._position.tolist()
         failed = self._fails_per_sample[k] if self.control == "residual" else 0
-        return self._running.update(float(sim.period_power[k]), position, roll, pitch, yaw, sim._force[k], failed,
+        return self._running.update(sim.last_period_power(), position, roll, pitch, yaw, sim._force[k], failed,
                                     info)
 
     def _dense_reward(self, k: int, q, terminated: bool, info: dict) -> float:
@@ -340,7 +340,7 @@ class SzabadkaEnv(gym.Env):
         x = float(np.dot(sim.data.qpos[0:3], self._walk))
         dx, self._x_prev = x - self._x_prev, x
         v_cmd = sim.plan.commanded_speed
-        power = sim.period_power[k]
+        power = sim.last_period_power()
         roll, pitch, _ = rpy_of(*q)
         w = self.dense_weights
         terms = {
