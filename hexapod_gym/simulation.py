@@ -23,6 +23,7 @@ import math
 
 import mujoco
 import numpy as np
+from mujoco import rollout as mj_rollout
 
 from . import electromechanics as em
 from ._validate import is_whole
@@ -39,6 +40,7 @@ __all__ = ["Simulation", "simulate", "joint_to_motor"]
 _WARNINGS = ("BADQACC", "BADQVEL", "BADQPOS", "BADCTRL", "CONTACTFULL", "CNSTRFULL")
 _CONTACTFULL = int(mujoco.mjtWarning.mjWARN_CONTACTFULL)
 _CNSTRFULL = int(mujoco.mjtWarning.mjWARN_CNSTRFULL)
+_FULLPHYSICS = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
 
 def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarray:
@@ -70,6 +72,8 @@ class Simulation:
         self.constants = constants
         self.driver = driver
         self.stop_on_fall = stop_on_fall
+        #: Run each period's physics steps through MuJoCo's ``rollout`` (C) rather than a Python loop.
+        self.use_rollout = True
         self.robot: RobotModel = build_model(self.morphology, scenario, constants)
         self.plan: GaitPlan = plan_gait(self.morphology, scenario, self.robot.layout, constants,
                                         period_s=cycle_period_s, measured_cycles=measured_cycles)
@@ -141,6 +145,13 @@ class Simulation:
         self._normal = r.ground_normal
         self._contact_adr = r.sensor_body_contact
         self._warn_contact, self._warn_constraint = d.warning[_CONTACTFULL], d.warning[_CNSTRFULL]
+        # MuJoCo's rollout of one period: its initial state and warm start, the model and data as it takes them
+        self._state0 = np.zeros((1, mujoco.mj_stateSize(m, _FULLPHYSICS)))
+        self._warm0 = np.zeros((1, m.nv))
+        self._models, self._datas = [m], [d]
+        self._qfrc_applied, self._xfrc_applied, self._warmstart = d.qfrc_applied, d.xfrc_applied, d.qacc_warmstart
+        if getattr(self, "_rollout", None) is None:
+            self._rollout = mj_rollout.Rollout(nthread=0)  # runs on the calling thread
 
     @property
     def done(self) -> bool:
@@ -167,12 +178,8 @@ class Simulation:
         self._last_ctrl = ramp[-1]
         fine = self._fine[k]
         self._vlim[k] = self._vmax[0]
-        dctrl, sens, step = d.ctrl, d.sensordata, mujoco.mj_step
         try:
-            for j in range(self._ns):
-                dctrl[:] = ramp[j]
-                step(m, d)
-                fine[j] = sens
+            self._physics(ramp, fine)
         except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
             self.error = str(exc)
             self.termination = "diverged"
@@ -196,6 +203,25 @@ class Simulation:
         self._vmax[:] = min(max(self._u_open - self._r_int * i_mean, 0.0), self._u_open)
         self.k = k + 1
         self._check(d, state, fine[-1])
+
+    def _physics(self, ramp: np.ndarray, fine: np.ndarray) -> None:
+        """The period's physics steps with the set-points ``ramp`` (substeps × nu), the sensordata after each
+        step into ``fine`` — in one call of MuJoCo's ``rollout`` (its C loop; no Python between the steps,
+        and the GIL released).  ``rollout`` clears the applied forces and the warning counters it does not
+        own; with user-applied forces (``qfrc_applied``/``xfrc_applied``) set, the same steps run from Python
+        so that they act.  Both give the same state, bit for bit (tests/test_simulation.py)."""
+        d = self.data
+        if not self.use_rollout or np.count_nonzero(self._qfrc_applied) or np.count_nonzero(self._xfrc_applied):
+            m, ctrl, sens, step = self.model, d.ctrl, d.sensordata, mujoco.mj_step
+            for j in range(self._ns):
+                ctrl[:] = ramp[j]
+                step(m, d)
+                fine[j] = sens
+            return
+        mujoco.mj_getState(self.model, d, self._state0[0], _FULLPHYSICS)
+        self._warm0[0] = self._warmstart  # the step continues from this period's solver warm start
+        self._rollout.rollout(self._models, self._datas, self._state0, ramp, skip_checks=True, nstep=self._ns,
+                              initial_warmstart=self._warm0, sensordata=fine)
 
     def _battery_current_fine(self, k0: int, k1: int) -> np.ndarray:
         """Battery current after each physics step of periods ``k0 … k1 − 1`` [A], (k1 − k0, substeps)."""
@@ -229,18 +255,18 @@ class Simulation:
 
     def _check(self, d: mujoco.MjData, state: np.ndarray, sensors: np.ndarray) -> None:
         """Flag the period just recorded (``state``: its (qpos, qvel), ``sensors``: its last sensordata)."""
-        # MuJoCo answers a bad qpos/qvel/qacc with a warning and resets the data, which restarts its clock:
-        # a clock behind this period's end means the step diverged.
+        if self._warn_contact.number or self._warn_constraint.number:  # contacts or constraints dropped
+            self.termination = "diverged"
+            self.error = "MuJoCo dropped contacts or constraints (arena full)"
+            self.k -= 1
+            return
+        # MuJoCo answers a bad qpos/qvel/qacc with a warning and resets the data, which restarts its clock
+        # (and its rollout stops at a warning): a clock behind this period's end means the step diverged.
         if d.time < self.k * self._control_dt - self._half_step or not math.isfinite(
                 state[self._i_height] + state[self._i_vel0] + state[self._i_vel5]):
             self.termination = "diverged"
             self.error = "MuJoCo found the state unstable (bad qpos/qvel/qacc) and reset it"
             self.k -= 1  # the reset state is not a sample of this robot
-            return
-        if self._warn_contact.number or self._warn_constraint.number:  # contacts or constraints dropped
-            self.termination = "diverged"
-            self.error = "MuJoCo dropped contacts or constraints (arena full)"
-            self.k -= 1
             return
         if not self.stop_on_fall:
             return

@@ -237,6 +237,25 @@ def test_the_fitness_reward_is_spread_over_the_window_and_its_last_correction_is
     assert abs(info["reward_correction"]) < 1e-9  # the running sums reach the exact objectives
 
 
+def test_every_running_fitness_term_reaches_its_exact_objective():
+    """All six running terms weighted (translation and dexterity too): the sums reach the exact objectives."""
+    weights = dict(energy=1.0, rotation=1.0, torque=1.0, dexterity=1.0, mass=1.0, translation=1.0)
+    env = gym.make("Szabadka3-Downhill30-v0", measured_cycles=1, weights=weights)
+    # a random morphology (seed 1, draw 31) that walks but whose gait has IK failures: dexterity counts
+    m = Morphology.from_vector(_LO + np.random.default_rng(1).random((32, 19))[31] * (_HI - _LO))
+    env.reset(seed=0, options={"morphology": m})
+    total, done, terms = 0.0, False, {k: 0.0 for k in weights}
+    while not done:
+        _, r, term, trunc, info = env.step(ZERO)
+        total += r
+        done = term or trunc
+        for k in weights:
+            terms[k] += info.get(f"reward_{k}", 0.0)
+    assert total == pytest.approx(-info["fitness"], rel=1e-12)
+    assert abs(info["reward_correction"]) < 1e-9 * info["fitness"]
+    assert all(v < 0 for v in terms.values())  # every term took its share of the return
+
+
 def test_residual_actions_are_what_the_trace_records_as_desired():
     env = gym.make("Szabadka3-Flat-v0", measured_cycles=1)
     env.reset(seed=0)

@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import mujoco
+from mujoco import rollout as mj_rollout
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -68,47 +69,67 @@ def test_a_body_on_the_ground_is_a_flagged_fall():
     assert obj.fell and "fall" in res.flags["flat"] and res.fitness["flat"] >= ONE_CYCLE.fall_penalty
 
 
+def _fail_after(monkeypatch, periods, exc=None, after=None):
+    """Make MuJoCo's rollout (one call per control period) raise ``exc``, or run and then call ``after(data)``,
+    from call ``periods + 1`` on."""
+    real = mj_rollout.Rollout.rollout
+    calls = {"n": 0}
+
+    def patched(self, model, data, *a, **kw):
+        calls["n"] += 1
+        if calls["n"] > periods and exc is not None:
+            raise exc
+        out = real(self, model, data, *a, **kw)
+        if calls["n"] > periods and after is not None:
+            after(data[0])
+        return out
+
+    monkeypatch.setattr(mj_rollout.Rollout, "rollout", patched)
+
+
 def test_a_mujoco_fatal_error_ends_the_run_as_diverged(monkeypatch):
     sim = Simulation(None, Scenario(), measured_cycles=1)
-    calls = {"n": 0}
-    real = mujoco.mj_step
-
-    def failing(m, d, *a):
-        calls["n"] += 1
-        if calls["n"] > 500:
-            raise mujoco.FatalError("mj_stackAlloc: insufficient memory")
-        return real(m, d, *a)
-
-    monkeypatch.setattr(mujoco, "mj_step", failing)
+    _fail_after(monkeypatch, 50, mujoco.FatalError("mj_stackAlloc: insufficient memory"))
     tr = sim.run()
-    assert tr.termination == "diverged" and "insufficient memory" in sim.error
+    assert tr.termination == "diverged" and "insufficient memory" in sim.error and tr.n_samples == 50
     assert np.isfinite(tr.qpos).all()
 
 
 def test_a_mujoco_engine_error_and_dropped_contacts_end_the_run_as_diverged(monkeypatch):
     sim = Simulation(None, Scenario(), measured_cycles=1)
-    real = mujoco.mj_step
-    calls = {"n": 0}
-
-    def out_of_memory(m, d, *a):
-        calls["n"] += 1
-        if calls["n"] > 300:
-            raise ValueError("Error: engine error: mj_stackAlloc: out of memory")
-        return real(m, d, *a)
-
-    monkeypatch.setattr(mujoco, "mj_step", out_of_memory)
+    _fail_after(monkeypatch, 30, ValueError("Error: engine error: mj_stackAlloc: out of memory"))
     tr = sim.run()
     assert tr.termination == "diverged" and "out of memory" in sim.error
-    monkeypatch.setattr(mujoco, "mj_step", real)
+    monkeypatch.undo()
 
+    def drop_contacts(d):  # as MuJoCo does when its contact buffer overflows
+        d.warning[int(mujoco.mjtWarning.mjWARN_CONTACTFULL)].number = 1
+
+    _fail_after(monkeypatch, 40, after=drop_contacts)
     sim = Simulation(None, Scenario(), measured_cycles=1)
-    for _ in range(40):
-        sim.advance()
-    sim.data.warning[int(mujoco.mjtWarning.mjWARN_CONTACTFULL)].number = 1  # as MuJoCo does when it drops contacts
-    sim.advance()
-    assert sim.termination == "diverged" and "arena full" in sim.error
+    tr = sim.run()
+    assert tr.termination == "diverged" and "arena full" in sim.error and tr.n_samples == 40
+    assert tr.warnings == {"CONTACTFULL": 1}
+    monkeypatch.undo()
     res_flags = evaluate(None, [Scenario()], ONE_CYCLE).flags  # and a normal run is not flagged
     assert res_flags["flat"] == ()
+
+
+def test_python_stepping_fails_the_same_way(monkeypatch):
+    """With applied forces (or use_rollout off) the period's steps run from Python: same failure handling."""
+    sim = Simulation(None, Scenario(), measured_cycles=1)
+    sim.use_rollout = False
+    real, calls = mujoco.mj_step, {"n": 0}
+
+    def failing(m, d, *a):
+        calls["n"] += 1
+        if calls["n"] > 305:
+            raise mujoco.FatalError("mj_stackAlloc: insufficient memory")
+        return real(m, d, *a)
+
+    monkeypatch.setattr(mujoco, "mj_step", failing)
+    tr = sim.run()
+    assert tr.termination == "diverged" and "insufficient memory" in sim.error and tr.n_samples == 30
 
 
 def test_same_fitness_bit_for_bit_in_two_fresh_processes():
@@ -125,17 +146,23 @@ def test_a_diverged_period_is_not_recorded(monkeypatch):
     sim = Simulation(None, Scenario(), measured_cycles=1)
     for _ in range(30):
         sim.advance()
-    real = mujoco.mj_step
-
-    def boom(m, d, *a):
-        raise mujoco.FatalError("boom")
-
-    monkeypatch.setattr(mujoco, "mj_step", boom)
+    _fail_after(monkeypatch, 0, mujoco.FatalError("boom"))
     sim.advance()
     tr = sim.trace()
-    assert tr.termination == "diverged" and tr.n_samples == 30
+    assert tr.termination == "diverged" and tr.n_samples == 30 and len(tr.period_power) == 30
     assert np.all(np.abs(np.linalg.norm(tr.quaternion, axis=1) - 1) < 1e-9)  # every row is a real state
-    monkeypatch.setattr(mujoco, "mj_step", real)
+
+
+def test_a_period_that_mujoco_resets_is_flagged_and_dropped(monkeypatch):
+    """MuJoCo's answer to a bad acceleration: a warning and a reset of the data (its clock restarts)."""
+    sim = Simulation(None, Scenario(), measured_cycles=1)
+    for _ in range(30):
+        sim.advance()
+    sim.data.qvel[6:] = 1e12  # the joints spin beyond any finite step: MuJoCo warns and resets
+    sim.advance()
+    tr = sim.trace()
+    assert tr.termination == "diverged" and "unstable" in sim.error and tr.n_samples == 30
+    assert set(tr.warnings) & {"BADQACC", "BADQVEL", "BADQPOS"}
 
 
 def test_constants_refuse_periods_that_are_not_whole_steps():

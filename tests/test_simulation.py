@@ -165,3 +165,32 @@ def test_scalar_rpy_matches_the_trace_convention():
     q = np.random.default_rng(3).normal(size=(50, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     assert np.allclose([rpy_of(*row) for row in q], quat_to_rpy(q), atol=1e-12)
+
+
+def _run(sim: Simulation, push: np.ndarray | None = None, at: int = 0):
+    while not sim.done:
+        if push is not None and sim.k == at:
+            sim.data.xfrc_applied[sim.robot.torso_body] = push
+        sim.advance()
+    return sim.trace()
+
+
+def test_rollout_and_python_stepping_give_the_same_run_bit_for_bit():
+    """MuJoCo's rollout (the default) and a Python loop of mj_step: the same physics steps, warm starts included."""
+    a = Simulation(paper_optimum(), Scenario(slope_deg=30.0), measured_cycles=1)
+    b = Simulation(paper_optimum(), Scenario(slope_deg=30.0), measured_cycles=1)
+    b.use_rollout = False
+    ta, tb = _run(a), _run(b)
+    for name in ("qpos", "qvel", "actuator_force", "actuator_velocity", "sensordata", "period_power",
+                 "drive_voltage_limit"):
+        assert np.array_equal(getattr(ta, name), getattr(tb, name)), name
+    assert a.data.time == b.data.time
+
+
+def test_applied_forces_act_on_the_robot():
+    """A push through data.xfrc_applied (MuJoCo's rollout would clear it) moves the body sideways."""
+    calm = _run(Simulation(None, Scenario(), measured_cycles=1))
+    pushed = _run(Simulation(None, Scenario(), measured_cycles=1), push=np.array([0.0, 30.0, 0, 0, 0, 0]), at=100)
+    lateral = pushed.position_slope[:, 1] - calm.position_slope[:, 1]
+    assert np.array_equal(lateral[:100], np.zeros(100))  # identical before the push
+    assert abs(lateral[-1]) > 0.003  # 30 N sideways from then on: millimetres off course (0 if it were dropped)

@@ -19,7 +19,6 @@ from ..objectives import objectives_from_trace, selected_units
 from ..scenario import Scenario
 from ..simulation import Simulation, joint_to_motor
 from ..trace import rpy_of
-from .running_fitness import RunningFitness
 
 __all__ = ["SzabadkaEnv"]
 
@@ -197,9 +196,7 @@ class SzabadkaEnv(gym.Env):
         self._rot_t = rot.reshape(3, 3).T.copy()  # world → slope frame
         self._qidx = np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1).ravel()
         self._vidx = r.qvel_joints.ravel()
-        t = r.sensor_foot_touch
-        contiguous = np.array_equal(t, np.arange(t[0], t[0] + len(t)))
-        self._touch = slice(int(t[0]), int(t[0]) + len(t)) if contiguous else t
+        self._touch = np.ascontiguousarray(r.sensor_foot_touch, dtype=np.int64)
         self._units = selected_units(self.settings.torque_units)
         # The slope-frame body position (the fitness reward's) and observations 0–58 are linear in
         # (qpos, qvel): one matrix, applied each step to the state the simulation recorded.
@@ -216,6 +213,12 @@ class SzabadkaEnv(gym.Env):
         A[o + np.arange(11, 35), self._qidx] = 1.0
         A[o + np.arange(35, 59), nq + self._vidx] = 1.0
         self._obs_matrix = A
+        from ._kernels import observe  # numba, imported with the first env rather than with the package
+
+        self._observe = observe
+        rows, cols = np.nonzero(A)  # the same map in CSR form, for the compiled observe kernel
+        self._csr = (np.r_[0, np.cumsum(np.bincount(rows, minlength=A.shape[0]))].astype(np.int64),
+                     cols.astype(np.int64), A[rows, cols].copy())
         self._state = np.zeros(nq + m.nv)
         self._state_spec = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
         # gait phase of the state after each period (k periods done; φ = 0 while settling)
@@ -229,7 +232,8 @@ class SzabadkaEnv(gym.Env):
         return self._ref
 
     def _observation(self) -> np.ndarray:
-        """The observation of the state after ``sim.k`` periods; its slope-frame position goes to ``_position``."""
+        """The observation of the state after ``sim.k`` periods (a view of ``_buf``, which starts with the
+        slope-frame body position the fitness reward uses)."""
         sim = self._sim
         k = sim.k
         if k:  # the state and sensors the simulation recorded at the end of period k − 1
@@ -237,13 +241,10 @@ class SzabadkaEnv(gym.Env):
         else:  # the initial state (after any reset noise)
             mujoco.mj_getState(sim.model, sim.data, self._state, self._state_spec)
             state, sensors = self._state, sim.data.sensordata
-        buf = np.empty(_N_POS + _N_OBS)
-        np.dot(self._obs_matrix, state, out=buf[:_N_POS + _N_LINEAR])
-        obs = buf[_N_POS:]
-        np.greater(sensors[self._touch], 0.0, out=obs[59:65])
-        obs[65:67] = self._phase_obs[k]
-        self._position = buf[:_N_POS]
-        return obs
+        buf = self._buf = np.empty(_N_POS + _N_OBS)
+        ptr, idx, val = self._csr
+        self._observe(ptr, idx, val, state, sensors, self._touch, self._phase_obs[k], buf)
+        return buf[_N_POS:]
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -271,12 +272,16 @@ class SzabadkaEnv(gym.Env):
         self._return_so_far = 0.0
         self._x_prev = float(np.dot(sim.data.qpos[0:3], self._walk))
         if self.reward_mode == "fitness":
+            from .running_fitness import RunningFitness
+
             ref = self._reference()
             p = sim.plan
             self._running = RunningFitness(self.settings.weight_map, ref, p.measure_stop - p.measure_start, self.dt,
                                            self.constants.motor.gear_ratio, self.settings.dexterity_penalty,
                                            self.settings.min_displacement,
-                                           sim.robot.total_mass - self.scenario.payload_kg, self._units)
+                                           sim.robot.total_mass - self.scenario.payload_kg, self._units,
+                                           self.constants.battery.open_circuit_voltage,
+                                           self.constants.battery.internal_resistance_ohm)
             self._fails_per_sample = p.ik_failed.sum(axis=1).tolist()
         return self._observation(), {"morphology": self.morphology.to_dict()}
 
@@ -290,7 +295,7 @@ class SzabadkaEnv(gym.Env):
         if a.shape != (24,) or a.dtype.kind not in "fiub":
             raise ValueError(f"action must be 24 numbers (shape (24,)), got shape {a.shape} of {a.dtype}")
         k = sim.k
-        if self.control == "residual" and not a.any():
+        if self.control == "residual" and not np.count_nonzero(a):
             ctrl = None  # the built-in gait exactly
         else:
             a = a.astype(float)
@@ -306,14 +311,13 @@ class SzabadkaEnv(gym.Env):
             self._running.start(float(self._rot_t[0] @ sim.data.qpos[0:3]))
         sim.advance(ctrl, None if ctrl is None else targets)
         obs = self._observation()
-        q = obs[1:5].tolist()  # orientation relative to the nominal one
         terminated = sim.termination != ""
         truncated = (not terminated) and sim.k >= self._n_samples
         info: dict[str, Any] = {}
         if self.reward_mode == "fitness":
-            reward = self._fitness_step_reward(k, q, info)
+            reward = self._fitness_step_reward(k, info)
         else:
-            reward = self._dense_reward(k, q, terminated, info)
+            reward = self._dense_reward(k, obs[1:5].tolist(), terminated, info)
         if terminated or truncated:
             final = self._final_info(info)
             if self.reward_mode == "fitness":
@@ -325,15 +329,12 @@ class SzabadkaEnv(gym.Env):
             self.render()
         return obs, float(reward), terminated, truncated, info
 
-    def _fitness_step_reward(self, k: int, q, info: dict) -> float:
-        sim = self._sim
+    def _fitness_step_reward(self, k: int, info: dict) -> float:
         if k < self._measure_start:
             return 0.0
-        roll, pitch, yaw = rpy_of(*q)
-        position = self._position.tolist()
+        sim = self._sim
         failed = self._fails_per_sample[k] if self.control == "residual" else 0
-        return self._running.update(sim.last_period_power(), position, roll, pitch, yaw, sim._force[k], failed,
-                                    info)
+        return self._running.update(self._buf, sim._force[k], sim._i_fine, sim._i_mean, failed, info)
 
     def _dense_reward(self, k: int, q, terminated: bool, info: dict) -> float:
         sim = self._sim
