@@ -14,7 +14,8 @@ Measured, for the same compiled model and the same trajectory (medians over ``--
   run once before the repeats (warm-up), as an RL or optimisation loop uses it; its ratio is to the raw
   replay on the env's own compiled model, measured just before and just after each episode (their mean);
 * one model build (MjSpec + compile), one 3-scenario set (flat, Uphill30, Downhill30) of simulations,
-  and the peak resident memory of this process;
+  the peak resident memory of this process, and of a fresh process that evaluates the 3-scenario fitness
+  through ``evaluate`` and through ``rollout`` (the env, which loads numba);
 * evaluations per second of the 3-scenario problem (``optimizers.hexapod.HexapodProblem``) with 1 and 2
   worker processes and a 2-worker Dask ``LocalCluster`` (``--evaluations`` each; the same measurement as
   ``optimizer_throughput.py --problem hexapod``, which also covers memory and the store).
@@ -113,6 +114,24 @@ def env_step_rate(env) -> tuple[float, float]:
     return steps / el, steps / (el + frame)
 
 
+#: What one fresh process holds at its peak: a 3-scenario fitness through ``simulate`` (``evaluate``), and
+#: the same three scenarios as zero-action env episodes (``rollout``, the optimisers' path; it loads numba).
+_RSS_PROBES = {
+    "evaluate": "from hexapod_gym import evaluate; evaluate(None)",
+    "rollout": "import hexapod_gym; [hexapod_gym.rollout(i) for i in "
+               "('Szabadka3-Flat-v0', 'Szabadka3-Uphill30-v0', 'Szabadka3-Downhill30-v0')]",
+}
+
+
+def _fresh_process_rss(code: str) -> float:
+    import subprocess
+
+    # VmHWM, not ru_maxrss: a child's ru_maxrss starts from its parent's at the fork and survives the exec
+    probe = code + "; print([l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1])"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    return float(out.split()[-1]) / 1024
+
+
 def _throughput_module():
     import importlib.util
 
@@ -184,6 +203,9 @@ def main(argv=None) -> list[dict]:
     record("three_scenario_set_s", sets, "s")
     rows.append(dict(metric="peak_rss_mb", median=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                      min="", max="", repeats=1, unit="MB"))
+    for what, code in _RSS_PROBES.items():
+        rows.append(dict(metric=f"peak_rss_mb[{what}]", median=_fresh_process_rss(code), min="", max="", repeats=1,
+                         unit="MB"))
 
     from hexapod_gym.fitness import Settings
     from optimizers.hexapod import HexapodProblem

@@ -1,8 +1,8 @@
 """The simulation loop: gait targets in, 100 Hz trace out (paper §3; SPEC §2–§3).
 
 Per control period (10 ms): the drives move their set-points linearly to the period's new motor
-set-points over 10 physics steps of 1 ms (the dcmotor PD runs inside each step, in C), and the state is
-copied into pre-allocated buffers: the body and joint state once per period (100 Hz, paper §3), the motor
+set-points over 10 physics steps of 1 ms (the dcmotor PD runs inside each step, in C; the 10 steps are one
+call of MuJoCo's ``rollout``), and the state is copied into pre-allocated buffers: the body and joint state once per period (100 Hz, paper §3), the motor
 torques and speeds after every physics step, so that the energy integrates the battery power at the
 physics rate and each period's peak drive voltage (the saturation flag) is exact.  (With the interpolated
 set-points the currents are smooth: a 100 Hz point sample of them gives the initial structure's flat-ground
@@ -15,6 +15,10 @@ A run ends early, flagged, when the body touches the ground or tilts by more tha
 slope-aligned orientation (a fall), or, as diverged, when MuJoCo reports an unstable integration (its
 reset), drops contacts or constraints (arena full), raises an engine error, or the state stops being
 finite.  It never raises for a valid morphology.
+
+The simulation owns its ``MjData``: read it between periods (rendering, observations) but do not change its
+state.  Forces applied through ``data.qfrc_applied``/``data.xfrc_applied`` do act (those periods are stepped
+from Python, since MuJoCo's rollout would clear them).
 """
 
 from __future__ import annotations

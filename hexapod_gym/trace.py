@@ -97,7 +97,8 @@ class Trace:
     sensor_body_contact: int
     #: Why the run ended early: "" (it did not), "fall_contact", "fall_tilt", "diverged".
     termination: str = ""
-    #: MuJoCo warnings seen (name → count), e.g. {"BADQACC": 1}.
+    #: MuJoCo warnings of the run (name → count), e.g. {"BADQACC": 1}; a warning while stepping ends the run
+    #: (diverged), so these are the counts of its last period.
     warnings: dict = field(default_factory=dict)
 
     def __repr__(self) -> str:

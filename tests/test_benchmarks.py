@@ -24,7 +24,8 @@ def test_simulation_speed_quick(tmp_path):
     table = pd.read_csv(out).set_index("metric")
     for metric in ("simulate_over_raw_replay[slope+0]", "env_step_over_raw_replay[slope+30]",
                    "env_step_with_frame_over_raw_replay[slope-30]",
-                   "three_scenario_set_s", "model_build_s", "peak_rss_mb", "evaluations_per_s[processesx2]",
+                   "three_scenario_set_s", "model_build_s", "peak_rss_mb", "peak_rss_mb[rollout]",
+                   "evaluations_per_s[processesx2]",
                    "evaluations_per_s[dask-localx2]"):
         assert table.loc[metric, "median"] > 0, metric
     assert "three_scenario_set_s" in text
