@@ -16,9 +16,10 @@ slope-aligned orientation (a fall), or, as diverged, when MuJoCo reports an unst
 reset), drops contacts or constraints (arena full), raises an engine error, or the state stops being
 finite.  It never raises for a valid morphology.
 
-The simulation owns its ``MjData``: read it between periods (rendering, observations) but do not change its
-state.  Forces applied through ``data.qfrc_applied``/``data.xfrc_applied`` do act (those periods are stepped
-from Python, since MuJoCo's rollout would clear them).
+Between periods the ``MjData`` may be read (rendering, observations) and its state changed (a push through
+``qvel``, ``data.qfrc_applied``/``data.xfrc_applied``: periods with applied forces are stepped from Python,
+since MuJoCo's rollout would clear them); its warning counters count one period.  A ``Simulation`` cannot be
+copied or pickled (its buffers are views of the model and data): build another one.
 """
 
 from __future__ import annotations
@@ -40,10 +41,9 @@ from .trace import Trace
 
 __all__ = ["Simulation", "simulate", "joint_to_motor"]
 
-#: MuJoCo warnings recorded in the trace (the first three come with MuJoCo's own reset: diverged).
-_WARNINGS = ("BADQACC", "BADQVEL", "BADQPOS", "BADCTRL", "CONTACTFULL", "CNSTRFULL")
-_CONTACTFULL = int(mujoco.mjtWarning.mjWARN_CONTACTFULL)
-_CNSTRFULL = int(mujoco.mjtWarning.mjWARN_CNSTRFULL)
+#: MuJoCo's warnings while stepping (VGEOMFULL belongs to rendering).  Any of them ends a run as diverged; the
+#: first three come with MuJoCo's own reset of the data, the last two with a full contact/constraint arena.
+_WARNINGS = ("BADQACC", "BADQVEL", "BADQPOS", "BADCTRL", "INERTIA", "CONTACTFULL", "CNSTRFULL")
 _FULLPHYSICS = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
 
@@ -148,7 +148,7 @@ class Simulation:
         self._n = n
         self._normal = r.ground_normal
         self._contact_adr = r.sensor_body_contact
-        self._warn_contact, self._warn_constraint = d.warning[_CONTACTFULL], d.warning[_CNSTRFULL]
+        self._warn_stats = [d.warning[int(getattr(mujoco.mjtWarning, f"mjWARN_{nm}"))] for nm in _WARNINGS]
         # MuJoCo's rollout of one period: its initial state and warm start, the model and data as it takes them
         self._state0 = np.zeros((1, mujoco.mj_stateSize(m, _FULLPHYSICS)))
         self._warm0 = np.zeros((1, m.nv))
@@ -156,6 +156,13 @@ class Simulation:
         self._qfrc_applied, self._xfrc_applied, self._warmstart = d.qfrc_applied, d.xfrc_applied, d.qacc_warmstart
         if getattr(self, "_rollout", None) is None:
             self._rollout = mj_rollout.Rollout(nthread=0)  # runs on the calling thread
+        # rollout writes into these only if they are C-contiguous float64 (else into a silent copy)
+        assert self._fine[0].flags.c_contiguous and self._fine.dtype == np.float64
+        assert self.ramp_plan[0].flags.c_contiguous and self.ramp_plan.dtype == np.float64
+
+    def __reduce_ex__(self, protocol):
+        raise TypeError("a Simulation cannot be copied or pickled (its buffers are views of its MjModel and MjData); "
+                        "build another one: Simulation(morphology, scenario, ...)")
 
     @property
     def done(self) -> bool:
@@ -185,6 +192,8 @@ class Simulation:
         try:
             self._physics(ramp, fine)
         except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
+            if isinstance(exc, ValueError) and "engine error" not in str(exc):
+                raise  # a wrong argument, not the engine: a bug to see, not a design to penalise
             self.error = str(exc)
             self.termination = "diverged"
             self._i_fine[:] = 0.0
@@ -211,11 +220,14 @@ class Simulation:
     def _physics(self, ramp: np.ndarray, fine: np.ndarray) -> None:
         """The period's physics steps with the set-points ``ramp`` (substeps × nu), the sensordata after each
         step into ``fine`` — in one call of MuJoCo's ``rollout`` (its C loop; no Python between the steps,
-        and the GIL released).  ``rollout`` clears the applied forces and the warning counters it does not
-        own; with user-applied forces (``qfrc_applied``/``xfrc_applied``) set, the same steps run from Python
-        so that they act.  Both give the same state, bit for bit (tests/test_simulation.py)."""
+        and the GIL released).  ``rollout`` clears the applied forces and its warning counters, and stops at
+        a warning; with user-applied forces (``qfrc_applied``/``xfrc_applied``) set, the same steps run from
+        Python so that the forces act.  Both give the same run, bit for bit, and end it the same way at a
+        warning (tests/test_simulation.py, tests/test_reliability.py)."""
         d = self.data
         if not self.use_rollout or np.count_nonzero(self._qfrc_applied) or np.count_nonzero(self._xfrc_applied):
+            for w in self._warn_stats:  # each period's warnings, as rollout counts them
+                w.number = 0
             m, ctrl, sens, step = self.model, d.ctrl, d.sensordata, mujoco.mj_step
             for j in range(self._ns):
                 ctrl[:] = ramp[j]
@@ -253,24 +265,33 @@ class Simulation:
 
     def last_period_power(self) -> float:
         """Mean battery power of the period just run [W], ``U₀·Ī − R·mean(i²)`` from its currents after each
-        physics step: ``period_power[-1]`` up to rounding, without recomputing (the envs' per-step rewards)."""
+        physics step: ``period_power[-1]`` up to rounding, without recomputing (the envs' per-step rewards;
+        0 after a period that raised, the dropped period's power after one that diverged)."""
         i = self._i_fine
         return self._u_open * self._i_mean - self._r_int * float(np.dot(i, i)) / self._ns
 
     def _check(self, d: mujoco.MjData, state: np.ndarray, sensors: np.ndarray) -> None:
-        """Flag the period just recorded (``state``: its (qpos, qvel), ``sensors``: its last sensordata)."""
-        if self._warn_contact.number or self._warn_constraint.number:  # contacts or constraints dropped
-            self.termination = "diverged"
-            self.error = "MuJoCo dropped contacts or constraints (arena full)"
-            self.k -= 1
-            return
-        # MuJoCo answers a bad qpos/qvel/qacc with a warning and resets the data, which restarts its clock
-        # (and its rollout stops at a warning): a clock behind this period's end means the step diverged.
+        """Flag the period just recorded (``state``: its (qpos, qvel), ``sensors``: its last sensordata).
+
+        A MuJoCo warning in the period, a clock behind its end or a non-finite state: diverged, and the period
+        is dropped (MuJoCo answers a bad qpos/qvel/qacc by resetting the data, which restarts its clock)."""
+        for w in self._warn_stats:
+            if w.number:
+                seen = [nm for nm, v in zip(_WARNINGS, self._warn_stats) if v.number]
+                if set(seen) & {"BADQACC", "BADQVEL", "BADQPOS"}:
+                    self.error = "MuJoCo found the state unstable (bad qpos/qvel/qacc) and reset it"
+                elif set(seen) & {"CONTACTFULL", "CNSTRFULL"}:
+                    self.error = "MuJoCo dropped contacts or constraints (arena full)"
+                else:
+                    self.error = f"MuJoCo warned {', '.join(seen)} while stepping"
+                self.termination = "diverged"
+                self.k -= 1  # not a sample of this robot
+                return
         if d.time < self.k * self._control_dt - self._half_step or not math.isfinite(
                 state[self._i_height] + state[self._i_vel0] + state[self._i_vel5]):
             self.termination = "diverged"
-            self.error = "MuJoCo found the state unstable (bad qpos/qvel/qacc) and reset it"
-            self.k -= 1  # the reset state is not a sample of this robot
+            self.error = "the state stopped being finite or MuJoCo's clock fell behind the period"
+            self.k -= 1
             return
         if not self.stop_on_fall:
             return

@@ -82,7 +82,7 @@ class Trace:
     qpos_initial: np.ndarray  #: the state before the first sample (the nominal pose)
     qvel_initial: np.ndarray  #: velocities before the first sample (the robot starts at rest)
     drive_voltage_limit: np.ndarray  #: the battery voltage the drives were clamped to in each period [V], (n,)
-    #: Mean battery power ``U_bat·I_sum`` of each period, the 1 kHz product averaged [W], (n,) (Simulation.advance).
+    #: Mean battery power ``U_bat·I_sum`` of each period, the 1 kHz product averaged [W], (n,) (Simulation.period_power).
     period_power: np.ndarray
     desired_angles: np.ndarray  #: (n, 6, 4) [rad], JOINT_KINDS order
     ik_failed: np.ndarray  #: (n, 6) bool
@@ -97,8 +97,8 @@ class Trace:
     sensor_body_contact: int
     #: Why the run ended early: "" (it did not), "fall_contact", "fall_tilt", "diverged".
     termination: str = ""
-    #: MuJoCo warnings of the run (name → count), e.g. {"BADQACC": 1}; a warning while stepping ends the run
-    #: (diverged), so these are the counts of its last period.
+    #: MuJoCo warnings of the run (name → count), e.g. {"BADQACC": 1}; any warning while stepping ends the
+    #: run (diverged), so these are the counts of its last period.
     warnings: dict = field(default_factory=dict)
 
     def __repr__(self) -> str:

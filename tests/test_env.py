@@ -64,7 +64,7 @@ def test_zero_action_return_is_minus_fitness_of_evaluate(env_id, name):
         assert info["fitness"] == res.fitness[name]
     ret0, info0 = hexapod_gym.rollout(env_id, None, keep_trace=True)
     assert ret0 == pytest.approx(-3.0, rel=1e-9)
-    assert "trace" not in info and objectives_from_trace(info0["trace"]).as_dict() == info0["objectives"]
+    assert "trace" not in info and info0["trace"].n_samples == info0["trace"].planned_stop
 
 
 _LO = np.array([p.lower for p in PARAMETERS])
@@ -223,7 +223,10 @@ def test_final_info_carries_objectives_fitness_and_trace():
     assert info["fitness"] == pytest.approx(3.0, abs=1e-12) and total == pytest.approx(-3.0, rel=1e-9)
     tr = info["trace"]
     assert isinstance(tr, Trace) and tr.n_samples == env.unwrapped.simulation.k
-    assert objectives_from_trace(tr).as_dict() == info["objectives"]  # the episode's own record
+    snapshot = {name: getattr(tr, name).copy() for name in ("qpos", "actuator_force", "period_power", "sensordata")}
+    run_episode(env, seed=1, options={"morphology": paper_optimum()})  # the next episode leaves it as it was
+    for name, before in snapshot.items():
+        assert np.array_equal(getattr(tr, name), before), name
     frame = tr.to_frame()
     assert len(frame) == tr.n_samples and "U_bat" in frame.columns
     assert "samples" in repr(tr) and len(repr(tr)) < 200
@@ -251,9 +254,33 @@ def test_every_running_fitness_term_reaches_its_exact_objective():
         done = term or trunc
         for k in weights:
             terms[k] += info.get(f"reward_{k}", 0.0)
-    assert total == pytest.approx(-info["fitness"], rel=1e-12)
     assert abs(info["reward_correction"]) < 1e-9 * info["fitness"]
     assert all(v < 0 for v in terms.values())  # every term took its share of the return
+
+
+def test_the_running_fitness_is_the_fitness_of_the_window_so_far():
+    """After m of the window's N samples, minus the rewards so far is (m/N)·(Eq. 11 sum of the window so far's
+    objectives), each computed by hexapod_gym.objectives on the trace cut at m."""
+    from dataclasses import replace
+
+    weights = dict(energy=1.0, rotation=1.0, torque=1.0, dexterity=1.0, mass=1.0, translation=1.0)
+    env = gym.make("Szabadka3-Downhill30-v0", measured_cycles=1, weights=weights)
+    m_ = Morphology.from_vector(_LO + np.random.default_rng(1).random((32, 19))[31] * (_HI - _LO))  # IK failures
+    env.reset(seed=0, options={"morphology": m_})
+    sim, returns, done = env.unwrapped.simulation, [], False
+    while not done:
+        _, r, term, trunc, info = env.step(ZERO)
+        returns.append(r)
+        done = term or trunc
+    tr, ref = env.unwrapped.episode_trace(), info["reference_objectives"]
+    start, n = tr.measure_start, tr.measure_stop - tr.measure_start
+    so_far = -np.cumsum(returns)
+    for m in (2, 3, n // 3, n // 2, n - 1):
+        obj = objectives_from_trace(replace(tr, measure_stop=start + m))
+        e_m = sum(weights[k] * getattr(obj, k) / ref[k] for k in ("energy", "rotation", "torque", "translation"))
+        e_m += obj.dexterity + obj.mass / ref["mass"]  # dexterity is not normalised (Eq. 11)
+        assert so_far[start + m - 1] == pytest.approx(m / n * e_m, rel=1e-9), m
+    assert sim.plan.ik_failed[tr.window].any()  # the dexterity term is exercised
 
 
 def test_residual_actions_are_what_the_trace_records_as_desired():

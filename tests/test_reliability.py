@@ -174,3 +174,31 @@ def test_constants_refuse_periods_that_are_not_whole_steps():
         replace(DEFAULT_CONSTANTS.simulation, timestep=0.0015)
     with pytest.raises(ValueError, match="settle_s = 0.255 s must be a whole number of control periods"):
         replace(DEFAULT_CONSTANTS.simulation, settle_s=0.255)
+
+
+def test_a_mujoco_warning_ends_the_run_the_same_way_on_both_stepping_paths():
+    """MuJoCo's rollout stops at a warning; Python stepping goes on to the period's end: both drop the period
+    and end the run as diverged, naming the warning."""
+    traces = []
+    for use_rollout in (True, False):
+        sim = Simulation(None, Scenario(), measured_cycles=1)
+        sim.use_rollout = use_rollout
+        for _ in range(30):
+            sim.advance()
+        bad = sim.ctrl_plan[30].copy()
+        bad[5] = np.nan  # MuJoCo warns BADCTRL (it zeroes the controls)
+        sim.advance(bad)
+        assert sim.termination == "diverged" and "BADCTRL" in sim.error and sim.k == 30
+        traces.append(sim.trace())
+    a, b = traces
+    assert set(a.warnings) == set(b.warnings) == {"BADCTRL"}
+    for name in ("qpos", "qvel", "actuator_force", "period_power"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+def test_a_simulation_refuses_to_be_copied():
+    import copy
+
+    sim = Simulation(None, Scenario(), measured_cycles=1)
+    with pytest.raises(TypeError, match="cannot be copied or pickled"):
+        copy.deepcopy(sim)

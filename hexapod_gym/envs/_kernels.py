@@ -12,7 +12,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit as _njit
+
+
+def njit(cache: bool = True):
+    """``numba.njit``, cached on disk; without a writable cache directory (a read-only install and no
+    ``NUMBA_CACHE_DIR``: numba refuses to decorate, numba#5566) compiled in each process instead."""
+    def wrap(fn):
+        try:
+            return _njit(cache=cache)(fn)
+        except RuntimeError:  # "cannot cache function ...: no locator available"
+            return _njit(cache=False)(fn)
+    return wrap
 
 # running-fitness state ``s`` (float64): sample count, energy, x before the window, Σ(roll, pitch, yaw),
 # Σ(roll², pitch², yaw²), physics steps, IK failures, the previous estimate F_{m−1}, the translation sums

@@ -81,7 +81,8 @@ class SzabadkaEnv(gym.Env):
     than 45° from its nominal orientation, or the simulation diverges.  The final ``info`` carries
     ``objectives`` (a dict), ``fitness``, ``flags`` and, unless ``trace_in_info=False``, ``trace``: the
     episode's :class:`~hexapod_gym.trace.Trace` (numpy arrays, 100 Hz state and 1 kHz drives; its
-    ``to_frame()`` is the pandas DataFrame of the outputs, built only when asked for, ≈ 4 ms).
+    ``to_frame()`` is the pandas DataFrame of the outputs, built only when asked for, ≈ 4 ms; pickled, as an
+    async vector env sends it, a 445-sample episode's trace is 2.4 MB).
 
     ## Arguments
     | Argument             | Default       | Meaning                                                      |
@@ -216,6 +217,7 @@ class SzabadkaEnv(gym.Env):
         from ._kernels import observe  # numba, imported with the first env rather than with the package
 
         self._observe = observe
+        assert A.shape[0] + len(self._touch) + 2 == _N_POS + _N_OBS  # observe writes exactly the buffer
         rows, cols = np.nonzero(A)  # the same map in CSR form, for the compiled observe kernel
         self._csr = (np.r_[0, np.cumsum(np.bincount(rows, minlength=A.shape[0]))].astype(np.int64),
                      cols.astype(np.int64), A[rows, cols].copy())
