@@ -209,8 +209,7 @@ class Simulation:
             add(np.abs(fb, out=self._abs), axis=1, out=i_fine)
             i_fine /= self._kt
         else:
-            i_fine[:] = em.battery_current(fb / self._kt, em.motor_voltage(fb, self._vel[k], self.constants),
-                                           self.constants, "pwm")
+            i_fine[:] = self._battery_current_fine(k, k + 1)[0]
         self._i_mean = i_mean = float(add(i_fine)) / self._ns
         # a battery cannot drive its terminals below 0 V, whatever the drives ask
         self._vmax[:] = min(max(self._u_open - self._r_int * i_mean, 0.0), self._u_open)
@@ -252,15 +251,12 @@ class Simulation:
         """Mean battery power ``U_bat·I_sum`` of each recorded control period [W], (k,): the product after
         every physics step averaged over the period (computed from the record when asked for; the loop itself
         only needs each period's mean current, for the next period's battery voltage)."""
-        done = len(self._power)
-        if done != self.k:
-            if done > self.k:  # a diverged period was dropped
-                self._power = self._power[:self.k]
-            else:
-                i = self._battery_current_fine(done, self.k)
-                u = self._u_open - i * self._r_int
-                new = np.array([np.dot(a, b) for a, b in zip(u, i)]) / self._ns
-                self._power = np.concatenate([self._power, new])
+        done = len(self._power)  # never more than k: a dropped period is dropped before anyone asks
+        if done < self.k:
+            i = self._battery_current_fine(done, self.k)
+            u = self._u_open - i * self._r_int
+            new = np.array([np.dot(a, b) for a, b in zip(u, i)]) / self._ns
+            self._power = np.concatenate([self._power, new])
         return self._power
 
     def last_period_power(self) -> float:

@@ -31,8 +31,8 @@ S_M, S_ENERGY, S_X0, S_R1, S_R2, S_STEPS, S_FAILS, S_PREVIOUS, S_TR = 0, 1, 2, 3
 S_SIZE = S_TR + 9  # Σt, Σt², Σx, Σx², Σtx, Σ(y−y0)², Σz, Σz², y0
 # parameters ``p`` (float64)
 (P_N, P_DT, P_FLOOR, P_GEAR2, P_K_ENERGY, P_K_ROTATION, P_K_TORQUE, P_K_DEXTERITY, P_MASS_TERM, P_K_TRANSLATION,
- P_N_UNITS, P_U_OPEN, P_R_INT) = range(13)
-P_SIZE = 13
+ P_N_UNITS) = range(11)
+P_SIZE = 11
 N_POSITION = 3  # the observe buffer starts with the slope-frame body position, then the observation
 
 
@@ -77,25 +77,19 @@ def _translation(s, m, t, x, y, z):  # pragma: no cover (compiled)
 
 
 @njit(cache=True)
-def fitness_update(s, p, sq, mask, now, delta, buf, forces, i_fine, i_mean, n_failed):  # pragma: no cover
+def fitness_update(s, p, sq, mask, now, delta, buf, forces, power, n_failed):  # pragma: no cover
     """Add one sample to the running fitness and return its reward ``F_{m−1} − F_m``.
 
     ``buf``: the observe buffer (slope-frame position, then the observation, whose 1–4 are the orientation
-    relative to the nominal one); ``forces``: the period's motor torques (substeps × 24) [N·m];
-    ``i_fine``/``i_mean``: its battery current after each physics step and their mean [A].  Each term's
-    new share of ``F_m`` goes to ``now`` and its reward share to ``delta``.
+    relative to the nominal one); ``forces``: the period's motor torques (substeps × 24) [N·m]; ``power``:
+    its mean battery power [W].  Each term's new share of ``F_m`` goes to ``now`` and its reward share to
+    ``delta``.
     """
     px, py, pz = buf[0], buf[1], buf[2]
     w, x, y, z = buf[N_POSITION + 1], buf[N_POSITION + 2], buf[N_POSITION + 3], buf[N_POSITION + 4]
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    ns = i_fine.shape[0]
-    ii = 0.0
-    for j in range(ns):
-        ii += i_fine[j] * i_fine[j]
-    power = p[P_U_OPEN] * i_mean - p[P_R_INT] * ii / ns  # mean of (U₀ − R·i)·i over the period
-
     m = s[S_M] + 1.0
     s[S_M] = m
     s[S_ENERGY] += power * p[P_DT]

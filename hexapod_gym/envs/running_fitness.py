@@ -27,8 +27,7 @@ class RunningFitness:
     _TERMS = ("energy", "rotation", "torque", "dexterity", "mass", "translation")
 
     def __init__(self, weights: dict, ref, n_window: int, dt: float, gear: float, dexterity_penalty: float,
-                 min_displacement: float, robot_mass: float, units, battery_voltage: float,
-                 internal_resistance: float):
+                 min_displacement: float, robot_mass: float, units):
         w = weights
         units = np.asarray(units)
         # each term's weight over its normalisation (Eq. 11/12)
@@ -42,7 +41,7 @@ class RunningFitness:
         p[K.P_N], p[K.P_DT], p[K.P_FLOOR], p[K.P_GEAR2] = n_window, dt, min_displacement, gear * gear
         (p[K.P_K_ENERGY], p[K.P_K_ROTATION], p[K.P_K_TORQUE], p[K.P_K_DEXTERITY], p[K.P_MASS_TERM],
          p[K.P_K_TRANSLATION]) = gains
-        p[K.P_N_UNITS], p[K.P_U_OPEN], p[K.P_R_INT] = len(units), battery_voltage, internal_resistance
+        p[K.P_N_UNITS] = len(units)
         self.params = p
         self.state = np.zeros(K.S_SIZE)  # see _kernels: counts and running sums
         self.sq = np.zeros(24)  # Σ over the window's physics steps of each motor torque² [N²·m²]
@@ -51,27 +50,21 @@ class RunningFitness:
         self.now = np.zeros(len(self._TERMS))  # each term's share of the estimate F_m
         self.delta = np.zeros(len(self._TERMS))  # and of the last reward
 
-    @property
-    def m(self) -> int:
-        """Samples of the window so far."""
-        return int(self.state[K.S_M])
-
     def start(self, x_before: float) -> None:
         """The position along the slope just before the window's first sample (Δx counts from it)."""
         self.state[K.S_X0] = float(x_before)
 
-    def update(self, buf: np.ndarray, forces: np.ndarray, i_fine: np.ndarray, i_mean: float, n_failed: int,
+    def update(self, buf: np.ndarray, forces: np.ndarray, power: float, n_failed: int,
                info: dict | None = None) -> float:
         """Add one sample of the window and return its reward; each objective's share goes to
         ``info["reward_<objective>"]``.
 
         ``buf``: the env's observe buffer (slope-frame body position [m], then the observation, whose
         1–4 are the orientation relative to the nominal one); ``forces``: the period's motor torques
-        (substeps × 24) [N·m]; ``i_fine``: its battery current after each physics step [A] and ``i_mean``
-        their mean (the battery power is their ``(U₀ − R·i)·i`` averaged); ``n_failed``: IK failures.
+        (substeps × 24) [N·m]; ``power``: its mean battery power [W]; ``n_failed``: IK failures.
         """
         reward = K.fitness_update(self.state, self.params, self.sq, self.unit_mask, self.now, self.delta, buf,
-                                  forces, i_fine, i_mean, n_failed)
+                                  forces, power, n_failed)
         if info is not None:
             d = self.delta
             for i, key in self.active:

@@ -213,7 +213,6 @@ class SzabadkaEnv(gym.Env):
         A[o + 8:o + 11, nq + 3:nq + 6] = np.eye(3)
         A[o + np.arange(11, 35), self._qidx] = 1.0
         A[o + np.arange(35, 59), nq + self._vidx] = 1.0
-        self._obs_matrix = A
         from ._kernels import observe  # numba, imported with the first env rather than with the package
 
         self._observe = observe
@@ -221,8 +220,7 @@ class SzabadkaEnv(gym.Env):
         rows, cols = np.nonzero(A)  # the same map in CSR form, for the compiled observe kernel
         self._csr = (np.r_[0, np.cumsum(np.bincount(rows, minlength=A.shape[0]))].astype(np.int64),
                      cols.astype(np.int64), A[rows, cols].copy())
-        self._state = np.zeros(nq + m.nv)
-        self._state_spec = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
+        self._state = np.zeros(nq + m.nv)  # the initial state, in the simulation's record layout
         # gait phase of the state after each period (k periods done; φ = 0 while settling)
         p, period = self._sim.plan, self.settings.cycle_period_s or self.constants.simulation.cycle_period_s
         phase = np.r_[0.0, np.maximum(p.time, 0.0) / period]
@@ -241,7 +239,7 @@ class SzabadkaEnv(gym.Env):
         if k:  # the state and sensors the simulation recorded at the end of period k − 1
             state, sensors = sim.state[k - 1], sim._sens[k - 1]
         else:  # the initial state (after any reset noise)
-            mujoco.mj_getState(sim.model, sim.data, self._state, self._state_spec)
+            mujoco.mj_getState(sim.model, sim.data, self._state, sim._state_spec)
             state, sensors = self._state, sim.data.sensordata
         buf = self._buf = np.empty(_N_POS + _N_OBS)
         ptr, idx, val = self._csr
@@ -281,9 +279,7 @@ class SzabadkaEnv(gym.Env):
             self._running = RunningFitness(self.settings.weight_map, ref, p.measure_stop - p.measure_start, self.dt,
                                            self.constants.motor.gear_ratio, self.settings.dexterity_penalty,
                                            self.settings.min_displacement,
-                                           sim.robot.total_mass - self.scenario.payload_kg, self._units,
-                                           self.constants.battery.open_circuit_voltage,
-                                           self.constants.battery.internal_resistance_ohm)
+                                           sim.robot.total_mass - self.scenario.payload_kg, self._units)
             self._fails_per_sample = p.ik_failed.sum(axis=1).tolist()
         return self._observation(), {"morphology": self.morphology.to_dict()}
 
@@ -336,7 +332,7 @@ class SzabadkaEnv(gym.Env):
             return 0.0
         sim = self._sim
         failed = self._fails_per_sample[k] if self.control == "residual" else 0
-        return self._running.update(self._buf, sim._force[k], sim._i_fine, sim._i_mean, failed, info)
+        return self._running.update(self._buf, sim._force[k], sim.last_period_power(), failed, info)
 
     def _dense_reward(self, k: int, q, terminated: bool, info: dict) -> float:
         sim = self._sim
