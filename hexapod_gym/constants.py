@@ -24,6 +24,7 @@ __all__ = [
     "MassConstants",
     "GeometryConstants",
     "JointLimits",
+    "WalkingConstants",
     "SimulationConstants",
     "PhysicalConstants",
     "DEFAULT_CONSTANTS",
@@ -56,9 +57,20 @@ class MotorConstants:
     rated_torque: float = 0.010
     #: Reduction ratio of the reductor (SPEC §2: Faulhaber 26A class, 134:1).
     gear_ratio: float = 134.0
+    #: Efficiency η of the planetary gearhead [-]: the output receives η of the motor's torque, so a motor
+    #: current ``i`` gives ``N·η·Kt·i`` at the unit output (Faulhaber's gearhead FAQ: "increase the torque
+    #: requirement by the appropriate amount and make the calculations as if the gearhead were 100 %
+    #: efficient").  1.0 = no gearhead loss beyond the validated joint friction (FrictionConstants).
+    gearhead_efficiency: float = 1.0
     # Inductance is not modelled: its electrical time constant L/R ≈ 33 µs (SPEC §2) is negligible at the
     # 1 ms step.  ``nominal_voltage`` and ``rated_torque`` are recorded for reference (the drives are limited
     # by the battery voltage, not by a torque limit).
+
+    @property
+    def output_torque_constant(self) -> float:
+        """Motor-shaft torque that reaches the gear train per ampere, ``η·Kt`` [N·m/A]: MuJoCo's dcmotor
+        torque constant; the armature current of a recorded actuator force ``τ`` is ``τ / (η·Kt)``."""
+        return self.torque_constant * self.gearhead_efficiency
 
     @property
     def reflected_inertia(self) -> float:
@@ -89,8 +101,16 @@ class FrictionConstants:
     viscous: float = 0.25
     #: Stribeck friction [N·m] (paper Table 2: 0, so not modelled; recorded for reference).
     stribeck: float = 0.0
-    #: Foot-ground Coulomb friction coefficient (paper Table 2 / §4.4: dry rubber on concrete).
+    #: Foot-ground Coulomb friction coefficient of the default scenario: a non-slip contact.  The paper sets
+    #: μ = 1 (Table 2, dry rubber on concrete) *and* assumes that the feet do not slip (§4.4: "the phenomenon of
+    #: slippage is not considered"; §6: "a non-slip foot contact").  In this model the position-controlled legs
+    #: load their stance feet with tangential/normal force ratios of 0.65–0.95 (median) on ±30° and ≈ 1 on
+    #: 40° (measured, initial structure), so μ = 1 lets them slide (40° uphill: 47 % of the commanded distance);
+    #: μ = 2 keeps them below the cone (``benchmarks/paper_conventions.py``).  ``Scenario(friction=1.0)`` is the
+    #: paper's Coulomb value, for sliding studies.
     foot_ground: float = 1.0
+    #: The paper's Coulomb coefficient (Table 2): dry rubber on concrete.
+    paper_coulomb: float = 1.0
     #: Torsional and rolling friction of the contact [m] (MuJoCo's defaults, 0.005 and 0.0001; assumed: the
     #: small rubber contact patch of a spherical foot).
     torsional: float = 0.005
@@ -207,6 +227,37 @@ class JointLimits:
 
 
 @dataclass(frozen=True)
+class WalkingConstants:
+    """Readings of the walking algorithm that the paper leaves open (§3, §4.2, Table 6, Fig. 5).
+
+    Each is a named convention; ``benchmarks/paper_conventions.py`` evaluates the paper's own structures
+    under every reading and the README records which one the evidence supports.
+    """
+
+    #: Vertical profile of a swing over its phase s ∈ [0, 1]: ``"cosine"``, z = h·(1 − cos 2πs)/2 (zero
+    #: vertical speed at lift-off and touch-down), or ``"sine"``, z = h·sin πs (the foot leaves and meets the
+    #: ground at ±πh/T_swing, the touch-down the paper's foot spring-damper is there to absorb, §2).
+    swing_profile: str = "cosine"
+    #: Height reference of each foot trajectory: ``"ground"``, every foot on one plane z = −body_height
+    #: below the body centre, or ``"hip"``, each foot body_height below its own coxa (the middle feet move
+    #: with ``inner_coxa_z_offset``).
+    foot_height_reference: str = "ground"
+    #: Reference of the trajectory Y offsets: ``"centre"``, measured from the body's centre line, or
+    #: ``"hip"``, measured outward from the leg's own coxa.
+    y_offset_reference: str = "centre"
+    #: What a positive outer trajectory X offset does: ``"away"``, front feet forward and rear feet backward
+    #: (away from the centre), or ``"forward"``, both outer pairs forward.
+    outer_x_offset: str = "away"
+
+    def __post_init__(self) -> None:
+        for name, valid in (("swing_profile", ("cosine", "sine")), ("foot_height_reference", ("ground", "hip")),
+                            ("y_offset_reference", ("centre", "hip")), ("outer_x_offset", ("away", "forward"))):
+            if getattr(self, name) not in valid:
+                raise ValueError(f"WalkingConstants.{name} = {getattr(self, name)!r} is unknown; valid: "
+                                 f"{', '.join(map(repr, valid))}")
+
+
+@dataclass(frozen=True)
 class SimulationConstants:
     """Integration and protocol settings (SPEC §2–§3)."""
 
@@ -214,10 +265,13 @@ class SimulationConstants:
     timestep: float = 0.001
     #: Walking algorithm, IK and output sample rate [Hz] (paper §3).
     control_rate_hz: float = 100.0
-    #: Gait cycle period [s], one value for all morphologies (SPEC §3, paper §4.4).  The fastest period
-    #: on a 50 ms grid at which the initial structure on flat ground follows its foot trajectory: no IK
-    #: failure and no drive saturated at the battery voltage.  ``benchmarks/choose_cycle_period.py``
-    #: reproduces the sweep.
+    #: Gait cycle period [s], one value for all morphologies (SPEC §3, paper §4.4: "the highest speed at which
+    #: the robot can follow the trajectory of the foot without any error").  The fastest period on a 50 ms grid
+    #: at which the initial structure follows its foot trajectory on all three optimisation scenarios (flat,
+    #: ±30°): no IK failure, no drive at its voltage limit for more than 1 % of the window, feet off the ground
+    #: for ≥ 95 % of the planned swing samples, RMS foot-position error ≤ 2.5 mm (5 % of its step height).
+    #: ``benchmarks/choose_cycle_period.py`` reproduces the sweep (1.00 s: a drive saturated 11.7 % of the
+    #: window on 30° uphill; 1.05 s: 1.0 %).
     cycle_period_s: float = 1.05
     #: Settling time at the nominal pose before the warm-up cycle [s].  Measured (initial structure, flat
     #: and ±30°): after 0.25 s the body moves at 0.5–0.7 mm/s and the measured objectives agree with a
@@ -289,6 +343,7 @@ class PhysicalConstants:
     masses: MassConstants = field(default_factory=MassConstants)
     geometry: GeometryConstants = field(default_factory=GeometryConstants)
     joint_limits: JointLimits = field(default_factory=JointLimits)
+    walking: WalkingConstants = field(default_factory=WalkingConstants)
     simulation: SimulationConstants = field(default_factory=SimulationConstants)
 
     def fingerprint(self) -> str:

@@ -3,7 +3,8 @@
 Motor side (one of 24 identical units; ``force`` and ``velocity`` are MuJoCo's ``actuator_force`` and
 ``actuator_velocity``, i.e. the motor-shaft torque [N·m] and speed [rad/s]):
 
-* armature current ``i = τ / Kt`` [A] (inductance negligible at the 1 ms step, SPEC §2);
+* armature current ``i = τ / (η·Kt)`` [A], η the gearhead efficiency (``MotorConstants``; inductance
+  negligible at the 1 ms step, SPEC §2);
 * terminal voltage ``v = R·i + Ke·ω`` [V];
 * unit output torque ``τ_out = N·τ`` [N·m] (N = 134).
 
@@ -27,7 +28,7 @@ DRIVERS = ("linear", "pwm")
 
 
 def motor_current(force, c: PhysicalConstants) -> np.ndarray:
-    return np.asarray(force) / c.motor.torque_constant
+    return np.asarray(force) / c.motor.output_torque_constant
 
 
 def motor_voltage(force, velocity, c: PhysicalConstants) -> np.ndarray:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
+from .constants import DEFAULT_CONSTANTS
 from .fitness import Settings, normalised_terms, reference_objectives, scenario_fitness
 from .morphology import Morphology
 from .objectives import Objectives, objectives_from_trace
@@ -90,7 +91,7 @@ def _auto_name(s: Scenario) -> str:
     parts = ["flat" if s.slope_deg == 0 else (f"uphill{s.slope_deg:g}" if s.slope_deg > 0 else f"downhill{-s.slope_deg:g}")]
     if s.payload_kg:
         parts.append(f"payload{s.payload_kg:g}kg")
-    if s.friction != 1.0:
+    if s.friction != DEFAULT_CONSTANTS.friction.foot_ground:
         parts.append(f"mu{s.friction:g}")
     if s.gait != "ripple":
         parts.append(s.gait)

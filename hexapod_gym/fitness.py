@@ -34,7 +34,8 @@ from ._validate import is_whole
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .electromechanics import DRIVERS
 from .morphology import Morphology
-from .objectives import MIN_DISPLACEMENT_M, MIN_PROGRESS, OBJECTIVE_NAMES, Objectives, objectives_from_trace
+from .objectives import (MIN_DISPLACEMENT_M, MIN_PROGRESS, OBJECTIVE_NAMES, ROTATION_REFERENCES, Objectives,
+                         objectives_from_trace)
 from .scenario import Scenario
 
 __all__ = ["Settings", "EQ12_WEIGHTS", "reference_objectives", "scenario_fitness", "normalised_terms",
@@ -65,7 +66,8 @@ class Settings:
 
     ``measured_cycles`` and ``cycle_period_s`` default (``None``) to the constants' protocol.
     ``weights``: objective → weight (Eq. 11); default Eq. 12.  ``torque_units``: ``"differential"``
-    (paper §5.2, 12 units) or ``"leg"`` (18).  ``vibration_kind``: ``"peak"`` (Eq. 8) or ``"rms"`` (Eq. 9).
+    (paper §5.2, 12 units) or ``"leg"`` (18).  ``rotation_reference``: f_r about the window's ``"mean"`` or
+    the ``"nominal"`` orientation (``objectives.rotational_motion``).  ``vibration_kind``: ``"peak"`` (Eq. 8) or ``"rms"`` (Eq. 9).
     ``driver``: ``"linear"`` (I_sum = Σ|i|) or ``"pwm"``.  ``fall_penalty`` and ``min_progress``: see the
     module docstring.
     """
@@ -75,6 +77,7 @@ class Settings:
     driver: str = "linear"
     torque_units: str = "differential"
     vibration_kind: str = "peak"
+    rotation_reference: str = "mean"
     dexterity_penalty: float = 10.0
     fall_penalty: float = 10.0
     min_displacement: float = MIN_DISPLACEMENT_M
@@ -88,6 +91,9 @@ class Settings:
             raise ValueError(f"driver {self.driver!r} is unknown; valid: {', '.join(DRIVERS)}")
         if self.torque_units not in ("differential", "leg"):
             raise ValueError(f"torque_units {self.torque_units!r} is unknown; valid: 'differential', 'leg'")
+        if self.rotation_reference not in ROTATION_REFERENCES:
+            raise ValueError(f"rotation_reference {self.rotation_reference!r} is unknown; valid: "
+                             f"{', '.join(map(repr, ROTATION_REFERENCES))}")
         if self.vibration_kind not in ("peak", "rms"):
             raise ValueError(f"vibration_kind {self.vibration_kind!r} is unknown; valid: 'peak', 'rms'")
         for name in ("dexterity_penalty", "fall_penalty", "min_displacement", "min_progress"):
@@ -114,7 +120,7 @@ class Settings:
     def objective_kwargs(self) -> dict:
         return dict(dexterity_penalty=self.dexterity_penalty, vibration_kind=self.vibration_kind,
                     torque_units=self.torque_units, min_displacement=self.min_displacement,
-                    min_progress=self.min_progress)
+                    min_progress=self.min_progress, rotation_reference=self.rotation_reference)
 
     def reference_key(self, scenario: Scenario) -> tuple:
         """Everything that changes the initial structure's objectives in ``scenario``."""

@@ -10,9 +10,9 @@ Foot trajectory of each leg over one cycle, body frame, relative to its trajecto
 * stance (a fraction ``duty`` of the cycle): a straight line of length ``trajectory_length`` along −x at
   constant speed, ``x: +L/2 → −L/2``, ``z = 0``, so the body advances at ``v = L / (duty·T)``;
 * swing: ``x`` a cubic Hermite from −L/2 to +L/2 whose end velocities equal the stance velocity (the foot
-  leaves and meets the ground at zero speed relative to it; it overshoots ±L/2 by 0.6 % of L for the wave,
-  2.9 % for the ripple and 8.9 % for the tripod gait), and ``z = h·(1 − cos 2πs)/2`` for ``s ∈ [0, 1]``, a
-  smooth lift of ``trajectory_height`` with zero vertical speed at lift-off and touch-down.
+  leaves and meets the ground at zero horizontal speed relative to it; it overshoots ±L/2 by 0.6 % of L for
+  the wave, 2.9 % for the ripple and 8.9 % for the tripod gait), and a lift of ``trajectory_height`` over
+  ``s ∈ [0, 1]``: ``z = h·sin πs`` or ``z = h·(1 − cos 2πs)/2`` (``WalkingConstants.swing_profile``).
 
 The protocol: settle (targets held at the gait's first sample), ``warmup_cycles`` cycles, then
 ``measured_cycles`` cycles (SPEC §3).
@@ -49,8 +49,10 @@ def commanded_speed(m: Morphology, scenario: Scenario, period_s: float) -> float
     return m.trajectory_length / (GAITS[scenario.gait] * period_s)
 
 
-def foot_trajectory(t, period_s: float, gait: str, length: float, height: float):
+def foot_trajectory(t, period_s: float, gait: str, length: float, height: float, profile: str = "cosine"):
     """Foot offsets from the trajectory centres at times ``t`` [s], shape ``(len(t), 6, 3)``, and the stance mask.
+
+    ``profile``: the swing's vertical profile (``WalkingConstants.swing_profile``).
 
     Before ``t = 0`` (settling) the feet hold their ``t = 0`` positions.
     """
@@ -67,7 +69,8 @@ def foot_trajectory(t, period_s: float, gait: str, length: float, height: float)
     h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
     x_swing = -length / 2 * h00 + m * h10 + length / 2 * h01 + m * h11
     x = np.where(in_swing, x_swing, length / 2 - length * w)
-    z = np.where(in_swing, height * (1 - np.cos(2 * np.pi * s)) / 2, 0.0)
+    z_swing = height * np.sin(np.pi * s) if profile == "sine" else height * (1 - np.cos(2 * np.pi * s)) / 2
+    z = np.where(in_swing, z_swing, 0.0)
     out = np.zeros(t.shape[:1] + (6, 3))
     out[..., 0] = x
     out[..., 2] = z
@@ -121,7 +124,8 @@ def plan_gait(m: Morphology, scenario: Scenario, layout: LegLayout, constants: P
     # over the period (first-order hold, ``Simulation.advance``).
     time = (k - n_settle + 1) * dt
 
-    offsets, stance = foot_trajectory(time, period, scenario.gait, m.trajectory_length, m.trajectory_height)
+    offsets, stance = foot_trajectory(time, period, scenario.gait, m.trajectory_length, m.trajectory_height,
+                                      constants.walking.swing_profile)
     centres = layout.slope_centres(scenario.slope_rad)
     foot_body = centres[None, :, :] + offsets
 

@@ -34,7 +34,9 @@ class LegLayout:
     femur_length: np.ndarray
     tibia_length: np.ndarray
     #: Centre of each foot trajectory on flat ground: the foot-*centre* position in the body frame at
-    #: mid-stance, (6, 3).  Its z is ``−body_height + foot_radius`` (the sphere touches the ground).
+    #: mid-stance, (6, 3).  Its z is ``−body_height + foot_radius`` (the sphere touches the ground), below the
+    #: body centre or below the leg's coxa (``WalkingConstants.foot_height_reference``); its y is the Y offset
+    #: from the centre line or from the coxa (``WalkingConstants.y_offset_reference``).
     trajectory_centre: np.ndarray
     body_width: float
 
@@ -61,11 +63,14 @@ def leg_layout(m: Morphology, constants: PhysicalConstants) -> LegLayout:
     attach[:, 1] = _SIDE * y_dist / 2
     attach[:, 2] = np.where(_IS_OUTER, 0.0, m.inner_coxa_z_offset)
 
+    conv = constants.walking
     centre = np.zeros((6, 3))
-    # Outer x offset + moves the front feet forward and the rear feet backward (SPEC §3).
-    centre[:, 0] = attach[:, 0] + np.where(_IS_OUTER, _FORE_AFT * m.outer_trajectory_x_offset, m.inner_trajectory_x_offset)
-    centre[:, 1] = _SIDE * np.where(_IS_OUTER, m.outer_trajectory_y_offset, m.inner_trajectory_y_offset)
-    centre[:, 2] = -m.body_height + g.foot_radius
+    # Outer x offset +: front feet forward and rear feet backward ("away", SPEC §3), or both forward.
+    outer_dir = _FORE_AFT if conv.outer_x_offset == "away" else np.ones(6)
+    centre[:, 0] = attach[:, 0] + np.where(_IS_OUTER, outer_dir * m.outer_trajectory_x_offset, m.inner_trajectory_x_offset)
+    y_offset = np.where(_IS_OUTER, m.outer_trajectory_y_offset, m.inner_trajectory_y_offset)
+    centre[:, 1] = _SIDE * (y_offset + (np.abs(attach[:, 1]) if conv.y_offset_reference == "hip" else 0.0))
+    centre[:, 2] = -m.body_height + g.foot_radius + (attach[:, 2] if conv.foot_height_reference == "hip" else 0.0)
 
     return LegLayout(
         side=_SIDE.copy(),

@@ -91,12 +91,13 @@ def dcmotor_gains(c: PhysicalConstants) -> tuple[float, float, float]:
     """Torque-space (kp, ki, kd) of MuJoCo's dcmotor for the voltage-mode PD of SPEC §2.
 
     The drive applies ``v = Kp·e + Ki·∫e − Kd·ω`` (motor side), clamped to ±U_bat, to a motor with
-    ``τ = K/R·(v − K·ω)``.  MuJoCo's dcmotor computes ``τ = kp·e + ki·∫e − kd·ω`` and clamps it to
+    ``τ = K/R·(v − K·ω)`` (``τ``: the torque that reaches the gear train, ``η·Kt·i``; here ``K/R`` stands for
+    ``η·Kt/R`` and the back-EMF ``K·ω`` for ``Ke·ω``).  MuJoCo's dcmotor computes ``τ = kp·e + ki·∫e − kd·ω`` and clamps it to
     ``K/R·(±Vmax − K·ω)`` — the same clamp.  So ``kp = Kp·K/R``, ``ki = Ki·K/R`` and
     ``kd = (Kd + K)·K/R`` make the two identical (checked in ``tests/test_electromechanics.py``).
     """
     m, d = c.motor, c.drive
-    k_over_r = m.torque_constant / m.resistance_ohm
+    k_over_r = m.output_torque_constant / m.resistance_ohm
     return (d.kp_volt_per_rad * k_over_r, d.ki_volt_per_rad_s * k_over_r,
             (d.kd_volt_s_per_rad + m.backemf_constant) * k_over_r)
 
@@ -105,7 +106,7 @@ def _dcmotor(act: mujoco.MjsActuator, c: PhysicalConstants) -> None:
     m = c.motor
     kp, ki, kd = dcmotor_gains(c)
     act.set_to_dcmotor(
-        motorconst=[m.torque_constant, m.backemf_constant],
+        motorconst=[m.output_torque_constant, m.backemf_constant],
         resistance=m.resistance_ohm,
         controller=[kp, ki, kd, 0.0, 0.0, c.battery.open_circuit_voltage],
         ctrlspec=int(mujoco.mjtCtrlInput.mjINPUT_POS),

@@ -31,6 +31,7 @@ __all__ = [
     "dexterity",
     "translational_motion",
     "rotational_motion",
+    "ROTATION_REFERENCES",
     "attitude_offset",
     "amplitude_spectrum",
     "vibration",
@@ -102,19 +103,28 @@ def translational_motion(time, position) -> float:
     return float(max(_rms(ex), _rms(ey), _rms(ez)))
 
 
-def rotational_motion(rpy_rad) -> float:
+#: References of the rotational error e_α, e_β, e_γ in f_r (Eq. 7).
+ROTATION_REFERENCES = ("mean", "nominal")
+
+
+def rotational_motion(rpy_rad, reference: str = "mean") -> float:
     """f_r = max(rms e_roll, rms e_pitch, rms e_yaw) [deg] (paper Eq. 7).
 
-    ``rpy_rad``: (n, 3) roll, pitch, yaw relative to the slope-aligned nominal orientation [rad].  The error
-    of each angle is taken about its mean over the window, as ``e_z`` is in f_t: the paper counts rotational
-    *motion* ("a wobble or shake"), so a steady attitude scores 0 (issue 3: a constant signal gives
-    f_r = 0).  A steady tilt is reported apart, by :func:`attitude_offset`; a heading that drifts is motion
-    and counts.
+    ``rpy_rad``: (n, 3) roll, pitch, yaw relative to the slope-aligned nominal orientation [rad].
+    ``reference="mean"``: each angle's error is taken about its mean over the window, as ``e_z`` is in f_t —
+    rotational *motion* ("a wobble or shake", paper §4.1), so a steady attitude scores 0 and is reported
+    apart by :func:`attitude_offset`; a heading that drifts is motion and counts.  ``reference="nominal"``:
+    the error is the angle itself, measured from the slope-aligned nominal orientation, so a steady tilt
+    counts too.
     """
     a = np.asarray(rpy_rad, dtype=float)
     if len(a) == 0:
         return math.nan
-    return float(np.degrees(_rms(a - a.mean(axis=0)).max()))
+    if reference == "mean":
+        a = a - a.mean(axis=0)
+    elif reference != "nominal":
+        raise ValueError(f"rotation reference {reference!r} is unknown; valid: {', '.join(map(repr, ROTATION_REFERENCES))}")
+    return float(np.degrees(_rms(a).max()))
 
 
 def attitude_offset(rpy_rad) -> float:
@@ -202,7 +212,7 @@ class Objectives:
 
 def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_kind: str = "peak",
                           torque_units: str = "differential", min_displacement: float = MIN_DISPLACEMENT_M,
-                          min_progress: float = MIN_PROGRESS) -> Objectives:
+                          min_progress: float = MIN_PROGRESS, rotation_reference: str = "mean") -> Objectives:
     """Evaluate every objective on the trace's measured window."""
     w = trace.window
     n_rec = max(trace.measure_stop - trace.measure_start, 0)
@@ -219,7 +229,7 @@ def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_k
         mass=trace.total_mass - trace.scenario.payload_kg,
         dexterity=dexterity(trace.ik_failed[w], dexterity_penalty),
         translation=translational_motion(trace.time[w], trace.position_slope[w]),
-        rotation=rotational_motion(trace.rpy[w]),
+        rotation=rotational_motion(trace.rpy[w], rotation_reference),
         attitude_offset=attitude_offset(trace.rpy[w]),
         vibration=vibration(trace.body_acceleration[w], dt, vibration_kind),
         torque=torque_differences(rms[selected_units(torque_units)]),

@@ -140,7 +140,7 @@ class Simulation:
         self._half_step = c.simulation.timestep / 2
         self._last_ctrl = self.ctrl_plan[0].copy()
         self._on_plan = True  # the last period followed the built-in plan (its precomputed ramp applies)
-        self._kt = c.motor.torque_constant
+        self._kt = c.motor.output_torque_constant  # armature current = actuator force / (η·Kt)
         self._u_open = c.battery.open_circuit_voltage
         self._r_int = c.battery.internal_resistance_ohm
         self._i_fine = np.zeros(ns)  # battery current of each physics step of the period [A]
