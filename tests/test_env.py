@@ -244,8 +244,9 @@ def test_every_running_fitness_term_reaches_its_exact_objective():
     """All six running terms weighted (translation and dexterity too): the sums reach the exact objectives."""
     weights = dict(energy=1.0, rotation=1.0, torque=1.0, dexterity=1.0, mass=1.0, translation=1.0)
     env = gym.make("Szabadka3-Downhill30-v0", measured_cycles=1, weights=weights)
-    # a random morphology (seed 1, draw 31) that walks but whose gait has IK failures: dexterity counts
-    m = Morphology.from_vector(_LO + np.random.default_rng(1).random((32, 19))[31] * (_HI - _LO))
+    # outer feet 0.255 m out from their coxae: the legs reach them only part of the stride (IK failures,
+    # dexterity ≈ 4.7), yet the robot walks
+    m = Morphology(outer_trajectory_y_offset=0.255)
     env.reset(seed=0, options={"morphology": m})
     total, done, terms = 0.0, False, {k: 0.0 for k in weights}
     while not done:
@@ -265,7 +266,7 @@ def test_the_running_fitness_is_the_fitness_of_the_window_so_far():
 
     weights = dict(energy=1.0, rotation=1.0, torque=1.0, dexterity=1.0, mass=1.0, translation=1.0)
     env = gym.make("Szabadka3-Downhill30-v0", measured_cycles=1, weights=weights)
-    m_ = Morphology.from_vector(_LO + np.random.default_rng(1).random((32, 19))[31] * (_HI - _LO))  # IK failures
+    m_ = Morphology(outer_trajectory_y_offset=0.255)  # IK failures over part of the outer strides
     env.reset(seed=0, options={"morphology": m_})
     sim, returns, done = env.unwrapped.simulation, [], False
     while not done:
@@ -331,3 +332,13 @@ def test_observation_is_the_documented_state():
     assert 0 < touch.sum() < 6
     phase = sim.plan.time[sim.k - 1] / env.constants.simulation.cycle_period_s
     np.testing.assert_allclose(obs[65:67], [np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], atol=1e-12)
+
+
+def test_the_running_rotation_term_follows_the_rotation_reference():
+    """f_r about the nominal orientation (Settings.rotation_reference): the running sums reach that objective
+    too, so the last step's correction stays rounding (it would be the whole difference otherwise)."""
+    from hexapod_gym.fitness import Settings
+
+    env = gym.make("Szabadka3-Uphill30-v0", settings=Settings(measured_cycles=1, rotation_reference="nominal"))
+    total, info, _ = run_episode(env, seed=0, options={"morphology": paper_optimum()})
+    assert info["objectives"]["rotation"] > 0 and abs(info["reward_correction"]) < 1e-9 * info["fitness"]

@@ -31,8 +31,8 @@ S_M, S_ENERGY, S_X0, S_R1, S_R2, S_STEPS, S_FAILS, S_PREVIOUS, S_TR = 0, 1, 2, 3
 S_SIZE = S_TR + 9  # Σt, Σt², Σx, Σx², Σtx, Σ(y−y0)², Σz, Σz², y0
 # parameters ``p`` (float64)
 (P_N, P_DT, P_FLOOR, P_GEAR2, P_K_ENERGY, P_K_ROTATION, P_K_TORQUE, P_K_DEXTERITY, P_MASS_TERM, P_K_TRANSLATION,
- P_N_UNITS) = range(11)
-P_SIZE = 11
+ P_N_UNITS, P_ROT_NOMINAL) = range(12)
+P_SIZE = 12  # P_ROT_NOMINAL: 1 if f_r is taken about the nominal orientation, 0 about the window's mean
 N_POSITION = 3  # the observe buffer starts with the slope-frame body position, then the observation
 
 
@@ -112,9 +112,10 @@ def fitness_update(s, p, sq, mask, now, delta, buf, forces, power, n_failed):  #
     if p[P_K_ENERGY] != 0.0:
         v[0] = p[P_K_ENERGY] * s[S_ENERGY] / max(px - s[S_X0], p[P_FLOOR]) * scale
     if p[P_K_ROTATION] != 0.0:
-        var = s[S_R2] / m - (s[S_R1] / m) ** 2
+        about = 1.0 - p[P_ROT_NOMINAL]  # the mean square about the running mean, or about zero
+        var = s[S_R2] / m - about * (s[S_R1] / m) ** 2
         for a in range(1, 3):
-            var = max(var, s[S_R2 + a] / m - (s[S_R1 + a] / m) ** 2)
+            var = max(var, s[S_R2 + a] / m - about * (s[S_R1 + a] / m) ** 2)
         v[1] = p[P_K_ROTATION] * math.degrees(math.sqrt(max(var, 0.0))) * scale
     if p[P_K_TORQUE] != 0.0:  # spread of the units' RMS output torques N·sqrt(Σ τ²/n)
         c = p[P_GEAR2] / s[S_STEPS]

@@ -2,7 +2,7 @@
 
 After ``m`` of the window's ``N`` samples, ``F_m = (m/N)·e_m``, with ``e_m`` the fitness (Eq. 11/12) of the
 window so far computed from running sums: energy ``E_m/Δx_m`` (Δx floored as in f_E), the RMS of roll,
-pitch and yaw about their running means, the spread of the selected units' running RMS torques, the IK
+pitch and yaw about their running means (or about the nominal orientation, ``Settings.rotation_reference``), the spread of the selected units' running RMS torques, the IK
 failures so far, the mass and, when weighted, the translational errors.  The reward of step ``m`` is
 ``−(F_m − F_{m−1})``, so the rewards add up to ``−F_N``; the environment replaces the last estimate by the
 exact fitness (``fitness.scenario_fitness`` on the trace), so the episode return is exactly −fitness.
@@ -27,7 +27,7 @@ class RunningFitness:
     _TERMS = ("energy", "rotation", "torque", "dexterity", "mass", "translation")
 
     def __init__(self, weights: dict, ref, n_window: int, dt: float, gear: float, dexterity_penalty: float,
-                 min_displacement: float, robot_mass: float, units):
+                 min_displacement: float, robot_mass: float, units, rotation_reference: str = "mean"):
         w = weights
         units = np.asarray(units)
         # each term's weight over its normalisation (Eq. 11/12)
@@ -42,6 +42,7 @@ class RunningFitness:
         (p[K.P_K_ENERGY], p[K.P_K_ROTATION], p[K.P_K_TORQUE], p[K.P_K_DEXTERITY], p[K.P_MASS_TERM],
          p[K.P_K_TRANSLATION]) = gains
         p[K.P_N_UNITS] = len(units)
+        p[K.P_ROT_NOMINAL] = 1.0 if rotation_reference == "nominal" else 0.0
         self.params = p
         self.state = np.zeros(K.S_SIZE)  # see _kernels: counts and running sums
         self.sq = np.zeros(24)  # Σ over the window's physics steps of each motor torque² [N²·m²]

@@ -279,7 +279,8 @@ class SzabadkaEnv(gym.Env):
             self._running = RunningFitness(self.settings.weight_map, ref, p.measure_stop - p.measure_start, self.dt,
                                            self.constants.motor.gear_ratio, self.settings.dexterity_penalty,
                                            self.settings.min_displacement,
-                                           sim.robot.total_mass - self.scenario.payload_kg, self._units)
+                                           sim.robot.total_mass - self.scenario.payload_kg, self._units,
+                                           self.settings.rotation_reference)
             self._fails_per_sample = p.ik_failed.sum(axis=1).tolist()
         return self._observation(), {"morphology": self.morphology.to_dict()}
 
