@@ -108,7 +108,7 @@ class FrictionConstants:
     #: 40° (measured, initial structure), so μ = 1 lets them slide (40° uphill: 47 % of the commanded distance);
     #: μ = 2 keeps them below the cone (``benchmarks/paper_conventions.py``).  ``Scenario(friction=1.0)`` is the
     #: paper's Coulomb value, for sliding studies.
-    foot_ground: float = 1.0
+    foot_ground: float = 2.0
     #: The paper's Coulomb coefficient (Table 2): dry rubber on concrete.
     paper_coulomb: float = 1.0
     #: Torsional and rolling friction of the contact [m] (MuJoCo's defaults, 0.005 and 0.0001; assumed: the
@@ -237,14 +237,14 @@ class WalkingConstants:
     #: Vertical profile of a swing over its phase s ∈ [0, 1]: ``"cosine"``, z = h·(1 − cos 2πs)/2 (zero
     #: vertical speed at lift-off and touch-down), or ``"sine"``, z = h·sin πs (the foot leaves and meets the
     #: ground at ±πh/T_swing, the touch-down the paper's foot spring-damper is there to absorb, §2).
-    swing_profile: str = "cosine"
+    swing_profile: str = "sine"
     #: Height reference of each foot trajectory: ``"ground"``, every foot on one plane z = −body_height
     #: below the body centre, or ``"hip"``, each foot body_height below its own coxa (the middle feet move
     #: with ``inner_coxa_z_offset``).
     foot_height_reference: str = "ground"
     #: Reference of the trajectory Y offsets: ``"centre"``, measured from the body's centre line, or
     #: ``"hip"``, measured outward from the leg's own coxa.
-    y_offset_reference: str = "centre"
+    y_offset_reference: str = "hip"
     #: What a positive outer trajectory X offset does: ``"away"``, front feet forward and rear feet backward
     #: (away from the centre), or ``"forward"``, both outer pairs forward.
     outer_x_offset: str = "away"

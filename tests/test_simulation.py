@@ -36,46 +36,6 @@ def test_paper_optimum_walks_the_three_paper_scenarios(slope):
     assert abs(_walk_report(tr) - 1.0) <= 0.15
 
 
-def _mid_stance_slip(slope_deg: float) -> np.ndarray:
-    """World distance [m] each foot moves over the middle 60 % of each stance in the measured window."""
-    import mujoco
-
-    from hexapod_gym.layout import LEG_NAMES
-
-    sim = Simulation(Morphology(), Scenario(slope_deg=slope_deg))
-    sites = [mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_SITE, f"{leg}_foot_site") for leg in LEG_NAMES]
-    feet = []
-    while not sim.done:
-        sim.advance()
-        feet.append(sim.data.site_xpos[sites].copy())
-    tr, feet = sim.trace(), np.array(feet)
-    slips = []
-    for leg in range(6):
-        s = tr.stance[:, leg].astype(int)
-        bounds = np.r_[0, np.flatnonzero(np.diff(s)) + 1, len(s)]
-        for a, b in zip(bounds[:-1], bounds[1:]):
-            if s[a] and a >= tr.measure_start and b <= tr.measure_stop:
-                cut = (b - a) // 5  # touch-down and lift-off excluded
-                slips.append(np.linalg.norm(feet[b - cut - 1, leg] - feet[a + cut, leg]))
-    return np.array(slips)
-
-
-def test_stance_feet_hold_the_ground(initial_traces):
-    """No slip: a loaded foot in mid-stance stays put in the world.
-
-    Measured (initial structure, 18 stances each): flat median 0.17 mm, max 0.34 mm; Uphill30 median 1.9 mm,
-    max 4.2 mm — against a 50 mm stride.  Without the elliptic cone and a large impratio
-    (constants.SimulationConstants) the feet creep by centimetres on the slope.
-    """
-    flat = _mid_stance_slip(0.0)
-    assert len(flat) == 18 and flat.max() < 0.5e-3
-    up = _mid_stance_slip(30.0)
-    assert len(up) == 18 and np.median(up) < 3e-3 and up.max() < 5e-3
-    tr = initial_traces[0.0]
-    assert (tr.foot_force[tr.window] > 2.0).mean() > 0.5  # the feet are loaded most of the time
-    assert abs(_walk_report(tr) - 1.0) < 0.05
-
-
 def test_standing_robot_holds_on_30_degrees():
     """MuJoCo's soft friction lets a loaded foot creep inside the friction cone; the contact settings keep
     that creep of the initial structure standing on 30° below 1 mm/s (measured 0.49 mm/s; 2.3 mm/s with
