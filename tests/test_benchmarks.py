@@ -58,3 +58,33 @@ def test_robustness_sweep_and_cycle_period_quick(tmp_path):
     assert "20 morphologies" in text and "PROBLEM" not in text
     text = _run("choose_cycle_period.py", "--lo", "1.0", "--hi", "1.1", cwd=tmp_path)
     assert "chosen cycle period: 1.05 s" in text
+
+
+def test_paper_conventions_quick(tmp_path):
+    text = _run("paper_conventions.py", "--quick", "--out", str(tmp_path / "study"), cwd=tmp_path)
+    row = pd.read_csv(tmp_path / "study" / "study.csv").set_index("variant").loc["defaults"]
+    assert -1.0 <= row["rho"] <= 1.0 and row["signs"] in (0, 1, 2, 3) and row["fE0"] > 0
+    assert 0.0 <= row["sat"] <= 1.0 and 0.0 <= row["lift"] <= 1.0 and row["slip"] >= 0.0
+    assert "| defaults |" in text
+
+
+def test_convergence_rate_stability_ranks_the_parameters_that_drive_the_fitness(tmp_path):
+    """A history whose fitness is the distance of two parameters to their best values: those two rank first, in
+    every bootstrap resample."""
+    import numpy as np
+
+    from hexapod_gym.morphology import PARAMETERS
+
+    rng = np.random.default_rng(0)
+    lo, hi = np.array([p.lower for p in PARAMETERS]), np.array([p.upper for p in PARAMETERS])
+    u = rng.random((120, 19))
+    frame = pd.DataFrame(lo + u * (hi - lo), columns=[p.name for p in PARAMETERS])
+    frame["fitness"] = 5 * np.abs(u[:, 3] - 0.2) + 2 * np.abs(u[:, 11] - 0.7) + 0.01 * rng.random(120)
+    frame["phase"] = "pilot"
+    frame.to_csv(tmp_path / "history.csv", index=False)
+    text = _run("paper_conventions.py", "--cr", str(tmp_path / "history.csv"), cwd=tmp_path)
+    import json
+
+    report = json.loads(text)[str(tmp_path / "history.csv")]
+    assert report["ranking"][:2] == [PARAMETERS[3].name, PARAMETERS[11].name]
+    assert report["bootstrap_top_shared_median"] >= 8 or report["bootstrap_rho_median"] > 0.3
