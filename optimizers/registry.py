@@ -32,12 +32,14 @@ _BUILTIN = {"pso": "optimizers.pso:PSO", "cmaes": "optimizers.cmaes:CMAES", "ga"
             "random": "optimizers.random_search:RandomSearch", "two-step": "optimizers.two_step:TwoStep"}
 _REGISTRY: dict[str, Factory] = {}
 _NG_PREFIX = "ng:"
+_OPTUNA_PREFIX = "optuna:"
 
 
 def register(name: str, factory: Factory, *, replace: bool = False) -> None:
     """Make ``factory`` available as ``name`` (``replace=True`` to overwrite an existing name)."""
-    if not isinstance(name, str) or not name or name.startswith(_NG_PREFIX):
-        raise ValueError(f"plugin name must be a non-empty string not starting with {_NG_PREFIX!r}, got {name!r}")
+    if not isinstance(name, str) or not name or name.startswith((_NG_PREFIX, _OPTUNA_PREFIX)):
+        raise ValueError(f"plugin name must be a non-empty string not starting with {_NG_PREFIX!r} or "
+                         f"{_OPTUNA_PREFIX!r}, got {name!r}")
     if not callable(factory):
         raise ValueError(f"factory for {name!r} must be callable, got {factory!r}")
     if (name in _REGISTRY or name in _BUILTIN) and not replace and _REGISTRY.get(name) is not factory:
@@ -60,6 +62,10 @@ def factory(name: str) -> Factory:
         from .nevergrad_plugin import nevergrad_factory
 
         return nevergrad_factory(name[len(_NG_PREFIX):])
+    if name.startswith(_OPTUNA_PREFIX):  # "optuna:<sampler class>", any sampler of the installed Optuna
+        from .optuna_plugin import optuna_factory
+
+        return optuna_factory(name[len(_OPTUNA_PREFIX):])
     if name not in _REGISTRY and name in _BUILTIN:
         module, attribute = _BUILTIN[name].split(":")
         _REGISTRY[name] = getattr(importlib.import_module(module), attribute)

@@ -1,0 +1,140 @@
+"""Our :class:`~optimizers.problem.Problem` as an IOHexperimenter (``ioh``) problem, for ioh's loggers.
+
+:class:`IOHProblem` wraps a problem with ``ioh.wrap_problem`` (a real-valued, minimised problem with the
+box's bounds and dimension); ``adapter.ioh`` is that ioh problem, a callable ``f(x) -> float`` that any
+ioh-style optimiser can drive, and an ``ioh.logger.Analyzer`` attached to it
+(:meth:`IOHProblem.attach_logger`) writes IOHanalyzer's data (a ``.json`` index and ``.dat`` files) as
+the evaluations happen.  :meth:`IOHProblem.run` runs any of our optimiser plugins through it: each
+generation is evaluated on our executors (in parallel) and then passed through the ioh problem in ask
+order with its value, so the log is the run's exact sequence of evaluations, evaluated once.
+:meth:`IOHProblem.replay` logs a finished run from its history (``Result.history``), the same way.
+
+The optimum placeholder.  ioh wants a problem's optimum ``(x*, y*)``; it uses ``y*`` only to tell
+whether the target was hit (``state.final_target_found``) and never writes it to the Analyzer's files.
+Our problems' optima are unknown, so ``x*`` is NaN and ``y*`` is, unless ``optimum=`` gives one:
+
+* ``HexapodProblem``: **0.0**, a lower bound that cannot be reached: each scenario's fitness
+  (paper Eq. 12) is a sum of non-negative ratios ``f_E/f_E⁰ + f_d + f_r/f_r⁰ + f_τ/f_τ⁰``
+  (energy, rotation and torque spread are ≥ 0; walking needs energy), and Eq. 13's weights are positive;
+* ``QuadraticProblem``: its true optimum (``problem.optimum``, ``offset``);
+* any other problem: ``-inf`` (ioh's own default for an unknown optimum).
+
+Snippet (one run of PSO on the cheap stand-in problem, logged for IOHanalyzer)::
+
+    import ioh
+    from optimizers import QuadraticProblem
+    from optimizers.integrations.ioh import IOHProblem
+
+    adapter = IOHProblem(QuadraticProblem(4))
+    logger = ioh.logger.Analyzer(root="ioh_data", folder_name="pso", algorithm_name="pso")
+    adapter.attach_logger(logger)
+    best_x, best_y = adapter.run("pso", budget=40, options={"popsize": 8}, seed=0)
+    logger.close()
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ..executors import make_backend
+from ..problem import Problem, QuadraticProblem
+from ._deps import require
+
+__all__ = ["IOHProblem", "optimum_placeholder"]
+
+
+def _ioh():
+    return require("ioh", "ioh", "the ioh adapter")
+
+
+def optimum_placeholder(problem: Problem) -> tuple[np.ndarray, float]:
+    """``(x*, y*)`` given to ioh for ``problem`` (see the module docstring for what it means)."""
+    from ..hexapod import HexapodProblem
+
+    dim = problem.space.dim
+    if isinstance(problem, QuadraticProblem):
+        return np.asarray(problem.optimum, float).copy(), float(problem.offset)
+    if isinstance(problem, HexapodProblem):
+        return np.full(dim, np.nan), 0.0
+    return np.full(dim, np.nan), -math.inf
+
+
+class IOHProblem:
+    """``problem`` as an ioh problem (``self.ioh``), named ``name`` (default ``hexapod_gym_<class>``).
+
+    ``optimum``: ``(x*, y*)`` to give ioh instead of :func:`optimum_placeholder`.  ``instance``: ioh's
+    instance id (1); our problems have no instances, so it is only a label in the logs.
+    """
+
+    def __init__(self, problem: Problem, *, name: str | None = None, instance: int = 1,
+                 optimum: tuple[Any, float] | None = None):
+        ioh = _ioh()
+        self.problem = problem
+        space = problem.space
+        x_opt, y_opt = optimum_placeholder(problem) if optimum is None else optimum
+        x_opt = np.asarray(x_opt, float)
+        if x_opt.shape != (space.dim,):
+            raise ValueError(f"optimum x must have {space.dim} values, one per parameter, got shape {x_opt.shape}")
+        self.name = name or f"hexapod_gym_{type(problem).__name__}"
+        self._known: dict[bytes, float] = {}
+        self.ioh = ioh.wrap_problem(
+            self._objective, self.name, ioh.ProblemClass.REAL, dimension=space.dim, instance=int(instance),
+            optimization_type=ioh.OptimizationType.MIN, lb=0.0, ub=1.0,
+            calculate_objective=lambda _instance, _dim: (x_opt.copy(), float(y_opt)))
+        # wrap_problem takes scalar bounds; the box's own bounds are set per component
+        self.ioh.bounds.lb = space.lower.copy()
+        self.ioh.bounds.ub = space.upper.copy()
+
+    def _objective(self, x) -> float:
+        key = np.asarray(x, float).tobytes()
+        if key in self._known:
+            return self._known.pop(key)
+        return float(self.problem.evaluate(np.asarray(x, float)).fitness)
+
+    def attach_logger(self, logger) -> None:
+        """Attach an ioh logger (``ioh.logger.Analyzer(...)``); it sees every later evaluation."""
+        self.ioh.attach_logger(logger)
+
+    def feed(self, x, fitness: float) -> float:
+        """Pass ``x`` with its known ``fitness`` through the ioh problem (logged, not evaluated again)."""
+        x = np.asarray(x, float)
+        self._known[x.tobytes()] = float(fitness)
+        return self.ioh(x)
+
+    def replay(self, history, *, reset: bool = True) -> None:
+        """Log a finished run: every row of ``history`` (``Result.history``), in evaluation order."""
+        names = list(self.problem.space.names)
+        for x, f in zip(history[names].to_numpy(float), history["fitness"].to_numpy(float)):
+            self.feed(x, f)
+        if reset:
+            self.ioh.reset()
+
+    def run(self, optimizer="pso", budget: int = 100, *, options: Mapping[str, Any] | None = None, seed: int = 0,
+            executor=None, n_workers: int = 1, reset: bool = True) -> tuple[np.ndarray, float]:
+        """Run our plugin ``optimizer`` for exactly ``budget`` evaluations, every one logged; ``(best_x, best_y)``.
+
+        A plain ask/tell loop (no run store); ``reset`` ends the ioh run afterwards, so the next call is a
+        new run in the logs.
+        """
+        from ..minimize import _resolve
+
+        if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1:
+            raise ValueError(f"budget must be an integer in [1, inf), got {budget!r}")
+        _, make = _resolve(optimizer)
+        opt = make(self.problem.space, seed, budget=int(budget), **dict(options or {}))
+        n = 0
+        with make_backend(executor, n_workers, self.problem) as backend:
+            while n < budget:
+                xs = opt.ask()[: budget - n]
+                results = {o.index: o.evaluation.fitness for o in backend.run(list(enumerate(xs)))}
+                fitnesses = [self.feed(x, results[i]) for i, x in enumerate(xs)]
+                opt.tell(xs, fitnesses)
+                n += len(xs)
+        best = opt.recommend(), float(opt.best_fitness)
+        if reset:
+            self.ioh.reset()
+        return best

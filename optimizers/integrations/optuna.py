@@ -1,0 +1,104 @@
+"""Our :class:`~optimizers.problem.Problem` as an Optuna objective and an OptunaHub-style benchmark problem.
+
+:class:`OptunaProblem` has the interface of ``optunahub.benchmarks.BaseProblem`` (modelled on OptunaHub's
+human-powered-aircraft benchmark ``hpa``): ``search_space`` (a ``FloatDistribution`` per parameter, over
+the box in SI units), ``directions``, ``evaluate(params: dict)`` and ``__call__(trial)``, so
+``study.optimize(problem, n_trials=…)`` runs it, and so does any tool written for OptunaHub benchmarks.
+optunahub itself is not needed; when it is installed the class is registered as a virtual subclass of
+its ``BaseProblem``.  ``__call__`` stores the evaluation's objectives and flags as the trial's user
+attributes.
+
+``objectives``: ``None`` (one objective: the fitness, minimised); or a sequence of keys of
+``Evaluation.objectives`` (e.g. ``("flat.energy", "flat.rotation")`` of ``HexapodProblem``) for a
+multi-objective study, one direction per key, all minimised — ``directions`` then has one entry per
+objective and ``evaluate`` returns a list.
+
+To run Optuna's samplers with our executors, batches and resumable store, use the registry's
+``optuna:<SamplerName>`` plugins instead (``minimize(problem, budget, optimizer="optuna:TPESampler")``).
+
+Snippet (TPE for 30 trials on the cheap stand-in problem)::
+
+    import optuna
+    from optimizers import QuadraticProblem
+    from optimizers.integrations.optuna import OptunaProblem
+
+    problem = OptunaProblem(QuadraticProblem(4))
+    study = optuna.create_study(directions=problem.directions, sampler=optuna.samplers.TPESampler(seed=0))
+    study.optimize(problem, n_trials=30)
+    print(study.best_value, study.best_params)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+from ..problem import Evaluation, Problem
+from ._deps import require
+
+__all__ = ["OptunaProblem"]
+
+
+def _optuna():
+    return require("optuna", "optuna", "the Optuna adapter")
+
+
+class OptunaProblem:
+    """``problem`` as an OptunaHub-style benchmark problem (see the module docstring)."""
+
+    def __init__(self, problem: Problem, *, objectives: Sequence[str] | None = None):
+        optuna = _optuna()
+        self.problem = problem
+        self.objectives = None if objectives is None else tuple(objectives)
+        if self.objectives is not None and not self.objectives:
+            raise ValueError("objectives must name at least one key of Evaluation.objectives, or be None")
+        space = problem.space
+        self._search_space = {n: optuna.distributions.FloatDistribution(float(lo), float(hi))
+                              for n, lo, hi in zip(space.names, space.lower, space.upper)}
+
+    @property
+    def search_space(self) -> dict:
+        """Parameter name → ``optuna.distributions.FloatDistribution`` over the search box (SI units)."""
+        return dict(self._search_space)
+
+    @property
+    def directions(self) -> list:
+        """``[StudyDirection.MINIMIZE]`` once per objective."""
+        optuna = _optuna()
+        return [optuna.study.StudyDirection.MINIMIZE] * (1 if self.objectives is None else len(self.objectives))
+
+    def evaluation(self, params: Mapping[str, float]) -> Evaluation:
+        """Our :class:`Evaluation` of the point ``params`` (every parameter by name)."""
+        return self.problem.evaluate(self.problem.space.vector(params))
+
+    def values(self, ev: Evaluation) -> float | list[float]:
+        """What Optuna is told for ``ev``: the fitness, or the listed objectives."""
+        if self.objectives is None:
+            return ev.fitness
+        missing = [k for k in self.objectives if k not in ev.objectives]
+        if missing:
+            raise ValueError(f"objective(s) {', '.join(map(repr, missing))} not in the evaluation; "
+                             f"available: {', '.join(ev.objectives)}")
+        return [float(ev.objectives[k]) for k in self.objectives]
+
+    def evaluate(self, params: Mapping[str, float]) -> float | list[float]:
+        """The objective value(s) at ``params`` (``optunahub.benchmarks.BaseProblem.evaluate``)."""
+        return self.values(self.evaluation(params))
+
+    def __call__(self, trial) -> float | list[float]:
+        params = {name: trial.suggest_float(name, d.low, d.high) for name, d in self._search_space.items()}
+        ev = self.evaluation(params)
+        for key, value in ev.objectives.items():
+            trial.set_user_attr(key, value)
+        trial.set_user_attr("flags", list(ev.flags))
+        return self.values(ev)
+
+
+def _register_with_optunahub() -> None:
+    try:
+        import optunahub.benchmarks
+    except ImportError:
+        return
+    optunahub.benchmarks.BaseProblem.register(OptunaProblem)
+
+
+_register_with_optunahub()

@@ -1,0 +1,192 @@
+"""Any Optuna sampler as a plugin, by its class name: ``"optuna:TPESampler"``, ``"optuna:CmaEsSampler"``, ….
+
+The sampler works in an in-memory study over the unit cube of the box (one ``FloatDistribution(0, 1)``
+per parameter, named after it), minimising the fitness.  One generation is ``study.ask()`` ×
+``popsize``; the fitnesses are told with ``study.tell`` in ask order, so a batch of candidates is
+proposed before any of them is evaluated (Optuna's batch ask/tell; for TPE, ``constant_liar=True``
+makes the candidates of a batch differ more).  Partial last batch: the evaluated trials are told
+complete, the others ``FAIL`` (samplers ignore failed trials).
+
+Options: ``popsize`` (the batch size) and every constructor argument of the sampler class, passed
+through unchanged (an unknown name is a one-line error listing the sampler's arguments).  Arguments
+that are parameter values (``CmaEsSampler``'s ``x0``) are in the unit cube.  ``popsize`` ``None`` is
+the sampler's own population where it has one (``CmaEsSampler``: its ``popsize`` or cma's
+``4 + ⌊3 ln d⌋``; ``NSGAIISampler``/``NSGAIIISampler``: ``population_size``, default 50), else 8;
+an explicit ``popsize`` also sets that population, unless it is given itself.  ``seed`` is the run's seed.
+
+Checkpoints: the study (its storage holds every trial and the samplers' per-trial state) and the
+sampler (its random generator) are pickled together; the genetic samplers' thread lock is replaced by
+a new one when restored.  Restored, a sampler asks what the uninterrupted one would have, bit for bit
+(``tests/test_integrations.py`` checks TPE, CMA-ES, NSGA-II, QMC and random search).
+
+Dependencies: the ``optuna`` extra (``pip install 'hexapod-gym[optuna]'``: optuna, and ``cmaes`` for
+``CmaEsSampler``); ``GPSampler`` also needs ``torch``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import inspect
+import io
+import math
+import pickle
+import threading
+
+import numpy as np
+
+from .base import ConfiguredOptimizer, Optimizer, Option
+from .integrations._deps import MissingDependency, install_hint, require
+
+__all__ = ["OptunaOptimizer", "optuna_factory", "sampler_classes"]
+
+#: Samplers that import a further package when they first sample (Optuna imports them lazily).
+_NEEDS = {"CmaEsSampler": "cmaes", "GPSampler": "torch"}
+#: Constructor arguments that hold the population size of a population-based sampler.
+_POPULATION_ARG = {"CmaEsSampler": "popsize", "NSGAIISampler": "population_size", "NSGAIIISampler": "population_size"}
+#: Batch size of samplers without a population.
+_DEFAULT_BATCH = 8
+
+_LOCK_TYPES = (type(threading.Lock()), type(threading.RLock()))
+
+
+def _optuna():
+    optuna = require("optuna", "optuna", "the optuna:<sampler> plugins")
+    return optuna
+
+
+def sampler_classes() -> dict[str, type]:
+    """Every concrete sampler class of the installed ``optuna.samplers``, by name."""
+    samplers = _optuna().samplers
+    return {name: cls for name, cls in vars(samplers).items()
+            if isinstance(cls, type) and issubclass(cls, samplers.BaseSampler) and not inspect.isabstract(cls)
+            and not name.startswith("Base")}
+
+
+def _sampler_class(name: str) -> type:
+    classes = sampler_classes()
+    if name not in classes:
+        raise ValueError(f"optuna: unknown sampler {name!r}; valid: {', '.join(sorted(classes))}")
+    return classes[name]
+
+
+def _constructor_args(cls: type) -> list[str]:
+    return [p for p in inspect.signature(cls).parameters if p not in ("self", "args", "kwargs")]
+
+
+class _Pickler(pickle.Pickler):
+    """Pickles thread locks as new locks (NSGA-II keeps one; a lock holds no state worth restoring)."""
+
+    def reducer_override(self, obj):
+        if isinstance(obj, _LOCK_TYPES[1]):
+            return threading.RLock, ()
+        if isinstance(obj, _LOCK_TYPES[0]):
+            return threading.Lock, ()
+        return NotImplemented
+
+
+def _dumps(obj) -> bytes:
+    buf = io.BytesIO()
+    _Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL).dump(obj)
+    return buf.getvalue()
+
+
+class OptunaOptimizer(Optimizer):
+    """An Optuna sampler (``sampler`` = its class name in ``optuna.samplers``) behind ask / tell."""
+
+    name = "optuna"
+    libraries = ("optuna", "cmaes")
+    options = {
+        "sampler": Option("TPESampler", "class name in optuna.samplers", str),
+        "popsize": Option(None, "trials asked per batch (None: the sampler's population, else 8)", int, 1,
+                          allow_none=True),
+    }
+    _CONFIG = (*Optimizer._CONFIG, "_sampler_cls")
+
+    @classmethod
+    def validate_options(cls, options):
+        own = {k: v for k, v in options.items() if k in cls.options}
+        config = super().validate_options(own)
+        sampler_cls = _sampler_class(config["sampler"])
+        allowed = _constructor_args(sampler_cls)
+        extra = {k: v for k, v in options.items() if k not in cls.options}
+        if "seed" in extra:
+            raise ValueError(f"optuna:{config['sampler']}: option 'seed' is set from the run's seed; pass seed= "
+                             f"to minimize instead")
+        unknown = [k for k in extra if k not in allowed]
+        if unknown:
+            raise ValueError(f"optuna:{config['sampler']}: unknown option(s) {', '.join(map(repr, unknown))}; valid: "
+                             f"popsize, {', '.join(a for a in allowed if a != 'seed')}")
+        need = _NEEDS.get(config["sampler"])
+        if need and importlib.util.find_spec(need) is None:
+            raise MissingDependency(f"optuna:{config['sampler']} needs the package {need!r}: "
+                                    + (install_hint("optuna") if need == "cmaes" else f"pip install {need}"))
+        return {**config, **extra}
+
+    def _population(self) -> int:
+        """The batch size: ``popsize``, else the sampler's population, else :data:`_DEFAULT_BATCH`."""
+        if self.config["popsize"] is not None:
+            return self.config["popsize"]
+        arg = _POPULATION_ARG.get(self.config["sampler"])
+        if arg is None:
+            return _DEFAULT_BATCH
+        given = self.config.get(arg)
+        if given is not None:
+            return int(given)
+        if arg == "popsize":  # CmaEsSampler's default: cma's 4 + ⌊3 ln d⌋
+            return 4 + math.floor(3 * math.log(self.space.dim))
+        return int(inspect.signature(self._sampler_cls).parameters[arg].default)
+
+    def _setup(self) -> None:
+        optuna = _optuna()
+        self._sampler_cls = _sampler_class(self.config["sampler"])
+        kwargs = {k: v for k, v in self.config.items() if k not in self.options}
+        self.popsize = self._population()
+        arg = _POPULATION_ARG.get(self.config["sampler"])
+        if arg is not None and kwargs.get(arg) is None:
+            kwargs[arg] = self.popsize
+        if "seed" in _constructor_args(self._sampler_cls):
+            kwargs["seed"] = self.seed
+        sampler = self._sampler_cls(**kwargs)
+        verbosity = optuna.logging.get_verbosity()  # no "A new study created" line per run
+        optuna.logging.set_verbosity(max(verbosity, optuna.logging.WARNING))
+        try:
+            study = optuna.create_study(storage=optuna.storages.InMemoryStorage(), sampler=sampler, direction="minimize")
+        finally:
+            optuna.logging.set_verbosity(verbosity)
+        self._distributions = {n: optuna.distributions.FloatDistribution(0.0, 1.0) for n in self.space.names}
+        self._study = study
+        self._pending: list = []
+
+    def _ask(self) -> np.ndarray:
+        self._pending = [self._study.ask(self._distributions) for _ in range(self.popsize)]
+        return np.array([[t.params[n] for n in self.space.names] for t in self._pending], dtype=float)
+
+    def _tell(self, units: np.ndarray, fitnesses: np.ndarray) -> None:
+        from optuna.trial import TrialState
+
+        pending, self._pending = self._pending, []
+        for trial, f in zip(pending, fitnesses.tolist()):
+            self._study.tell(trial, f)
+        for trial in pending[len(units):]:
+            self._study.tell(trial, state=TrialState.FAIL)
+
+    @property
+    def study(self):
+        """The Optuna study (its trials, ``best_trial``, ``trials_dataframe()``); values in the unit cube."""
+        return self._study
+
+    def state_dict(self):
+        state = {k: v for k, v in vars(self).items() if k not in self._CONFIG}
+        return {"pickle": _dumps(state)}
+
+    def load_state_dict(self, state):
+        vars(self).update(pickle.loads(state["pickle"]))
+
+
+def optuna_factory(sampler: str) -> ConfiguredOptimizer:
+    """The factory of ``"optuna:<sampler>"``: :class:`OptunaOptimizer` with ``sampler`` preset."""
+    _optuna()
+    _sampler_class(sampler)
+    factory = OptunaOptimizer.configure(sampler=sampler)
+    factory.name = f"optuna:{sampler}"
+    return factory
