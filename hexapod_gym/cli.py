@@ -1,4 +1,4 @@
-"""The ``hexapod-gym`` command: optimise, evaluate, validate, render, list scenarios.
+"""The ``hexapod-gym`` command: optimise, evaluate, validate, render, export, list scenarios.
 
 Errors a user can make (unknown parameter, bad value, missing or malformed file, unknown scenario or
 optimiser) end with a one-line message on stderr and exit status 2, without a traceback.
@@ -130,6 +130,33 @@ def cmd_optimize(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------------------------- export
+def cmd_export(args) -> int:
+    from .export import export_design
+
+    ws = _scenarios([args.scenario])[0]
+    done = export_design(_morphology(args), args.out, scenario=ws.scenario, picture=not args.no_picture,
+                         width=args.width, height=args.height)
+    written = [done.mjcf, done.sheet_csv, done.sheet_md, done.morphology_json] + ([done.picture] if done.picture else [])
+    print("written: " + ", ".join(str(p) for p in written))
+    print(f"open it: python -m mujoco.viewer --mjcf={done.mjcf}")
+    return 0
+
+
+def _add_export_command(sub) -> None:
+    x = sub.add_parser("export", help="the design as a MuJoCo model (MJCF), a parameter sheet and a picture",
+                       description="Write robot.xml (MJCF that compiles to the library's model exactly), "
+                                   "parameters.csv / parameters.md (dimensions in mm, masses, spring-damper, gait, "
+                                   "scenario), morphology.json and robot.png into a directory.")
+    _add_morphology_args(x)
+    x.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
+    x.add_argument("--scenario", default="flat", help="the scenario the model stands on (default flat)")
+    x.add_argument("--width", type=int, default=640, help="picture width [px]")
+    x.add_argument("--height", type=int, default=480, help="picture height [px]")
+    x.add_argument("--no-picture", action="store_true", help="skip the rendered picture")
+    x.set_defaults(func=cmd_export)
+
+
 # ---------------------------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -192,6 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("scenarios", help="the registered scenario ids", description="List the Gymnasium ids.")
     s.set_defaults(func=cmd_scenarios)
+    _add_export_command(sub)
     return p
 
 
