@@ -8,7 +8,8 @@ benchmark continues where it stopped.  Outputs (in ``--out``):
 * ``runs.csv`` — tidy: optimiser, seed, evaluation, fitness, best-so-far;
 * ``final.csv`` — one row per run: its final best fitness (its best parameters and the optimiser's report
   are in ``runs/<optimizer>-seed<k>/best.json``);
-* ``iohprofiler/`` — the runs in IOHprofiler's format (``.info`` + ``.dat``), for IOHanalyzer;
+* ``iohprofiler/`` — the runs in IOHanalyzer's format (a ``.json`` index and a ``.dat`` file per optimiser),
+  written by ioh's own ``Analyzer`` logger replaying each run's evaluations (needs the ``ioh`` extra);
 * ``report.md`` with ``fixed_budget.png`` (median best-so-far, interquartile band), ``ecdf.png`` (ECDF of
   runtimes over the targets), the expected running time (ERT) to each target, the pairwise win-rate
   matrix, the table of final fitness (median, IQR) and, for two-step against PSO, the spread of the best
@@ -23,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -36,7 +38,8 @@ from optimizers import minimize
 from optimizers.hexapod import HexapodProblem
 
 RESULTS = Path(__file__).parent / "results" / "optimizer_comparison"
-DEFAULT_OPTIMIZERS = ("pso", "cmaes", "ga", "two-step", "random", "ng:NGOpt", "ng:DE")
+DEFAULT_OPTIMIZERS = ("pso", "cmaes", "ga", "two-step", "random", "ng:NGOpt", "ng:DE", "optuna:TPESampler",
+                      "optuna:CmaEsSampler")
 
 
 def options_for(name: str, popsize: int) -> dict:
@@ -44,12 +47,14 @@ def options_for(name: str, popsize: int) -> dict:
         return {"popsize": popsize}
     if name == "two-step":
         return {"inner": "pso", "inner_options": {"popsize": popsize}}
-    if name.startswith("ng:"):
+    if name.startswith("ng:") or name == "optuna:TPESampler":
         return {"popsize": popsize}
-    return {}  # cmaes: its own default population 4 + 3 ln d
+    return {}  # cmaes, optuna:CmaEsSampler: their own default population 4 + 3 ln d
 
 
-def run_all(optimizers, seeds, budget, popsize, workers, executor, out: Path, problem, quiet=False) -> pd.DataFrame:
+def run_all(optimizers, seeds, budget, popsize, workers, executor, out: Path, problem, quiet=False,
+            positions: dict | None = None) -> pd.DataFrame:
+    """The tidy table of all runs; ``positions[(optimizer, seed)]`` receives each run's evaluated points."""
     rows = []
     for name in optimizers:
         for seed in seeds:
@@ -60,6 +65,8 @@ def run_all(optimizers, seeds, budget, popsize, workers, executor, out: Path, pr
                            executor=executor, n_workers=workers, store=run_dir / "store.sqlite", resume=True,
                            progress=not quiet)
             f = res.history["fitness"].to_numpy(float)
+            if positions is not None:
+                positions[(name, seed)] = res.history[list(problem.space.names)].to_numpy(float)
             rows.append(pd.DataFrame({"optimizer": name, "seed": seed, "evaluation": np.arange(1, len(f) + 1),
                                       "fitness": f, "best_so_far": np.minimum.accumulate(f)}))
             best = dict(res.best_parameters)
@@ -182,27 +189,32 @@ def plot_ecdf(runs: pd.DataFrame, targets, budget: int, path: Path) -> None:
     plt.close(fig)
 
 
-def write_iohprofiler(runs: pd.DataFrame, out: Path, dim: int = 19) -> None:
-    """IOHprofiler's format: per algorithm an ``.info`` file and a ``.dat`` file of improvements."""
+def write_iohprofiler(runs: pd.DataFrame, out: Path, problem, positions: dict, function_name: str) -> bool:
+    """IOHanalyzer's format, written by ioh's ``Analyzer``: each run's evaluations replayed in order.
+
+    Per optimiser a folder with a ``.json`` index and a ``.dat`` file (one run per seed); the evaluations
+    are not repeated, only logged.  Returns ``False`` (and writes nothing) when ``ioh`` is not installed.
+    """
+    try:
+        import ioh
+
+        from optimizers.integrations.ioh import IOHProblem
+    except ImportError:
+        print("ioh is not installed (pip install 'hexapod-gym[ioh]'): no IOHanalyzer export", file=sys.stderr)
+        return False
     root = out / "iohprofiler"
+    if root.exists():  # ioh's logger would write beside an old export (as pso-1/, …)
+        shutil.rmtree(root)
     for name, grp in runs.groupby("optimizer"):
-        alg = name.replace(":", "_")
-        folder = root / alg / "data_f1_szabadka3_eq13"
-        folder.mkdir(parents=True, exist_ok=True)
-        dat, summary = [], []
+        adapter = IOHProblem(problem, name=function_name)
+        logger = ioh.logger.Analyzer(root=str(root), folder_name=name.replace(":", "_"), algorithm_name=name,
+                                     algorithm_info="hexapod-gym optimizer comparison")
+        adapter.attach_logger(logger)
         for seed, r in grp.groupby("seed"):
-            dat.append('"evaluations" "raw_y"')
-            prev = math.inf
-            for e, b in zip(r.evaluation, r.best_so_far):
-                if b < prev:
-                    dat.append(f"{int(e)} {b:.10g}")
-                    prev = b
-            summary.append(f"{int(seed) + 1}:{int(r.evaluation.max())}|{r.best_so_far.min():.10g}")
-        (folder / f"IOHprofiler_f1_DIM{dim}.dat").write_text("\n".join(dat) + "\n")
-        (root / alg / f"IOHprofiler_f1_szabadka3_eq13.info").write_text(
-            f'suite = "hexapod-gym", funcId = 1, funcName = "szabadka3_eq13", DIM = {dim}, maximization = "F", '
-            f'algId = "{name}", algInfo = "hexapod-gym benchmark"\n%\n'
-            f"data_f1_szabadka3_eq13/IOHprofiler_f1_DIM{dim}.dat, " + ", ".join(summary) + "\n")
+            adapter.replay(pd.DataFrame(positions[(name, seed)], columns=list(problem.space.names))
+                           .assign(fitness=r.fitness.to_numpy(float)))
+        logger.close()
+    return True
 
 
 def report(runs: pd.DataFrame, out: Path, budget: int, config: dict) -> str:
@@ -275,12 +287,13 @@ def main(argv=None):
         desc = "the paper's Eq. 13 set (2·flat + uphill30 + downhill30), 3 measured cycles"
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    positions: dict = {}
     runs = run_all(args.optimizers, list(seeds), budget, popsize, args.workers, args.executor, args.out, problem,
-                   quiet=args.quiet)
+                   quiet=args.quiet, positions=positions)
     runs.to_csv(args.out / "runs.csv", index=False)
     last = runs.groupby(["optimizer", "seed"]).best_so_far.last().reset_index()
     last.to_csv(args.out / "final.csv", index=False)
-    write_iohprofiler(runs, args.out)
+    write_iohprofiler(runs, args.out, problem, positions, "szabadka3_flat_quick" if args.quick else "szabadka3_eq13")
     config = {"problem": desc, "seeds": list(seeds), "workers": args.workers, "paper_problem": not args.quick,
               "command": "python benchmarks/optimizer_comparison.py" + (" --quick" if args.quick else "")}
     text = report(runs, args.out, budget, config)

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
@@ -38,11 +39,18 @@ def test_optimizer_comparison_and_paper_reproduction_quick(tmp_path):
     for f in ("runs.csv", "final.csv", "report.md", "fixed_budget.png", "ecdf.png", "win_rates.csv", "ert.csv"):
         assert (cmp / f).exists(), f
     runs = pd.read_csv(cmp / "runs.csv")
-    assert set(runs.optimizer) == {"pso", "cmaes", "ga", "two-step", "random", "ng:NGOpt", "ng:DE"}
+    assert set(runs.optimizer) == {"pso", "cmaes", "ga", "two-step", "random", "ng:NGOpt", "ng:DE",
+                                   "optuna:TPESampler", "optuna:CmaEsSampler"}
     assert (runs.groupby(["optimizer", "seed"]).size() == 10).all()
     assert (runs.groupby(["optimizer", "seed"]).best_so_far.apply(lambda s: s.is_monotonic_decreasing)).all()
-    info = list((cmp / "iohprofiler").glob("*/*.info"))
-    assert len(info) == 7 and "DIM = 19" in info[0].read_text()
+    # the IOHanalyzer export follows IOHanalyzer's reader's rules, and holds every run's best
+    from optimizers.integrations.ioh import read_analyzer_data
+
+    ioh_data = read_analyzer_data(cmp / "iohprofiler")
+    assert set(ioh_data.dim) == {19} and len(list((cmp / "iohprofiler").glob("*/*.json"))) == 9
+    logged = ioh_data.groupby(["algorithm", "run"]).raw_y.min()
+    final = pd.read_csv(cmp / "final.csv").set_index(["optimizer", "seed"]).best_so_far
+    assert np.allclose(logged.to_numpy(), final.to_numpy(), rtol=1e-9)
 
     rep = tmp_path / "repro"
     text = _run("paper_reproduction.py", "--quick", "--comparison", str(cmp), "--out", str(rep), cwd=tmp_path)

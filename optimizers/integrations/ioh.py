@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -44,7 +44,14 @@ from ..executors import make_backend
 from ..problem import Problem, QuadraticProblem
 from ._deps import require
 
-__all__ = ["IOHProblem", "optimum_placeholder"]
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["IOHProblem", "optimum_placeholder", "read_analyzer_data"]
+
+#: IOHanalyzer reads a ``.json`` index through its JSON path only from this version of the format on
+#: (``check_format`` in IOHanalyzer's ``R/readFiles.R``).
+_JSON_FORMAT_VERSION = (0, 3, 3)
 
 
 def _ioh():
@@ -138,3 +145,76 @@ class IOHProblem:
         if reset:
             self.ioh.reset()
         return best
+
+
+def _version(text: str) -> tuple[int, ...]:
+    return tuple(int(p) for p in str(text).split(".") if p.isdigit())
+
+
+def read_analyzer_data(root) -> "pd.DataFrame":
+    """Read IOHanalyzer data (``.json`` indices and their ``.dat`` files) under ``root``, checking its rules.
+
+    The rules are those of IOHanalyzer's reader (``read_index_file__json``, ``check_format`` and
+    ``read_IOH_v1plus`` in ``R/readFiles.R``): an index has ``version`` ≥ 0.3.3, ``function_id``,
+    ``function_name``, ``maximization``, ``algorithm.name``, ``attributes`` (``evaluations`` and ``raw_y``
+    among them) and ``scenarios`` (``dimension``, ``path`` of the ``.dat`` file relative to the index,
+    ``runs`` with ``instance``, ``evals`` and ``best.y``); a ``.dat`` file is space-separated, each run
+    starting with a header line (no digit in its first field) naming the attributes, followed by one
+    line per logged evaluation.  Beyond IOHanalyzer's checks: the file holds as many runs as the index
+    lists, evaluations rise within a run and end at most at the run's ``evals``, and the index's ``best.y``
+    is the best ``raw_y`` of the run (to the ``.dat`` file's 10 significant digits).  A broken rule raises ``ValueError`` naming the file.
+
+    Returns one row per logged evaluation: ``algorithm, function_id, function_name, dim, run, instance,
+    evaluations, raw_y``.
+    """
+    import json
+    from pathlib import Path
+
+    import pandas as pd
+
+    root = Path(root)
+    indices = sorted(root.rglob("*.json"))
+    if not indices:
+        raise ValueError(f"{root}: no .json index files (IOHanalyzer's format since ioh 0.3.3)")
+    rows = []
+    for index in indices:
+        meta = json.loads(index.read_text())
+        missing = [k for k in ("version", "function_id", "function_name", "maximization", "algorithm", "attributes",
+                               "scenarios") if k not in meta]
+        if missing:
+            raise ValueError(f"{index}: missing key(s) {', '.join(missing)}")
+        if _version(meta["version"]) < _JSON_FORMAT_VERSION:
+            raise ValueError(f"{index}: version {meta['version']} < 0.3.3; IOHanalyzer would not read it as JSON")
+        attrs = list(meta["attributes"])
+        if not {"evaluations", "raw_y"} <= set(attrs):
+            raise ValueError(f"{index}: attributes must include evaluations and raw_y, got {attrs}")
+        for scenario in meta["scenarios"]:
+            dat = index.parent / scenario["path"]
+            if not dat.exists():
+                raise ValueError(f"{index}: data file {scenario['path']} does not exist")
+            runs: list[list[list[float]]] = []
+            for n, line in enumerate(dat.read_text().splitlines(), 1):
+                fields = line.split(" ")
+                if not any(c.isdigit() for c in fields[0]):
+                    if fields[: len(attrs)] != attrs:
+                        raise ValueError(f"{dat}:{n}: header {fields} does not name the index's attributes {attrs}")
+                    runs.append([])
+                elif not runs:
+                    raise ValueError(f"{dat}:{n}: data before the first header line")
+                else:
+                    runs[-1].append([float(v) for v in fields[: len(attrs)]])
+            if len(runs) != len(scenario["runs"]):
+                raise ValueError(f"{dat}: {len(runs)} runs, the index lists {len(scenario['runs'])}")
+            ie, iy = attrs.index("evaluations"), attrs.index("raw_y")
+            for k, (lines, run) in enumerate(zip(runs, scenario["runs"])):
+                evals = [r[ie] for r in lines]
+                ys = [r[iy] for r in lines]
+                if not lines or any(b <= a for a, b in zip(evals, evals[1:])) or evals[-1] > run["evals"]:
+                    raise ValueError(f"{dat}: run {k + 1}: evaluations must rise and end at most at {run['evals']}")
+                best = max(ys) if meta["maximization"] else min(ys)
+                if not math.isclose(best, float(run["best"]["y"]), rel_tol=1e-9, abs_tol=1e-12):  # .dat: 10 digits
+                    raise ValueError(f"{dat}: run {k + 1}: best raw_y {best} is not the index's best.y {run['best']['y']}")
+                rows += [(meta["algorithm"]["name"], meta["function_id"], meta["function_name"], scenario["dimension"],
+                          k + 1, run["instance"], int(e), y) for e, y in zip(evals, ys)]
+    return pd.DataFrame(rows, columns=["algorithm", "function_id", "function_name", "dim", "run", "instance",
+                                       "evaluations", "raw_y"])
