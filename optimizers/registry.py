@@ -1,4 +1,4 @@
-"""Optimiser plugins by name: the built-ins, ``ng:<nevergrad name>``, and third-party entry points.
+"""Optimiser plugins by name: the built-ins, ``ng:<nevergrad name>``, ``optuna:<sampler class>``, and entry points.
 
 A *factory* is anything called as ``factory(space, seed, budget=None, **options)`` that returns an
 :class:`~optimizers.base.Optimizer`: a plugin class, a configured factory (``PSO.configure(popsize=120)``)
@@ -80,7 +80,8 @@ def factory(name: str) -> Factory:
                 register(name, loaded)
     if name not in _REGISTRY:
         raise ValueError(f"unknown optimiser {name!r}; valid: {', '.join(available())}, "
-                         f"or 'ng:<name>' for any nevergrad optimiser (e.g. 'ng:NGOpt')")
+                         f"or 'ng:<name>' for any nevergrad optimiser (e.g. 'ng:NGOpt'), 'optuna:<SamplerName>' for any "
+                         f"Optuna sampler (e.g. 'optuna:TPESampler')")
     return _REGISTRY[name]
 
 
