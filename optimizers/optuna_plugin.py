@@ -7,6 +7,9 @@ proposed before any of them is evaluated (Optuna's batch ask/tell; for TPE, ``co
 makes the candidates of a batch differ more).  Partial last batch: the evaluated trials are told
 complete, the others ``FAIL`` (samplers ignore failed trials).
 
+Not supported (a one-line error says why): ``BruteForceSampler`` (discrete spaces only), ``GridSampler``
+(it ends the study with ``Study.stop``) and ``PartialFixedSampler`` (use a ``SubspaceProblem``).
+
 Options: ``popsize`` (the batch size) and every constructor argument of the sampler class, passed
 through unchanged (an unknown name is a one-line error listing the sampler's arguments).  Arguments
 that are parameter values (``CmaEsSampler``'s ``x0``) are in the unit cube.  ``popsize`` ``None`` is
@@ -43,6 +46,13 @@ __all__ = ["OptunaOptimizer", "optuna_factory", "sampler_classes"]
 _NEEDS = {"CmaEsSampler": "cmaes", "GPSampler": "torch"}
 #: Constructor arguments that hold the population size of a population-based sampler.
 _POPULATION_ARG = {"CmaEsSampler": "popsize", "NSGAIISampler": "population_size", "NSGAIIISampler": "population_size"}
+#: Samplers that cannot drive a continuous box through ask / tell, and why.
+_UNSUPPORTED = {
+    "BruteForceSampler": "it enumerates discrete distributions, and the parameters are continuous",
+    "GridSampler": "it stops the study (Study.stop) when its grid is exhausted, which only works inside study.optimize",
+    "PartialFixedSampler": "it wraps another sampler to fix some parameters; optimise a SubspaceProblem (or "
+                           "HexapodProblem(parameters=…, fixed=…)) with that sampler instead",
+}
 #: Batch size of samplers without a population.
 _DEFAULT_BATCH = 8
 
@@ -64,8 +74,11 @@ def sampler_classes() -> dict[str, type]:
 
 def _sampler_class(name: str) -> type:
     classes = sampler_classes()
+    if name in _UNSUPPORTED and name in classes:
+        raise ValueError(f"optuna:{name} is not supported: {_UNSUPPORTED[name]}")
     if name not in classes:
-        raise ValueError(f"optuna: unknown sampler {name!r}; valid: {', '.join(sorted(classes))}")
+        valid = sorted(n for n in classes if n not in _UNSUPPORTED)
+        raise ValueError(f"optuna: unknown sampler {name!r}; valid: {', '.join(valid)}")
     return classes[name]
 
 
@@ -116,6 +129,10 @@ class OptunaOptimizer(Optimizer):
         if unknown:
             raise ValueError(f"optuna:{config['sampler']}: unknown option(s) {', '.join(map(repr, unknown))}; valid: "
                              f"popsize, {', '.join(a for a in allowed if a != 'seed')}")
+        params = inspect.signature(sampler_cls).parameters
+        required = [a for a in allowed if params[a].default is inspect.Parameter.empty and a not in extra]
+        if required:
+            raise ValueError(f"optuna:{config['sampler']}: option(s) {', '.join(required)} required")
         need = _NEEDS.get(config["sampler"])
         if need and importlib.util.find_spec(need) is None:
             raise MissingDependency(f"optuna:{config['sampler']} needs the package {need!r}: "
@@ -189,4 +206,5 @@ def optuna_factory(sampler: str) -> ConfiguredOptimizer:
     _sampler_class(sampler)
     factory = OptunaOptimizer.configure(sampler=sampler)
     factory.name = f"optuna:{sampler}"
+    factory.options = OptunaOptimizer.options  # what callers (the CLI's --population) look up
     return factory

@@ -80,6 +80,11 @@ def test_optuna_batch_size_and_options_pass_through():
     assert tpe.study.sampler._n_startup_trials == 3 and len(tpe.ask()) == 8
     nsga = optimizers.create("optuna:NSGAIISampler", QUAD.space, 0)
     assert nsga.popsize == 50 == nsga.study.sampler._population_size
+    from hexapod_gym.cli import build_parser
+    from hexapod_gym.runs import _config_from_args
+
+    args = build_parser().parse_args(["optimize", "--optimizer", "optuna:TPESampler", "--population", "6"])
+    assert _config_from_args(args)["options"] == {"popsize": 6}  # the CLI's --population reaches the plugin
 
 
 def test_optuna_bad_options_are_one_line_errors():
@@ -92,6 +97,8 @@ def test_optuna_bad_options_are_one_line_errors():
         optimizers.registry.factory("optuna:Nope")
     with pytest.raises(ValueError, match="popsize"):
         optimizers.create("optuna:TPESampler", QUAD.space, popsize=0)
+    with pytest.raises(ValueError, match="GridSampler is not supported: it stops the study"):
+        optimizers.registry.factory("optuna:GridSampler")
 
 
 def test_missing_optuna_names_the_extra(monkeypatch):
