@@ -3,9 +3,10 @@
 The sampler works in an in-memory study over the unit cube of the box (one ``FloatDistribution(0, 1)``
 per parameter, named after it), minimising the fitness.  One generation is ``study.ask()`` ×
 ``popsize``; the fitnesses are told with ``study.tell`` in ask order, so a batch of candidates is
-proposed before any of them is evaluated (Optuna's batch ask/tell; for TPE, ``constant_liar=True``
-makes the candidates of a batch differ more).  Partial last batch: the evaluated trials are told
-complete, the others ``FAIL`` (samplers ignore failed trials).
+proposed before any of them is evaluated (Optuna's batch ask/tell; TPE's ``constant_liar``, on by
+default since Optuna 5, penalises the batch's still-running trials so that its candidates do not crowd
+together).  Partial last batch: the evaluated trials are told complete, the others ``FAIL`` (samplers
+ignore failed trials, and no trial is left ``RUNNING``).
 
 Not supported (a one-line error says why): ``BruteForceSampler`` (discrete spaces only), ``GridSampler``
 (it ends the study with ``Study.stop``) and ``PartialFixedSampler`` (use a ``SubspaceProblem``).
@@ -53,15 +54,14 @@ _UNSUPPORTED = {
     "PartialFixedSampler": "it wraps another sampler to fix some parameters; optimise a SubspaceProblem (or "
                            "HexapodProblem(parameters=…, fixed=…)) with that sampler instead",
 }
-#: Batch size of samplers without a population.
+#: Batch size of samplers without a population (assumed: the default popsize of the ``ng:`` plugins).
 _DEFAULT_BATCH = 8
 
 _LOCK_TYPES = (type(threading.Lock()), type(threading.RLock()))
 
 
 def _optuna():
-    optuna = require("optuna", "optuna", "the optuna:<sampler> plugins")
-    return optuna
+    return require("optuna", "optuna", "the optuna:<sampler> plugins")
 
 
 def sampler_classes() -> dict[str, type]:

@@ -44,7 +44,12 @@ def _differing_arrays(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:
 def reloaded(tmp_path_factory):
     path = tmp_path_factory.mktemp("mjcf") / "robot.xml"
     path.write_text(to_mjcf(DESIGN, SCENARIO))
-    return mujoco.MjModel.from_xml_path(str(path))  # what `python -m mujoco.viewer --mjcf=…` loads
+    # `python -m mujoco.viewer --mjcf=PATH` needs a display; its loader (mujoco.MjModel.from_xml_path, then
+    # MjData) does not, so the test runs that loader itself
+    import mujoco.viewer
+
+    model, _, _ = mujoco.viewer._file_loader(str(path))()
+    return model
 
 
 def test_reloaded_model_equals_the_library_model_field_by_field(reloaded):
