@@ -10,7 +10,8 @@ equal, bit for bit; ``tests/test_export.py`` checks it, and that both step to th
   the spec, or — for what the writer derives (a capsule's ``fromto`` becomes ``pos``/``quat``/``size``,
   the camera's ``xyaxes`` a ``quat``) — from the compiled model.  A value is replaced only where its
   ``%g`` print is what the writer wrote, so nothing is ever put in the wrong place.  ``size`` is written
-  with all three components (MuJoCo's default fills unwritten ones of a site with 0.005).
+  with all three components (MuJoCo's default fills unwritten ones of a site with 0.005).  The unnamed
+  ``<joint coef=…>`` entries of a fixed tendon take their coefficients from the compiled model's wraps.
 * Every body's inertial is written out (``<inertial pos quat mass diaginertia>``, from the compiled
   model) and ``<compiler inertiafromgeom="false">``: the file states each body's mass properties
   instead of leaving them to the compiler.  The geoms keep their ``mass`` attributes, which then only
@@ -19,7 +20,8 @@ equal, bit for bit; ``tests/test_export.py`` checks it, and that both step to th
 :func:`parameter_sheet` lists every structural dimension (mm), every mass (kg; per component and per
 body, and the total), the foot spring-damper, the gait and the scenario, each with its source.
 :func:`export_design` writes ``robot.xml``, ``parameters.csv``, ``parameters.md``, ``morphology.json``
-and ``robot.png`` (:func:`hexapod_gym.render.snapshot`; offscreen, ``MUJOCO_GL=egl`` on headless Linux).
+and ``robot.png`` (:func:`hexapod_gym.render.snapshot`, which renders with the default constants; offscreen,
+``MUJOCO_GL=egl`` on headless Linux).
 ``hexapod-gym export --paper-optimum --out design/`` is the command.
 
 MuJoCo's viewer opens the file: ``python -m mujoco.viewer --mjcf=design/robot.xml`` (it needs a display;
@@ -105,6 +107,18 @@ def _restore_precision(root: ET.Element, spec: mujoco.MjSpec, model: mujoco.MjMo
                     break
 
 
+def _restore_wrap_coefficients(root: ET.Element, model: mujoco.MjModel) -> None:
+    """A fixed tendon's ``<joint coef=…>`` children are unnamed: their coefficients come from the compiled
+    model's wraps of that tendon, in order."""
+    for el in root.iter("fixed"):
+        tendon = model.tendon(el.attrib["name"])
+        adr = int(model.tendon_adr[tendon.id])
+        for k, child in enumerate(el.findall("joint")):
+            coef = float(model.wrap_prm[adr + k])
+            if "coef" in child.attrib and float(child.attrib["coef"]) == float("%g" % coef):
+                child.set("coef", _shortest(coef))
+
+
 def _write_inertials(root: ET.Element, model: mujoco.MjModel) -> None:
     root.find("compiler").set("inertiafromgeom", "false")
     for el in root.iter("body"):
@@ -119,6 +133,7 @@ def to_mjcf(morphology=None, scenario: Scenario = Scenario(), constants: Physica
     model = spec.compile()
     root = ET.fromstring(spec.to_xml())
     _restore_precision(root, spec, model)
+    _restore_wrap_coefficients(root, model)
     _write_inertials(root, model)
     root.insert(0, ET.Comment(_NOTE))
     ET.indent(root, space="  ")

@@ -66,6 +66,18 @@ def test_reloaded_model_equals_the_library_model_field_by_field(reloaded):
     assert {"body_mass", "body_inertia", "geom_size"} <= set(_differing_arrays(lib, plain))
 
 
+def test_non_default_constants_reload_identically_too(tmp_path):
+    from dataclasses import replace
+
+    c = DEFAULT_CONSTANTS
+    odd = replace(c, drive=replace(c.drive, differential_coefficient=0.7512345678901),
+                  motor=replace(c.motor, gear_ratio=133.123456789, rotor_inertia=2.51234567e-7),
+                  masses=replace(c.masses, femur_per_m=0.2123456789))
+    path = tmp_path / "odd.xml"
+    path.write_text(to_mjcf(DESIGN, SCENARIO, odd))
+    assert _differing_arrays(build_model(DESIGN, SCENARIO, odd).model, mujoco.MjModel.from_xml_path(str(path))) == []
+
+
 def test_every_body_has_its_inertial_written_out():
     text = to_mjcf(DESIGN, SCENARIO)
     assert 'inertiafromgeom="false"' in text
