@@ -12,6 +12,8 @@ equal, bit for bit; ``tests/test_export.py`` checks it, and that both step to th
   ``%g`` print is what the writer wrote, so nothing is ever put in the wrong place.  ``size`` is written
   with all three components (MuJoCo's default fills unwritten ones of a site with 0.005).  The unnamed
   ``<joint coef=…>`` entries of a fixed tendon take their coefficients from the compiled model's wraps.
+* :func:`to_mjcf` compiles the text it returns and compares every array with the library's model; a
+  difference (a MuJoCo whose writer emits something not restored here) raises ``RuntimeError``.
 * Every body's inertial is written out (``<inertial pos quat mass diaginertia>``, from the compiled
   model) and ``<compiler inertiafromgeom="false">``: the file states each body's mass properties
   instead of leaving them to the compiler.  The geoms keep their ``mass`` attributes, which then only
@@ -137,7 +139,18 @@ def to_mjcf(morphology=None, scenario: Scenario = Scenario(), constants: Physica
     _write_inertials(root, model)
     root.insert(0, ET.Comment(_NOTE))
     ET.indent(root, space="  ")
-    return ET.tostring(root, encoding="unicode") + "\n"
+    text = ET.tostring(root, encoding="unicode") + "\n"
+    differing = _differing_arrays(model, mujoco.MjModel.from_xml_string(text))
+    if differing:  # a MuJoCo whose writer emits something this module does not restore
+        raise RuntimeError(f"the MJCF does not compile to the library's model (differing: {', '.join(differing)}); "
+                           f"MuJoCo {mujoco.__version__}'s XML writer needs a look")
+    return text
+
+
+def _differing_arrays(a: mujoco.MjModel, b: mujoco.MjModel) -> list[str]:
+    """The ``MjModel`` array fields in which ``a`` and ``b`` differ (bit for bit; NaN equals NaN)."""
+    names = [n for n in dir(a) if not n.startswith("_") and isinstance(getattr(a, n), np.ndarray)]
+    return [n for n in names if not np.array_equal(getattr(a, n), getattr(b, n), equal_nan=True)]
 
 
 def parameter_sheet(morphology=None, scenario: Scenario = Scenario(),
