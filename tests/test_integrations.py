@@ -71,6 +71,21 @@ def test_optuna_samplers_run_within_budget_deterministically_and_resume(sampler,
     assert type(opt).deterministic and pickle.loads(pickle.dumps(opt.state_dict()))
 
 
+def test_optuna_sampler_gives_the_same_history_in_another_process():
+    import os
+    import subprocess
+
+    code = ("import warnings; warnings.filterwarnings('ignore'); from optimizers import minimize, QuadraticProblem; "
+            "q = QuadraticProblem(4, lower=[0.0, 0.0, -1.0, 0.0], upper=[1.0, 2.0, 1.0, 1.0]); "
+            "r = minimize(q, 23, optimizer='optuna:TPESampler', options={'popsize': 5}, seed=3, progress=False); "
+            "print(r.history['fitness'].to_numpy().tobytes().hex())")
+    env = {**os.environ, "PYTHONHASHSEED": "12345"}  # another hash seed: set and dict orders must not matter
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    here = minimize(QUAD, 23, optimizer="optuna:TPESampler", options={"popsize": 5}, seed=3, progress=False)
+    assert done.stdout.strip() == here.history["fitness"].to_numpy().tobytes().hex()
+
+
 def test_optuna_batch_size_and_options_pass_through():
     cma = optimizers.create("optuna:CmaEsSampler", QUAD.space, 0)
     assert cma.popsize == 4 + math.floor(3 * math.log(4)) and len(cma.ask()) == cma.popsize
