@@ -216,7 +216,9 @@ class ExportedDesign:
 def _markdown(sheet, morphology: Morphology, scenario: Scenario) -> str:
     lines = ["# Szabad(ka)-III design", "", f"Scenario: {scenario.label}.", ""]
     for section, part in sheet.groupby("section", sort=False):
-        lines += [f"## {section}", "", part.drop(columns="section").to_markdown(index=False, floatfmt=".6g"), ""]
+        part = part.drop(columns="section").assign(
+            value=[v if isinstance(v, str) else f"{v:.6g}" for v in part["value"]])  # 6 digits here, all in the CSV
+        lines += [f"## {section}", "", part.to_markdown(index=False, colalign=("left", "right", "left", "left")), ""]
     lines += ["Open the model: `python -m mujoco.viewer --mjcf=robot.xml`.", ""]
     return "\n".join(lines)
 
