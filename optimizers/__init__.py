@@ -3,7 +3,8 @@
 ``minimize(problem, budget, optimizer="pso", …)`` runs any registered plugin — ``pso`` (the paper's
 particle swarm), ``cmaes`` (the ``cma`` package), ``ga`` (pymoo's real-coded GA), ``random``, and
 ``ng:<name>`` for any nevergrad optimiser, and ``two-step``, the paper's convergence-rate strategy wrapping
-any of them — on a :class:`Problem`, in parallel on a serial, process or Dask
+any of them; for multi-objective problems ``nsga2``, ``nsga3``, ``smsemoa``, ``moead`` (pymoo) and
+``mo-random`` (:mod:`optimizers.multiobjective`) — on a :class:`Problem`, in parallel on a serial, process or Dask
 backend, recording every evaluation in a resumable SQLite run store.  New plugins subclass
 :class:`Optimizer` and are added with :func:`register` or the entry-point group ``hexapod_gym.optimizers``.
 

@@ -13,12 +13,18 @@ stored for that generation (bit for bit: a mismatch means a non-deterministic pl
 stored results are reused and only the missing points are evaluated.  So no completed evaluation is lost
 or run twice, and a resumed run ends with the same history as an uninterrupted one.
 
+Multi-objective problems (``problem.objective_names``, see :mod:`optimizers.multiobjective`): each
+evaluation's objective vector is recorded among its objectives under those names (history columns, the
+store's objectives JSON); a multi-objective plugin is built with the problem's ``n_objectives`` and told
+the vectors, any other plugin minimises the scalar ``fitness``.
+
 Ctrl-C (``KeyboardInterrupt``): the store write in progress is finished, the store is marked
 ``interrupted`` and closed, workers are released, and the ``KeyboardInterrupt`` is re-raised; resume later.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import platform
 import time
@@ -33,6 +39,7 @@ from tqdm.auto import tqdm
 from . import registry
 from .base import Optimizer
 from .executors import make_backend
+from .multiobjective import is_multi_objective, objective_vector
 from .problem import Problem
 from .store import EvaluationRecord, RunStore, normalise
 
@@ -149,6 +156,9 @@ class _Row:
         self.objective_names = names.setdefault(tuple(record.objectives), tuple(record.objectives))
         self.objective_values = np.fromiter(record.objectives.values(), float, len(record.objectives))
 
+    def objectives(self) -> dict[str, float]:
+        return dict(zip(self.objective_names, self.objective_values.tolist()))
+
 
 class _History:
     """The rows of a run by evaluation index, and the ``Result.history`` DataFrame built from them."""
@@ -228,6 +238,14 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
     space = problem.space
     if budget is not None and (isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1):
         raise ValueError(f"budget must be an integer in [1, inf), got {budget!r}")
+    # Multi-objective: the optimiser is built for the problem's number of objectives and told the vectors.
+    vector_names = tuple(problem.objective_names)
+    multi = is_multi_objective(make)
+    if multi and problem.n_objectives < 2:
+        raise ValueError(f"optimizer {name!r} is multi-objective; the problem has one objective (give it "
+                         f"objective_names, e.g. optimizers.hexapod_mo.HexapodMOProblem)")
+    if multi:
+        make = functools.partial(make, n_objectives=problem.n_objectives)
     opt = make(space, seed, budget=budget, **options)
     if budget is None:
         budget = opt.default_budget()
@@ -270,8 +288,14 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                 missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
                 for outcome in backend.run(missing):
                     ev = outcome.evaluation
+                    objectives = dict(ev.objectives)
+                    if vector_names and ev.values:  # the objective vector, by name (so the store keeps it)
+                        if len(ev.values) != len(vector_names):
+                            raise ValueError(f"the problem returned {len(ev.values)} objective values for "
+                                             f"{len(vector_names)} objective_names")
+                        objectives.update(zip(vector_names, ev.values))
                     record = EvaluationRecord(outcome.index, generation, outcome.x, problem.parameters(outcome.x),
-                                              dict(ev.objectives), ev.fitness, ev.flags, outcome.error,
+                                              objectives, ev.fitness, ev.flags, outcome.error,
                                               outcome.attempts, outcome.eval_time_s,
                                               offset_s + time.perf_counter() - start, time.time())
                     if run_store is not None:
@@ -282,7 +306,10 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                         bar.set_postfix(best=f"{best.fitness:.6g}", refresh=False)
                     bar.update(1)
                 fitnesses = np.array([records[i].fitness for i in indices])
-                opt.tell(xs, fitnesses)
+                if multi:
+                    opt.tell(xs, fitnesses, [objective_vector(records[i].objectives(), vector_names) for i in indices])
+                else:
+                    opt.tell(xs, fitnesses)
                 n_told += len(xs)
                 if run_store is not None:
                     run_store.write_checkpoint(generation, n_told, opt.state_dict())

@@ -88,18 +88,24 @@ class Evaluation:
     ``fitness`` is always finite.  ``objectives`` holds any further numbers worth keeping in the history
     (per-scenario objectives, ``"<scenario>.fitness"``, ...), flat ``name → float``.  ``flags`` names what
     went wrong, if anything (``"fall"``, ``"diverged"``, ``"ik_failure"``, ``"worker_failed"``), so that a
-    penalty never hides.
+    penalty never hides.  ``values`` is the objective vector of a multi-objective problem, one finite
+    number per ``problem.objective_names`` (empty for a single-objective problem; see
+    :mod:`optimizers.multiobjective`).
     """
 
     fitness: float
     objectives: dict[str, float] = field(default_factory=dict)
     flags: tuple[str, ...] = ()
+    values: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         self.fitness = float(self.fitness)
         if not math.isfinite(self.fitness):
             raise ValueError(f"fitness must be finite, got {self.fitness}")
         self.flags = tuple(self.flags)
+        self.values = tuple(float(v) for v in self.values)
+        if not all(math.isfinite(v) for v in self.values):
+            raise ValueError(f"objective values must be finite, got {self.values}")
 
     @property
     def penalised(self) -> bool:
@@ -111,9 +117,18 @@ class Problem(ABC):
 
     Implementations must be deterministic (same ``x`` → same result, bit for bit, in any process) and
     picklable (they are shipped to worker processes and Dask workers).
+
+    A multi-objective problem names its objectives in ``objective_names`` (two or more) and returns
+    their values in ``Evaluation.values``, in that order; ``fitness`` stays a scalar summary of them.
     """
 
     space: ParameterSpace
+    objective_names: tuple[str, ...] = ()
+
+    @property
+    def n_objectives(self) -> int:
+        """The number of objectives (1 for a single-objective problem, which minimises ``fitness``)."""
+        return max(len(self.objective_names), 1)
 
     @abstractmethod
     def evaluate(self, x: Sequence[float]) -> Evaluation:
@@ -125,8 +140,11 @@ class Problem(ABC):
 
     def describe(self) -> dict:
         """JSON-able description, stored with a run so that ``resume`` can check it is the same problem."""
-        return {"class": type(self).__qualname__, "names": list(self.space.names),
-                "lower": self.space.lower.tolist(), "upper": self.space.upper.tolist()}
+        d = {"class": type(self).__qualname__, "names": list(self.space.names),
+             "lower": self.space.lower.tolist(), "upper": self.space.upper.tolist()}
+        if self.objective_names:
+            d["objectives"] = list(self.objective_names)
+        return d
 
     def __call__(self, x: Sequence[float]) -> Evaluation:
         return self.evaluate(x)
@@ -179,6 +197,7 @@ class SubspaceProblem(Problem):
         if missing:
             raise ValueError(f"the parameters not optimised need fixed values: {', '.join(missing)}")
         self.base = base
+        self.objective_names = base.objective_names
         self.fixed = {n: float(fixed[n]) for n in rest}
         start = base.space.x0[idx] if x0 is None else np.array([float(x0[n]) for n in names])
         self.space = ParameterSpace(names, base.space.lower[idx], base.space.upper[idx], start)

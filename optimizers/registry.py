@@ -30,6 +30,10 @@ Factory = Callable[..., Optimizer]
 #: Built-ins as ``"module:attribute"``, imported when first looked up.
 _BUILTIN = {"pso": "optimizers.pso:PSO", "cmaes": "optimizers.cmaes:CMAES", "ga": "optimizers.ga:GA",
             "random": "optimizers.random_search:RandomSearch", "two-step": "optimizers.two_step:TwoStep"}
+#: Multi-objective built-ins (``optimizers.multiobjective``): they need a problem with two or more objectives.
+_BUILTIN.update({"nsga2": "optimizers.mo_pymoo:NSGA2", "nsga3": "optimizers.mo_pymoo:NSGA3",
+                 "smsemoa": "optimizers.mo_pymoo:SMSEMOA", "moead": "optimizers.mo_pymoo:MOEAD",
+                 "mo-random": "optimizers.mo_random:MultiObjectiveRandomSearch"})
 _REGISTRY: dict[str, Factory] = {}
 _NG_PREFIX = "ng:"
 

@@ -54,7 +54,11 @@ PROBLEMS = {
 
 
 def test_every_registered_builtin_is_in_the_contract():
-    assert set(optimizers.available()) <= set(PLUGINS)
+    from optimizers.multiobjective import is_multi_objective
+
+    # the multi-objective plugins keep theirs on multi-objective problems (tests/test_multiobjective.py)
+    single = {n for n in optimizers.available() if not is_multi_objective(optimizers.registry.factory(n))}
+    assert single <= set(PLUGINS)
 
 
 def _run(plugin, problem, budget, seed):
