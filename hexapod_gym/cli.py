@@ -1,4 +1,4 @@
-"""The ``hexapod-gym`` command: optimise, evaluate, validate, render, list scenarios.
+"""The ``hexapod-gym`` command: optimise, evaluate, validate, render, list scenarios, the Pareto front.
 
 Errors a user can make (unknown parameter, bad value, missing or malformed file, unknown scenario or
 optimiser) end with a one-line message on stderr and exit status 2, without a traceback.
@@ -130,6 +130,43 @@ def cmd_optimize(args) -> int:
     return 0
 
 
+def cmd_pareto(args) -> int:
+    from .pareto_run import run_pareto
+
+    summary = run_pareto(args)
+    print(f"non-dominated designs: {summary['front_size']} of {summary['n_evaluations']} evaluations; hypervolume "
+          f"{summary['hypervolume']:.4g} (objectives / initial, reference {summary['reference_point'][0]:g}); "
+          f"run directory: {summary['run_dir']}")
+    return 0
+
+
+def _add_pareto_parser(sub) -> None:
+    """``hexapod-gym pareto``: the multi-objective run (``hexapod_gym.pareto_run``)."""
+    m = sub.add_parser("pareto", help="the Pareto front of energy, rotation and torque differences",
+                       description="Optimise the 19 parameters on Eq. 12's objectives as a vector (NSGA-II by "
+                                   "default) and write a run directory: store, history, the non-dominated set "
+                                   "(front.csv), hypervolume over evaluations, figures and renders.")
+    m.add_argument("--optimizer", help="nsga2 (default), nsga3, smsemoa, moead, mo-random, or any registered "
+                   "optimiser (a single-objective one minimises Eq. 13)")
+    m.add_argument("--budget", type=int, help="number of evaluations (default: about 10 minutes on 2 cores)")
+    m.add_argument("--population", type=int, help="population size (default 40)")
+    m.add_argument("--workers", type=int, help="parallel evaluations (default: 2; 1 with --executor serial)")
+    m.add_argument("--executor", help="processes (default), serial, dask-local, or dask://HOST:PORT")
+    m.add_argument("--seed", type=int, help="random seed (default 0)")
+    m.add_argument("--out", metavar="RUN_DIR", help="run directory (default: runs/<time>-pareto-<optimizer>-seed<seed>)")
+    m.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory")
+    m.add_argument("--scenario", action="append", metavar="SCENARIO",
+                   help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
+    m.add_argument("--objective", action="append", metavar="NAME",
+                   help="an objective (repeatable; default: energy, rotation, torque — Eq. 12's)")
+    m.add_argument("--optimum", metavar="SUMMARY_JSON", help="mark this design (e.g. an optimize run's "
+                   "summary.json: the scalar Eq. 12 optimum) on the front")
+    m.add_argument("--cycles", type=int, help="measured gait cycles per evaluation (default 3)")
+    m.add_argument("--quiet", action="store_true", help="no progress bar")
+    m.add_argument("--no-figures", action="store_true", help="skip the figures and renders")
+    m.set_defaults(func=cmd_pareto)
+
+
 # ---------------------------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -189,6 +226,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seconds", type=float, help="video length [s] (default: the whole protocol)")
     r.add_argument("--at", type=float, default=1.0, help="time of the picture [s]")
     r.set_defaults(func=cmd_render)
+
+    _add_pareto_parser(sub)
 
     s = sub.add_parser("scenarios", help="the registered scenario ids", description="List the Gymnasium ids.")
     s.set_defaults(func=cmd_scenarios)

@@ -31,7 +31,7 @@ import numpy as np
 from .base import Optimizer
 from .problem import PENALTY_FITNESS, Evaluation, ParameterSpace, Problem
 
-__all__ = ["dominates", "non_dominated", "non_dominated_sort", "hypervolume", "knee_point",
+__all__ = ["dominates", "non_dominated", "non_dominated_sort", "hypervolume", "hypervolume_trace", "knee_point",
            "MultiObjectiveOptimizer", "is_multi_objective", "objective_vector", "DTLZ2Problem"]
 
 
@@ -92,6 +92,21 @@ def hypervolume(F, reference) -> float:
     if len(F) == 0:
         return 0.0
     return float(moocore.hypervolume(F, ref=ref))
+
+
+def hypervolume_trace(F, reference) -> np.ndarray:
+    """``h[n]``: the hypervolume of the first ``n + 1`` points of ``F`` (in evaluation order) up to ``reference``
+    (the anytime hypervolume of a run: its front after each evaluation)."""
+    F = np.asarray(F, float).reshape(-1, np.size(reference))
+    out = np.zeros(len(F))
+    front = np.empty((0, F.shape[1]))
+    value = 0.0
+    for n, f in enumerate(F):
+        if np.all(np.isfinite(f)) and not any(np.all(g <= f) for g in front):  # new and not weakly dominated
+            front = np.vstack([front[~(np.all(f <= front, axis=1))], f])
+            value = hypervolume(front, reference)
+        out[n] = value
+    return out
 
 
 def knee_point(F) -> int:

@@ -1,0 +1,99 @@
+"""``hexapod-gym pareto``: the run directory (front, hypervolume, references, figures) and ``--resume``."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from hexapod_gym.cli import main
+from hexapod_gym.morphology import PARAMETER_NAMES
+from optimizers.multiobjective import dominates, hypervolume
+
+TINY = ["--budget", "12", "--population", "6", "--scenario", "flat", "--cycles", "1", "--executor", "serial",
+        "--quiet"]
+OBJECTIVES = ["energy", "rotation", "torque"]
+
+
+def test_pareto_writes_the_front_the_hypervolume_and_the_references(tmp_path, capsys):
+    optimum = tmp_path / "summary.json"  # an optimize run's summary: its best parameters are marked
+    optimum.write_text(json.dumps({"best_parameters": {"body_height": {"value": 0.1, "unit": "m"}}}))
+    run = tmp_path / "run"
+    assert main(["pareto", *TINY, "--out", str(run), "--optimum", str(optimum)]) == 0
+    assert "non-dominated designs" in capsys.readouterr().out
+    for name in ("config.json", "store.sqlite", "history.csv", "history.parquet", "front.csv", "front.parquet",
+                 "hypervolume.csv", "references.csv", "summary.json", "hypervolume.png", "front.png",
+                 "design_least_energy.png", "design_least_rotation.png", "design_knee.png"):
+        assert (run / name).exists(), name
+    history = pd.read_csv(run / "history.csv", index_col="eval")
+    front = pd.read_csv(run / "front.csv", index_col="eval")
+    refs = pd.read_csv(run / "references.csv")
+    summary = json.loads((run / "summary.json").read_text())
+    initial = refs.set_index("design").loc["initial", OBJECTIVES].to_numpy(float)
+    assert initial == pytest.approx([1.0, 1.0, 1.0], abs=1e-12)  # one flat scenario: each Eq. 12 term is 1
+    # the front is exactly the non-dominated evaluations, with every parameter by name
+    F = history[OBJECTIVES].to_numpy()
+    brute = [i for i in range(len(F)) if not any(dominates(F[j], F[i]) for j in range(len(F)))]
+    assert sorted(front.index) == sorted(history.index[brute])
+    assert set(PARAMETER_NAMES) <= set(front.columns) and len(history) == 12
+    # the hypervolume after each evaluation: non-decreasing, ending at the front's (objectives / initial, ref 1.1)
+    hv = pd.read_csv(run / "hypervolume.csv")
+    assert list(hv.n_evaluations) == list(range(1, 13)) and hv.hypervolume.is_monotonic_increasing
+    last = hypervolume(front[OBJECTIVES].to_numpy() / initial, [1.1] * 3)
+    assert hv.hypervolume.iloc[-1] == pytest.approx(last) == pytest.approx(summary["hypervolume"])
+    assert hv.hypervolume.iloc[0] == pytest.approx(hypervolume(F[:1] / initial, [1.1] * 3))
+    # the initial structure, the six Table 7 structures and the given optimum, each checked against the front
+    assert list(refs.design) == ["initial", "paper_all_80x30", "paper_all_120x40", "paper_two_step_first_80x30",
+                                 "paper_two_step_first_120x40", "paper_two_step_second_80x30",
+                                 "paper_two_step_second_120x40", "eq12_optimum"]
+    for _, row in refs.iterrows():
+        r = row[OBJECTIVES].to_numpy(float)
+        assert row.dominated_by_front == any(dominates(f, r) for f in front[OBJECTIVES].to_numpy())
+    # the picks: least energy and least rotation on the front; the knee a front point
+    assert summary["picked"]["least_energy"]["eval"] == int(front.energy.idxmin())
+    assert summary["picked"]["least_rotation"]["eval"] == int(front.rotation.idxmin())
+    assert summary["picked"]["knee"]["eval"] in set(front.index)
+
+
+def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluation(tmp_path, monkeypatch):
+    from optimizers.hexapod_mo import HexapodMOProblem
+
+    evaluate, calls = HexapodMOProblem.evaluate, []
+
+    def interrupted(self, x):
+        if len(calls) == 7:
+            raise KeyboardInterrupt
+        calls.append(1)
+        return evaluate(self, x)
+
+    run = tmp_path / "run"
+    argv = ["pareto", *TINY, "--no-figures", "--out", str(run)]
+    monkeypatch.setattr(HexapodMOProblem, "evaluate", interrupted)
+    assert main(argv) == 130
+    with sqlite3.connect(run / "store.sqlite") as con:
+        assert con.execute("select count(*) from evaluations").fetchone()[0] == 7
+    assert main(["pareto", "--resume", str(run), "--budget", "20"]) == 2  # --resume takes the run's config
+    calls.clear()
+    monkeypatch.setattr(HexapodMOProblem, "evaluate", lambda self, x: (calls.append(1), evaluate(self, x))[1])
+    assert main(["pareto", "--resume", str(run), "--quiet", "--no-figures"]) == 0
+    assert len(calls) == 12 - 7 + 7  # the 5 missing evaluations, then the 7 reference designs
+    with sqlite3.connect(run / "store.sqlite") as con:
+        assert con.execute("select count(distinct eval) from evaluations").fetchone()[0] == 12
+    assert len(pd.read_csv(run / "front.csv")) >= 1
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["pareto", "--objective", "energy"], "--objective: give two or more distinct names"),
+    (["pareto", "--objective", "energy", "--objective", "speed"], "--objective: give two or more distinct names"),
+    (["pareto", "--optimizer", "simplex"], "unknown optimiser 'simplex'"),
+    (["pareto", "--budget", "0"], "--budget must be a positive"),
+    (["pareto", "--optimum", "/no/such/summary.json"], "does not exist"),
+    (["pareto", "--resume", "/no/such/run"], "is not a run directory"),
+])
+def test_pareto_bad_arguments_are_one_line_errors(argv, message, capsys, tmp_path):
+    assert main([*argv, "--out", str(tmp_path / "r")] if "--resume" not in argv else argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
