@@ -17,7 +17,8 @@ every objective as it does in Eq. 12, so no objective can be bought with unreach
 that falls is dominated by any design that walks with objectives below 10× the initial structure's.
 The initial structure scores ``F_o = Σ_s W_s`` on every objective (4 on the paper's set).
 
-Nothing is simulated here: each evaluation is :class:`~optimizers.hexapod.HexapodProblem`'s (the
+The per-scenario ``g_{s,o}`` is ``hexapod_gym.envs.multi_objective.objective_vector`` (the multi-objective
+environments' episode sums to ``−g_s``).  Nothing is simulated here: each evaluation is :class:`~optimizers.hexapod.HexapodProblem`'s (the
 zero-action episode of each scenario's environment), whose per-scenario objectives and flags are read
 back.  The scalar ``fitness`` is that problem's Eq. 13 fitness (12 for the initial structure), so the
 history, plots and the single-objective plugins see what they see on the scalar problem.
@@ -29,6 +30,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from hexapod_gym.envs.multi_objective import objective_vector
 from hexapod_gym.fitness import Settings, reference_objectives
 from hexapod_gym.scenarios import PAPER_SET
 
@@ -41,7 +43,6 @@ __all__ = ["HexapodMOProblem", "EQ12_OBJECTIVES", "MO_OBJECTIVES"]
 EQ12_OBJECTIVES = ("energy", "rotation", "torque")
 #: The objectives that can be normalised by the initial structure (Eq. 11's, without dexterity).
 MO_OBJECTIVES = ("energy", "cost_of_transport", "mass", "translation", "rotation", "vibration", "torque")
-_FAILED = ("fall", "diverged", "no_progress")
 
 
 class HexapodMOProblem(HexapodProblem):
@@ -72,12 +73,12 @@ class HexapodMOProblem(HexapodProblem):
         objectives = dict(ev.objectives)
         for ws in self.scenarios:
             name = ws.name
-            if any(f"{name}:{f}" in flags for f in _FAILED):
-                g = np.full(len(self.objective_names), ev.objectives[f"{name}.fitness"])
-            else:
-                ref = reference_objectives(ws.scenario, self.settings)
-                penalty = self._dexterity_weight * ev.objectives[f"{name}.dexterity"]
-                g = np.array([ev.objectives[f"{name}.{o}"] / getattr(ref, o) + penalty for o in self.objective_names])
+            own = {o: ev.objectives[f"{name}.{o}"] for o in (*self.objective_names, "dexterity")}
+            own.update({"fell": f"{name}:fall" in flags, "diverged": f"{name}:diverged" in flags,
+                        "no_progress": f"{name}:no_progress" in flags})
+            ref = reference_objectives(ws.scenario, self.settings).as_dict()
+            g = objective_vector(own, ref, ev.objectives[f"{name}.fitness"], self.objective_names,
+                                 self._dexterity_weight)
             objectives.update({f"{name}.{o}_normalised": float(v) for o, v in zip(self.objective_names, g)})
             values += ws.weight * g
         return Evaluation(ev.fitness, objectives, ev.flags, tuple(values.tolist()))

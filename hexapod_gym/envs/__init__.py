@@ -24,6 +24,10 @@ def register_envs() -> None:
             gym.register(id=named.env_id, entry_point=_NAMED_ENTRY, kwargs=dict(scenario_id=named.env_id))
     if GENERIC_ID not in gym.registry:
         gym.register(id=GENERIC_ID, entry_point=_ENTRY)
+    # the vector-reward (multi-objective) ids, Szabadka3MO-…
+    from .multi_objective import register_mo_envs
+
+    register_mo_envs()
 
 
 def make_named_env(scenario_id: str, **kwargs) -> SzabadkaEnv:
