@@ -43,7 +43,7 @@ from .morphology import PARAMETER_NAMES, Morphology, paper_optimum
 from .runs import DEFAULT_BUDGET as _OPTIMIZE_BUDGET
 from .runs import _config_from_args, _json_default, _versions
 
-__all__ = ["run_pareto", "DEFAULT_BUDGET", "DEFAULT_OPTIMIZER", "REFERENCE_POINT", "TABLE7_COLUMNS"]
+__all__ = ["run_pareto", "reference_designs", "evaluate_designs", "DEFAULT_BUDGET", "DEFAULT_OPTIMIZER", "REFERENCE_POINT", "TABLE7_COLUMNS"]
 
 #: Default optimiser of ``pareto``.
 DEFAULT_OPTIMIZER = "nsga2"
@@ -120,18 +120,20 @@ def run_pareto(args) -> dict:
                                 figures=not args.no_figures)
 
 
-def _reference_designs(problem, config) -> dict[str, Morphology]:
+def reference_designs(optimum=None) -> dict[str, Morphology]:
+    """The designs marked on a front: the initial structure, the paper's six Table 7 structures
+    (``paper_<column>``) and, given a morphology file (an ``optimize`` summary.json), ``eq12_optimum``."""
     designs = {"initial": Morphology()}
     designs.update({f"paper_{c}": paper_optimum(c) for c in TABLE7_COLUMNS})
-    if config.get("optimum"):
+    if optimum:
         from .morphology_io import load_morphology_file
 
-        designs["eq12_optimum"] = load_morphology_file(config["optimum"])
+        designs["eq12_optimum"] = load_morphology_file(optimum)
     return designs
 
 
-def _evaluate_designs(problem, designs: dict[str, Morphology], config) -> dict[str, np.ndarray]:
-    """Each design's objective vector ``F_o``, evaluated on the run's backend (in parallel)."""
+def evaluate_designs(problem, designs: dict[str, Morphology], executor="serial", workers: int = 1) -> dict[str, np.ndarray]:
+    """Each design's objective vector ``F_o`` under ``problem``, evaluated on a backend (in parallel)."""
     from optimizers.executors import make_backend
     from optimizers.multiobjective import objective_vector
 
@@ -139,7 +141,7 @@ def _evaluate_designs(problem, designs: dict[str, Morphology], config) -> dict[s
     items = [(i, problem.space.vector({n: designs[k].to_dict()[n] for n in problem.space.names}))
              for i, k in enumerate(names)]
     out = {}
-    with make_backend(config["executor"], config["workers"], problem) as backend:
+    with make_backend(executor, workers, problem) as backend:
         for outcome in backend.run(items):
             ev = outcome.evaluation
             values = dict(zip(problem.objective_names, ev.values))
@@ -160,8 +162,8 @@ def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time
     if parquet:
         history.to_parquet(run_dir / "history.parquet")
 
-    designs = _reference_designs(problem, config)
-    reference_values = _evaluate_designs(problem, designs, config)
+    designs = reference_designs(config.get("optimum"))
+    reference_values = evaluate_designs(problem, designs, config["executor"], config["workers"])
     scale = reference_values["initial"]  # F_o of the initial structure: every F̂ is relative to it
     F = history[objectives].to_numpy(float)  # NaN where an evaluation failed entirely
     F = np.where(np.isfinite(F), F, np.inf)
