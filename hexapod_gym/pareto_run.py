@@ -40,17 +40,19 @@ import numpy as np
 
 from .evaluate import scenario_set
 from .morphology import PARAMETER_NAMES, Morphology, paper_optimum
-from .runs import DEFAULT_BUDGET as _OPTIMIZE_BUDGET
 from .runs import _config_from_args, _json_default, _versions
 
-__all__ = ["run_pareto", "reference_designs", "evaluate_designs", "DEFAULT_BUDGET", "DEFAULT_OPTIMIZER", "REFERENCE_POINT", "TABLE7_COLUMNS"]
+__all__ = ["run_pareto", "write_pareto_outputs", "reference_designs", "evaluate_designs", "DEFAULT_BUDGET",
+           "DEFAULT_OPTIMIZER", "REFERENCE_POINT", "TABLE7_COLUMNS"]
 
 #: Default optimiser of ``pareto``.
 DEFAULT_OPTIMIZER = "nsga2"
-#: Default budget: ``optimize``'s (about 10 minutes on 2 cores), since an evaluation is the same three
-#: simulations and the multi-objective bookkeeping costs milliseconds per generation (README, "The design
-#: trade-off as a Pareto front", for the rate measured under load).
-DEFAULT_BUDGET = _OPTIMIZE_BUDGET
+#: Default budget, 35 generations of 40: about 10 minutes on 2 cores at the 2.40 evaluations/s that the README's
+#: performance table measured for the 3-scenario problem on 2 processes (an evaluation is the same three
+#: simulations as ``optimize``'s; the multi-objective bookkeeping costs milliseconds per generation).  Under
+#: the load of six agents on the 2 cores we measured 0.48 evaluations/s instead (README, "The design
+#: trade-off as a Pareto front").
+DEFAULT_BUDGET = 1400
 #: Hypervolume reference point per objective, relative to the initial structure (module docstring).
 REFERENCE_POINT = 1.1
 #: The paper's Table 7 columns (``hexapod_gym.paper_optimum``).

@@ -97,3 +97,9 @@ def test_pareto_bad_arguments_are_one_line_errors(argv, message, capsys, tmp_pat
     assert main([*argv, "--out", str(tmp_path / "r")] if "--resume" not in argv else argv) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_pareto_has_help(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["pareto", "--help"])
+    assert exc.value.code == 0 and "usage: hexapod-gym pareto" in capsys.readouterr().out
