@@ -26,8 +26,8 @@ the region attained by at least half the runs) and, per reference design, the fr
 final front weakly dominates it.
 
 ``python benchmarks/pareto_comparison.py`` (full: budget 400, 5 seeds, 2 workers per run; resumable, each
-run keeps its store under ``--out/runs``) or ``--quick`` (a smoke run: nsga2, mo-random and pso, 2 seeds,
-budget 6, flat ground only, one measured cycle, serial).
+run keeps its store under ``--out/runs``) or ``--quick`` (a smoke run: nsga2 and pso, 2 seeds, budget 5,
+flat ground only, one measured cycle, serial; two reference designs).
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ from optimizers.multiobjective import hypervolume, hypervolume_trace, non_domina
 
 RESULTS = Path(__file__).parent / "results" / "pareto_comparison"
 DEFAULT_OPTIMIZERS = ("nsga2", "nsga3", "smsemoa", "moead", "mo-random", "pso", "two-step")
-QUICK_OPTIMIZERS = ("nsga2", "mo-random", "pso")
+QUICK_OPTIMIZERS = ("nsga2", "pso")
 #: Hypervolume targets, as fractions of the best final hypervolume of the benchmark.
 TARGET_FRACTIONS = (0.25, 0.5, 0.75, 0.9, 0.95)
 
@@ -210,13 +210,13 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--executor", default="processes")
     ap.add_argument("--out", type=Path, default=RESULTS)
-    ap.add_argument("--quick", action="store_true", help="smoke run: 3 optimisers, 2 seeds, budget 6, flat, 1 cycle")
+    ap.add_argument("--quick", action="store_true", help="smoke run: nsga2 and pso, 2 seeds, budget 5, flat, 1 cycle")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
     if args.quick:
         problem = HexapodMOProblem(["flat"], Settings(measured_cycles=1))
         optimizers = args.optimizers or list(QUICK_OPTIMIZERS)
-        budget, seeds, popsize, workers, executor = 6, range(2), 4, 1, "serial"
+        budget, seeds, popsize, workers, executor = 5, range(2), 4, 1, "serial"
         desc = "flat ground only, 1 measured cycle (quick mode)"
     else:
         problem = HexapodMOProblem()

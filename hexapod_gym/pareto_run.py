@@ -137,7 +137,7 @@ def reference_designs(optimum=None) -> dict[str, Morphology]:
 def evaluate_designs(problem, designs: dict[str, Morphology], executor="serial", workers: int = 1) -> dict[str, np.ndarray]:
     """Each design's objective vector ``F_o`` under ``problem``, evaluated on a backend (in parallel)."""
     from optimizers.executors import make_backend
-    from optimizers.multiobjective import objective_vector
+    from optimizers.multiobjective import recorded_vector
 
     names = list(designs)
     items = [(i, problem.space.vector({n: designs[k].to_dict()[n] for n in problem.space.names}))
@@ -147,7 +147,7 @@ def evaluate_designs(problem, designs: dict[str, Morphology], executor="serial",
         for outcome in backend.run(items):
             ev = outcome.evaluation
             values = dict(zip(problem.objective_names, ev.values))
-            out[names[outcome.index]] = objective_vector(values, problem.objective_names)
+            out[names[outcome.index]] = recorded_vector(values, problem.objective_names)
     return {k: out[k] for k in names}
 
 

@@ -24,7 +24,9 @@ from .store import RunStore
 
 #: The plugin classes, imported when first used.
 _LAZY = {"PSO": "pso", "CMAES": "cmaes", "GA": "ga", "RandomSearch": "random_search",
-         "NevergradOptimizer": "nevergrad_plugin", "TwoStep": "two_step", "convergence_rate": "convergence"}
+         "NevergradOptimizer": "nevergrad_plugin", "TwoStep": "two_step", "convergence_rate": "convergence",
+         "MultiObjectiveOptimizer": "multiobjective", "DTLZ2Problem": "multiobjective", "NSGA2": "mo_pymoo",
+         "NSGA3": "mo_pymoo", "SMSEMOA": "mo_pymoo", "MOEAD": "mo_pymoo", "MultiObjectiveRandomSearch": "mo_random"}
 
 __all__ = [
     "minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS",

@@ -39,7 +39,7 @@ from tqdm.auto import tqdm
 from . import registry
 from .base import Optimizer
 from .executors import make_backend
-from .multiobjective import is_multi_objective, objective_vector
+from .multiobjective import is_multi_objective, recorded_vector
 from .problem import Problem
 from .store import EvaluationRecord, RunStore, normalise
 
@@ -307,7 +307,7 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                     bar.update(1)
                 fitnesses = np.array([records[i].fitness for i in indices])
                 if multi:
-                    opt.tell(xs, fitnesses, [objective_vector(records[i].objectives(), vector_names) for i in indices])
+                    opt.tell(xs, fitnesses, [recorded_vector(records[i].objectives(), vector_names) for i in indices])
                 else:
                     opt.tell(xs, fitnesses)
                 n_told += len(xs)

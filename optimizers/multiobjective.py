@@ -32,7 +32,7 @@ from .base import Optimizer
 from .problem import PENALTY_FITNESS, Evaluation, ParameterSpace, Problem
 
 __all__ = ["dominates", "non_dominated", "non_dominated_sort", "hypervolume", "hypervolume_trace", "knee_point",
-           "MultiObjectiveOptimizer", "is_multi_objective", "objective_vector", "DTLZ2Problem"]
+           "MultiObjectiveOptimizer", "is_multi_objective", "recorded_vector", "DTLZ2Problem"]
 
 
 # ---------------------------------------------------------------------------------------------- dominance
@@ -127,7 +127,7 @@ def knee_point(F) -> int:
     return int(nd[int(np.argmin(np.sqrt((Z**2).sum(axis=1))))])
 
 
-def objective_vector(objectives: Mapping[str, float], names: Sequence[str]) -> np.ndarray:
+def recorded_vector(objectives: Mapping[str, float], names: Sequence[str]) -> np.ndarray:
     """The values of ``names`` in an evaluation's objectives; a failed evaluation (none of them recorded)
     gets :data:`~optimizers.problem.PENALTY_FITNESS` on every objective."""
     if not any(n in objectives for n in names):

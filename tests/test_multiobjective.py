@@ -138,9 +138,12 @@ def test_the_front_kept_by_the_plugin_is_the_non_dominated_set_of_the_history():
 
 # ---------------------------------------------------------------------------------------------- the contract
 def test_every_multi_objective_builtin_is_in_the_contract():
-    mo = {n for n in optimizers.available() if is_multi_objective(optimizers.registry.factory(n))}
-    assert mo == set(MO_PLUGINS)
+    # the built-ins of the multi-objective modules (importing every plugin module costs seconds: nevergrad, cma)
+    mo = {n for n, where in optimizers.registry._BUILTIN.items() if where.startswith("optimizers.mo_")}
+    assert mo == set(MO_PLUGINS) and mo <= set(optimizers.available())
+    assert all(is_multi_objective(optimizers.registry.factory(n)) for n in mo)
     assert all(issubclass(optimizers.registry.factory(n), MultiObjectiveOptimizer) for n in mo)
+    assert not is_multi_objective(optimizers.registry.factory("random"))
 
 
 def _run(name, problem, budget, seed, **kwargs):

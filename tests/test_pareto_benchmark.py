@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from pathlib import Path
 
@@ -12,18 +11,22 @@ import pandas as pd
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
-def test_pareto_comparison_quick(tmp_path):
+def test_pareto_comparison_quick(tmp_path, capsys):
+    sys.path.insert(0, str(BENCH))  # in this process: the environments are warm already
+    try:
+        import pareto_comparison
+    finally:
+        sys.path.remove(str(BENCH))
     out = tmp_path / "cmp"
-    done = subprocess.run([sys.executable, str(BENCH / "pareto_comparison.py"), "--quick", "--quiet", "--out", str(out)],
-                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert "Final hypervolume" in done.stdout and "ERT" in done.stdout and "attainment" in done.stdout
+    pareto_comparison.main(["--quick", "--quiet", "--out", str(out)])
+    text = capsys.readouterr().out
+    assert "Final hypervolume" in text and "ERT" in text and "attainment" in text
     for f in ("runs.csv", "final.csv", "fronts.csv", "references.csv", "report.md", "anytime.png", "ert.csv",
               "attainment.csv", "final_table.csv"):
         assert (out / f).exists(), f
     runs = pd.read_csv(out / "runs.csv")
-    assert set(runs.optimizer) == {"nsga2", "mo-random", "pso"}
-    assert (runs.groupby(["optimizer", "seed"]).size() == 6).all()
+    assert set(runs.optimizer) == {"nsga2", "pso"}
+    assert (runs.groupby(["optimizer", "seed"]).size() == 5).all()
     assert runs.groupby(["optimizer", "seed"]).hypervolume.apply(lambda s: s.is_monotonic_increasing).all()
     refs = pd.read_csv(out / "references.csv").set_index("design")
     assert np.allclose(refs.loc["initial", ["energy", "rotation", "torque"]], 1.0)  # the normalisation

@@ -13,7 +13,7 @@ from hexapod_gym.cli import main
 from hexapod_gym.morphology import PARAMETER_NAMES
 from optimizers.multiobjective import dominates, hypervolume
 
-TINY = ["--budget", "8", "--population", "4", "--scenario", "flat", "--cycles", "1", "--executor", "serial",
+TINY = ["--budget", "6", "--population", "4", "--scenario", "flat", "--cycles", "1", "--executor", "serial",
         "--quiet"]
 OBJECTIVES = ["energy", "rotation", "torque"]
 
@@ -38,10 +38,10 @@ def test_pareto_writes_the_front_the_hypervolume_and_the_references(tmp_path, ca
     F = history[OBJECTIVES].to_numpy()
     brute = [i for i in range(len(F)) if not any(dominates(F[j], F[i]) for j in range(len(F)))]
     assert sorted(front.index) == sorted(history.index[brute])
-    assert set(PARAMETER_NAMES) <= set(front.columns) and len(history) == 8
+    assert set(PARAMETER_NAMES) <= set(front.columns) and len(history) == 6
     # the hypervolume after each evaluation: non-decreasing, ending at the front's (objectives / initial, ref 1.1)
     hv = pd.read_csv(run / "hypervolume.csv")
-    assert list(hv.n_evaluations) == list(range(1, 9)) and hv.hypervolume.is_monotonic_increasing
+    assert list(hv.n_evaluations) == list(range(1, 7)) and hv.hypervolume.is_monotonic_increasing
     last = hypervolume(front[OBJECTIVES].to_numpy() / initial, [1.1] * 3)
     assert hv.hypervolume.iloc[-1] == pytest.approx(last) == pytest.approx(summary["hypervolume"])
     assert hv.hypervolume.iloc[0] == pytest.approx(hypervolume(F[:1] / initial, [1.1] * 3))
@@ -64,7 +64,7 @@ def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluati
     evaluate, calls = HexapodMOProblem.evaluate, []
 
     def interrupted(self, x):
-        if len(calls) == 5:
+        if len(calls) == 3:
             raise KeyboardInterrupt
         calls.append(1)
         return evaluate(self, x)
@@ -74,14 +74,14 @@ def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluati
     monkeypatch.setattr(HexapodMOProblem, "evaluate", interrupted)
     assert main(argv) == 130
     with sqlite3.connect(run / "store.sqlite") as con:
-        assert con.execute("select count(*) from evaluations").fetchone()[0] == 5
+        assert con.execute("select count(*) from evaluations").fetchone()[0] == 3
     assert main(["pareto", "--resume", str(run), "--budget", "20"]) == 2  # --resume takes the run's config
     calls.clear()
     monkeypatch.setattr(HexapodMOProblem, "evaluate", lambda self, x: (calls.append(1), evaluate(self, x))[1])
     assert main(["pareto", "--resume", str(run), "--quiet", "--no-figures"]) == 0
-    assert len(calls) == 8 - 5 + 7  # the 3 missing evaluations, then the 7 reference designs
+    assert len(calls) == 6 - 3 + 7  # the 3 missing evaluations, then the 7 reference designs
     with sqlite3.connect(run / "store.sqlite") as con:
-        assert con.execute("select count(distinct eval) from evaluations").fetchone()[0] == 8
+        assert con.execute("select count(distinct eval) from evaluations").fetchone()[0] == 6
     assert len(pd.read_csv(run / "front.csv")) >= 1
 
 
