@@ -14,6 +14,10 @@ from hexapod_gym.morphology import paper_optimum
 from hexapod_gym.scenario import Scenario
 
 
+#: walks flat ground with IK failures (f_d ≈ 3.3 with one measured cycle)
+UNREACHABLE = {"inner_trajectory_y_offset": 0.32, "body_height": 0.14}
+
+
 def _episode(env, morphology):
     env.reset(seed=0, options={"morphology": morphology})
     zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
@@ -39,19 +43,19 @@ def test_episode_sum_is_minus_the_objective_vector():
     env = gym.make("Szabadka3MO-Flat-v0", measured_cycles=1)
     total, info = _episode(env, None)
     assert total == pytest.approx([-1.0, -1.0, -1.0], abs=1e-9)  # the initial structure: each Eq. 12 term is 1
-    design = paper_optimum("two_step_second_120x40")
-    total, info = _episode(env, design)
+    for design, ik in ((paper_optimum("two_step_second_120x40"), False), (UNREACHABLE, True)):
+        total, info = _episode(env, design)
+        # worked out independently: the objectives of hexapod_gym.evaluate, normalised by the initial structure's
+        res = evaluate(design, [Scenario()], Settings(measured_cycles=1))
+        (name,) = res.objectives
+        obj, ref = res.objectives[name], res.references[name]
+        expected = [getattr(obj, o) / getattr(ref, o) + obj.dexterity for o in ("energy", "rotation", "torque")]
+        assert not (obj.fell or obj.diverged or obj.no_progress) and (obj.dexterity > 0) == ik
+        assert total == pytest.approx(-np.array(expected), rel=1e-9, abs=1e-9)
+        assert info["objective_vector"] == pytest.approx(expected, rel=1e-12)
+        # the per-step shares carried most of it; the last step only corrects the running estimate
+        assert np.all(np.abs(info["reward_vector_correction"]) < np.abs(total))
     env.close()
-    # worked out independently: the objectives of hexapod_gym.evaluate, normalised by the initial structure's
-    res = evaluate(design, [Scenario()], Settings(measured_cycles=1))
-    (name,) = res.objectives
-    obj, ref = res.objectives[name], res.references[name]
-    expected = [getattr(obj, o) / getattr(ref, o) + obj.dexterity for o in ("energy", "rotation", "torque")]
-    assert not (obj.fell or obj.diverged or obj.no_progress)
-    assert total == pytest.approx(-np.array(expected), rel=1e-9, abs=1e-9)
-    assert info["objective_vector"] == pytest.approx(expected, rel=1e-12)
-    # the per-step shares carried most of it; the last step only corrects the running estimate
-    assert np.all(np.abs(info["reward_vector_correction"]) < np.abs(total))
 
 
 def test_reward_and_weights_cannot_be_changed_and_objectives_are_checked():
@@ -61,3 +65,22 @@ def test_reward_and_weights_cannot_be_changed_and_objectives_are_checked():
         gym.make("Szabadka3MO-v0", objectives=("energy", "vibration"))
     with pytest.raises(ValueError, match="fixes slope_deg"):
         gym.make("Szabadka3MO-Flat-v0", slope_deg=10)
+
+
+def test_the_components_add_up_to_the_scalar_reward_but_for_the_dexterity_share():
+    design = UNREACHABLE
+    mo, scalar = gym.make("Szabadka3MO-Flat-v0", measured_cycles=1), gym.make("Szabadka3-Flat-v0", measured_cycles=1)
+    mo.reset(seed=0, options={"morphology": design})
+    scalar.reset(seed=0, options={"morphology": design})
+    zero = np.zeros(24, np.float32)
+    done, dexterity = False, 0.0
+    while not done:
+        _, vector, terminated, truncated, info = mo.step(zero)
+        _, reward, *_ = scalar.step(zero)
+        done = terminated or truncated
+        if not done:
+            dexterity += abs(info.get("reward_dexterity", 0.0))
+            assert vector.sum() - 2 * info.get("reward_dexterity", 0.0) == pytest.approx(reward, abs=1e-12)
+    assert dexterity > 0  # the IK share was there to count
+    mo.close()
+    scalar.close()
