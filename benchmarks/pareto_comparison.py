@@ -210,6 +210,9 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--executor", default="processes")
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--scenario", action="append", metavar="SCENARIO",
+                    help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
+    ap.add_argument("--cycles", type=int, help="measured gait cycles per evaluation (default 3)")
     ap.add_argument("--quick", action="store_true", help="smoke run: nsga2 and pso, 2 seeds, budget 5, flat, 1 cycle")
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
@@ -219,10 +222,14 @@ def main(argv=None):
         budget, seeds, popsize, workers, executor = 5, range(2), 4, 1, "serial"
         desc = "flat ground only, 1 measured cycle (quick mode)"
     else:
-        problem = HexapodMOProblem()
+        from hexapod_gym.evaluate import scenario_set
+
+        problem = HexapodMOProblem(scenario_set(args.scenario or []), Settings(measured_cycles=args.cycles))
         optimizers = args.optimizers or list(DEFAULT_OPTIMIZERS)
         budget, seeds, popsize, workers, executor = args.budget, range(args.seeds), args.popsize, args.workers, args.executor
-        desc = "the paper's Eq. 13 set (2·flat + uphill30 + downhill30), 3 measured cycles"
+        desc = ("the paper's Eq. 13 set (2·flat + uphill30 + downhill30)" if not args.scenario else
+                "scenarios " + " + ".join(f"{w.weight:g}·{w.name}" for w in problem.scenarios))
+        desc += f", {args.cycles or 3} measured cycle(s)"
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     names = list(problem.objective_names)
@@ -238,7 +245,7 @@ def main(argv=None):
     runs.to_csv(args.out / "runs.csv", index=False)
     fronts.to_csv(args.out / "fronts.csv", index=False)
     runs.groupby(["optimizer", "seed"]).hypervolume.last().reset_index().to_csv(args.out / "final.csv", index=False)
-    command = "python benchmarks/pareto_comparison.py" + (" --quick" if args.quick else "")
+    command = "python benchmarks/pareto_comparison.py " + " ".join(argv if argv is not None else sys.argv[1:])
     config = {"problem": desc, "seeds": list(seeds), "workers": workers, "popsize": popsize, "command": command}
     text = report(runs, fronts, references, args.out, budget, config, names)
     print(text)
