@@ -3,7 +3,8 @@
 ``minimize(problem, budget, optimizer="pso", …)`` runs any registered plugin — ``pso`` (the paper's
 particle swarm), ``cmaes`` (the ``cma`` package), ``ga`` (pymoo's real-coded GA), ``random``, and
 ``ng:<name>`` for any nevergrad optimiser, and ``two-step``, the paper's convergence-rate strategy wrapping
-any of them — on a :class:`Problem`, in parallel on a serial, process or Dask
+any of them; for multi-objective problems ``nsga2``, ``nsga3``, ``smsemoa``, ``moead`` (pymoo) and
+``mo-random`` (:mod:`optimizers.multiobjective`) — on a :class:`Problem`, in parallel on a serial, process or Dask
 backend, recording every evaluation in a resumable SQLite run store.  New plugins subclass
 :class:`Optimizer` and are added with :func:`register` or the entry-point group ``hexapod_gym.optimizers``.
 
@@ -23,7 +24,9 @@ from .store import RunStore
 
 #: The plugin classes, imported when first used.
 _LAZY = {"PSO": "pso", "CMAES": "cmaes", "GA": "ga", "RandomSearch": "random_search",
-         "NevergradOptimizer": "nevergrad_plugin", "TwoStep": "two_step", "convergence_rate": "convergence"}
+         "NevergradOptimizer": "nevergrad_plugin", "TwoStep": "two_step", "convergence_rate": "convergence",
+         "MultiObjectiveOptimizer": "multiobjective", "DTLZ2Problem": "multiobjective", "NSGA2": "mo_pymoo",
+         "NSGA3": "mo_pymoo", "SMSEMOA": "mo_pymoo", "MOEAD": "mo_pymoo", "MultiObjectiveRandomSearch": "mo_random"}
 
 __all__ = [
     "minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS",
