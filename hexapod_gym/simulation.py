@@ -176,7 +176,20 @@ class Simulation:
         to the new one over the period's physics steps (first-order hold), as a servo running faster than
         its trajectory generator does.  A period that diverges is not recorded.
         """
-        k, m, d = self.k, self.model, self.data
+        ramp = self._begin_period(ctrl, joint_targets)
+        try:
+            self._physics(ramp, self._fine[self.k])
+        except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
+            if isinstance(exc, ValueError) and "engine error" not in str(exc):
+                raise  # a wrong argument, not the engine: a bug to see, not a design to penalise
+            self._engine_error(str(exc))
+            return
+        self._end_period()
+
+    def _begin_period(self, ctrl: np.ndarray | None, joint_targets: np.ndarray | None) -> np.ndarray:
+        """The first half of :meth:`advance`: record the commanded targets and the period's drive voltage
+        limit, and return the period's set-points after each physics step (substeps × nu)."""
+        k = self.k
         if joint_targets is not None:
             self._targets[k] = joint_targets
         if ctrl is None and self._on_plan:
@@ -187,18 +200,20 @@ class Simulation:
             ramp = start + self._ramp_w * (target - start)
             self._on_plan = ctrl is None
         self._last_ctrl = ramp[-1]
-        fine = self._fine[k]
         self._vlim[k] = self._vmax[0]
-        try:
-            self._physics(ramp, fine)
-        except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
-            if isinstance(exc, ValueError) and "engine error" not in str(exc):
-                raise  # a wrong argument, not the engine: a bug to see, not a design to penalise
-            self.error = str(exc)
-            self.termination = "diverged"
-            self._i_fine[:] = 0.0
-            self._i_mean = 0.0
-            return
+        return ramp
+
+    def _engine_error(self, message: str) -> None:
+        """End the run as diverged after MuJoCo raised in the period's physics (the period is not recorded)."""
+        self.error = message
+        self.termination = "diverged"
+        self._i_fine[:] = 0.0
+        self._i_mean = 0.0
+
+    def _end_period(self) -> None:
+        """The second half of :meth:`advance`, once the period's physics has run on ``data`` (its sensordata
+        after each step in ``_fine[k]``): record the state, set the next period's battery voltage, check."""
+        k, m, d = self.k, self.model, self.data
         state = self.state[k]
         mujoco.mj_getState(m, d, state, self._state_spec)
         fb = self._force[k]
@@ -214,7 +229,7 @@ class Simulation:
         # a battery cannot drive its terminals below 0 V, whatever the drives ask
         self._vmax[:] = min(max(self._u_open - self._r_int * i_mean, 0.0), self._u_open)
         self.k = k + 1
-        self._check(d, state, fine[-1])
+        self._check(d, state, self._fine[k, -1])
 
     def _physics(self, ramp: np.ndarray, fine: np.ndarray) -> None:
         """The period's physics steps with the set-points ``ramp`` (substeps × nu), the sensordata after each

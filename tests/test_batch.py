@@ -1,0 +1,83 @@
+"""A batch of simulations stepped together gives each member the trace it gets alone, bit for bit."""
+
+import hashlib
+
+import numpy as np
+import pytest
+
+from hexapod_gym.batch import BatchSimulation, simulate_batch
+from hexapod_gym.morphology import Morphology
+from hexapod_gym.objectives import objectives_from_trace
+from hexapod_gym.scenario import Scenario
+from hexapod_gym.simulation import Simulation, simulate
+
+FLAT, UP30, DOWN30 = Scenario(), Scenario(slope_deg=30.0), Scenario(slope_deg=-30.0)
+FALLS = Morphology(electronics_cog_z_offset=-0.05, body_height=0.07)  # the body starts in the ground
+DIVERGES = Morphology(foot_spring_stiffness=1e9)  # ω·Δt ≈ 220: MuJoCo cannot integrate it
+CASES = [(Morphology(), FLAT), (Morphology(body_height=0.095), UP30), (FALLS, FLAT),
+         (Morphology(foot_damping=310.0, trajectory_length=0.047), DOWN30), (DIVERGES, FLAT),
+         (Morphology(), DOWN30)]
+NAN_MEMBER, NAN_PERIOD = 5, 40  # this member is sent a NaN set-point (MuJoCo warns BADCTRL): diverged
+
+
+def _digest(trace) -> str:
+    """A hash of everything a member's evaluation reads: state, drives, sensors, battery power, objectives."""
+    h = hashlib.sha256()
+    for a in (trace.qpos, trace.qvel, trace.actuator_force, trace.sensordata, trace.period_power,
+              trace.drive_voltage_limit):
+        h.update(np.ascontiguousarray(a).tobytes())
+    obj = objectives_from_trace(trace).as_dict()
+    h.update(repr(sorted((k, float(v).hex() if isinstance(v, float) else v) for k, v in obj.items())).encode())
+    h.update(f"{trace.termination}|{sorted(trace.warnings.items())}".encode())
+    return h.hexdigest()
+
+
+def _nan_ctrl(sim):
+    bad = sim.ctrl_plan[NAN_PERIOD].copy()
+    bad[5] = np.nan
+    return bad
+
+
+def _alone():
+    out = []
+    for i, (m, sc) in enumerate(CASES):
+        sim = Simulation(m, sc, measured_cycles=1)
+        while not sim.done:
+            sim.advance(_nan_ctrl(sim) if i == NAN_MEMBER and sim.k == NAN_PERIOD else None)
+        out.append(sim.trace())
+    return out
+
+
+@pytest.fixture(scope="module")
+def alone():
+    return _alone()
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_each_member_of_a_batch_gets_its_one_at_a_time_trace_bit_for_bit(alone, threads):
+    sims = [Simulation(m, sc, measured_cycles=1) for m, sc in CASES]
+    batch = BatchSimulation(sims, threads=threads)
+    ended_early = {}
+    while not batch.done:
+        ctrls = [_nan_ctrl(s) if i == NAN_MEMBER and s.k == NAN_PERIOD else None for i, s in enumerate(sims)]
+        ran = batch.advance(ctrls)
+        for i in ran:
+            if sims[i].termination:
+                ended_early.setdefault(i, sims[i].k)
+    traces = [s.trace() for s in sims]
+    assert [t.termination for t in traces] == ["", "", "fall_contact", "", "diverged", "diverged"]
+    assert "BADCTRL" in sims[NAN_MEMBER].error and traces[NAN_MEMBER].n_samples == NAN_PERIOD
+    # the members that ended left the batch early; the others ran their whole protocol after that
+    assert all(ended_early[i] < traces[0].n_samples // 2 for i in (2, 4, 5))
+    assert [_digest(t) for t in traces] == [_digest(t) for t in alone]
+
+
+def test_simulate_batch_equals_simulate_and_checks_its_members():
+    cases = CASES[:2]
+    got = simulate_batch(cases, threads=2, measured_cycles=1)
+    want = [simulate(m, sc, measured_cycles=1) for m, sc in cases]
+    assert [_digest(t) for t in got] == [_digest(t) for t in want]
+    with pytest.raises(ValueError, match="threads must be an integer in"):
+        BatchSimulation([Simulation(None, FLAT, measured_cycles=1)], threads=0)
+    with pytest.raises(ValueError, match="at least one Simulation"):
+        BatchSimulation([])
