@@ -1,8 +1,12 @@
-"""The hexapod problem: minimise minus the episode return of the scenario environments (SPEC §7).
+"""The hexapod problem: minimise the paper's multi-scenario fitness of a morphology (SPEC §7).
 
-One evaluation runs the zero-action episode of each weighted scenario's environment
-(``hexapod_gym.rollout``) and returns ``Σ_s W_s·(−return_s)``: the paper's multi-scenario fitness
-(Eq. 13 by default, 12 for the initial structure).
+One evaluation simulates the built-in gait (the environments' zero-action episode) in each weighted
+scenario and returns ``Σ_s W_s·f_s``, with ``f_s`` = ``hexapod_gym.fitness.scenario_fitness`` of the
+scenario's objectives (Eq. 13 by default, 12 for the initial structure).  A batch of points is simulated
+as one :class:`~hexapod_gym.batch.BatchSimulation` (every point × scenario stepped together, one MuJoCo
+call per control period on ``threads`` threads); the one-point ``evaluate`` is the batch of one, so both
+give the same fitness bit for bit.  It equals the environment's ``info["fitness"]`` (minus its episode
+return up to the last bits: the return is a sum of per-step rewards).
 """
 
 from __future__ import annotations
@@ -11,11 +15,12 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from hexapod_gym.evaluate import as_weighted_scenarios
-from hexapod_gym.fitness import Settings, reference_objectives
+from hexapod_gym._validate import is_whole
+from hexapod_gym.evaluate import as_weighted_scenarios, flags_of
+from hexapod_gym.fitness import Settings, reference_objectives, scenario_fitness
 from hexapod_gym.morphology import PARAMETER_NAMES, Morphology
-from hexapod_gym.rollout import rollout
-from hexapod_gym.scenarios import GENERIC_ID, PAPER_SET
+from hexapod_gym.objectives import objectives_from_trace
+from hexapod_gym.scenarios import PAPER_SET
 
 from .problem import Evaluation, ParameterSpace, Problem
 
@@ -33,12 +38,17 @@ class HexapodProblem(Problem):
     anything :func:`hexapod_gym.evaluate.as_weighted_scenarios` accepts.  ``parameters``: the optimised
     names (default all 19, in ``PARAMETER_NAMES`` order), searched within the paper's limits (or
     ``bounds={name: (lo, hi)}``); the others are held at ``fixed`` values (default: the initial structure).
-    ``settings``: the evaluation settings (objective weights, measured cycles, ...).
+    ``settings``: the evaluation settings (objective weights, measured cycles, ...).  ``max_batch``: the
+    most simulations (points × scenarios) stepped together by ``evaluate_batch`` (each holds ≈ 4 MB of
+    model, data and record at the default protocol; a larger batch is run in consecutive chunks).
     """
 
     def __init__(self, scenarios=PAPER_SET, settings: Settings = Settings(), *,
                  parameters: Sequence[str] | None = None, fixed: Mapping[str, float] | None = None,
-                 bounds: Mapping[str, tuple[float, float]] | None = None):
+                 bounds: Mapping[str, tuple[float, float]] | None = None, max_batch: int = 24):
+        if not is_whole(max_batch, minimum=1):
+            raise ValueError(f"max_batch must be an integer in [1, inf), got {max_batch!r}")
+        self.max_batch = int(max_batch)
         self.scenarios = as_weighted_scenarios(scenarios)
         self.settings = settings
         names = tuple(parameters) if parameters is not None else PARAMETER_NAMES
@@ -80,20 +90,37 @@ class HexapodProblem(Problem):
         return self.morphology(x).to_dict()
 
     def evaluate(self, x) -> Evaluation:
-        m = self.morphology(x)
-        total, objectives, flags = 0.0, {}, []
-        for ws in self.scenarios:
-            sc = ws.scenario
-            ret, info = rollout(GENERIC_ID, m, slope_deg=sc.slope_deg, payload_kg=sc.payload_kg,
-                                friction=sc.friction, gait=sc.gait, settings=self.settings)
-            fitness = -ret
-            total += ws.weight * fitness
-            obj = info["objectives"]
-            for key in OBJECTIVE_KEYS:
-                objectives[f"{ws.name}.{key}"] = float(obj[key])
-            objectives[f"{ws.name}.fitness"] = fitness
-            flags.extend(f"{ws.name}:{f}" for f in info["flags"])
-        return Evaluation(total, objectives, tuple(flags))
+        return self.evaluate_batch([x])[0]
+
+    def evaluate_batch(self, points, *, threads: int = 1) -> list[Evaluation]:
+        """Every point in every scenario as one batch of simulations (chunks of at most ``max_batch``)."""
+        from hexapod_gym.batch import BatchSimulation
+        from hexapod_gym.simulation import Simulation
+
+        morphologies = [self.morphology(x) for x in points]
+        cases = [(m, ws) for m in morphologies for ws in self.scenarios]
+        kwargs = self.settings.simulation_kwargs()
+        scored = []  # (objectives, fitness) per case; each chunk's records are dropped once scored
+        for start in range(0, len(cases), self.max_batch):
+            chunk = cases[start:start + self.max_batch]
+            sims = [Simulation(m, ws.scenario, **kwargs) for m, ws in chunk]
+            for (_, ws), trace in zip(chunk, BatchSimulation(sims, threads=threads).run()):
+                obj = objectives_from_trace(trace, **self.settings.objective_kwargs())
+                scored.append((obj, scenario_fitness(obj, reference_objectives(ws.scenario, self.settings),
+                                                     self.settings)))
+            del sims, trace
+        out, per_point = [], len(self.scenarios)
+        for p in range(len(morphologies)):
+            total, objectives, flags = 0.0, {}, []
+            for ws, (obj, fitness) in zip(self.scenarios, scored[p * per_point:(p + 1) * per_point]):
+                total += ws.weight * fitness
+                values = obj.as_dict()
+                for key in OBJECTIVE_KEYS:
+                    objectives[f"{ws.name}.{key}"] = float(values[key])
+                objectives[f"{ws.name}.fitness"] = fitness
+                flags.extend(f"{ws.name}:{f}" for f in flags_of(obj))
+            out.append(Evaluation(total, objectives, tuple(flags)))
+        return out
 
     def describe(self) -> dict:
         import hexapod_gym

@@ -119,6 +119,15 @@ class Problem(ABC):
     def evaluate(self, x: Sequence[float]) -> Evaluation:
         ...
 
+    def evaluate_batch(self, points: Sequence[Sequence[float]], *, threads: int = 1) -> list[Evaluation]:
+        """Evaluate several points in one call; the evaluations in the order of ``points``.
+
+        Each must equal ``evaluate(x)`` bit for bit.  ``threads``: how many threads the call may use (the
+        cores it was given).  This default evaluates one point after another; a problem that can do better
+        with a batch (the hexapod problem steps all its simulations together) overrides it.
+        """
+        return [self.evaluate(x) for x in points]
+
     def parameters(self, x) -> dict[str, float]:
         """All parameters of the design at ``x`` by name (the optimised ones and any fixed ones)."""
         return self.space.as_dict(x)
@@ -190,6 +199,9 @@ class SubspaceProblem(Problem):
 
     def evaluate(self, x) -> Evaluation:
         return self.base.evaluate(self.full_vector(x))
+
+    def evaluate_batch(self, points, *, threads: int = 1) -> list[Evaluation]:
+        return self.base.evaluate_batch([self.full_vector(x) for x in points], threads=threads)
 
     def parameters(self, x) -> dict[str, float]:
         return self.base.parameters(self.full_vector(x))

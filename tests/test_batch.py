@@ -81,3 +81,33 @@ def test_simulate_batch_equals_simulate_and_checks_its_members():
         BatchSimulation([Simulation(None, FLAT, measured_cycles=1)], threads=0)
     with pytest.raises(ValueError, match="at least one Simulation"):
         BatchSimulation([])
+
+
+def test_hexapod_evaluate_batch_equals_evaluate_and_the_environments_fitness():
+    """The batch path, the one-point path and the env's episode (``info["fitness"]``) score alike, bit for bit."""
+    from hexapod_gym.fitness import Settings
+    from hexapod_gym.rollout import rollout
+    from hexapod_gym.scenarios import GENERIC_ID
+    from optimizers.hexapod import HexapodProblem
+
+    settings = Settings(measured_cycles=1)
+    problem = HexapodProblem(["flat", "uphill30"], settings, parameters=["body_height", "foot_damping"],
+                             max_batch=3)  # 3 points × 2 scenarios: two chunks, the second split mid-point
+    points = [problem.space.x0, np.array([0.095, 310.0]), np.array([0.07, 250.0])]
+    batch = problem.evaluate_batch(points, threads=2)
+    alone = [problem.evaluate(x) for x in points]
+    assert [e.fitness.hex() for e in batch] == [e.fitness.hex() for e in alone]
+    assert [e.objectives for e in batch] == [e.objectives for e in alone]
+    assert [e.flags for e in batch] == [e.flags for e in alone]
+    assert batch[0].fitness == 6.0  # the initial structure scores exactly 3 per scenario
+    for x, ev in zip(points, batch):
+        total = 0.0
+        for ws in problem.scenarios:
+            sc = ws.scenario
+            _, info = rollout(GENERIC_ID, problem.morphology(x), slope_deg=sc.slope_deg, payload_kg=sc.payload_kg,
+                              friction=sc.friction, gait=sc.gait, settings=settings)
+            assert info["fitness"] == ev.objectives[f"{ws.name}.fitness"]
+            assert tuple(f"{ws.name}:{f}" for f in info["flags"]) == tuple(
+                f for f in ev.flags if f.startswith(ws.name + ":"))
+            total += ws.weight * info["fitness"]
+        assert total == ev.fitness
