@@ -5,6 +5,9 @@
 =============================== =====================================================================
 ``None``                        ``"serial"`` if ``n_workers == 1``, else ``"processes"``
 ``"serial"``                    one evaluation at a time, in this process
+``"batched"``                   this process, each generation as one ``problem.evaluate_batch`` on
+                                ``n_workers`` threads (the hexapod problem steps all its simulations
+                                together in MuJoCo's thread pool: one process, one copy of everything)
 ``"processes"``                 ``n_workers`` local processes (``spawn`` context: MuJoCo and threads do
                                 not survive ``fork``); the problem is pickled once per worker and kept
                                 there (what it caches survives from one evaluation to the next)
@@ -18,6 +21,14 @@ a ``distributed.Client``        used as is (not closed)
 
 On Dask the problem is scattered to every worker once and shared by that worker's tasks (so it must be
 thread-safe on workers with several threads); a user executor gets ``(problem, x)`` with every task.
+
+:meth:`Backend.run_batches` is what ``minimize`` calls with each generation.  For a problem with its own
+``evaluate_batch`` (``Problem.evaluates_batches``; the hexapod problem's steps all its simulations together)
+the serial and batched backends hand the whole generation to one ``problem.evaluate_batch`` call, the parallel ones split it into one
+contiguous share per worker (per worker thread on Dask), each share one ``evaluate_batch`` call in its
+worker; any other problem is evaluated point by point as :meth:`Backend.run` does.  A batch whose ``evaluate_batch`` raises is evaluated again point by point in the worker, so an
+error is recorded against its own point only; a worker death fails the shares in flight, whose points are
+then retried alone as below.  ``eval_time_s`` of a point in a batch is its share of the batch's time.
 
 :meth:`Backend.run` evaluates a batch and yields each :class:`Outcome` as it completes; the caller records
 and tells in ask order, so results never depend on the backend.  Faults:
@@ -53,8 +64,8 @@ import numpy as np
 
 from .problem import PENALTY_FITNESS, Evaluation, Problem
 
-__all__ = ["Outcome", "Backend", "SerialBackend", "ProcessBackend", "ExecutorBackend", "DaskBackend",
-           "evaluate_point", "make_backend"]
+__all__ = ["Outcome", "Backend", "SerialBackend", "BatchedBackend", "ProcessBackend", "ExecutorBackend",
+           "DaskBackend", "evaluate_point", "evaluate_points", "make_backend"]
 
 WORKER_FAILED = "worker_failed"
 EVALUATION_ERROR = "evaluation_error"
@@ -88,6 +99,30 @@ def evaluate_point(problem: Problem, x) -> tuple[Evaluation | None, str | None, 
         return None, traceback.format_exc(), time.perf_counter() - start
 
 
+def evaluate_points(problem: Problem, xs, threads: int = 1) -> list[tuple[Evaluation | None, str | None, float]]:
+    """Run in the worker: ``problem.evaluate_batch(xs, threads=threads)`` as one ``evaluate_point`` answer
+    per point (its seconds: an equal share of the batch's); if the batch call raises, or does not return one
+    ``Evaluation`` per point, each point is evaluated alone so that an error names its own point."""
+    xs = [np.asarray(x, dtype=float) for x in xs]
+    start = time.perf_counter()
+    try:
+        evaluations = list(problem.evaluate_batch(xs, threads=threads))
+        if len(evaluations) != len(xs) or not all(isinstance(e, Evaluation) for e in evaluations):
+            raise TypeError(f"{type(problem).__name__}.evaluate_batch did not return one Evaluation per point")
+    except Exception:
+        return [evaluate_point(problem, x) for x in xs]
+    share = (time.perf_counter() - start) / max(len(xs), 1)
+    return [(e, None, share) for e in evaluations]
+
+
+def _shares(items: list, n: int) -> list[list]:
+    """``items`` in ``n`` contiguous shares (ask order) of sizes differing by at most one; no empty share."""
+    n = max(1, min(n, len(items)))
+    size, extra = divmod(len(items), n)
+    bounds = np.cumsum([0] + [size + (i < extra) for i in range(n)])
+    return [items[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+
+
 def _outcome(index: int, x, raw, attempts: int = 1) -> Outcome:
     evaluation, error, seconds = raw
     if evaluation is None:
@@ -110,6 +145,22 @@ class Backend(ABC):
     def run(self, items: Sequence[tuple[int, np.ndarray]]) -> Iterator[Outcome]:
         """Evaluate ``(index, x)`` items; yield each outcome as it completes (any order)."""
 
+    #: the threads each ``evaluate_batch`` call may use
+    threads: int = 1
+
+    def run_batches(self, items: Sequence[tuple[int, np.ndarray]]) -> Iterator[Outcome]:
+        """Evaluate ``(index, x)`` items through ``problem.evaluate_batch``; yield each outcome as its batch
+        completes.  Here: the items as one batch.  A problem without its own ``evaluate_batch`` is evaluated
+        point by point (:meth:`run`), so that each result is stored the moment it completes."""
+        if not getattr(self.problem, "evaluates_batches", False):
+            yield from self.run(items)
+            return
+        items = list(items)
+        if not items:
+            return
+        for (index, x), raw in zip(items, evaluate_points(self.problem, [x for _, x in items], self.threads)):
+            yield _outcome(index, x, raw)
+
     def close(self, cancel: bool = False) -> None:
         """Release workers this backend started (``cancel``: do not wait for evaluations in flight)."""
 
@@ -126,6 +177,14 @@ class SerialBackend(Backend):
     def run(self, items):
         for index, x in items:
             yield _outcome(index, x, evaluate_point(self.problem, x))
+
+
+class BatchedBackend(SerialBackend):
+    """This process: each generation is one ``problem.evaluate_batch`` call on ``threads`` threads."""
+
+    def __init__(self, problem: Problem, threads: int):
+        super().__init__(problem)
+        self.threads = threads
 
 
 class _WorkerDied(Exception):
@@ -181,6 +240,38 @@ class _FuturesBackend(Backend):
                     yield self._retry_alone(index, x)
                 suspects = []
 
+    def _submit_batch(self, xs):
+        raise NotImplementedError
+
+    def _n_shares(self) -> int:
+        return self.n_workers
+
+    def run_batches(self, items):
+        """One share of ``items`` per worker, each one ``evaluate_batch`` call; after a worker death, every
+        point of the shares in flight is retried alone (:meth:`run`'s rule).  A problem without its own
+        ``evaluate_batch`` is evaluated point by point (:meth:`run`)."""
+        if not getattr(self.problem, "evaluates_batches", False):
+            yield from self.run(items)
+            return
+        in_flight, suspects = {}, []
+        for share in _shares(list(items), self._n_shares()):
+            if share:
+                in_flight[self._submit_batch([x for _, x in share])] = share
+        while in_flight:
+            for future in self._wait_first(list(in_flight)):
+                share = in_flight.pop(future)
+                try:
+                    raws = self._result(future)
+                except _WorkerDied:
+                    suspects.extend(share)
+                    continue
+                for (index, x), raw in zip(share, raws):
+                    yield _outcome(index, x, raw)
+        if suspects:
+            self._replace()
+            for index, x in sorted(suspects, key=lambda item: item[0]):
+                yield self._retry_alone(index, x)
+
     def _retry_alone(self, index: int, x) -> Outcome:
         future = self._submit(x)
         self._wait_first([future])
@@ -206,6 +297,10 @@ def _evaluate_installed(x):
     return evaluate_point(_WORKER_PROBLEM, x)
 
 
+def _evaluate_installed_batch(xs):
+    return evaluate_points(_WORKER_PROBLEM, xs)
+
+
 class ProcessBackend(_FuturesBackend):
     """``n_workers`` local processes (a ``ProcessPoolExecutor``), replaced when one of them dies."""
 
@@ -224,6 +319,14 @@ class ProcessBackend(_FuturesBackend):
     def _submit(self, x):
         try:
             return self.pool.submit(_evaluate_installed, x)
+        except cf.process.BrokenProcessPool as exc:
+            failed = cf.Future()
+            failed.set_exception(exc)
+            return failed
+
+    def _submit_batch(self, xs):
+        try:
+            return self.pool.submit(_evaluate_installed_batch, xs)
         except cf.process.BrokenProcessPool as exc:
             failed = cf.Future()
             failed.set_exception(exc)
@@ -248,6 +351,9 @@ class ExecutorBackend(_FuturesBackend):
 
     def _submit(self, x):
         return self.executor.submit(evaluate_point, self.problem, x)
+
+    def _submit_batch(self, xs):
+        return self.executor.submit(evaluate_points, self.problem, xs)
 
     def _replace(self):
         raise RuntimeError("a worker of the executor passed to minimize died and that executor cannot be "
@@ -274,6 +380,12 @@ class DaskBackend(_FuturesBackend):
 
     def _submit(self, x):
         return self.client.submit(evaluate_point, self._problem_future, x, pure=False)
+
+    def _n_shares(self):
+        return max(1, sum(self.client.nthreads().values()))
+
+    def _submit_batch(self, xs):
+        return self.client.submit(evaluate_points, self._problem_future, xs, pure=False)
 
     def _wait_first(self, futures):
         from distributed import wait
@@ -305,7 +417,7 @@ def _local_dask(problem: Problem, n_workers: int) -> DaskBackend:
     return DaskBackend(problem, Client(cluster), cluster=cluster, owns_client=True)
 
 
-_EXECUTOR_NAMES = "'serial', 'processes', 'dask-local', 'dask://HOST:PORT'"
+_EXECUTOR_NAMES = "'serial', 'processes', 'batched', 'dask-local', 'dask://HOST:PORT'"
 
 
 def check_executor(executor, n_workers: int) -> None:
@@ -325,7 +437,7 @@ def check_executor(executor, n_workers: int) -> None:
         host, _, port = executor[len("dask://"):].rpartition(":")
         if not host or not port.isdigit() or not 0 < int(port) < 65536:
             raise ValueError(f"executor {executor!r}: expected dask://HOST:PORT with a port in [1, 65535]")
-    elif executor not in ("processes", "dask-local"):
+    elif executor not in ("processes", "batched", "dask-local"):
         raise ValueError(f"executor must be None, {_EXECUTOR_NAMES}, a concurrent.futures.Executor or a "
                          f"distributed.Client, got {executor!r}")
 
@@ -336,7 +448,7 @@ def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
         executor = "serial" if n_workers == 1 else "processes"
     check_executor(executor, n_workers)
     if isinstance(executor, str):
-        if executor != "serial":
+        if executor not in ("serial", "batched"):
             try:
                 pickle.dumps(problem)
             except Exception as exc:
@@ -344,6 +456,8 @@ def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
                                  f"{type(problem).__name__} cannot be pickled: {exc}") from exc
         if executor == "serial":
             return SerialBackend(problem)
+        if executor == "batched":
+            return BatchedBackend(problem, n_workers)
         if executor == "processes":
             return ProcessBackend(problem, n_workers)
         if executor == "dask-local":
@@ -361,5 +475,5 @@ def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
         return ExecutorBackend(problem, executor, n_workers)
     elif type(executor).__module__.split(".")[0] == "distributed" and type(executor).__name__ == "Client":
         return DaskBackend(problem, executor)
-    raise ValueError(f"executor must be None, 'serial', 'processes', 'dask-local', 'dask://HOST:PORT', a "
-                     f"concurrent.futures.Executor or a distributed.Client, got {executor!r}")
+    raise ValueError(f"executor must be None, {_EXECUTOR_NAMES}, a concurrent.futures.Executor or a "
+                     f"distributed.Client, got {executor!r}")

@@ -1,7 +1,7 @@
 """``minimize``: run an optimiser plugin on a problem within an exact budget, resumably.
 
 Each generation: ``optimizer.ask()`` → truncate to the remaining budget → evaluate the batch on the backend
-(in parallel; each evaluation is written to the store the moment it completes) → ``tell`` the fitnesses *in
+(in parallel; each evaluation is written to the store the moment it, or its batch, completes) → ``tell`` the fitnesses *in
 ask order* → checkpoint the optimiser's state → ``callback``.  Because records and tells follow ask order,
 the same seed gives the same history bit for bit whatever the executor, the number of workers or the order
 in which evaluations complete.
@@ -70,7 +70,8 @@ class Result:
     every parameter by name (``problem.parameters(x)``: fixed ones of a ``SubspaceProblem`` too), every
     objectives key (NaN where an evaluation failed), ``fitness``, ``flags`` (tuple of str; read it as
     ``history["flags"]``, since ``DataFrame.flags`` is a pandas attribute), ``wall_time_s`` (run time in s
-    when it completed, summed over resumed sessions) and ``eval_time_s`` (s spent in ``problem.evaluate``).
+    when it completed, summed over resumed sessions) and ``eval_time_s`` (s spent evaluating it: its equal
+    share of its ``evaluate_batch`` call).
     ``best_eval`` is the row of the best evaluation (the first, on ties); ``options`` are all the plugin's
     options, defaults included; ``stopped_early`` is set when ``callback`` stopped the run before the budget
     was spent; ``n_generations`` counts the generations told.
@@ -211,7 +212,9 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         A registered name (``optimizers.available()``, ``"ng:<name>"``) or a factory, and its options.
     executor, n_workers:
         Where evaluations run (see :mod:`optimizers.executors`): ``None``/``"serial"``/``"processes"``/
-        ``"dask-local"``/``"dask://HOST:PORT"``/an executor/a ``distributed.Client``.
+        ``"dask-local"``/``"dask://HOST:PORT"``/an executor/a ``distributed.Client``, or ``"batched"``: this
+        process, each generation one ``problem.evaluate_batch`` on ``n_workers`` threads.  Every backend
+        hands the problem whole batches (a generation, or each worker's share of it).
     callback:
         Called with a :class:`GenerationInfo` after each generation; returning ``True`` stops the run
         (``Result.stopped_early``; a resume continues it).
@@ -268,7 +271,7 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                     _check_stored(records, indices, xs, generation, name)
                     verify = False
                 missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
-                for outcome in backend.run(missing):
+                for outcome in backend.run_batches(missing):
                     ev = outcome.evaluation
                     record = EvaluationRecord(outcome.index, generation, outcome.x, problem.parameters(outcome.x),
                                               dict(ev.objectives), ev.fitness, ev.flags, outcome.error,

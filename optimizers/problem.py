@@ -128,6 +128,12 @@ class Problem(ABC):
         """
         return [self.evaluate(x) for x in points]
 
+    @property
+    def evaluates_batches(self) -> bool:
+        """Whether ``evaluate_batch`` is the problem's own (then ``minimize``'s backends hand it whole
+        batches); otherwise they evaluate one point at a time, each result stored as it completes."""
+        return type(self).evaluate_batch is not Problem.evaluate_batch
+
     def parameters(self, x) -> dict[str, float]:
         """All parameters of the design at ``x`` by name (the optimised ones and any fixed ones)."""
         return self.space.as_dict(x)
@@ -202,6 +208,10 @@ class SubspaceProblem(Problem):
 
     def evaluate_batch(self, points, *, threads: int = 1) -> list[Evaluation]:
         return self.base.evaluate_batch([self.full_vector(x) for x in points], threads=threads)
+
+    @property
+    def evaluates_batches(self) -> bool:
+        return self.base.evaluates_batches
 
     def parameters(self, x) -> dict[str, float]:
         return self.base.parameters(self.full_vector(x))

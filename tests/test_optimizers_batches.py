@@ -1,0 +1,103 @@
+"""minimize hands the problem whole batches (a generation, or each worker's share): the history is unchanged."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import optimizers
+from optimizers import TIMING_COLUMNS, Problem, QuadraticProblem
+from optimizers.executors import make_backend
+from test_optimizers_problems import KillingProblem
+
+RUN = {"optimizer": "random", "options": {"popsize": 6}, "seed": 2, "progress": False}
+
+
+class BatchRecordingProblem(QuadraticProblem):
+    """A quadratic whose ``evaluate_batch`` reports, per point, the size of its batch and the threads given."""
+
+    def evaluate_batch(self, points, *, threads=1):
+        out = [self.evaluate(x) for x in points]
+        for e in out:
+            e.objectives.update(batch_size=float(len(points)), threads=float(threads))
+        return out
+
+
+class OneByOne(Problem):
+    """``base`` seen only through ``evaluate``: the default ``evaluate_batch`` (one point after another)."""
+
+    def __init__(self, base: Problem):
+        self.base, self.space = base, base.space
+
+    def evaluate(self, x):
+        return self.base.evaluate(x)
+
+    def parameters(self, x):
+        return self.base.parameters(x)
+
+    def describe(self):
+        return self.base.describe()
+
+
+class BatchKillingProblem(KillingProblem):
+    """``KillingProblem`` with an ``evaluate_batch`` of its own, so that backends hand it batches."""
+
+    def evaluate_batch(self, points, *, threads=1):
+        return [self.evaluate(x) for x in points]
+
+
+def _bare(history):
+    return history.drop(columns=[*TIMING_COLUMNS, "batch_size", "threads"], errors="ignore")
+
+
+@pytest.mark.parametrize("executor, n_workers, sizes, threads", [
+    ("serial", 1, [6] * 18 + [2, 2], 1), ("batched", 2, [6] * 18 + [2, 2], 2),
+    ("processes", 2, [3] * 18 + [1, 1], 1)])
+def test_each_generation_reaches_the_problem_as_batches_with_the_same_history(executor, n_workers, sizes, threads):
+    problem = BatchRecordingProblem(4, x0=np.ones(4))
+    reference = optimizers.minimize(OneByOne(problem), 20, **RUN)
+    result = optimizers.minimize(problem, 20, executor=executor, n_workers=n_workers, **RUN)
+    assert result.history["batch_size"].tolist() == sizes  # generations of 6, the last truncated to 2
+    assert (result.history["threads"] == threads).all()
+    assert _bare(result.history).equals(_bare(reference.history))
+
+
+def test_a_problem_without_its_own_evaluate_batch_is_evaluated_point_by_point():
+    assert BatchRecordingProblem(2).evaluates_batches and not QuadraticProblem(2).evaluates_batches
+    assert optimizers.SubspaceProblem(BatchRecordingProblem(2), ["x0"], {"x1": 0.5}).evaluates_batches
+    with make_backend("batched", 2, QuadraticProblem(2)) as backend:
+        outcomes = list(backend.run_batches([(0, np.zeros(2)), (1, np.ones(2))]))
+    assert [o.index for o in outcomes] == [0, 1]
+
+
+def test_the_hexapod_problem_gives_the_same_bits_batched_and_one_by_one():
+    from hexapod_gym.fitness import Settings
+    from optimizers.hexapod import HexapodProblem
+
+    problem = HexapodProblem(["flat"], Settings(measured_cycles=1), parameters=["body_height", "foot_damping"])
+    run = {"optimizer": "random", "options": {"popsize": 4}, "seed": 3, "progress": False}
+    histories = [optimizers.minimize(p, 4, executor=ex, n_workers=n, **run).history for p, ex, n in
+                 ((OneByOne(problem), "serial", 1), (problem, "batched", 2))]
+    assert [f.hex() for f in histories[0]["fitness"]] == [f.hex() for f in histories[1]["fitness"]]
+    assert _bare(histories[0]).equals(_bare(histories[1]))
+
+
+def test_a_worker_killed_inside_a_batch_has_the_batch_retried_point_by_point(tmp_path):
+    from optimizers import RunStore
+    base = QuadraticProblem(4, x0=np.ones(4))
+    reference = optimizers.minimize(base, 12, **RUN)
+    killer = int(reference.history["x0"].idxmax())
+    problem = BatchKillingProblem(base, reference.history["x0"].max(), once_dir=str(tmp_path))
+    result = optimizers.minimize(problem, 12, executor="processes", n_workers=2, store=tmp_path / "run.db", **RUN)
+    assert _bare(result.history).equals(_bare(reference.history))  # nothing lost, nothing penalised
+    with RunStore.open(tmp_path / "run.db") as store:
+        retried = sorted(i for i, r in store.evaluations().items() if r.attempts == 2)
+    share = [i for i in range(12) if i // 3 == killer // 3]  # the killer's share: 3 of its generation's 6
+    assert set(share) <= set(retried) and all(i // 6 == killer // 6 for i in retried)
+
+
+def test_the_batched_executor_is_validated():
+    with pytest.raises(ValueError, match=r"n_workers must be an integer in \[1, inf\), got 0"):
+        make_backend("batched", 0, QuadraticProblem(2))
+    with make_backend("batched", 3, QuadraticProblem(2)) as backend:
+        assert backend.threads == 3
