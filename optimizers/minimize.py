@@ -1,8 +1,8 @@
 """``minimize``: run an optimiser plugin on a problem within an exact budget, resumably.
 
 Each generation: ``optimizer.ask()`` → truncate to the remaining budget → evaluate the batch on the backend
-(in parallel; each evaluation is written to the store the moment it, or its batch, completes) → ``tell`` the fitnesses *in
-ask order* → checkpoint the optimiser's state → ``callback``.  Because records and tells follow ask order,
+(in parallel; each evaluation is written to the store the moment it, or its batch, completes) → ``tell``
+the fitnesses *in ask order* → checkpoint the optimiser's state → ``callback``.  Because records and tells follow ask order,
 the same seed gives the same history bit for bit whatever the executor, the number of workers or the order
 in which evaluations complete.
 
