@@ -50,20 +50,15 @@ class BatchSimulation:
         sims = tuple(simulations)
         if not sims:
             raise ValueError("simulations must hold at least one Simulation")
-        bad = [i for i, s in enumerate(sims) if not isinstance(s, Simulation)]
-        if bad:
-            raise ValueError(f"simulations[{bad[0]}] is a {type(sims[bad[0]]).__name__}, not a Simulation")
+        if not isinstance(sims[0], Simulation):
+            raise ValueError(f"simulations[0] is a {type(sims[0]).__name__}, not a Simulation")
         if not is_whole(threads, minimum=1):
             raise ValueError(f"threads must be an integer in [1, inf), got {threads!r}")
         first = sims[0].model
-        size = mujoco.mj_stateSize(first, _INTEGRATION)
+        self._signature = self._sizes(sims[0])
         for i, s in enumerate(sims):
-            m = s.model
-            if (mujoco.mj_stateSize(m, _INTEGRATION) != size or m.nu != first.nu
-                    or m.nsensordata != first.nsensordata or s._ns != sims[0]._ns):
-                raise ValueError(f"simulations[{i}] has a model of other sizes than simulations[0]; a batch needs "
-                                 "one topology (the same robot model family and timing)")
-        self.members = sims
+            self._check_member(i, s)
+        self.members = list(sims)
         self.threads = int(threads)
         self._batch = mj_batch.Batch(first, len(sims), nthread=self.threads)
         self._batch.set_models([s.model for s in sims])
@@ -72,6 +67,26 @@ class BatchSimulation:
         self._control = np.zeros((n, ns, first.nu))
         self._sensordata = np.zeros((n, ns, first.nsensordata))
         self._warning_number = self._batch.warning[:, :, 1]  # (members, warnings): the counters' "number"
+
+    @staticmethod
+    def _sizes(sim: Simulation) -> tuple:
+        m = sim.model
+        return mujoco.mj_stateSize(m, _INTEGRATION), m.nu, m.nsensordata, sim._ns
+
+    def _check_member(self, i: int, sim: Simulation) -> None:
+        if not isinstance(sim, Simulation):
+            raise ValueError(f"simulations[{i}] is a {type(sim).__name__}, not a Simulation")
+        if self._sizes(sim) != self._signature:
+            raise ValueError(f"simulations[{i}] has a model of other sizes than simulations[0]; a batch needs "
+                             "one topology (the same robot model family and timing)")
+
+    def set_member(self, i: int, sim: Simulation) -> None:
+        """Put ``sim`` in member ``i``'s place (a simulation rebuilt for another morphology, say)."""
+        if not (isinstance(i, int) and 0 <= i < len(self.members)):
+            raise ValueError(f"member index must be an integer in [0, {len(self.members) - 1}], got {i!r}")
+        self._check_member(i, sim)
+        self.members[i] = sim
+        self._batch.set_models([s.model for s in self.members])
 
     @property
     def done(self) -> bool:
@@ -87,17 +102,19 @@ class BatchSimulation:
             s.reset()
 
     def advance(self, ctrls: Sequence[np.ndarray | None] | None = None,
-                joint_targets: Sequence[np.ndarray | None] | None = None) -> list[int]:
+                joint_targets: Sequence[np.ndarray | None] | None = None, *,
+                members: Sequence[int] | None = None) -> list[int]:
         """Run one control period of every live member; returns the indices of the members that ran.
 
         ``ctrls[i]``, ``joint_targets[i]``: member ``i``'s arguments of :meth:`Simulation.advance` (default,
-        or ``None`` entries: its built-in gait's).  Members that are done are skipped.
+        or ``None`` entries: its built-in gait's).  ``members``: only these (default: all); members that
+        are done are skipped.
         """
         sims, n = self.members, len(self.members)
         for name, seq in (("ctrls", ctrls), ("joint_targets", joint_targets)):
             if seq is not None and len(seq) != n:
                 raise ValueError(f"{name} must have one entry per member ({n}), got {len(seq)}")
-        live = [i for i, s in enumerate(sims) if not s.done]
+        live = [i for i in (range(n) if members is None else members) if not sims[i].done]
         batched = []
         for i in live:
             s = sims[i]

@@ -284,6 +284,13 @@ class SzabadkaEnv(gym.Env):
         return self._observation(), {"morphology": self.morphology.to_dict()}
 
     def step(self, action):
+        k, ctrl, targets = self._begin_step(action)
+        self._sim.advance(ctrl, targets)
+        return self._end_step(k)
+
+    def _begin_step(self, action):
+        """The step up to the physics: check the action; ``(k, ctrl, targets)`` for ``Simulation.advance``
+        (``None, None`` for the built-in gait).  A vector env runs the physics of many such steps at once."""
         sim = self._sim
         if sim is None:
             raise gym.error.ResetNeeded("call reset() before using the environment")
@@ -293,6 +300,7 @@ class SzabadkaEnv(gym.Env):
         if a.shape != (24,) or a.dtype.kind not in "fiub":
             raise ValueError(f"action must be 24 numbers (shape (24,)), got shape {a.shape} of {a.dtype}")
         k = sim.k
+        targets = None
         if self.control == "residual" and not np.count_nonzero(a):
             ctrl = None  # the built-in gait exactly
         else:
@@ -307,7 +315,11 @@ class SzabadkaEnv(gym.Env):
             ctrl = joint_to_motor(targets, self.constants)
         if k == self._measure_start and self.reward_mode == "fitness":
             self._running.start(float(self._rot_t[0] @ sim.data.qpos[0:3]))
-        sim.advance(ctrl, None if ctrl is None else targets)
+        return k, ctrl, targets
+
+    def _end_step(self, k: int):
+        """The step after the physics of period ``k``: observation, reward, episode end, info."""
+        sim = self._sim
         obs = self._observation()
         terminated = sim.termination != ""
         truncated = (not terminated) and sim.k >= self._n_samples

@@ -1,0 +1,169 @@
+"""A native Gymnasium vector env over morphologies: N Szabad(ka)-III bodies stepped by one MuJoCo call per step.
+
+``gym.make_vec("Szabadka3-Uphill30-v0", num_envs=N, vectorization_mode="vector_entry_point")`` builds a
+:class:`SzabadkaVectorEnv`; ``reset(options={"morphology": [m_1, …, m_N]})`` gives sub-env ``i`` the body
+``m_i`` (each item anything ``SzabadkaEnv.reset`` accepts).  Every sub-env is a full
+:class:`~hexapod_gym.envs.szabadka.SzabadkaEnv` — the same observation, action, reward and ``info``, bit for
+bit — except that the physics of all the sub-envs that step is one ``mujoco.batch`` call per control period
+(:class:`~hexapod_gym.batch.BatchSimulation`, on ``threads`` threads, the GIL released), instead of N
+processes exchanging observations and the episode's ``Trace`` through pipes.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .._validate import is_whole
+from ..batch import BatchSimulation
+from .szabadka import SzabadkaEnv
+
+__all__ = ["SzabadkaVectorEnv", "make_named_vector_env"]
+
+
+class SzabadkaVectorEnv(VectorEnv):
+    r"""
+    ``num_envs`` :class:`~hexapod_gym.envs.szabadka.SzabadkaEnv`\ s of one scenario, stepped together.
+
+    ## Spaces
+    ``observation_space``: ``Box(-inf, inf, (num_envs, 67), float64)``, each row the single env's
+    observation; ``action_space``: ``Box(…, (num_envs, 24), float32)``, each row the single env's action.
+
+    ## Reset
+    ``reset(seed=…, options={"morphology": [m_1, …, m_N]})``: ``seed`` an int (sub-env ``i`` gets
+    ``seed + i``, as in ``SyncVectorEnv``), a list of N seeds or ``None``; the morphology list has one item
+    per sub-env (without it every sub-env keeps its body).  ``infos`` are Gymnasium's vector infos: each key
+    an array over the sub-envs with its ``_key`` mask.
+
+    ## Autoreset
+    ``AutoresetMode.NEXT_STEP`` (``metadata["autoreset_mode"]``, Gymnasium 1.x's default): after a sub-env's
+    episode ends, its next ``step`` ignores its action and resets it (same body), returning the first
+    observation, reward 0, not terminated, not truncated and the reset's info.
+
+    ## Arguments
+    ``num_envs`` (≥ 1), ``threads``: threads of the physics call (default 1: the calling thread), and every
+    argument of ``SzabadkaEnv`` (``scenario_id`` for a named id; the registered ids pass it).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 100}
+
+    def __init__(self, num_envs: int = 1, *, threads: int = 1, scenario_id: str | None = None, **env_kwargs):
+        if not is_whole(num_envs, minimum=1):
+            raise ValueError(f"num_envs must be an integer in [1, inf), got {num_envs!r}")
+        if not is_whole(threads, minimum=1):
+            raise ValueError(f"threads must be an integer in [1, inf), got {threads!r}")
+        if env_kwargs.get("render_mode") not in (None, "rgb_array"):
+            raise ValueError(f"render_mode {env_kwargs['render_mode']!r} is not offered by the vector env; valid: "
+                             "None, 'rgb_array'")
+        if scenario_id is not None:
+            from . import make_named_env
+
+            self.envs = tuple(make_named_env(scenario_id, **env_kwargs) for _ in range(int(num_envs)))
+        else:
+            self.envs = tuple(SzabadkaEnv(**env_kwargs) for _ in range(int(num_envs)))
+        self.num_envs, self.threads = int(num_envs), int(threads)
+        first = self.envs[0]
+        self.single_observation_space, self.single_action_space = first.observation_space, first.action_space
+        self.observation_space = batch_space(first.observation_space, self.num_envs)
+        self.action_space = batch_space(first.action_space, self.num_envs)
+        self.render_mode = first.render_mode
+        self.metadata = dict(self.metadata)
+        self._batch: BatchSimulation | None = None
+        self._observations = np.zeros((self.num_envs, first.observation_space.shape[0]))
+        self._rewards = np.zeros(self.num_envs)
+        self._terminations = np.zeros(self.num_envs, dtype=np.bool_)
+        self._truncations = np.zeros(self.num_envs, dtype=np.bool_)
+        self._autoreset_envs = np.zeros(self.num_envs, dtype=np.bool_)
+
+    def _sync(self) -> None:
+        """Give the batch each sub-env's current simulation (a new morphology rebuilds it at reset)."""
+        sims = [env.simulation for env in self.envs]
+        if self._batch is None:
+            self._batch = BatchSimulation(sims, threads=self.threads)
+            return
+        for i, sim in enumerate(sims):
+            if self._batch.members[i] is not sim:
+                self._batch.set_member(i, sim)
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        n = self.num_envs
+        if seed is None:
+            seeds = [None] * n
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed must be None, an int or a list of num_envs={n} seeds, got {len(seeds)} seeds")
+        options = dict(options or {})
+        unknown = set(options) - {"morphology"}
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid: 'morphology'")
+        bodies = options.get("morphology")
+        if bodies is not None:
+            if isinstance(bodies, (dict, str)) or not hasattr(bodies, "__len__") or len(bodies) != n:
+                raise ValueError(f"options['morphology'] must be a list of num_envs={n} morphologies (one per "
+                                 f"sub-env), got {type(bodies).__name__}")
+        infos: dict[str, Any] = {}
+        for i, env in enumerate(self.envs):
+            opts = None if bodies is None else {"morphology": bodies[i]}
+            self._observations[i], info = env.reset(seed=seeds[i], options=opts)
+            infos = self._add_info(infos, info, i)
+        self._terminations[:] = self._truncations[:] = self._autoreset_envs[:] = False
+        self._sync()
+        return self._observations.copy(), infos
+
+    def step(self, actions):
+        if self._batch is None:
+            from gymnasium.error import ResetNeeded
+
+            raise ResetNeeded("call reset() before using the vector environment")
+        a = np.asarray(actions)
+        if a.shape != (self.num_envs,) + self.single_action_space.shape:
+            raise ValueError(f"actions must have shape {(self.num_envs,) + self.single_action_space.shape}, "
+                             f"got {a.shape}")
+        envs, n = self.envs, self.num_envs
+        reset_infos, begun = {}, {}
+        ctrls, targets = [None] * n, [None] * n
+        for i, env in enumerate(envs):
+            if self._autoreset_envs[i]:
+                self._observations[i], reset_infos[i] = env.reset()
+            else:
+                begun[i], ctrls[i], targets[i] = env._begin_step(a[i])
+        if reset_infos:
+            self._sync()
+        self._batch.advance(ctrls, targets, members=list(begun))
+        infos: dict[str, Any] = {}
+        for i, env in enumerate(envs):
+            if i in reset_infos:
+                self._rewards[i], self._terminations[i], self._truncations[i] = 0.0, False, False
+                info = reset_infos[i]
+            else:
+                (self._observations[i], self._rewards[i], self._terminations[i], self._truncations[i],
+                 info) = env._end_step(begun[i])
+            infos = self._add_info(infos, info, i)
+        np.logical_or(self._terminations, self._truncations, out=self._autoreset_envs)
+        return (self._observations.copy(), self._rewards.copy(), self._terminations.copy(),
+                self._truncations.copy(), infos)
+
+    def render(self):
+        """Each sub-env's frame (``render_mode="rgb_array"``), as a tuple."""
+        if self.render_mode is None:
+            return None
+        for env in self.envs:  # the batch leaves each data's state current; its positions are computed here
+            sim = env.simulation
+            mujoco.mj_fwdPosition(sim.model, sim.data)
+        return tuple(env.render() for env in self.envs)
+
+    def close_extras(self, **kwargs) -> None:
+        for env in self.envs:
+            env.close()
+
+
+def make_named_vector_env(scenario_id: str, num_envs: int = 1, **kwargs) -> SzabadkaVectorEnv:
+    """The vector env of a named id (``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``)."""
+    return SzabadkaVectorEnv(num_envs, scenario_id=scenario_id, **kwargs)

@@ -1,0 +1,53 @@
+"""The native vector env equals Gymnasium's SyncVectorEnv of single envs, bit for bit, across an autoreset."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hexapod_gym  # noqa: F401  (registers the ids)
+from hexapod_gym.envs.vector import SzabadkaVectorEnv
+
+ENV_ID = "Szabadka3-Uphill30-v0"
+FALLS = {"electronics_cog_z_offset": -0.05, "body_height": 0.07}  # ends its episodes at once (terminated)
+BODIES = [None, FALLS, {"body_height": 0.095, "foot_damping": 310.0}]
+
+
+def test_the_vector_env_steps_like_single_envs_through_an_episode_and_an_autoreset():
+    native = gym.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", measured_cycles=1,
+                          threads=2)
+    assert isinstance(native, SzabadkaVectorEnv)
+    assert native.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    sync = gym.vector.SyncVectorEnv([lambda m=m: gym.make(ENV_ID, morphology=m, measured_cycles=1) for m in BODIES])
+    assert native.observation_space == sync.observation_space and native.action_space == sync.action_space
+    obs_n, info_n = native.reset(seed=5, options={"morphology": BODIES})
+    obs_s, info_s = sync.reset(seed=5)
+    assert np.array_equal(obs_n, obs_s) and info_n.keys() == info_s.keys()
+    rng = np.random.default_rng(0)
+    ended = np.zeros(3, int)
+    for step in range(240):  # the protocol's 235 steps, its autoreset and a few steps of the next episode
+        actions = rng.uniform(-0.1, 0.1, native.action_space.shape).astype(np.float32)
+        actions[:, :] *= step % 3 != 0  # every third step the built-in gait exactly (its fast path)
+        got, want = native.step(actions), sync.step(actions)
+        for a, b in zip(got[:4], want[:4]):
+            assert a.dtype == b.dtype and np.array_equal(a, b), step
+        assert got[4].keys() == want[4].keys()
+        if "fitness" in want[4]:
+            assert np.array_equal(got[4]["fitness"], want[4]["fitness"]) and np.array_equal(
+                got[4]["_fitness"], want[4]["_fitness"])
+        ended += got[2] | got[3]
+    assert ended[0] == 1 and ended[2] == 1 and ended[1] > 100  # the falling body fell and was reset again and again
+    native.close()
+    sync.close()
+
+
+def test_the_vector_env_checks_its_arguments():
+    env = SzabadkaVectorEnv(2, measured_cycles=1)
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(np.zeros((2, 24), np.float32))
+    with pytest.raises(ValueError, match="list of num_envs=2 morphologies"):
+        env.reset(options={"morphology": {"body_height": 0.09}})
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions must have shape \(2, 24\)"):
+        env.step(np.zeros(24, np.float32))
+    with pytest.raises(ValueError, match="num_envs must be an integer"):
+        SzabadkaVectorEnv(0)
