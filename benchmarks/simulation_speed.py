@@ -20,8 +20,25 @@ Measured, for the same compiled model and the same trajectory (medians over ``--
   worker processes and a 2-worker Dask ``LocalCluster`` (``--evaluations`` each; the same measurement as
   ``optimizer_throughput.py --problem hexapod``, which also covers memory and the store).
 
-Run ``python benchmarks/simulation_speed.py`` (``--quick`` for a smoke run).  Writes
-``benchmarks/results/simulation_speed.csv`` and prints a table.
+With ``--batch`` (instead of the rows above; ``--quick`` runs both, small), side by side in one run, each
+configuration in a fresh process (``benchmarks/batch_probes.py``; peak memory = VmHWM of the process plus
+its worker processes):
+
+* evaluations per second of one 40-member generation of the 3-scenario problem: ``serial`` (one point
+  after another; its three scenarios one batch), ``serial-env`` (one point after another through the
+  environments, the path before batching), ``processes x2`` and ``dask-local x2`` (one share of the generation per worker),
+  ``batched x1`` and ``x2`` (the generation as one ``evaluate_batch`` on 1 or 2 threads: every point ×
+  scenario stepped together), and whether all gave the same fitnesses bit for bit;
+* the limit: MuJoCo's raw threaded rollout of the same models with the recorded controls on 1 and 2 threads
+  (no Python between control periods), as physics steps per second and as evaluations per second;
+* vector env physics steps per second over one zero-action episode of ``Szabadka3-Uphill30-v0`` with N = 8
+  and 40 random morphologies: ``SyncVectorEnv``, ``AsyncVectorEnv`` (one process per sub-env, N = 8 only:
+  40 processes would hold ≈ 10 GB) and the native ``SzabadkaVectorEnv`` on 1 and 2 threads, with the raw
+  rollout of the native env's models and controls;
+* the ratios the targets name (batched/limit, batched x1/serial, batched x2/processes x2, memory).
+
+Run ``python benchmarks/simulation_speed.py`` (``--quick`` for a smoke run, ``--batch`` for the batch
+rows).  Writes ``benchmarks/results/simulation_speed.csv`` and prints a table.
 """
 
 from __future__ import annotations
@@ -141,13 +158,97 @@ def _throughput_module():
     return module
 
 
+def _probe(**spec) -> dict:
+    import json
+    import subprocess
+
+    out = subprocess.run([sys.executable, str(Path(__file__).with_name("batch_probes.py")), json.dumps(spec)],
+                         capture_output=True, text=True)
+    if out.returncode:
+        raise RuntimeError(f"probe {spec} failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def batch_rows(quick: bool) -> list[dict]:
+    """The ``--batch`` rows (see the module docstring); ``quick``: a smoke run of each probe, without the
+    Dask, AsyncVectorEnv and one-thread rows (the slowest to start)."""
+    points, sizes, steps = (4, (2,), 30) if quick else (40, (8, 40), None)
+    rows = []
+
+    def row(metric, value, unit):
+        rows.append(dict(metric=metric, median=value, min="", max="", repeats=1, unit=unit))
+
+    tag = f"generation{points}"
+    gen = {}
+    executors = (("serial", 1), ("processes", 2), ("batched", 1), ("batched", 2), ("serial-env", 1),
+                 ("dask-local", 2))
+    for executor, n in executors[:4] if quick else executors:
+        gen[(executor, n)] = r = _probe(probe="generation", executor=executor, n=n, points=points, quick=quick)
+        row(f"evaluations_per_s[{tag}:{executor}x{n}]", r["evaluations_per_s"], "1/s")
+        row(f"peak_rss_mb[{tag}:{executor}x{n}]", r["rss_total_mb"], "MB")
+    row(f"identical_fitness[{tag}:all executors]", float(len({tuple(r["fitness"]) for r in gen.values()}) == 1),
+        "bool")
+    lim = _probe(probe="limit", points=points, quick=quick)
+    per_eval = lim["steps"] / points  # physics steps of one evaluation (all its scenarios)
+    for t in (1, 2):
+        row(f"raw_rollout_steps_per_s[{tag}:threads{t}]", lim[f"raw_steps_per_s_{t}"], "1/s")
+        row(f"limit_evaluations_per_s[{tag}:threads{t}]", lim[f"raw_steps_per_s_{t}"] / per_eval, "1/s")
+    b1, b2 = gen[("batched", 1)]["evaluations_per_s"], gen[("batched", 2)]["evaluations_per_s"]
+    row(f"ratio[{tag}:batchedx2/limit threads2]", b2 * per_eval / lim["raw_steps_per_s_2"], "ratio")
+    row(f"ratio[{tag}:batchedx1/limit threads1]", b1 * per_eval / lim["raw_steps_per_s_1"], "ratio")
+    row(f"ratio[{tag}:batchedx1/serial]", b1 / gen[("serial", 1)]["evaluations_per_s"], "ratio")
+    if ("serial-env", 1) in gen:
+        row(f"ratio[{tag}:batchedx1/serial-env]", b1 / gen[("serial-env", 1)]["evaluations_per_s"], "ratio")
+    row(f"ratio[{tag}:batchedx2/processesx2]", b2 / gen[("processes", 2)]["evaluations_per_s"], "ratio")
+    row(f"ratio[{tag}:rss batchedx2/processesx2]",
+        gen[("batched", 2)]["rss_total_mb"] / gen[("processes", 2)]["rss_total_mb"], "ratio")
+    row(f"raw_rollout_threads2_over_threads1[{tag}]", lim["raw_steps_per_s_2"] / lim["raw_steps_per_s_1"], "ratio")
+
+    for n in sizes:
+        vec = {}
+        for impl, threads in (("sync", 1), ("async", 1), ("native", 1), ("native", 2)):
+            if impl == "async" and (n > 8 or quick) or (quick and threads == 1 and impl == "native"):
+                continue
+            vec[(impl, threads)] = r = _probe(probe="vector", impl=impl, n=n, threads=threads, steps=steps)
+            name = f"{impl}x{threads}" if impl == "native" else impl
+            row(f"vector_steps_per_s[N{n}:{name}]", r["steps_per_s"], "1/s")
+            row(f"peak_rss_mb[vector N{n}:{name}]", r["rss_total_mb"], "MB")
+        native = vec[("native", 2)]
+        row(f"raw_rollout_steps_per_s[vector N{n}:threads2]", native["raw_steps_per_s_2"], "1/s")
+        row(f"ratio[vector N{n}:nativex2/raw threads2]", native["steps_per_s"] / native["raw_steps_per_s_2"], "ratio")
+        row(f"ratio[vector N{n}:nativex2/sync]", native["steps_per_s"] / vec[("sync", 1)]["steps_per_s"], "ratio")
+        if ("async", 1) in vec:
+            row(f"ratio[vector N{n}:nativex2/async]", native["steps_per_s"] / vec[("async", 1)]["steps_per_s"], "ratio")
+            row(f"ratio[vector N{n}:rss nativex2/async]", native["rss_total_mb"] / vec[("async", 1)]["rss_total_mb"],
+                "ratio")
+    return rows
+
+
+def _write(rows: list[dict], out: Path) -> None:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    width = max(len(r["metric"]) for r in rows)
+    print(f"{'metric':<{width}}  {'median':>12}  unit")
+    for r in rows:
+        print(f"{r['metric']:<{width}}  {r['median']:>12.4g}  {r['unit']}")
+    print(f"written: {out}", file=sys.stderr)
+
+
 def main(argv=None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--quick", action="store_true", help="2 repeats, for a smoke test")
     ap.add_argument("--out", type=Path, default=RESULTS / "simulation_speed.csv")
     ap.add_argument("--evaluations", type=int, default=24, help="evaluations per executor for the evals/s rows")
+    ap.add_argument("--batch", action="store_true", help="only the batch rows (batched evaluation, vector envs)")
     args = ap.parse_args(argv)
+    if args.batch and not args.quick:
+        rows = batch_rows(quick=False)
+        _write(rows, args.out)
+        return rows
     if args.evaluations < 8:
         ap.error(f"--evaluations must be at least 8 (got {args.evaluations}): the first 2 per worker are warm-up")
     repeats = 2 if args.quick else args.repeats
@@ -225,16 +326,9 @@ def main(argv=None) -> list[dict]:
         rows.append(dict(metric=f"speedup[{key[0]}x{key[1]}/processes x1]",
                          median=rates[key] / rates[("processes", 1)], min="", max="", repeats=1, unit="ratio"))
 
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    with open(args.out, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    width = max(len(r["metric"]) for r in rows)
-    print(f"{'metric':<{width}}  {'median':>12}  unit")
-    for r in rows:
-        print(f"{r['metric']:<{width}}  {r['median']:>12.4g}  {r['unit']}")
-    print(f"written: {args.out}", file=sys.stderr)
+    if args.quick:
+        rows.extend(batch_rows(quick=True))
+    _write(rows, args.out)
     return rows
 
 
