@@ -12,7 +12,8 @@ import sys as _sys
 if _sys.platform.startswith("linux") and not (_os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")):
     _os.environ.setdefault("MUJOCO_GL", "egl")
 
-from .constants import DEFAULT_CONSTANTS, PhysicalConstants  # noqa: E402
+from .batch import BatchSimulation, simulate_batch  # noqa: E402
+from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .envs import ENV_IDS, SzabadkaEnv, register_envs
 from .evaluate import EvaluationResult, evaluate
 from .fitness import Settings
@@ -30,7 +31,7 @@ __all__ = [
     "DEFAULT_CONSTANTS", "PhysicalConstants", "ENV_IDS", "SzabadkaEnv", "EvaluationResult", "evaluate", "Settings",
     "PARAMETER_NAMES", "PARAMETERS", "Morphology", "paper_optimum", "Objectives", "rollout", "Scenario",
     "CATALOGUE", "PAPER_SET", "VALIDATION_GRID", "WeightedScenario", "Simulation", "simulate", "Trace",
-    "__version__",
+    "BatchSimulation", "simulate_batch", "__version__",
 ]
 
 register_envs()

@@ -2,8 +2,9 @@
 
 Every morphology compiles to a model of the same sizes (SPEC §2: the topology is fixed), so the members of
 a batch — any morphologies, on any scenarios — are stepped by one call of MuJoCo's own batching,
-``mujoco.batch.Batch.rollout``, per control period: the period's physics steps of every live member on a
-pool of ``threads`` threads, in C, with the GIL released.  Between the calls each member does its own
+``mujoco.batch.Batch.rollout``, per control period: the period's physics steps of every live member, in C,
+with the GIL released (``advance``: on a pool of ``threads`` threads; ``run``: ``threads`` shares of the
+members, each one such call per period from its own Python thread).  Between the calls each member does its own
 bookkeeping with :class:`~hexapod_gym.simulation.Simulation`'s code (set-points, battery voltage, recording,
 fall and divergence checks), so a member's trace is **bit for bit** the trace ``simulate`` gives it alone
 (``tests/test_batch.py``).  A member that falls or diverges leaves the batch; the others go on unchanged.
@@ -60,13 +61,18 @@ class BatchSimulation:
             self._check_member(i, s)
         self.members = list(sims)
         self.threads = int(threads)
-        self._batch = mj_batch.Batch(first, len(sims), nthread=self.threads)
-        self._batch.set_models([s.model for s in sims])
+        self._batch: mj_batch.Batch | None = None  # made at the first advance (run may not need it)
         ns, n = sims[0]._ns, len(sims)
         self._ns = ns
         self._control = np.zeros((n, ns, first.nu))
         self._sensordata = np.zeros((n, ns, first.nsensordata))
-        self._warning_number = self._batch.warning[:, :, 1]  # (members, warnings): the counters' "number"
+
+    def _engine(self) -> mj_batch.Batch:
+        if self._batch is None:
+            self._batch = mj_batch.Batch(self.members[0].model, len(self.members), nthread=self.threads)
+            self._batch.set_models([s.model for s in self.members])
+            self._warning_number = self._batch.warning[:, :, 1]  # (members, warnings): the counters' "number"
+        return self._batch
 
     @staticmethod
     def _sizes(sim: Simulation) -> tuple:
@@ -86,7 +92,8 @@ class BatchSimulation:
             raise ValueError(f"member index must be an integer in [0, {len(self.members) - 1}], got {i!r}")
         self._check_member(i, sim)
         self.members[i] = sim
-        self._batch.set_models([s.model for s in self.members])
+        if self._batch is not None:
+            self._batch.set_models([s.model for s in self.members])
 
     @property
     def done(self) -> bool:
@@ -124,20 +131,21 @@ class BatchSimulation:
                 s.advance(ctrl, targets)  # its physics from Python, alone
                 continue
             self._control[len(batched)] = s._begin_period(ctrl, targets)
-            mujoco.mj_getState(s.model, s.data, self._batch.state[i], _INTEGRATION)
+            mujoco.mj_getState(s.model, s.data, self._engine().state[i], _INTEGRATION)
             batched.append(i)
         if not batched:
             return live
         ids = np.array(batched, dtype=np.int32)
         j = len(batched)
+        engine = self._engine()
         self._warning_number[ids] = 0  # each period's warnings, as rollout counts them
         failed: dict[int, str] = {}
         try:
-            self._batch.rollout(self._ns, self._control[:j], record=("sensordata",), ids=ids,
+            engine.rollout(self._ns, self._control[:j], record=("sensordata",), ids=ids,
                                 out={"sensordata": self._sensordata[:j]})
         except mj_batch.SimulationError as exc:  # those members kept their state; the others ran to the end
-            failed = {int(i): self._batch.error(int(i)) for i in exc.ids}
-        state, warn, fine = self._batch.state, self._warning_number, self._sensordata
+            failed = {int(i): engine.error(int(i)) for i in exc.ids}
+        state, warn, fine = engine.state, self._warning_number, self._sensordata
         for row, i in enumerate(batched):
             s = sims[i]
             if i in failed:
@@ -152,9 +160,26 @@ class BatchSimulation:
         return live
 
     def run(self) -> list[Trace]:
-        """Run every member to the end of its protocol (or to its fall/divergence); their traces, in order."""
-        while not self.done:
-            self.advance()
+        """Run every member to the end of its protocol (or to its fall/divergence); their traces, in order.
+
+        With ``threads`` > 1 the members are split into ``threads`` contiguous shares, each a batch of its
+        own stepped by its own Python thread (MuJoCo releases the GIL while it steps): the shares need not
+        wait for each other at every control period, and one share's bookkeeping overlaps the others'
+        physics (measured: faster than one batch on a thread pool, whose threads meet every 10 ms).
+        """
+        n = len(self.members)
+        if self.threads == 1 or n == 1:
+            while not self.done:
+                self.advance()
+        else:
+            from concurrent.futures import ThreadPoolExecutor
+
+            k = min(self.threads, n)
+            bounds = [n * t // k for t in range(k + 1)]
+            shares = [BatchSimulation(self.members[a:b], threads=1) for a, b in zip(bounds[:-1], bounds[1:])]
+            with ThreadPoolExecutor(k, thread_name_prefix="hexapod-batch") as pool:
+                for future in [pool.submit(share.run) for share in shares]:
+                    future.result()
         return [s.trace() for s in self.members]
 
 

@@ -148,7 +148,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "4 + 3 ln d unless given)")
     o.add_argument("--workers", type=int, help="parallel evaluations (default: 2; 1 with --executor serial)")
     o.add_argument("--executor",
-                   help="processes (default), serial, dask-local, or dask://HOST:PORT of a running scheduler")
+                   help="processes (default), serial, batched (this process, each generation stepped together "
+                   "on --workers threads), dask-local, or dask://HOST:PORT of a running scheduler")
     o.add_argument("--seed", type=int, help="random seed (default 0)")
     o.add_argument("--out", metavar="RUN_DIR", help="run directory (default: runs/<time>-<optimizer>-seed<seed>)")
     o.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory")

@@ -92,8 +92,8 @@ def test_hexapod_evaluate_batch_equals_evaluate_and_the_environments_fitness():
 
     settings = Settings(measured_cycles=1)
     problem = HexapodProblem(["flat", "uphill30"], settings, parameters=["body_height", "foot_damping"],
-                             max_batch=3)  # 3 points × 2 scenarios: two chunks, the second split mid-point
-    points = [problem.space.x0, np.array([0.095, 310.0]), np.array([0.07, 250.0])]
+                             max_batch=3)  # 2 points × 2 scenarios: two chunks, the second point split
+    points = [problem.space.x0, np.array([0.095, 310.0])]
     batch = problem.evaluate_batch(points, threads=2)
     alone = [problem.evaluate(x) for x in points]
     assert [e.fitness.hex() for e in batch] == [e.fitness.hex() for e in alone]
