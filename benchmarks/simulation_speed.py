@@ -26,9 +26,9 @@ its worker processes):
 
 * evaluations per second of one 40-member generation of the 3-scenario problem: ``serial`` (one point
   after another; its three scenarios one batch), ``serial-env`` (one point after another through the
-  environments, the path before batching), ``processes x2`` and ``dask-local x2`` (one share of the generation per worker),
-  ``batched x1`` and ``x2`` (the generation as one ``evaluate_batch`` on 1 or 2 threads: every point ×
-  scenario stepped together), and whether all gave the same fitnesses bit for bit;
+  environments, the path before batching), ``processes x2`` and ``dask-local x2`` (one share of the
+  generation per worker), ``batched x1`` and ``x2`` (the generation as one ``evaluate_batch`` on 1 or 2
+  threads: every point × scenario stepped together), and whether all gave the same fitnesses bit for bit;
 * the limit: MuJoCo's raw threaded rollout of the same models with the recorded controls on 1 and 2 threads
   (no Python between control periods), as physics steps per second and as evaluations per second;
 * vector env physics steps per second over one zero-action episode of ``Szabadka3-Uphill30-v0`` with N = 8
@@ -170,8 +170,8 @@ def _probe(**spec) -> dict:
 
 
 def batch_rows(quick: bool) -> list[dict]:
-    """The ``--batch`` rows (see the module docstring); ``quick``: a smoke run of each probe, without the
-    Dask, AsyncVectorEnv and one-thread rows (the slowest to start)."""
+    """The ``--batch`` rows (see the module docstring); ``quick``: a smoke run of each probe kind, with only
+    the serial, 2-process and 2-thread rows (each probe is a fresh process: a few seconds each)."""
     points, sizes, steps = (4, (2,), 30) if quick else (40, (8, 40), None)
     rows = []
 
@@ -182,7 +182,7 @@ def batch_rows(quick: bool) -> list[dict]:
     gen = {}
     executors = (("serial", 1), ("processes", 2), ("batched", 1), ("batched", 2), ("serial-env", 1),
                  ("dask-local", 2))
-    for executor, n in executors[:4] if quick else executors:
+    for executor, n in [executors[i] for i in (0, 1, 3)] if quick else executors:
         gen[(executor, n)] = r = _probe(probe="generation", executor=executor, n=n, points=points, quick=quick)
         row(f"evaluations_per_s[{tag}:{executor}x{n}]", r["evaluations_per_s"], "1/s")
         row(f"peak_rss_mb[{tag}:{executor}x{n}]", r["rss_total_mb"], "MB")
@@ -193,11 +193,12 @@ def batch_rows(quick: bool) -> list[dict]:
     for t in (1, 2):
         row(f"raw_rollout_steps_per_s[{tag}:threads{t}]", lim[f"raw_steps_per_s_{t}"], "1/s")
         row(f"limit_evaluations_per_s[{tag}:threads{t}]", lim[f"raw_steps_per_s_{t}"] / per_eval, "1/s")
-    b1, b2 = gen[("batched", 1)]["evaluations_per_s"], gen[("batched", 2)]["evaluations_per_s"]
+    b2 = gen[("batched", 2)]["evaluations_per_s"]
     row(f"ratio[{tag}:batchedx2/limit threads2]", b2 * per_eval / lim["raw_steps_per_s_2"], "ratio")
-    row(f"ratio[{tag}:batchedx1/limit threads1]", b1 * per_eval / lim["raw_steps_per_s_1"], "ratio")
-    row(f"ratio[{tag}:batchedx1/serial]", b1 / gen[("serial", 1)]["evaluations_per_s"], "ratio")
-    if ("serial-env", 1) in gen:
+    if ("batched", 1) in gen:
+        b1 = gen[("batched", 1)]["evaluations_per_s"]
+        row(f"ratio[{tag}:batchedx1/limit threads1]", b1 * per_eval / lim["raw_steps_per_s_1"], "ratio")
+        row(f"ratio[{tag}:batchedx1/serial]", b1 / gen[("serial", 1)]["evaluations_per_s"], "ratio")
         row(f"ratio[{tag}:batchedx1/serial-env]", b1 / gen[("serial-env", 1)]["evaluations_per_s"], "ratio")
     row(f"ratio[{tag}:batchedx2/processesx2]", b2 / gen[("processes", 2)]["evaluations_per_s"], "ratio")
     row(f"ratio[{tag}:rss batchedx2/processesx2]",
@@ -207,7 +208,7 @@ def batch_rows(quick: bool) -> list[dict]:
     for n in sizes:
         vec = {}
         for impl, threads in (("sync", 1), ("async", 1), ("native", 1), ("native", 2)):
-            if impl == "async" and (n > 8 or quick) or (quick and threads == 1 and impl == "native"):
+            if impl == "async" and n > 8 or quick and (impl, threads) != ("native", 2):
                 continue
             vec[(impl, threads)] = r = _probe(probe="vector", impl=impl, n=n, threads=threads, steps=steps)
             name = f"{impl}x{threads}" if impl == "native" else impl
@@ -216,7 +217,8 @@ def batch_rows(quick: bool) -> list[dict]:
         native = vec[("native", 2)]
         row(f"raw_rollout_steps_per_s[vector N{n}:threads2]", native["raw_steps_per_s_2"], "1/s")
         row(f"ratio[vector N{n}:nativex2/raw threads2]", native["steps_per_s"] / native["raw_steps_per_s_2"], "ratio")
-        row(f"ratio[vector N{n}:nativex2/sync]", native["steps_per_s"] / vec[("sync", 1)]["steps_per_s"], "ratio")
+        if ("sync", 1) in vec:
+            row(f"ratio[vector N{n}:nativex2/sync]", native["steps_per_s"] / vec[("sync", 1)]["steps_per_s"], "ratio")
         if ("async", 1) in vec:
             row(f"ratio[vector N{n}:nativex2/async]", native["steps_per_s"] / vec[("async", 1)]["steps_per_s"], "ratio")
             row(f"ratio[vector N{n}:rss nativex2/async]", native["rss_total_mb"] / vec[("async", 1)]["rss_total_mb"],

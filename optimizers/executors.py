@@ -23,12 +23,13 @@ On Dask the problem is scattered to every worker once and shared by that worker'
 thread-safe on workers with several threads); a user executor gets ``(problem, x)`` with every task.
 
 :meth:`Backend.run_batches` is what ``minimize`` calls with each generation.  For a problem with its own
-``evaluate_batch`` (``Problem.evaluates_batches``; the hexapod problem's steps all its simulations together)
-the serial and batched backends hand the whole generation to one ``problem.evaluate_batch`` call, the parallel ones split it into one
-contiguous share per worker (per worker thread on Dask), each share one ``evaluate_batch`` call in its
-worker; any other problem is evaluated point by point as :meth:`Backend.run` does.  A batch whose ``evaluate_batch`` raises is evaluated again point by point in the worker, so an
-error is recorded against its own point only; a worker death fails the shares in flight, whose points are
-then retried alone as below.  ``eval_time_s`` of a point in a batch is its share of the batch's time.
+``evaluate_batch`` (``Problem.evaluates_batches``; the hexapod problem steps all its simulations together)
+the serial and batched backends hand the whole generation to one ``problem.evaluate_batch`` call, the
+parallel ones split it into one contiguous share per worker (per worker thread on Dask), each share one
+``evaluate_batch`` call in its worker; any other problem is evaluated point by point as :meth:`Backend.run`
+does.  A batch whose ``evaluate_batch`` raises is evaluated again point by point in the worker, so an error
+is recorded against its own point only; a worker death fails the shares in flight, whose points are then
+retried alone as below.  ``eval_time_s`` of a point in a batch is its share of the batch's time.
 
 :meth:`Backend.run` evaluates a batch and yields each :class:`Outcome` as it completes; the caller records
 and tells in ask order, so results never depend on the backend.  Faults:

@@ -2,9 +2,9 @@
 
 Each generation: ``optimizer.ask()`` → truncate to the remaining budget → evaluate the batch on the backend
 (in parallel; each evaluation is written to the store the moment it, or its batch, completes) → ``tell``
-the fitnesses *in ask order* → checkpoint the optimiser's state → ``callback``.  Because records and tells follow ask order,
-the same seed gives the same history bit for bit whatever the executor, the number of workers or the order
-in which evaluations complete.
+the fitnesses *in ask order* → checkpoint the optimiser's state → ``callback``.  Because records and tells
+follow ask order, the same seed gives the same history bit for bit whatever the executor, the number of
+workers or the order in which evaluations complete.
 
 Resume (``store=path, resume=True``): the stored metadata must match the run (problem description,
 optimiser, options, seed, budget), else a ``ValueError``.  The optimiser is restored from the latest

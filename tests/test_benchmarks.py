@@ -33,7 +33,6 @@ def test_simulation_speed_quick(tmp_path):
     for metric in ("evaluations_per_s[generation4:serialx1]", "evaluations_per_s[generation4:batchedx2]",
                    "evaluations_per_s[generation4:processesx2]", "peak_rss_mb[generation4:processesx2]",
                    "raw_rollout_steps_per_s[generation4:threads2]", "ratio[generation4:batchedx2/limit threads2]",
-                   "ratio[generation4:batchedx1/serial]", "vector_steps_per_s[N2:sync]",
                    "vector_steps_per_s[N2:nativex2]", "ratio[vector N2:nativex2/raw threads2]"):
         assert table.loc[metric, "median"] > 0, metric
     assert table.loc["identical_fitness[generation4:all executors]", "median"] == 1.0
