@@ -142,7 +142,7 @@ class BatchSimulation:
         failed: dict[int, str] = {}
         try:
             engine.rollout(self._ns, self._control[:j], record=("sensordata",), ids=ids,
-                                out={"sensordata": self._sensordata[:j]})
+                           out={"sensordata": self._sensordata[:j]})
         except mj_batch.SimulationError as exc:  # those members kept their state; the others ran to the end
             failed = {int(i): engine.error(int(i)) for i in exc.ids}
         state, warn, fine = engine.state, self._warning_number, self._sensordata

@@ -19,7 +19,9 @@ finite.  It never raises for a valid morphology.
 Between periods the ``MjData`` may be read (rendering, observations) and its state changed (a push through
 ``qvel``, ``data.qfrc_applied``/``data.xfrc_applied``: periods with applied forces are stepped from Python,
 since MuJoCo's rollout would clear them); its warning counters count one period.  A ``Simulation`` cannot be
-copied or pickled (its buffers are views of the model and data): build another one.
+copied or pickled (its buffers are views of the model and data): build another one.  Many simulations are
+stepped together, one MuJoCo call per period for all of them, by ``hexapod_gym.batch.BatchSimulation``
+(through the same per-period bookkeeping: ``_begin_period`` / ``_end_period``).
 """
 
 from __future__ import annotations

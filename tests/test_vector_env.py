@@ -46,6 +46,13 @@ def test_the_vector_env_checks_its_arguments():
         env.step(np.zeros((2, 24), np.float32))
     with pytest.raises(ValueError, match="list of num_envs=2 morphologies"):
         env.reset(options={"morphology": {"body_height": 0.09}})
+    obs, _ = env.reset(seed=0)
+    # the checks of Gymnasium's env_checker that apply to a vector env: spaces, seeding, no reused buffers
+    assert env.observation_space.contains(obs) and obs.shape == (2, 67)
+    again, _ = env.reset(seed=0)
+    assert np.array_equal(obs, again) and obs is not again
+    step = env.step(np.zeros((2, 24), np.float32))
+    assert step[0] is not env.step(np.zeros((2, 24), np.float32))[0] and step[1].dtype == np.float64
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"actions must have shape \(2, 24\)"):
         env.step(np.zeros(24, np.float32))
