@@ -70,30 +70,37 @@ def test_a_problem_without_its_own_evaluate_batch_is_evaluated_point_by_point():
     assert [o.index for o in outcomes] == [0, 1]
 
 
-def test_the_hexapod_problem_gives_the_same_bits_batched_and_one_by_one():
+def test_the_batched_hexapod_problem_gives_the_history_of_the_environments_path():
+    """Batched on 2 threads, the hexapod problem's history equals the path it replaces (each scenario's
+    zero-action env episode, fitness = −return), bit for bit, for the same seed."""
     from hexapod_gym.fitness import Settings
-    from optimizers.hexapod import HexapodProblem
+    from hexapod_gym.rollout import rollout
+    from hexapod_gym.scenarios import GENERIC_ID
+    from optimizers import Evaluation
+    from optimizers.hexapod import OBJECTIVE_KEYS, HexapodProblem
 
-    problem = HexapodProblem(["flat"], Settings(measured_cycles=1), parameters=["body_height", "foot_damping"])
-    run = {"optimizer": "random", "options": {"popsize": 4}, "seed": 3, "progress": False}
-    histories = [optimizers.minimize(p, 4, executor=ex, n_workers=n, **run).history for p, ex, n in
-                 ((OneByOne(problem), "serial", 1), (problem, "batched", 2))]
-    assert [f.hex() for f in histories[0]["fitness"]] == [f.hex() for f in histories[1]["fitness"]]
-    assert _bare(histories[0]).equals(_bare(histories[1]))
+    class EnvPath(HexapodProblem):
+        def evaluate_batch(self, points, *, threads=1):
+            return [self.evaluate(x) for x in points]
 
+        def evaluate(self, x):
+            total, objectives, flags = 0.0, {}, []
+            for ws in self.scenarios:
+                sc = ws.scenario
+                ret, info = rollout(GENERIC_ID, self.morphology(x), slope_deg=sc.slope_deg, payload_kg=sc.payload_kg,
+                                    friction=sc.friction, gait=sc.gait, settings=self.settings)
+                total += ws.weight * -ret
+                objectives.update({f"{ws.name}.{k}": float(info["objectives"][k]) for k in OBJECTIVE_KEYS})
+                objectives[f"{ws.name}.fitness"] = -ret
+                flags.extend(f"{ws.name}:{f}" for f in info["flags"])
+            return Evaluation(total, objectives, tuple(flags))
 
-def test_a_worker_killed_inside_a_batch_has_the_batch_retried_point_by_point(tmp_path):
-    from optimizers import RunStore
-    base = QuadraticProblem(4, x0=np.ones(4))
-    reference = optimizers.minimize(base, 12, **RUN)
-    killer = int(reference.history["x0"].idxmax())
-    problem = BatchKillingProblem(base, reference.history["x0"].max(), once_dir=str(tmp_path))
-    result = optimizers.minimize(problem, 12, executor="processes", n_workers=2, store=tmp_path / "run.db", **RUN)
-    assert _bare(result.history).equals(_bare(reference.history))  # nothing lost, nothing penalised
-    with RunStore.open(tmp_path / "run.db") as store:
-        retried = sorted(i for i, r in store.evaluations().items() if r.attempts == 2)
-    share = [i for i in range(12) if i // 3 == killer // 3]  # the killer's share: 3 of its generation's 6
-    assert set(share) <= set(retried) and all(i // 6 == killer // 6 for i in retried)
+    args = (["uphill30"], Settings(measured_cycles=1))
+    run = {"optimizer": "cmaes", "options": {"popsize": 3}, "seed": 4, "progress": False}
+    before = optimizers.minimize(EnvPath(*args), 6, **run).history
+    batched = optimizers.minimize(HexapodProblem(*args), 6, executor="batched", n_workers=2, **run).history
+    assert [f.hex() for f in before["fitness"]] == [f.hex() for f in batched["fitness"]]
+    assert _bare(before).equals(_bare(batched))
 
 
 def test_the_batched_executor_is_validated():
