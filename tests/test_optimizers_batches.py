@@ -103,6 +103,20 @@ def test_the_batched_hexapod_problem_gives_the_history_of_the_environments_path(
     assert _bare(before).equals(_bare(batched))
 
 
+def test_a_worker_killed_inside_a_batch_has_the_batch_retried_point_by_point(tmp_path):
+    from optimizers import RunStore
+    base = QuadraticProblem(4, x0=np.ones(4))
+    reference = optimizers.minimize(base, 12, **RUN)
+    killer = int(reference.history["x0"].idxmax())
+    problem = BatchKillingProblem(base, reference.history["x0"].max(), once_dir=str(tmp_path))
+    result = optimizers.minimize(problem, 12, executor="processes", n_workers=2, store=tmp_path / "run.db", **RUN)
+    assert _bare(result.history).equals(_bare(reference.history))  # nothing lost, nothing penalised
+    with RunStore.open(tmp_path / "run.db") as store:
+        retried = sorted(i for i, r in store.evaluations().items() if r.attempts == 2)
+    share = [i for i in range(12) if i // 3 == killer // 3]  # the killer's share: 3 of its generation's 6
+    assert set(share) <= set(retried) and all(i // 6 == killer // 6 for i in retried)
+
+
 def test_the_batched_executor_is_validated():
     with pytest.raises(ValueError, match=r"n_workers must be an integer in \[1, inf\), got 0"):
         make_backend("batched", 0, QuadraticProblem(2))
