@@ -105,6 +105,7 @@ def test_the_batched_hexapod_problem_gives_the_history_of_the_environments_path(
 
 def test_a_worker_killed_inside_a_batch_has_the_batch_retried_point_by_point(tmp_path):
     from optimizers import RunStore
+
     base = QuadraticProblem(4, x0=np.ones(4))
     reference = optimizers.minimize(base, 12, **RUN)
     killer = int(reference.history["x0"].idxmax())
