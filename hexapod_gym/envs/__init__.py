@@ -11,7 +11,8 @@ __all__ = ["SzabadkaEnv", "register_envs", "ENV_IDS", "make_named_env"]
 
 _ENTRY = "hexapod_gym.envs.szabadka:SzabadkaEnv"
 _NAMED_ENTRY = "hexapod_gym.envs:make_named_env"
-#: vector entry points: of a named id (which passes its scenario_id), of the generic one
+#: the native vector env (``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``) of a named
+#: id (which passes its scenario_id) and of the generic one
 _VECTOR_ENTRY = ("hexapod_gym.envs.vector:make_named_vector_env", "hexapod_gym.envs.vector:SzabadkaVectorEnv")
 #: What a named id fixes (its name says it); friction and everything else may still be given.
 _FIXED_BY_ID = ("slope_deg", "payload_kg", "gait")
@@ -23,12 +24,10 @@ def register_envs() -> None:
     """Register the ids (idempotent; runs when ``hexapod_gym`` is imported)."""
     for named in CATALOGUE:
         if named.env_id not in gym.registry:
-            gym.register(id=named.env_id, entry_point=_NAMED_ENTRY, kwargs=dict(scenario_id=named.env_id))
+            gym.register(id=named.env_id, entry_point=_NAMED_ENTRY, kwargs=dict(scenario_id=named.env_id),
+                         vector_entry_point=_VECTOR_ENTRY[0])
     if GENERIC_ID not in gym.registry:
-        gym.register(id=GENERIC_ID, entry_point=_ENTRY)
-    # the native vector env: gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")
-    for env_id in ENV_IDS:
-        gym.registry[env_id].vector_entry_point = _VECTOR_ENTRY[env_id == GENERIC_ID]
+        gym.register(id=GENERIC_ID, entry_point=_ENTRY, vector_entry_point=_VECTOR_ENTRY[1])
 
 
 def make_named_env(scenario_id: str, **kwargs) -> SzabadkaEnv:
