@@ -90,10 +90,16 @@ class HexapodProblem(Problem):
         return self.morphology(x).to_dict()
 
     def evaluate(self, x) -> Evaluation:
-        return self.evaluate_batch([x])[0]
+        return self._evaluate_points([x])[0]
 
     def evaluate_batch(self, points, *, threads: int = 1) -> list[Evaluation]:
-        """Every point in every scenario as one batch of simulations (chunks of at most ``max_batch``)."""
+        """Every point in every scenario as one batch of simulations (chunks of at most ``max_batch``), on
+        ``threads`` threads.  (A subclass that redefines only ``evaluate`` gets its ``evaluate`` per point.)"""
+        if type(self).evaluate is not HexapodProblem.evaluate:
+            return [self.evaluate(x) for x in points]
+        return self._evaluate_points(points, threads)
+
+    def _evaluate_points(self, points, threads: int = 1) -> list[Evaluation]:
         from hexapod_gym.batch import BatchSimulation
         from hexapod_gym.simulation import Simulation
 

@@ -130,9 +130,14 @@ class Problem(ABC):
 
     @property
     def evaluates_batches(self) -> bool:
-        """Whether ``evaluate_batch`` is the problem's own (then ``minimize``'s backends hand it whole
-        batches); otherwise they evaluate one point at a time, each result stored as it completes."""
-        return type(self).evaluate_batch is not Problem.evaluate_batch
+        """Whether ``evaluate_batch`` is the problem's own, defined where its ``evaluate`` is or below (then
+        ``minimize``'s backends hand it whole batches); otherwise — the default ``evaluate_batch``, or a
+        subclass that redefines only ``evaluate`` — they evaluate one point at a time, each result stored
+        as it completes."""
+        mro = type(self).__mro__
+        batch_owner = next(c for c in mro if "evaluate_batch" in vars(c))
+        point_owner = next(c for c in mro if "evaluate" in vars(c))
+        return batch_owner is not Problem and mro.index(batch_owner) <= mro.index(point_owner)
 
     def parameters(self, x) -> dict[str, float]:
         """All parameters of the design at ``x`` by name (the optimised ones and any fixed ones)."""

@@ -111,3 +111,14 @@ def test_hexapod_evaluate_batch_equals_evaluate_and_the_environments_fitness():
                 f for f in ev.flags if f.startswith(ws.name + ":"))
             total += ws.weight * info["fitness"]
         assert total == ev.fitness
+
+    class Tagged(HexapodProblem):  # redefines evaluate only: the batch path must not bypass it
+        def evaluate(self, x):
+            ev = super().evaluate(x)
+            ev.objectives["tagged"] = 1.0
+            return ev
+
+    tagged = Tagged(["flat", "uphill30"], settings, parameters=["body_height", "foot_damping"])
+    assert problem.evaluates_batches and not tagged.evaluates_batches
+    assert [e.objectives.pop("tagged") for e in (got := tagged.evaluate_batch(points))] == [1.0, 1.0]
+    assert [e.fitness for e in got] == [e.fitness for e in batch]

@@ -62,8 +62,21 @@ def test_each_generation_reaches_the_problem_as_batches_with_the_same_history(ex
     assert _bare(result.history).equals(_bare(reference.history))
 
 
+class Doubled(BatchRecordingProblem):
+    """Redefines ``evaluate`` only: the inherited ``evaluate_batch`` does not know it."""
+
+    def evaluate(self, x):
+        e = super().evaluate(x)
+        return type(e)(2 * e.fitness, e.objectives, e.flags)
+
+
 def test_a_problem_without_its_own_evaluate_batch_is_evaluated_point_by_point():
     assert BatchRecordingProblem(2).evaluates_batches and not QuadraticProblem(2).evaluates_batches
+    assert not Doubled(2).evaluates_batches  # a subclass that redefines evaluate alone goes point by point
+    result = optimizers.minimize(Doubled(2), 4, executor="batched", n_workers=2, **RUN)
+    assert "batch_size" not in result.history
+    assert result.history["fitness"].tolist() == [2 * QuadraticProblem(2).evaluate(x).fitness
+                                                  for x in result.history[["x0", "x1"]].to_numpy()]
     assert optimizers.SubspaceProblem(BatchRecordingProblem(2), ["x0"], {"x1": 0.5}).evaluates_batches
     with make_backend("batched", 2, QuadraticProblem(2)) as backend:
         outcomes = list(backend.run_batches([(0, np.zeros(2)), (1, np.ones(2))]))
