@@ -120,5 +120,6 @@ def test_hexapod_evaluate_batch_equals_evaluate_and_the_environments_fitness():
 
     tagged = Tagged(["flat", "uphill30"], settings, parameters=["body_height", "foot_damping"])
     assert problem.evaluates_batches and not tagged.evaluates_batches
-    assert [e.objectives.pop("tagged") for e in (got := tagged.evaluate_batch(points))] == [1.0, 1.0]
+    got = tagged.evaluate_batch(points)
+    assert [e.objectives.pop("tagged") for e in got] == [1.0, 1.0]
     assert [e.fitness for e in got] == [e.fitness for e in batch]
