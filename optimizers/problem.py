@@ -134,6 +134,26 @@ class Problem(ABC):
     def evaluate(self, x: Sequence[float]) -> Evaluation:
         ...
 
+    def evaluate_batch(self, points: Sequence[Sequence[float]], *, threads: int = 1) -> list[Evaluation]:
+        """Evaluate several points in one call; the evaluations in the order of ``points``.
+
+        Each must equal ``evaluate(x)`` bit for bit.  ``threads``: how many threads the call may use (the
+        cores it was given).  This default evaluates one point after another; a problem that can do better
+        with a batch (the hexapod problem steps all its simulations together) overrides it.
+        """
+        return [self.evaluate(x) for x in points]
+
+    @property
+    def evaluates_batches(self) -> bool:
+        """Whether ``evaluate_batch`` is the problem's own, defined where its ``evaluate`` is or below (then
+        ``minimize``'s backends hand it whole batches); otherwise — the default ``evaluate_batch``, or a
+        subclass that redefines only ``evaluate`` — they evaluate one point at a time, each result stored
+        as it completes."""
+        mro = type(self).__mro__
+        batch_owner = next(c for c in mro if "evaluate_batch" in vars(c))
+        point_owner = next(c for c in mro if "evaluate" in vars(c))
+        return batch_owner is not Problem and mro.index(batch_owner) <= mro.index(point_owner)
+
     def parameters(self, x) -> dict[str, float]:
         """All parameters of the design at ``x`` by name (the optimised ones and any fixed ones)."""
         return self.space.as_dict(x)
@@ -209,6 +229,13 @@ class SubspaceProblem(Problem):
 
     def evaluate(self, x) -> Evaluation:
         return self.base.evaluate(self.full_vector(x))
+
+    def evaluate_batch(self, points, *, threads: int = 1) -> list[Evaluation]:
+        return self.base.evaluate_batch([self.full_vector(x) for x in points], threads=threads)
+
+    @property
+    def evaluates_batches(self) -> bool:
+        return self.base.evaluates_batches
 
     def parameters(self, x) -> dict[str, float]:
         return self.base.parameters(self.full_vector(x))

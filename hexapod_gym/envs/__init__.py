@@ -11,6 +11,9 @@ __all__ = ["SzabadkaEnv", "register_envs", "ENV_IDS", "make_named_env"]
 
 _ENTRY = "hexapod_gym.envs.szabadka:SzabadkaEnv"
 _NAMED_ENTRY = "hexapod_gym.envs:make_named_env"
+#: the native vector env (``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``) of a named
+#: id (which passes its scenario_id) and of the generic one
+_VECTOR_ENTRY = ("hexapod_gym.envs.vector:make_named_vector_env", "hexapod_gym.envs.vector:SzabadkaVectorEnv")
 #: What a named id fixes (its name says it); friction and everything else may still be given.
 _FIXED_BY_ID = ("slope_deg", "payload_kg", "gait")
 #: Every registered id: the named scenarios and the generic one.
@@ -21,9 +24,10 @@ def register_envs() -> None:
     """Register the ids (idempotent; runs when ``hexapod_gym`` is imported)."""
     for named in CATALOGUE:
         if named.env_id not in gym.registry:
-            gym.register(id=named.env_id, entry_point=_NAMED_ENTRY, kwargs=dict(scenario_id=named.env_id))
+            gym.register(id=named.env_id, entry_point=_NAMED_ENTRY, kwargs=dict(scenario_id=named.env_id),
+                         vector_entry_point=_VECTOR_ENTRY[0])
     if GENERIC_ID not in gym.registry:
-        gym.register(id=GENERIC_ID, entry_point=_ENTRY)
+        gym.register(id=GENERIC_ID, entry_point=_ENTRY, vector_entry_point=_VECTOR_ENTRY[1])
     # the vector-reward (multi-objective) ids, Szabadka3MO-…
     from .multi_objective import register_mo_envs
 
