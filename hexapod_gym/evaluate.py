@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from numbers import Real
 
 from .fitness import Settings, normalised_terms, reference_objectives, scenario_fitness
 from .morphology import Morphology
+from .morphology_io import parse_number
 from .objectives import Objectives, objectives_from_trace
 from .scenario import Scenario
 from .scenarios import PAPER_SET, NamedScenario, WeightedScenario, scenario_by_id, scenario_by_name
@@ -24,11 +27,15 @@ def as_weighted_scenarios(scenarios) -> tuple[WeightedScenario, ...]:
     """
     if isinstance(scenarios, (Scenario, WeightedScenario, NamedScenario, str)):
         scenarios = [scenarios]
+    if not isinstance(scenarios, Iterable):
+        raise ValueError(f"scenarios must be a scenario, a name, an id or a sequence of them, got "
+                         f"{type(scenarios).__name__} {scenarios!r}")
     out: list[WeightedScenario] = []
     for item in scenarios:
         weight = 1.0
         if isinstance(item, tuple) and len(item) == 2 and not isinstance(item, WeightedScenario):
             item, weight = item
+            _check_weight(item, weight)
         if isinstance(item, WeightedScenario):
             ws = item if weight == 1.0 else WeightedScenario(item.name, item.scenario, item.weight * weight)
         elif isinstance(item, NamedScenario):
@@ -40,8 +47,7 @@ def as_weighted_scenarios(scenarios) -> tuple[WeightedScenario, ...]:
             ws = WeightedScenario(named.name, named.scenario, float(weight))
         else:
             raise ValueError(f"cannot read {item!r} as a scenario (give a Scenario, a name, an id or a pair with a weight)")
-        if not (ws.weight >= 0 and ws.weight == ws.weight and ws.weight != float("inf")):
-            raise ValueError(f"scenario weight of {ws.name!r} must be a finite number ≥ 0, got {ws.weight!r}")
+        _check_weight(ws.name, ws.weight)
         out.append(ws)
     names = [w.name for w in out]
     if len(set(names)) != len(names):
@@ -49,6 +55,16 @@ def as_weighted_scenarios(scenarios) -> tuple[WeightedScenario, ...]:
     if not out:
         raise ValueError("at least one scenario is needed")
     return tuple(out)
+
+
+def _check_weight(name, weight) -> None:
+    """A scenario weight is a real number (not a string, not a bool: neither is converted), finite, ≥ 0."""
+    label = name if isinstance(name, str) else getattr(name, "name", None) or getattr(name, "label", repr(name))
+    if isinstance(weight, bool) or not isinstance(weight, Real):
+        raise ValueError(f"scenario weight of {label!r} must be a finite number ≥ 0, got "
+                         f"{type(weight).__name__} {weight!r}")
+    if not (math.isfinite(weight) and weight >= 0):
+        raise ValueError(f"scenario weight of {label!r} must be a finite number ≥ 0, got {weight!r}")
 
 
 def scenario_set(specs) -> tuple[WeightedScenario, ...]:
@@ -77,9 +93,9 @@ def scenario_set(specs) -> tuple[WeightedScenario, ...]:
                 values[k] = v
                 continue
             try:
-                values[k] = float(v)
+                values[k] = parse_number(v, k)
             except ValueError:
-                raise ValueError(f"custom scenario {spec!r}: {k} must be a number, got {v!r}") from None
+                raise ValueError(f"custom scenario {spec!r}: {k} must be a finite decimal number, got {v!r}") from None
         weight = values.pop("weight", 1.0)
         sc = Scenario(**values)
         items.append((sc, weight))
@@ -168,6 +184,10 @@ def evaluate(morphology=None, scenarios=PAPER_SET, settings: Settings = Settings
     ``morphology``: a ``Morphology``, a mapping of parameter names (subset), a 19-vector or ``None`` (the
     initial structure).  ``scenarios``: default the paper's Eq. 13 set; see :func:`as_weighted_scenarios`.
     """
+    if not isinstance(settings, Settings):
+        raise ValueError(f"settings must be a hexapod_gym.Settings, got {type(settings).__name__} {settings!r}")
+    if not isinstance(return_traces, bool):
+        raise ValueError(f"return_traces must be True or False, got {return_traces!r}")
     m = Morphology.coerce(morphology)
     weighted = as_weighted_scenarios(scenarios)
     objectives, references, fitness, traces = {}, {}, {}, {}

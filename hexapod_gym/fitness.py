@@ -37,11 +37,18 @@ from .morphology import Morphology
 from .objectives import MIN_DISPLACEMENT_M, MIN_PROGRESS, OBJECTIVE_NAMES, Objectives, objectives_from_trace
 from .scenario import Scenario
 
-__all__ = ["Settings", "EQ12_WEIGHTS", "reference_objectives", "scenario_fitness", "normalised_terms",
+__all__ = ["Settings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLES", "reference_objectives", "scenario_fitness", "normalised_terms",
            "clear_reference_cache"]
 
 #: The objective weights of the paper's Eq. 12.
 EQ12_WEIGHTS: dict[str, float] = {"energy": 1.0, "dexterity": 1.0, "rotation": 1.0, "torque": 1.0}
+
+
+#: Upper bound of ``measured_cycles``.  A simulation pre-allocates its records (the 1 kHz drive record is
+#: most of it): measured 1.1 MB and 0.045 s per measured cycle and process (peak RSS of ``simulate``, 1 against
+#: 41 cycles, 2-core machine under load), so 100 cycles hold ≈ 115 MB per worker and take ≈ 5 s per scenario,
+#: against the paper's 3; far more is a typo, not a protocol (100 000 cycles would need ≈ 110 GB).
+MAX_MEASURED_CYCLES = 100
 
 
 def _weights_tuple(weights) -> tuple[tuple[str, float], ...]:
@@ -53,8 +60,8 @@ def _weights_tuple(weights) -> tuple[tuple[str, float], ...]:
     for name, w in weights.items():
         if name not in OBJECTIVE_NAMES:
             raise ValueError(f"unknown objective {name!r} in weights; valid: {', '.join(OBJECTIVE_NAMES)}")
-        if isinstance(w, bool) or not isinstance(w, (int, float)) or not math.isfinite(w) or w < 0:
-            raise ValueError(f"weight of {name!r} must be a finite number ≥ 0, got {w!r}")
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not _finite(w) or w < 0:
+            raise ValueError(f"weight of {name!r} must be a finite number ≥ 0, got {type(w).__name__} {w!r}")
         out.append((name, float(w)))
     return tuple(sorted(out))
 
@@ -92,12 +99,17 @@ class Settings:
             raise ValueError(f"vibration_kind {self.vibration_kind!r} is unknown; valid: 'peak', 'rms'")
         for name in ("dexterity_penalty", "fall_penalty", "min_displacement", "min_progress"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v) or v <= 0:
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-        if self.measured_cycles is not None and not is_whole(self.measured_cycles, minimum=1):
-            raise ValueError(f"measured_cycles must be a positive integer, got {self.measured_cycles!r}")
+        if self.measured_cycles is not None and not (
+                is_whole(self.measured_cycles, minimum=1) and self.measured_cycles <= MAX_MEASURED_CYCLES):
+            raise ValueError(f"measured_cycles must be an integer in [1, {MAX_MEASURED_CYCLES}] (the bound: memory and "
+                             f"time grow with it, see fitness.MAX_MEASURED_CYCLES), got {self.measured_cycles!r}")
+        if self.measured_cycles is not None:
+            object.__setattr__(self, "measured_cycles", int(self.measured_cycles))
         if self.cycle_period_s is not None and not (isinstance(self.cycle_period_s, (int, float)) and
-                                                    math.isfinite(self.cycle_period_s) and self.cycle_period_s > 0):
+                                                    not isinstance(self.cycle_period_s, bool) and
+                                                    _finite(self.cycle_period_s) and self.cycle_period_s > 0):
             raise ValueError(f"cycle_period_s must be a positive number of seconds, got {self.cycle_period_s!r}")
 
     @property
@@ -121,6 +133,14 @@ class Settings:
         keep = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("weights", "fall_penalty")}
         keep["constants"] = self.constants.fingerprint()
         return (scenario, tuple(sorted(keep.items())))
+
+
+def _finite(v) -> bool:
+    """``math.isfinite`` that says False for an int too large for a float instead of raising OverflowError."""
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
 
 
 _REFERENCE_CACHE: dict[tuple, Objectives] = {}

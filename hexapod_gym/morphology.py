@@ -13,6 +13,7 @@ The names, units, initial values and search limits come from one file, ``data/pa
 from __future__ import annotations
 
 import csv
+import functools
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
@@ -143,7 +144,14 @@ def _as_float(name: str, value: Any) -> float:
             f"morphology parameter {name!r} must be a real number, got {type(value).__name__} {value!r}; "
             f"valid range {_SPEC[name].valid_range_text()}"
         )
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond the float range (about 1.8e308)
+        raise ValueError(
+            f"morphology parameter {name!r} is an integer of {len(str(abs(int(value))))} digits, too large "
+            f"for a float (|value| < 1.8e308); "
+            f"valid range {_SPEC[name].valid_range_text()}"
+        ) from None
     if not math.isfinite(v):
         raise ValueError(
             f"morphology parameter {name!r} must be finite, got {v}; valid range {_SPEC[name].valid_range_text()}"
@@ -213,8 +221,9 @@ class Morphology:
     @classmethod
     def from_vector(cls, vector: Iterable[float]) -> Morphology:
         """A vector of 19 values in ``PARAMETER_NAMES`` order."""
+        # No conversion before the check: ``np.asarray(..., dtype=float)`` would turn "0.1" and True into numbers.
         try:
-            arr = np.asarray(vector, dtype=float)
+            arr = np.asarray(vector)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"morphology vector must be 19 real numbers in PARAMETER_NAMES order: {exc}") from None
         if arr.shape != (len(PARAMETER_NAMES),):
@@ -222,7 +231,10 @@ class Morphology:
                 f"morphology vector must have shape ({len(PARAMETER_NAMES)},) in PARAMETER_NAMES order, "
                 f"got shape {arr.shape}"
             )
-        return cls(**dict(zip(PARAMETER_NAMES, arr.tolist())))
+        if arr.dtype.kind not in "fiuO":
+            raise ValueError(f"morphology vector must be 19 real numbers, got dtype {arr.dtype} "
+                             f"(strings and booleans are not converted)")
+        return cls(**dict(zip(PARAMETER_NAMES, arr.tolist())))  # each element checked by __post_init__
 
     @classmethod
     def coerce(cls, value: Morphology | Mapping[str, Any] | Iterable[float] | None) -> Morphology:
@@ -259,6 +271,25 @@ class Morphology:
             raise ValueError(
                 f"unknown morphology parameter {name!r}; valid names: {', '.join(PARAMETER_NAMES)}"
             ) from None
+
+
+_dataclass_init = Morphology.__init__
+
+
+@functools.wraps(_dataclass_init)
+def _init(self, *args, **kwargs):
+    # The generated __init__ raises a TypeError for an unknown keyword; the other entry points say ValueError.
+    unknown = [k for k in kwargs if k not in _SPEC]
+    if unknown:
+        raise ValueError(
+            f"unknown morphology parameter(s) {', '.join(map(repr, unknown))}; valid names: {', '.join(PARAMETER_NAMES)}"
+        )
+    if len(args) > len(PARAMETER_NAMES):
+        raise ValueError(f"Morphology takes at most {len(PARAMETER_NAMES)} values, got {len(args)}")
+    _dataclass_init(self, *args, **kwargs)
+
+
+Morphology.__init__ = _init
 
 
 def widened_box(widen: float = 0.5) -> tuple[np.ndarray, np.ndarray]:

@@ -4,11 +4,30 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 from .morphology import Morphology, paper_optimum
 
-__all__ = ["load_morphology_file", "parse_assignments", "resolve_morphology"]
+__all__ = ["load_morphology_file", "parse_assignments", "parse_number", "resolve_morphology", "search_box_notes"]
+
+#: A decimal number as written on a command line: optional sign, digits with an optional fraction, optional
+#: exponent.  Stricter than ``float()``, which also takes "1_0" (= 10), surrounding spaces, "infinity" and "nan".
+_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
+#: The file formats a morphology can be read from (by suffix; no suffix: JSON).
+_FORMATS = {".json": "JSON", ".yaml": "YAML", ".yml": "YAML", "": "JSON"}
+
+
+def parse_number(text: str, what: str) -> float:
+    """``text`` as a finite decimal number, or a ``ValueError`` naming ``what``."""
+    if text.strip().lower().lstrip("+-") in ("nan", "inf", "infinity"):
+        raise ValueError(f"{what}: {text!r} is not finite")
+    if not _NUMBER.fullmatch(text):
+        raise ValueError(f"{what}: {text!r} is not a number (write a decimal such as 0.1 or 1e-3)")
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"{what}: {text!r} is not finite (the largest float is about 1.8e308)")
+    return value
 
 
 def load_morphology_file(path) -> Morphology:
@@ -18,21 +37,27 @@ def load_morphology_file(path) -> Morphology:
     ``summary.json`` (its ``best_parameters``, where each entry is a value or ``{"value": v, "unit": u}``).
     """
     p = Path(path)
+    fmt = _FORMATS.get(p.suffix.lower())
+    if fmt is None:
+        raise ValueError(f"morphology file {str(p)!r}: {p.suffix.lstrip('.').upper()} is not supported; use JSON "
+                         f"(.json) or YAML (.yaml, .yml)")
     if not p.exists():
         raise FileNotFoundError(f"morphology file {str(p)!r} does not exist")
+    if p.is_dir():
+        raise ValueError(f"morphology file {str(p)!r} is a directory, not a JSON or YAML file")
     try:
         text = p.read_text(encoding="utf-8")
     except UnicodeDecodeError:
         raise ValueError(f"morphology file {str(p)!r} is not a text file (JSON or YAML, UTF-8)") from None
     try:
-        if p.suffix.lower() in (".yaml", ".yml"):
+        if fmt == "YAML":
             import yaml
 
             data = yaml.safe_load(text)
         else:
             data = json.loads(text)
     except Exception as exc:  # a malformed file, whatever the parser's exception
-        raise ValueError(f"morphology file {str(p)!r} is not valid {p.suffix.lstrip('.').upper() or 'JSON'}: "
+        raise ValueError(f"morphology file {str(p)!r} is not valid {fmt}: "
                          f"{str(exc).splitlines()[0]}") from None
     if isinstance(data, dict) and "best_parameters" in data:
         data = data["best_parameters"]
@@ -53,20 +78,29 @@ def parse_assignments(items) -> dict[str, float]:
         if "=" not in item:
             raise ValueError(f"--set expects name=value, got {item!r}")
         name, _, raw = item.partition("=")
-        try:
-            value = float(raw)
-        except ValueError:
-            raise ValueError(f"--set {name.strip()}: {raw!r} is not a number") from None
-        if not math.isfinite(value):
-            raise ValueError(f"--set {name.strip()}: {raw!r} is not finite")
-        out[name.strip()] = value
+        out[name.strip()] = parse_number(raw, f"--set {name.strip()}")
     return out
+
+
+def search_box_notes(morphology: Morphology, names) -> list[str]:
+    """One line per parameter in ``names`` whose value lies outside the paper's search box (valid, but a
+    region the paper's optimisation never explored)."""
+    notes = []
+    for name in dict.fromkeys(names):
+        spec = Morphology.spec(name)
+        v = getattr(morphology, name)
+        if not spec.lower <= v <= spec.upper:
+            notes.append(f"note: {name} = {v:g} {spec.unit} lies outside the paper's search box "
+                         f"[{spec.lower:g}, {spec.upper:g}] {spec.unit} (physically valid, evaluated as given)")
+    return notes
 
 
 def resolve_morphology(*, initial: bool = False, paper: str | None = None, file=None, assignments=()) -> Morphology:
     """The base (initial, a Table 7 column, or a file), then ``--set`` overrides."""
-    chosen = sum(bool(x) for x in (initial, paper, file))
+    chosen = sum((bool(initial), paper is not None, file is not None))
     if chosen > 1:
         raise ValueError("choose one of --initial, --paper-optimum and --file")
-    base = paper_optimum(paper) if paper else (load_morphology_file(file) if file else Morphology())
+    # an empty column or path is a mistake to report, never a silent fall-back to the initial structure
+    base = paper_optimum(paper) if paper is not None else (
+        load_morphology_file(file) if file is not None else Morphology())
     return Morphology.from_mapping(parse_assignments(assignments), base=base)

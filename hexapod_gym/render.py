@@ -34,10 +34,12 @@ def _check_time(name: str, value, env) -> None:
 
 
 def walk_frames(morphology=None, scenario: Scenario = Scenario(), *, width: int = 640, height: int = 480,
-                fps: int = 25, measured_cycles: int = 1, seconds: float | None = None) -> list[np.ndarray]:
+                fps: int = 25, measured_cycles: int = 1, seconds: float | None = None,
+                progress: bool = False) -> list[np.ndarray]:
     """RGB frames of the built-in gait, every ``100/fps`` control steps, from the tracking camera.
 
-    The whole protocol (settle, warm-up, ``measured_cycles``) unless ``seconds`` cuts it short.
+    One evaluation's episode (settle, one warm-up cycle, ``measured_cycles`` measured cycles) unless
+    ``seconds`` cuts it short.  ``progress``: a tqdm bar on stderr over the frames.
     """
     if isinstance(fps, bool) or not isinstance(fps, int) or fps < 1 or CONTROL_RATE_HZ % fps:
         raise ValueError(f"fps must divide the {CONTROL_RATE_HZ} Hz control rate (frames are control steps), "
@@ -49,16 +51,22 @@ def walk_frames(morphology=None, scenario: Scenario = Scenario(), *, width: int 
         env.reset(seed=0)
         _check_time("seconds", seconds, env)
         every = CONTROL_RATE_HZ // fps
-        limit = None if seconds is None else int(round(seconds * CONTROL_RATE_HZ))
+        n_steps = env.unwrapped.simulation.plan.n_samples
+        limit = n_steps if seconds is None else min(n_steps, int(round(seconds * CONTROL_RATE_HZ)))
         zero = np.zeros(24, dtype=np.float32)
-        frames, k = [env.render()], 0
-        while True:
-            _, _, term, trunc, _ = env.step(zero)
-            k += 1
-            if k % every == 0:
-                frames.append(env.render())
-            if term or trunc or (limit is not None and k >= limit):
-                return frames
+        from tqdm.auto import tqdm
+
+        with tqdm(total=1 + limit // every, unit="frame", desc="render", disable=not progress) as bar:
+            frames, k = [env.render()], 0
+            bar.update(1)
+            while True:
+                _, _, term, trunc, _ = env.step(zero)
+                k += 1
+                if k % every == 0:
+                    frames.append(env.render())
+                    bar.update(1)
+                if term or trunc or k >= limit:
+                    return frames
     finally:
         env.close()
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import platform
-import time
+import sys
 from pathlib import Path
 
 from .evaluate import scenario_set
@@ -95,50 +95,164 @@ def _versions() -> dict:
     return out
 
 
-def run_optimization(args) -> dict:
-    """Run (or resume) the optimisation that ``args`` describes; write the run directory; return the summary."""
-    from optimizers import minimize
+#: config.json's keys and their types (``--resume`` reads them back).
+_CONFIG_KEYS = {"optimizer": str, "options": dict, "budget": int, "seed": int, "workers": int, "executor": str,
+                "scenarios": list}
+#: What may change on ``--resume``: where the evaluations run, which does not change any result (the same seed
+#: gives the same history on every executor); e.g. a run whose Dask scheduler is gone, continued on processes.
+RESUME_MAY_CHANGE = ("--executor", "--workers")
+
+
+def _say(args, text: str) -> None:
+    """Progress of the command, on stderr (stdout keeps the results)."""
+    if not getattr(args, "quiet", False):
+        print(text, file=sys.stderr, flush=True)
+
+
+def read_config(run_dir: Path) -> dict:
+    """A run directory's ``config.json``, checked: a one-line ``ValueError`` naming the file and the key."""
+    cfg_path = Path(run_dir) / "config.json"
+    if not cfg_path.exists():
+        raise FileNotFoundError(f"{str(run_dir)!r} is not a run directory (no config.json)")
+    try:
+        config = json.loads(cfg_path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{cfg_path}: not valid JSON ({str(exc).splitlines()[0]})") from None
+    if not isinstance(config, dict):
+        raise ValueError(f"{cfg_path}: must hold a JSON object of the run's settings")
+    for key, kind in _CONFIG_KEYS.items():
+        if key not in config:
+            raise ValueError(f"{cfg_path}: missing key {key!r} (a run's config.json has {', '.join(_CONFIG_KEYS)})")
+        value = config[key]
+        if isinstance(value, bool) or not isinstance(value, kind):
+            raise ValueError(f"{cfg_path}: {key!r} must be a JSON {kind.__name__}, got {value!r}")
+    cycles = config.get("measured_cycles")
+    if cycles is not None and (isinstance(cycles, bool) or not isinstance(cycles, int)):
+        raise ValueError(f"{cfg_path}: 'measured_cycles' must be an integer or null, got {cycles!r}")
+    if not all(isinstance(s, str) for s in config["scenarios"]):
+        raise ValueError(f"{cfg_path}: 'scenarios' must be a list of scenario words, got {config['scenarios']!r}")
+    return config
+
+
+def _stored_evaluations(store: Path) -> int:
+    """Evaluations in a run store (0 if it does not exist or holds no table yet); read-only."""
+    import sqlite3
+
+    if not store.exists():
+        return 0
+    try:
+        with sqlite3.connect(f"file:{store}?mode=ro", uri=True) as db:
+            return int(db.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0])
+    except sqlite3.Error:
+        return -1  # unreadable: keep it, it is not ours to judge here
+
+
+def _remove_failed_start(run_dir: Path, created: bool) -> None:
+    """After a start that failed before any evaluation: remove what this start wrote, so that no directory
+    without results (or a config.json of a run that never ran) is left behind."""
+    store = run_dir / "store.sqlite"
+    if _stored_evaluations(store) != 0:
+        return
+    for f in (store, Path(f"{store}-wal"), Path(f"{store}-shm"), Path(f"{store}-journal"), run_dir / "config.json"):
+        f.unlink(missing_ok=True)
+    if created:
+        try:
+            run_dir.rmdir()
+        except OSError:  # not empty: something else is in it
+            pass
+
+
+def _problem(config: dict):
     from optimizers.hexapod import HexapodProblem
+
+    from .fitness import Settings
+
+    return HexapodProblem(scenario_set(config["scenarios"]), Settings(measured_cycles=config.get("measured_cycles")))
+
+
+def run_optimization(args) -> dict:
+    """Run (or resume) the optimisation that ``args`` describes; write the run directory; return the summary.
+
+    Everything is checked before the run directory is made; a start that fails before its first evaluation
+    leaves nothing behind.
+    """
+    from optimizers import minimize
 
     if args.resume:
         given = [flag for flag, value in (("--optimizer", args.optimizer), ("--inner", args.inner),
                                           ("--budget", args.budget), ("--population", args.population),
-                                          ("--workers", args.workers), ("--executor", args.executor),
                                           ("--seed", args.seed), ("--scenario", args.scenario or None),
                                           ("--cycles", args.cycles), ("--out", args.out),
                                           ("--paper", args.paper or None)) if value is not None]
         if given:
             raise ValueError(f"--resume continues the run exactly as configured in its config.json; "
-                             f"{', '.join(given)} cannot be given with it")
+                             f"{', '.join(given)} cannot be given with it (only {' and '.join(RESUME_MAY_CHANGE)} "
+                             f"may, as they do not change results)")
         run_dir = Path(args.resume)
-        cfg_path = run_dir / "config.json"
-        if not cfg_path.exists():
-            raise FileNotFoundError(f"{str(run_dir)!r} is not a run directory (no config.json)")
-        config = json.loads(cfg_path.read_text())
+        config = read_config(run_dir)
+        if not (run_dir / "store.sqlite").exists():
+            raise FileNotFoundError(f"{run_dir / 'store.sqlite'} is missing: --resume continues a run from its store "
+                                    f"(copy the store back, or start a new run with --out)")
+        changed = {}
+        if args.executor is not None:
+            changed["executor"] = args.executor
+        if args.workers is not None:
+            changed["workers"] = args.workers
+        if changed:
+            from optimizers.executors import check_executor
+
+            executor = changed.get("executor", config["executor"])
+            workers = changed.get("workers", 1 if executor == "serial" else config["workers"])
+            if workers < 1:
+                raise ValueError(f"--workers must be at least 1, got {workers}")
+            check_executor(executor, workers)
+            config.update(executor=executor, workers=int(workers))
+        problem = _problem(config)
+        if changed:
+            (run_dir / "config.json").write_text(json.dumps(config, indent=2))
+        created = False
     else:
         config = _config_from_args(args)
+        problem = _problem(config)
+        _check_optimizer_options(config, problem)
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         run_dir = Path(args.out) if args.out else Path("runs") / f"{stamp}-{config['optimizer']}-seed{config['seed']}"
         if (run_dir / "store.sqlite").exists():
             raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
+        created = not run_dir.exists()
         run_dir.mkdir(parents=True, exist_ok=True)
         (run_dir / "config.json").write_text(json.dumps(config, indent=2))
-
-    from .fitness import Settings
-
-    scenarios = scenario_set(config["scenarios"])
-    problem = HexapodProblem(scenarios, Settings(measured_cycles=config.get("measured_cycles")))
-    t0 = time.perf_counter()
-    result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
-                      executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
-                      store=run_dir / "store.sqlite", resume=bool(args.resume), progress=not args.quiet)
-    wall = time.perf_counter() - t0
-    summary = write_run_outputs(run_dir, problem, result, config, wall, figures=not getattr(args, "no_figures", False))
+        # first, before the work: the directory is what --resume needs if the run is interrupted
+        print(f"run directory: {run_dir}  (continue an interrupted run with --resume {run_dir})", file=sys.stderr,
+              flush=True)
+    try:
+        result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
+                          executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
+                          store=run_dir / "store.sqlite", resume=bool(args.resume), progress=not args.quiet)
+    except FileExistsError as exc:  # the store's own wording is the API's (resume=True)
+        raise ValueError(f"{run_dir} already holds a run store; continue it with --resume {run_dir}") from exc
+    except Exception:
+        if not args.resume:
+            _remove_failed_start(run_dir, created)
+        raise
+    summary = write_run_outputs(run_dir, problem, result, config, result.wall_time_s,
+                                figures=not getattr(args, "no_figures", False), say=lambda t: _say(args, t))
     return summary
 
 
-def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s: float, figures: bool = True) -> dict:
-    """History files, ``summary.json`` and the figures of a finished run."""
+def _check_optimizer_options(config: dict, problem) -> None:
+    """Build the optimiser once, as ``minimize`` will, so that a bad option fails before the run directory."""
+    from optimizers import registry
+
+    registry.factory(config["optimizer"])(problem.space, config["seed"], budget=config["budget"], **config["options"])
+
+
+def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s: float, figures: bool = True,
+                      say=lambda text: None) -> dict:
+    """History files, ``summary.json`` and the figures of a finished run.
+
+    ``wall_time_s``: the run's time over all its sessions (``Result.wall_time_s``).  ``say``: progress lines.
+    """
     from . import plots
     from .evaluate import evaluate
 
@@ -153,6 +267,7 @@ def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s:
     history.to_parquet(run_dir / "history.parquet")
 
     best = Morphology.from_mapping(result.best_parameters)
+    say(f"evaluating the initial and the best structure on {len(problem.scenarios)} scenario(s) …")
     before = evaluate(Morphology(), problem.scenarios, problem.settings)
     after = evaluate(best, problem.scenarios, problem.settings)
     units = {p.name: p.unit for p in PARAMETERS}
@@ -179,6 +294,7 @@ def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s:
         summary["optimizer_report"] = result.extra
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default))
     if figures:
+        say("writing figures and renders (convergence, objectives, parameters, robot) …")
         plots.plot_convergence(history, run_dir / "convergence.png", initial_fitness=before.multi_fitness,
                                title=f"Convergence of {config['optimizer']} (seed {config['seed']})")
         plots.plot_objectives_before_after(before.to_frame(), after.to_frame(), run_dir / "objectives.png")

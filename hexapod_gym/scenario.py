@@ -26,7 +26,11 @@ MAX_FRICTION = 10.0
 def _check(name: str, value, lo: float, hi: float, unit: str, lo_open: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) and not hasattr(value, "__float__"):
         raise ValueError(f"scenario {name} must be a real number, got {value!r}")
-    v = float(value)
+    try:
+        v = float(value)
+    except (OverflowError, TypeError, ValueError):
+        raise ValueError(f"scenario {name} must be a real number within [{lo:g}, {hi:g}] {unit}, got a "
+                         f"{type(value).__name__} that does not convert to a float") from None
     bad = not math.isfinite(v) or v > hi or (v <= lo if lo_open else v < lo)
     if bad:
         left = "(" if lo_open else "["

@@ -58,19 +58,34 @@ class ValidationResult:
 
 
 def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Settings = Settings(),
-             n_workers: int = 1) -> ValidationResult:
-    """Run both structures on every scenario and test the paired differences."""
+             n_workers: int = 1, progress: bool = False) -> ValidationResult:
+    """Run both structures on every scenario and test the paired differences.
+
+    ``progress``: a tqdm bar on stderr over the 2 × len(scenarios) simulations.
+    """
     if not is_whole(n_workers, minimum=1):
         raise ValueError(f"n_workers must be an integer in [1, inf), got {n_workers!r}")
+    if not isinstance(settings, Settings):
+        raise ValueError(f"settings must be a hexapod_gym.Settings, got {type(settings).__name__} {settings!r}")
     cand = Morphology.coerce(candidate)
     orig = Morphology.coerce(original)
     scenarios = tuple(scenarios)
     jobs = [(m, s, settings) for m in (orig, cand) for s in scenarios]
-    if n_workers > 1:
-        with ProcessPoolExecutor(n_workers, mp_context=mp.get_context("spawn")) as ex:
-            rows = list(ex.map(_objectives, jobs, chunksize=4))
-    else:
-        rows = [_objectives(j) for j in jobs]
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(jobs), unit="scenario", desc="validate (original, then candidate)", disable=not progress)
+    with bar:
+        if n_workers > 1:
+            with ProcessPoolExecutor(n_workers, mp_context=mp.get_context("spawn")) as ex:
+                rows = []
+                for row in ex.map(_objectives, jobs, chunksize=1):
+                    rows.append(row)
+                    bar.update(1)
+        else:
+            rows = []
+            for j in jobs:
+                rows.append(_objectives(j))
+                bar.update(1)
     table = pd.DataFrame(rows)
     table.insert(0, "structure", ["original"] * len(scenarios) + ["candidate"] * len(scenarios))
     o = table[table.structure == "original"].reset_index(drop=True)

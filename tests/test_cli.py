@@ -63,8 +63,8 @@ def test_evaluate_reads_json_and_yaml_files(tmp_path, capsys):
     (["evaluate", "--initial", "--paper-optimum"], "choose one of"),
     (["render", "--out", "x.bmp"], "--out must end in"),
     (["validate", "--paper-optimum", "nosuchcolumn"], "unknown Table 7 column"),
-    (["validate", "--workers", "0"], "n_workers must be an integer in [1, inf), got 0"),
-    (["evaluate", "--scenario", "slope_deg=abc"], "slope_deg must be a number, got 'abc'"),
+    (["validate", "--workers", "0"], "argument --workers: must be an integer in [1, inf], got '0'"),
+    (["evaluate", "--scenario", "slope_deg=abc"], "slope_deg must be a finite decimal number, got 'abc'"),
     (["evaluate", "--scenario", "slope=10"], "unknown key 'slope'; valid keys are slope_deg"),
     (["evaluate", "--scenario", "slope_deg=10,gait=gallop"], "scenario gait 'gallop' is unknown"),
     (["render", "--out", "x.mp4", "--fps", "30"], "fps must divide the 100 Hz control rate"),
@@ -180,8 +180,8 @@ def test_optimize_resume_finishes_a_killed_run(tmp_path):
 
 @pytest.mark.parametrize("argv,message", [
     (["optimize", "--optimizer", "simplex"], "unknown optimiser 'simplex'"),
-    (["optimize", "--budget", "0"], "--budget must be a positive"),
-    (["optimize", "--workers", "0"], "--workers must be at least 1"),
+    (["optimize", "--budget", "0"], "argument --budget: must be an integer in [1, inf], got '0'"),
+    (["optimize", "--workers", "0"], "argument --workers: must be an integer in [1, inf], got '0'"),
     (["optimize", "--resume", "/no/such/run"], "is not a run directory"),
     (["optimize", "--scenario", "mars"], "unknown scenario name 'mars'"),
     (["optimize", "--executor", "threads"], "executor must be None, 'serial', 'processes'"),
