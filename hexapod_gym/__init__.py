@@ -12,11 +12,13 @@ import sys as _sys
 if _sys.platform.startswith("linux") and not (_os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")):
     _os.environ.setdefault("MUJOCO_GL", "egl")
 
+from . import mujoco_warnings as _mujoco_warnings  # noqa: E402
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants  # noqa: E402
 from .envs import ENV_IDS, SzabadkaEnv, register_envs
 from .evaluate import EvaluationResult, evaluate
 from .fitness import Settings
 from .morphology import PARAMETER_NAMES, PARAMETERS, Morphology, paper_optimum
+from .mujoco_warnings import MujocoWarning
 from .objectives import Objectives
 from .rollout import rollout
 from .scenario import Scenario
@@ -30,7 +32,8 @@ __all__ = [
     "DEFAULT_CONSTANTS", "PhysicalConstants", "ENV_IDS", "SzabadkaEnv", "EvaluationResult", "evaluate", "Settings",
     "PARAMETER_NAMES", "PARAMETERS", "Morphology", "paper_optimum", "Objectives", "rollout", "Scenario",
     "CATALOGUE", "PAPER_SET", "VALIDATION_GRID", "WeightedScenario", "Simulation", "simulate", "Trace",
-    "__version__",
+    "MujocoWarning", "__version__",
 ]
 
+_mujoco_warnings.install()  # MuJoCo's warnings through Python's warnings; no MUJOCO_LOG.TXT in the cwd
 register_envs()

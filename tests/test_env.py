@@ -191,9 +191,9 @@ def test_joint_control_follows_direct_targets():
 def test_bad_actions_raise_clear_errors():
     env = gym.make("Szabadka3-Flat-v0", measured_cycles=1)
     env.reset(seed=0)
-    with pytest.raises(ValueError, match=r"24 numbers .*got shape \(23,\)"):
+    with pytest.raises(ValueError, match=r"24 real numbers .*got shape \(23,\)"):
         env.step(np.zeros(23, np.float32))
-    with pytest.raises(ValueError, match=r"24 numbers .*<U1"):
+    with pytest.raises(ValueError, match=r"24 real numbers .*<U1"):
         env.step(["a"] * 24)
     bad = np.zeros(24, np.float32)
     bad[3] = np.nan

@@ -7,9 +7,9 @@ import gymnasium as gym
 from ..scenarios import CATALOGUE, GENERIC_ID, scenario_by_id
 from .szabadka import SzabadkaEnv
 
-__all__ = ["SzabadkaEnv", "register_envs", "ENV_IDS", "make_named_env"]
+__all__ = ["SzabadkaEnv", "register_envs", "ENV_IDS", "make_named_env", "make_generic_env", "default_episode_steps"]
 
-_ENTRY = "hexapod_gym.envs.szabadka:SzabadkaEnv"
+_ENTRY = "hexapod_gym.envs:make_generic_env"
 _NAMED_ENTRY = "hexapod_gym.envs:make_named_env"
 #: What a named id fixes (its name says it); friction and everything else may still be given.
 _FIXED_BY_ID = ("slope_deg", "payload_kg", "gait")
@@ -17,13 +17,44 @@ _FIXED_BY_ID = ("slope_deg", "payload_kg", "gait")
 ENV_IDS: tuple[str, ...] = tuple(s.env_id for s in CATALOGUE) + (GENERIC_ID,)
 
 
+def default_episode_steps(scenario=None) -> int:
+    """Steps of a complete episode of the default protocol in ``scenario`` (default flat ground): from the gait
+    plan of the initial structure (settle, warm-up, measured cycles at the control rate)."""
+    from ..constants import DEFAULT_CONSTANTS
+    from ..gait import plan_gait
+    from ..layout import leg_layout
+    from ..morphology import Morphology
+    from ..scenario import Scenario
+
+    m = Morphology()
+    return int(plan_gait(m, scenario or Scenario(), leg_layout(m, DEFAULT_CONSTANTS), DEFAULT_CONSTANTS).n_samples)
+
+
 def register_envs() -> None:
-    """Register the ids (idempotent; runs when ``hexapod_gym`` is imported)."""
+    """Register the ids (idempotent; runs when ``hexapod_gym`` is imported).
+
+    ``max_episode_steps``: the default protocol's episode length (the env also truncates itself there).
+    """
     for named in CATALOGUE:
         if named.env_id not in gym.registry:
-            gym.register(id=named.env_id, entry_point=_NAMED_ENTRY, kwargs=dict(scenario_id=named.env_id))
+            gym.register(id=named.env_id, entry_point=_NAMED_ENTRY, kwargs=dict(scenario_id=named.env_id),
+                         max_episode_steps=default_episode_steps(named.scenario))
     if GENERIC_ID not in gym.registry:
-        gym.register(id=GENERIC_ID, entry_point=_ENTRY)
+        gym.register(id=GENERIC_ID, entry_point=_ENTRY, max_episode_steps=default_episode_steps())
+
+
+def _warn_if_cut(env: SzabadkaEnv, env_id: str) -> SzabadkaEnv:
+    limit = gym.spec(env_id).max_episode_steps if env_id in gym.registry else None
+    if limit is not None and env.episode_steps > limit:
+        gym.logger.warn(f"{env_id}: this env's episode has {env.episode_steps} steps, more than the id's "
+                        f"max_episode_steps={limit}; unless gym.make got max_episode_steps={env.episode_steps} (or -1), "
+                        f"Gymnasium's TimeLimit ends the episode before its fitness")
+    return env
+
+
+def make_generic_env(**kwargs) -> SzabadkaEnv:
+    """The environment of ``Szabadka3-v0`` (``gym.make("Szabadka3-v0", slope_deg=…, payload_kg=…, …)``)."""
+    return _warn_if_cut(SzabadkaEnv(**kwargs), GENERIC_ID)
 
 
 def make_named_env(scenario_id: str, **kwargs) -> SzabadkaEnv:
@@ -38,4 +69,5 @@ def make_named_env(scenario_id: str, **kwargs) -> SzabadkaEnv:
                          f"gym.make({GENERIC_ID!r}, slope_deg=…, payload_kg=…, gait=…)")
     sc = scenario_by_id(scenario_id).scenario
     kwargs.setdefault("friction", sc.friction)
-    return SzabadkaEnv(slope_deg=sc.slope_deg, payload_kg=sc.payload_kg, gait=sc.gait, **kwargs)
+    return _warn_if_cut(SzabadkaEnv(slope_deg=sc.slope_deg, payload_kg=sc.payload_kg, gait=sc.gait, **kwargs),
+                        scenario_by_id(scenario_id).env_id)

@@ -44,8 +44,13 @@ class SzabadkaEnv(gym.Env):
     gait's joint targets, ``action_scale`` radians per unit (default 0.2 rad); the zero action is the
     built-in gait exactly.  With ``control="joint"``: the joint targets themselves [rad], bounded by the
     joint working ranges.  Order (both modes): for each leg ``L1 L2 L3 R1 R2 R3`` (front, middle, rear;
-    left, right) the joints ``body_module`` (4th DOF), ``swing``, ``lift``, ``knee``.  An action outside
-    the space raises ``ValueError`` (nothing is clipped silently).
+    left, right) the joints ``body_module`` (4th DOF), ``swing``, ``lift``, ``knee``.
+
+    An action outside the space, not finite, or of booleans raises ``ValueError``; nothing is clipped.  (Ant-v5
+    passes any action to MuJoCo, which clamps it to the actuators' control range without a word.)  Here the
+    episode return is a fitness, and a design or a policy scored on actions other than those it sent would be
+    scored on something it did not do; an agent whose policy outputs an unbounded distribution clips on its side
+    (``np.clip(a, env.action_space.low, env.action_space.high)``, or Gymnasium's ``ClipAction`` wrapper).
 
     ## Observation Space
     ``Box(-inf, inf, (67,), float64)``:
@@ -76,6 +81,12 @@ class SzabadkaEnv(gym.Env):
     ``P_ref = 100 W``; coefficients in ``dense_weights`` (default forward 1, energy 0.2, rotation 0.2,
     fall 10); its terms are in ``info``.
 
+    ## Starting State
+    The nominal pose of the gait's first sample, at rest, the body at ``body_height`` above the (tilted) ground.
+    With ``reset_noise_scale`` = s > 0 (Ant-v5's argument), ``reset`` adds ``U(−s, s)`` [rad] to the 24 joint angles
+    and ``s·N(0, 1)`` [rad/s] to the 24 joint speeds, drawn from the env's ``np_random`` (seeded by
+    ``reset(seed=…)``); the default 0 keeps the paper's deterministic protocol, so that the return is the fitness.
+
     ## Episode End
     Truncated after the last measured sample; terminated when the body touches the ground, tilts more
     than 45° from its nominal orientation, or the simulation diverges.  The final ``info`` carries
@@ -83,6 +94,19 @@ class SzabadkaEnv(gym.Env):
     episode's :class:`~hexapod_gym.trace.Trace` (numpy arrays, 100 Hz state and 1 kHz drives; its
     ``to_frame()`` is the pandas DataFrame of the outputs, built only when asked for, ≈ 4 ms; pickled, as an
     async vector env sends it, a 445-sample episode's trace is 2.4 MB).
+
+    ``spec.max_episode_steps`` is registered as this length for the default protocol (the id's scenario, 3 measured
+    cycles), computed from the gait plan: a longer protocol (``measured_cycles`` > 3, a longer ``cycle_period_s``)
+    needs ``gym.make(..., max_episode_steps=env.unwrapped.episode_steps)`` (or ``-1``), or Gymnasium's
+    ``TimeLimit`` cuts the episode before its fitness; ``gym.make`` warns when that would happen.
+
+    ## Gymnasium
+    ``env.unwrapped.model`` / ``.data``: the current ``MjModel`` / ``MjData`` (after ``reset``; a reset with a new
+    morphology builds new ones).  Render modes ``rgb_array``, ``depth_array``, ``rgbd_tuple`` and ``human``, from
+    ``camera_name`` (default the body-tracking camera ``"track"``) or ``camera_id`` (``-1``: the free camera), as
+    in MuJoCo's Gymnasium envs.  ``pickle`` / ``copy.deepcopy`` work at any time (as Gymnasium's ``EzPickle``):
+    the copy is rebuilt from the constructor arguments and the current morphology, and needs a ``reset``; the
+    episode in progress, the random generator's state and the renderer are not carried over.
 
     ## Arguments
     | Argument             | Default       | Meaning                                                      |
@@ -100,13 +124,15 @@ class SzabadkaEnv(gym.Env):
     | ``action_scale``     | 0.2           | residual radians per action unit                             |
     | ``reward``           | ``"fitness"`` | ``fitness`` or ``dense``                                     |
     | ``dense_weights``    | see above     | coefficients of the dense reward                             |
-    | ``reset_noise_scale``| 0.0           | uniform noise on the initial joint angles [rad] (seeded)     |
-    | ``render_mode``      | None          | ``rgb_array`` or ``human``                                   |
+    | ``reset_noise_scale``| 0.0           | noise on the initial joint angles and speeds (Starting State)|
+    | ``render_mode``      | None          | ``rgb_array``, ``depth_array``, ``rgbd_tuple`` or ``human``  |
     | ``width``, ``height``| 480, 360      | render size [px]                                             |
+    | ``camera_id``        | None          | camera index (``-1``: free camera); not with ``camera_name`` |
+    | ``camera_name``      | ``"track"``   | a camera of the model: ``track`` (follows the body)          |
     | ``trace_in_info``    | True          | put the episode's ``Trace`` in the final ``info``            |
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"], "render_fps": 100}
 
     def __init__(self, slope_deg: float = 0.0, payload_kg: float = 0.0, friction: float | None = None,
                  gait: str = "ripple", *, morphology=None, measured_cycles: int | None = None,
@@ -114,7 +140,16 @@ class SzabadkaEnv(gym.Env):
                  settings: Settings | None = None, control: str = "residual", action_scale: float = 0.2,
                  reward: str = "fitness", dense_weights: Mapping[str, float] | None = None,
                  reset_noise_scale: float = 0.0, render_mode: str | None = None, width: int = 480,
-                 height: int = 360, trace_in_info: bool = True):
+                 height: int = 360, trace_in_info: bool = True, camera_id: int | None = None,
+                 camera_name: str | None = None):
+        # the constructor's arguments, for pickling (EzPickle-style; see __getstate__)
+        self._init_kwargs = dict(slope_deg=slope_deg, payload_kg=payload_kg, friction=friction, gait=gait,
+                                 morphology=morphology, measured_cycles=measured_cycles,
+                                 cycle_period_s=cycle_period_s, weights=weights, settings=settings, control=control,
+                                 action_scale=action_scale, reward=reward, dense_weights=dense_weights,
+                                 reset_noise_scale=reset_noise_scale, render_mode=render_mode, width=width,
+                                 height=height, trace_in_info=trace_in_info, camera_id=camera_id,
+                                 camera_name=camera_name)
         scen_kw = dict(slope_deg=slope_deg, payload_kg=payload_kg, gait=gait)
         if friction is not None:
             scen_kw["friction"] = friction
@@ -134,7 +169,8 @@ class SzabadkaEnv(gym.Env):
             raise ValueError(f"reward {reward!r} is unknown; valid: 'fitness', 'dense'")
         if not (isinstance(action_scale, (int, float)) and math.isfinite(action_scale) and action_scale > 0):
             raise ValueError(f"action_scale must be a positive number of radians, got {action_scale!r}")
-        if not (isinstance(reset_noise_scale, (int, float)) and 0 <= reset_noise_scale < 0.5):
+        if isinstance(reset_noise_scale, bool) or not (
+                isinstance(reset_noise_scale, (int, float)) and 0 <= reset_noise_scale < 0.5):
             raise ValueError(f"reset_noise_scale must be in [0, 0.5) rad, got {reset_noise_scale!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is unknown; valid: {self.metadata['render_modes']}")
@@ -158,6 +194,13 @@ class SzabadkaEnv(gym.Env):
         self.render_mode = render_mode
         self.width, self.height = width, height
         self.trace_in_info = trace_in_info
+        if camera_id is not None and camera_name is not None:
+            raise ValueError("give camera_id or camera_name, not both")
+        if camera_id is not None and (isinstance(camera_id, bool) or not isinstance(camera_id, int) or camera_id < -1):
+            raise ValueError(f"camera_id must be an integer ≥ -1 (-1: the free camera), got {camera_id!r}")
+        if camera_name is not None and not isinstance(camera_name, str):
+            raise ValueError(f"camera_name must be a string, got {camera_name!r}")
+        self.camera_id, self.camera_name = camera_id, camera_name
 
         lim = self.constants.joint_limits
         if control == "residual":
@@ -181,11 +224,50 @@ class SzabadkaEnv(gym.Env):
         return self._sim
 
     @property
+    def model(self) -> mujoco.MjModel:
+        """The current ``MjModel`` (after ``reset``; rebuilt by a reset with another morphology)."""
+        return self.simulation.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The current ``MjData`` (after ``reset``)."""
+        return self.simulation.data
+
+    @property
+    def episode_steps(self) -> int:
+        """Steps of a complete episode (settle, warm-up and measured cycles at 100 Hz) of this env's protocol."""
+        return self._protocol_steps()
+
+    def _protocol_steps(self) -> int:
+        if self._sim is not None:
+            return int(self._sim.plan.n_samples)
+        from ..gait import plan_gait
+        from ..layout import leg_layout
+
+        plan = plan_gait(self.morphology, self.scenario, leg_layout(self.morphology, self.constants), self.constants,
+                         period_s=self.settings.cycle_period_s, measured_cycles=self.settings.measured_cycles)
+        return int(plan.n_samples)
+
+    def __getstate__(self) -> dict:
+        # Rebuilt from the constructor's arguments and the current morphology (a Simulation holds MuJoCo
+        # objects and views of them, and cannot be copied); the copy needs a reset.
+        return {"init_kwargs": dict(self._init_kwargs, morphology=self.morphology)}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(**state["init_kwargs"])
+
+    @property
     def dt(self) -> float:
         return self.constants.simulation.control_dt
 
     def _build(self) -> None:
         self._sim = Simulation(self.morphology, self.scenario, **self.settings.simulation_kwargs())
+        m = self._sim.model
+        if self.camera_name is not None and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, self.camera_name) < 0:
+            names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_CAMERA, i) for i in range(m.ncam)]
+            raise ValueError(f"camera_name {self.camera_name!r} is not a camera of the model; valid: {names}")
+        if self.camera_id is not None and self.camera_id >= m.ncam:
+            raise ValueError(f"camera_id {self.camera_id} is not a camera of the model; valid: -1 … {m.ncam - 1}")
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -263,10 +345,10 @@ class SzabadkaEnv(gym.Env):
         else:
             self._sim.reset()
         sim = self._sim
-        if self.reset_noise_scale > 0:
-            d = sim.data
-            noise = self.np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 24)
-            d.qpos[self._qidx] += noise
+        if self.reset_noise_scale > 0:  # as Ant-v5: uniform on the angles, normal on the speeds (docstring)
+            d, scale = sim.data, self.reset_noise_scale
+            d.qpos[self._qidx] += self.np_random.uniform(-scale, scale, 24)
+            d.qvel[self._vidx] += scale * self.np_random.standard_normal(24)
             mujoco.mj_forward(sim.model, d)
         self._measure_start, self._n_samples = sim.plan.measure_start, sim.plan.n_samples
         self._return_so_far = 0.0
@@ -290,8 +372,9 @@ class SzabadkaEnv(gym.Env):
         if sim.done:
             raise gym.error.ResetNeeded("the episode has ended; call reset()")
         a = np.asarray(action)
-        if a.shape != (24,) or a.dtype.kind not in "fiub":
-            raise ValueError(f"action must be 24 numbers (shape (24,)), got shape {a.shape} of {a.dtype}")
+        if a.shape != (24,) or a.dtype.kind not in "fiu":
+            raise ValueError(f"action must be 24 real numbers (shape (24,); booleans and strings are not converted), "
+                             f"got shape {a.shape} of {a.dtype}")
         k = sim.k
         if self.control == "residual" and not np.count_nonzero(a):
             ctrl = None  # the built-in gait exactly
@@ -394,8 +477,9 @@ class SzabadkaEnv(gym.Env):
                                    "machine use render_mode='rgb_array' with MUJOCO_GL=egl")
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
-            self._renderer = MujocoRenderer(sim.model, sim.data, width=self.width, height=self.height,
-                                            camera_name="track")
+            camera = dict(camera_id=self.camera_id) if self.camera_id is not None else dict(
+                camera_name=self.camera_name or "track")
+            self._renderer = MujocoRenderer(sim.model, sim.data, width=self.width, height=self.height, **camera)
         return self._renderer.render(self.render_mode)
 
     def close(self):
