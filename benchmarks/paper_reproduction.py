@@ -103,7 +103,9 @@ def plot_validation(validations: dict, path: Path) -> None:
         axes[row][0].set_title(f"{label}: {int(ok.sum())} of {len(ok)} scenarios walked by both "
                                f"(fitted c = {v.fitted_slope_coefficient:.1f} J/m/deg)", fontsize=9, loc="left")
         axes[row][0].legend(fontsize=8)
-    fig.suptitle("54-scenario validation: distributions of the objectives (like the paper's Fig. 9)")
+    n = len(next(iter(validations.values())).compared)
+    fig.suptitle(f"{n}-scenario validation{'' if n == 54 else ' (of the paper’s 54)'}: distributions of the objectives "
+                 f"(like the paper's Fig. 9)")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -166,7 +168,7 @@ def main(argv=None) -> dict:
         lines.append(f"| {k} | {flat[k]:.0f} | {rng[k]:.0f} |")
     lines += [f"| paper: initial → optimised | {PAPER_FLAT_ENERGY[0]:.0f} → {PAPER_FLAT_ENERGY[1]:.0f} | "
               f"{PAPER_RANGE[0]:.0f} → {PAPER_RANGE[1]:.0f} |", "",
-              "## 54-scenario validation, paired t-tests (candidate against the original structure)", ""]
+              f"## {len(grid)}-scenario validation, paired t-tests (candidate against the original structure)", ""]
     for label, v in validations.items():
         lines += [f"### {label}", "", v.tests.to_markdown(index=False, floatfmt=".4g"), "",
                   f"Fitted slope coefficient of the original's energy: {v.fitted_slope_coefficient:.1f} J/m per degree "

@@ -100,9 +100,21 @@ def _paper_columns() -> dict[str, dict[str, float]]:
     return {c: paper_optimum(c).to_dict() for c in cols}
 
 
+#: The widest span of ``plot_parameters``'s axis, in search-box widths; a value beyond it is drawn at the edge
+#: as an arrow with its value written beside (e.g. ``--set body_height=5``, 98 box widths out).
+PARAMETER_AXIS_LIMITS = (-3.0, 4.0)
+
+
 def plot_parameters(best: dict[str, float], path, *, title: str = "Parameters against their search limits",
                     paper_column: str = "two_step_second_120x40") -> Path:
-    """Each parameter scaled to its search box [0, 1]: initial, ours and the paper's Table 7 result."""
+    """Each parameter scaled to its search box [0, 1]: initial, ours and the paper's Table 7 result.
+
+    The axis extends to every value shown (the initial structure lies outside the box for three parameters);
+    a value beyond ``PARAMETER_AXIS_LIMITS`` is marked at the edge with an arrow and its value.  The title says
+    how many initial values lie outside the box.
+    """
+    from .morphology import Morphology
+
     plt = _plt()
     paper = _paper_columns()[paper_column]
     names = [p.name for p in PARAMETERS]
@@ -112,17 +124,32 @@ def plot_parameters(best: dict[str, float], path, *, title: str = "Parameters ag
     def unit(p, v):
         return (v - p.lower) / (p.upper - p.lower)
 
+    series = [("initial", "s", "tab:gray", {p.name: p.initial for p in PARAMETERS}, 3),
+              (f"paper Table 7 ({paper_column})", "D", "tab:orange", paper, 3),
+              ("this run", "o", "tab:blue", best, 4)]
+    u_all = np.array([[unit(p, values[p.name]) for p in PARAMETERS] for *_, values, _ in series])
+    cap_lo, cap_hi = PARAMETER_AXIS_LIMITS
+    lo = max(cap_lo, min(-0.1, u_all.min() - 0.15))
+    hi = min(cap_hi, max(1.1, u_all.max() + 0.15))
     ax.axvspan(0, 1, color="tab:green", alpha=0.08, label="search box")
-    ax.scatter([unit(p, p.initial) for p in PARAMETERS], y, marker="s", color="tab:gray", label="initial", zorder=3)
-    ax.scatter([unit(p, paper[p.name]) for p in PARAMETERS], y, marker="D", color="tab:orange",
-               label=f"paper Table 7 ({paper_column})", zorder=3)
-    ax.scatter([unit(p, best[p.name]) for p in PARAMETERS], y, marker="o", color="tab:blue", label="this run", zorder=4)
+    for (label, marker, color, values, z), u in zip(series, u_all):
+        shown = np.clip(u, lo, hi)
+        inside = shown == u
+        ax.scatter(shown[inside], y[inside], marker=marker, color=color, label=label, zorder=z)
+        for i in np.flatnonzero(~inside):  # beyond the widest axis: an arrow at the edge, and the value
+            p = PARAMETERS[i]
+            right = u[i] > hi
+            ax.scatter([shown[i]], [y[i]], marker=">" if right else "<", color=color, s=60, zorder=z)
+            ax.annotate(f"{values[p.name]:g} {p.unit}", (shown[i], y[i]), xytext=(-6 if right else 6, 6),
+                        textcoords="offset points", ha="right" if right else "left", fontsize=7, color=color)
     labels = [f"{p.name} [{p.unit}]\n{p.lower:g} … {p.upper:g}" for p in PARAMETERS]
     ax.set_yticks(y, labels, fontsize=7)
     ax.set_xlabel("position in the search box (0 = lower limit, 1 = upper limit) [-]")
-    ax.set_title(title, pad=28)
+    outside = Morphology().outside_search_limits()
+    ax.set_title(f"{title}\n{len(outside)} initial values lie outside the search box: {', '.join(outside)}",
+                 pad=28, fontsize=10)
     ax.grid(axis="x", alpha=0.3)
-    ax.set_xlim(-1.1, 1.6)
+    ax.set_xlim(lo - 0.05, hi + 0.05)
     ax.legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.02), ncol=4, frameon=False)
     fig.tight_layout()
     fig.savefig(path)

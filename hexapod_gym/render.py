@@ -12,7 +12,7 @@ from .envs.szabadka import SzabadkaEnv
 from .morphology import Morphology
 from .scenario import Scenario
 
-__all__ = ["walk_frames", "snapshot", "save_video", "save_picture", "VIDEO_FPS"]
+__all__ = ["walk_frames", "snapshot", "save_video", "save_picture", "VIDEO_FPS", "framing_camera"]
 
 #: Frames are taken at control steps, so a video's frame rate divides the control rate.
 CONTROL_RATE_HZ = int(round(DEFAULT_CONSTANTS.simulation.control_rate_hz))
@@ -71,9 +71,58 @@ def walk_frames(morphology=None, scenario: Scenario = Scenario(), *, width: int 
         env.close()
 
 
+#: The view direction of the pictures: the tracking camera's (from front-left above, model.py): azimuth and
+#: elevation [deg] of MuJoCo's free camera.
+PICTURE_AZIMUTH_DEG, PICTURE_ELEVATION_DEG = 123.7, -22.6
+#: Share of the picture's smaller side the robot's bounding box may fill (the rest: a margin).
+PICTURE_FILL = 0.9
+
+
+def framing_camera(model, data, width: int, height: int, *, azimuth_deg: float = PICTURE_AZIMUTH_DEG,
+                   elevation_deg: float = PICTURE_ELEVATION_DEG):
+    """A free ``MjvCamera`` whose view holds the whole robot and little else.
+
+    The robot's extent is the corners of its visible geoms' boxes (the ground excluded), so the distance follows
+    the body width and the leg span: the nearest distance at which every corner lies inside both fields of view
+    with ``PICTURE_FILL`` of each.
+    """
+    import mujoco
+
+    # every visible robot geom's box (its local axis-aligned box, placed by its pose); the ground excluded
+    robot = np.flatnonzero((model.geom_bodyid != 0) & (model.geom_rgba[:, 3] > 0) & (model.geom_group < 3))
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+    aabb = model.geom_aabb[robot]  # (n, 6): centre, half-sizes in the geom's frame
+    local = aabb[:, None, :3] + signs[None] * aabb[:, None, 3:]
+    points = np.einsum("gij,gkj->gki", data.geom_xmat[robot].reshape(-1, 3, 3), local) + data.geom_xpos[robot][:, None]
+    points = points.reshape(-1, 3)
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    lookat = (lo + hi) / 2
+    az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
+    forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    half_v = math.radians(model.vis.global_.fovy) / 2
+    half_h = math.atan(math.tan(half_v) * width / height)
+    corners = points - lookat
+    depth = corners @ forward  # along the view, from the look-at point
+    need = np.maximum(np.abs(corners @ right) / (math.tan(half_h) * PICTURE_FILL),
+                      np.abs(corners @ up) / (math.tan(half_v) * PICTURE_FILL)) - depth
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = lookat
+    cam.distance = float(need.max())
+    cam.azimuth, cam.elevation = azimuth_deg, elevation_deg
+    return cam
+
+
 def snapshot(morphology=None, scenario: Scenario = Scenario(), *, width: int = 640, height: int = 480,
-             at_s: float = 1.0) -> np.ndarray:
-    """One frame ``at_s`` seconds into the episode (settled, mid-stride)."""
+             at_s: float = 1.0, fit: bool = True) -> np.ndarray:
+    """One frame ``at_s`` seconds into the episode (settled, mid-stride).
+
+    ``fit``: framed to the robot (:func:`framing_camera`: the robot fills the picture whatever its size);
+    otherwise the env's tracking camera, at its fixed offset.
+    """
     if not (isinstance(at_s, (int, float)) and math.isfinite(at_s) and at_s >= 0):
         raise ValueError(f"at_s must be a time ≥ 0 s, got {at_s!r}")
     env = _env(morphology, scenario, width, height, 1)
@@ -85,7 +134,14 @@ def snapshot(morphology=None, scenario: Scenario = Scenario(), *, width: int = 6
             _, _, term, trunc, _ = env.step(zero)
             if term or trunc:
                 break
-        return env.render()
+        if not fit:
+            return env.render()
+        import mujoco
+
+        model, data = env.unwrapped.model, env.unwrapped.data
+        with mujoco.Renderer(model, height, width) as renderer:
+            renderer.update_scene(data, camera=framing_camera(model, data, width, height))
+            return renderer.render().copy()
     finally:
         env.close()
 
