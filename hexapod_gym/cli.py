@@ -143,14 +143,25 @@ _VALIDATE_ROWS = ("rows: energy = f_E [J/m]; energy_norm_paper = f_E − 39·slo
                   "have the energy's t and p, only their means differ.")
 
 
+#: ``validate --quick``: every 9th scenario of the grid (6 of 54, slopes −40…40°) with one measured cycle — a
+#: check that the command and its tests run, not a validation.
+QUICK_VALIDATION_EVERY = 9
+
+
 def cmd_validate(args) -> int:
     import pandas as pd
 
     from .fitness import Settings
     from .validation import PAPER_SLOPE_COEFFICIENT, validate
 
+    from .scenarios import VALIDATION_GRID
+
     m = _morphology(args)
-    res = validate(m, settings=Settings(measured_cycles=args.cycles) if args.cycles is not None else Settings(),
+    if args.quick and args.cycles is not None:
+        raise ValueError("--quick sets --cycles 1; give one of them")
+    cycles = 1 if args.quick else args.cycles
+    grid = VALIDATION_GRID[::QUICK_VALIDATION_EVERY] if args.quick else VALIDATION_GRID
+    res = validate(m, scenarios=grid, settings=Settings(measured_cycles=cycles) if cycles is not None else Settings(),
                    n_workers=args.workers, progress=not args.quiet)
     with pd.option_context("display.width", 200, "display.float_format", "{:.4g}".format):
         print(res.tests.to_string(index=False))
@@ -253,6 +264,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
     v.add_argument("--out", metavar="DIR", help="write the per-scenario table and the tests as CSV here")
     v.add_argument("--quiet", action="store_true", help="no progress bar")
+    v.add_argument("--quick", action="store_true", help="a smoke test: 6 of the 54 scenarios (every 9th), 1 measured "
+                   "cycle")
     v.set_defaults(func=cmd_validate)
 
     r = sub.add_parser("render", help="a picture or a video of a morphology walking",

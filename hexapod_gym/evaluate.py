@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import reprlib
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from numbers import Real
@@ -63,8 +64,12 @@ def _check_weight(name, weight) -> None:
     if isinstance(weight, bool) or not isinstance(weight, Real):
         raise ValueError(f"scenario weight of {label!r} must be a finite number ≥ 0, got "
                          f"{type(weight).__name__} {weight!r}")
-    if not (math.isfinite(weight) and weight >= 0):
-        raise ValueError(f"scenario weight of {label!r} must be a finite number ≥ 0, got {weight!r}")
+    try:
+        finite = math.isfinite(weight)
+    except OverflowError:  # an int beyond the float range
+        finite = False
+    if not (finite and weight >= 0):
+        raise ValueError(f"scenario weight of {label!r} must be a finite number ≥ 0, got {reprlib.repr(weight)}")
 
 
 def scenario_set(specs) -> tuple[WeightedScenario, ...]:

@@ -10,7 +10,8 @@ import numpy as np
 
 from .morphology import PARAMETERS
 
-__all__ = ["plot_convergence", "plot_objectives_before_after", "plot_parameters", "plot_before_after_images"]
+__all__ = ["plot_convergence", "plot_objectives_before_after", "plot_parameters", "parameters_figure",
+           "plot_before_after_images"]
 
 _UNITS = {"energy": "J/m", "rotation": "deg", "torque": "N·m", "translation": "m", "vibration": "m/s²",
           "mass": "kg", "dexterity": "-", "cost_of_transport": "-"}
@@ -113,6 +114,16 @@ def plot_parameters(best: dict[str, float], path, *, title: str = "Parameters ag
     a value beyond ``PARAMETER_AXIS_LIMITS`` is marked at the edge with an arrow and its value.  The title says
     how many initial values lie outside the box.
     """
+    plt = _plt()
+    fig = parameters_figure(best, title=title, paper_column=paper_column)
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+def parameters_figure(best: dict[str, float], *, title: str = "Parameters against their search limits",
+                      paper_column: str = "two_step_second_120x40"):
+    """The figure of :func:`plot_parameters` (a matplotlib ``Figure``, for inspection)."""
     from .morphology import Morphology
 
     plt = _plt()
@@ -152,9 +163,7 @@ def plot_parameters(best: dict[str, float], path, *, title: str = "Parameters ag
     ax.set_xlim(lo - 0.05, hi + 0.05)
     ax.legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.02), ncol=4, frameon=False)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return fig
 
 
 def plot_before_after_images(before_img, after_img, path, title: str = "Robot before and after optimisation") -> Path:
