@@ -1,0 +1,374 @@
+"""Attack of the application side: bad input through the API, the env and the CLI; fuzzed morphologies;
+determinism across fresh processes; env abuse.  (The run store's crash and restart scenarios are attacked by
+the optimiser side's tests.)
+
+Every case states what must happen — a one-line ``ValueError`` (API, env) or exit status 2 with one line on
+stderr and no traceback (CLI), a finite flagged result (fuzzing), the same bits (determinism), a clear error or
+an unchanged state (abuse) — and counts as a failure otherwise.  "data lost": files or evaluations a case
+destroyed or left behind (a run directory after a failed start, a store that a refused resume changed).
+
+    python benchmarks/reliability_attack.py            # 36 fuzzed morphologies, 40 resets with new bodies
+    python benchmarks/reliability_attack.py --quick    # 3 and 5 (a test runs this)
+
+Prints the table (category, attempts, failures, data lost) and every failure; exit status 1 if any failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import math
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import hexapod_gym  # noqa: F401  (registers the ids)
+from hexapod_gym import Morphology, Scenario, Settings, evaluate
+from hexapod_gym.cli import main as cli
+from hexapod_gym.evaluate import as_weighted_scenarios, scenario_set
+from hexapod_gym.morphology import PARAMETER_NAMES, widened_box
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class Tally:
+    def __init__(self):
+        self.rows: dict[str, list[int]] = {}
+        self.failures: list[str] = []
+
+    def record(self, category: str, ok: bool, what: str, lost: int = 0) -> None:
+        row = self.rows.setdefault(category, [0, 0, 0])
+        row[0] += 1
+        row[1] += not ok
+        row[2] += lost
+        if not ok or lost:
+            self.failures.append(f"[{category}] {what}")
+
+    def table(self) -> str:
+        lines = [f"{'category':<22} {'attempts':>8} {'failures':>8} {'data lost':>9}"]
+        for cat, (n, bad, lost) in self.rows.items():
+            lines.append(f"{cat:<22} {n:>8} {bad:>8} {lost:>9}")
+        total = [sum(r[i] for r in self.rows.values()) for i in range(3)]
+        lines.append(f"{'total':<22} {total[0]:>8} {total[1]:>8} {total[2]:>9}")
+        return "\n".join(lines)
+
+
+def _raises_one_line(fn, *words) -> tuple[bool, str]:
+    try:
+        fn()
+    except ValueError as exc:
+        msg = str(exc)
+        return ("\n" not in msg and all(w in msg for w in words)), msg
+    except Exception as exc:  # noqa: BLE001  (another type is a failure to report)
+        return False, f"{type(exc).__name__}: {exc}"
+    return False, "accepted"
+
+
+# ---------------------------------------------------------------------------------------------- API
+def api_cases():
+    vec = Morphology().to_vector()
+    return [
+        ("Morphology(bogus=1)", lambda: Morphology(bogus=1), ["bogus"]),
+        ("Morphology(body_height=10**400)", lambda: Morphology(body_height=10**400), ["body_height", "float"]),
+        ("Morphology(body_height=nan)", lambda: Morphology(body_height=math.nan), ["body_height"]),
+        ("Morphology(body_height=-0.1)", lambda: Morphology(body_height=-0.1), ["body_height", "valid range"]),
+        ("Morphology(body_height='0.1')", lambda: Morphology(body_height="0.1"), ["body_height"]),
+        ("Morphology(body_height=True)", lambda: Morphology(body_height=True), ["body_height"]),
+        ("from_vector(numeric strings)", lambda: Morphology.from_vector([str(v) for v in vec]), ["19 real numbers"]),
+        ("from_vector(bools)", lambda: Morphology.from_vector([True] * 19), ["19 real numbers"]),
+        ("from_vector(18 values)", lambda: Morphology.from_vector(vec[:18]), ["shape"]),
+        ("from_vector(10**400 ints)", lambda: Morphology.from_vector([10**400] * 19), ["float"]),
+        ("coerce('body_height=0.1')", lambda: Morphology.coerce("body_height=0.1"), ["string"]),
+        ("from_mapping(femur=…)", lambda: Morphology.from_mapping({"femur": 0.1}), ["femur"]),
+        ("Scenario(slope_deg=60)", lambda: Scenario(slope_deg=60), ["slope_deg"]),
+        ("Scenario(slope_deg=10**400)", lambda: Scenario(slope_deg=10**400), ["slope_deg"]),
+        ("Scenario(gait='gallop')", lambda: Scenario(gait="gallop"), ["gallop"]),
+        ("Scenario(friction=0)", lambda: Scenario(friction=0), ["friction"]),
+        ("weight '2'", lambda: as_weighted_scenarios([("flat", "2")]), ["weight"]),
+        ("weight True", lambda: as_weighted_scenarios([("flat", True)]), ["weight"]),
+        ("weight 10**400", lambda: as_weighted_scenarios([("flat", 10**400)]), ["weight"]),
+        ("weight -1", lambda: as_weighted_scenarios([("flat", -1.0)]), ["weight"]),
+        ("scenarios=5", lambda: as_weighted_scenarios(5), ["scenarios"]),
+        ("custom scenario slope_deg=1_0", lambda: scenario_set(["slope_deg=1_0"]), ["slope_deg"]),
+        ("Settings(measured_cycles=100000)", lambda: Settings(measured_cycles=100000), ["measured_cycles"]),
+        ("Settings(measured_cycles=1.5)", lambda: Settings(measured_cycles=1.5), ["measured_cycles"]),
+        ("Settings(weights={'energy': '1'})", lambda: Settings(weights={"energy": "1"}), ["energy"]),
+        ("Settings(weights={'speed': 1})", lambda: Settings(weights={"speed": 1.0}), ["speed"]),
+        ("Settings(fall_penalty=10**400)", lambda: Settings(fall_penalty=10**400), ["fall_penalty"]),
+        ("evaluate(settings='x')", lambda: evaluate(settings="x"), ["settings"]),
+        ("evaluate(morphology='x')", lambda: evaluate("x"), ["morphology"]),
+    ]
+
+
+def attack_api(t: Tally) -> None:
+    for what, fn, words in api_cases():
+        ok, msg = _raises_one_line(fn, *words)
+        t.record("api input", ok, f"{what}: {msg}")
+
+
+# ---------------------------------------------------------------------------------------------- env
+def attack_env(t: Tally) -> None:
+    import gymnasium as gym
+
+    def make(**kw):
+        return gym.make("Szabadka3-Flat-v0", **{"measured_cycles": 1, **kw})
+    for what, kw, words in [("reset_noise_scale=True", dict(reset_noise_scale=True), ["reset_noise_scale"]),
+                            ("reset_noise_scale=1", dict(reset_noise_scale=1.0), ["reset_noise_scale"]),
+                            ("control='torque'", dict(control="torque"), ["control"]),
+                            ("width=10**6", dict(width=10**6), ["width"]),
+                            ("camera_id and camera_name", dict(camera_id=0, camera_name="track"), ["camera"]),
+                            ("measured_cycles=10**6", dict(measured_cycles=10**6), ["measured_cycles"]),
+                            ("weights={'x': 1}", dict(weights={"x": 1}), ["'x'"]),
+                            ("render_mode='video'", dict(render_mode="video"), ["render_mode"]),
+                            ("slope_deg on a named id", dict(slope_deg=10), ["fixes"])]:
+        ok, msg = _raises_one_line(lambda: make(**kw), *words)
+        t.record("env input", ok, f"{what}: {msg}")
+    env = make()
+    env.reset(seed=0)
+    zeros = np.zeros(24, np.float32)
+    for what, action, words in [("bool action", np.zeros(24, bool), ["booleans"]),
+                                ("list of bools", [False] * 24, ["booleans"]),
+                                ("string action", ["0"] * 24, ["24 real numbers"]),
+                                ("23 values", np.zeros(23, np.float32), ["shape"]),
+                                ("nan", np.r_[zeros[:23], np.nan], ["finite"]),
+                                ("out of range", np.full(24, 2.0, np.float32), ["outside the action space"]),
+                                ("inf", np.full(24, np.inf), ["finite"])]:
+        ok, msg = _raises_one_line(lambda: env.step(action), *words)
+        t.record("env input", ok and env.unwrapped.simulation.k == 0, f"{what}: {msg}")
+    for what, opts, words in [("unknown option", {"seed": 1}, ["unknown reset option"]),
+                              ("bad morphology", {"morphology": {"body_height": -1}}, ["body_height"]),
+                              ("morphology string", {"morphology": "tall"}, ["string"])]:
+        ok, msg = _raises_one_line(lambda: env.reset(options=opts), *words)
+        t.record("env input", ok, f"reset {what}: {msg}")
+
+
+# ---------------------------------------------------------------------------------------------- CLI
+def _cli(argv, cwd: Path) -> tuple[int, str]:
+    err = io.StringIO()
+    old = os.getcwd()
+    os.chdir(cwd)
+    try:
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            try:
+                code = cli(argv)
+            except SystemExit as exc:
+                code = exc.code
+    finally:
+        os.chdir(old)
+    return code, err.getvalue()
+
+
+def attack_cli(t: Tally, tmp: Path) -> None:
+    (tmp / "m.csv").write_text("name,value\nbody_height,0.1\n")
+    (tmp / "huge.json").write_text('{"body_height": 1' + "0" * 400 + "}")
+    (tmp / "bad.json").write_text("{")
+    (tmp / "list.json").write_text("[0.1]")
+    cases = [
+        ["evaluate", "--set", "femur=0.1"], ["evaluate", "--set", "body_height=abc"],
+        ["evaluate", "--set", "body_height=1_0"], ["evaluate", "--set", "body_height=nan"],
+        ["evaluate", "--set", "body_height=1e400"], ["evaluate", "--set", "body_height"],
+        ["evaluate", "--file", "m.csv"], ["evaluate", "--file", "huge.json"], ["evaluate", "--file", "bad.json"],
+        ["evaluate", "--file", "list.json"], ["evaluate", "--file", "missing.json"], ["evaluate", "--file", ""],
+        ["evaluate", "--paper-optimum", ""], ["evaluate", "--paper-optimum", "best"],
+        ["evaluate", "--initial", "--paper-optimum"], ["evaluate", "--scenario", "moon"],
+        ["evaluate", "--scenario", "slope_deg=1_0"], ["evaluate", "--scenario", "slope_deg=50"],
+        ["evaluate", "--scenario", "flat,weight=x"], ["evaluate", "--cycles", "1.5"],
+        ["evaluate", "--cycles", "100000"], ["evaluate", "--cycles", "0"],
+        ["validate", "--workers", "0"], ["validate", "--quick", "--cycles", "2"],
+        ["render", "--out", "x.bmp"], ["render", "--out", "x.mp4", "--fps", "30"],
+        ["render", "--out", "x.png", "--at", "99"], ["render", "--out", "x.png", "--width", "5"],
+        ["optimize", "--seed", "-1"], ["optimize", "--seed", "1.5"], ["optimize", "--budget", "0"],
+        ["optimize", "--budget", "3", "--cycles", "1", "--scenario", "flat"], ["optimize", "--workers", "0"],
+        ["optimize", "--population", "1"], ["optimize", "--optimizer", "simplex"],
+        ["optimize", "--optimizer", "pso", "--inner", "ga"], ["optimize", "--executor", "threads"],
+        ["optimize", "--executor", "dask://scheduler"], ["optimize", "--cycles", "100000"],
+        ["optimize", "--scenario", "slope_deg=30,friction=0.05", "--cycles", "1"],
+        ["optimize", "--resume", "no/such/run"], ["optimize", "--resume", "runs/x", "--budget", "10"],
+        ["nosuchcommand"], [],
+    ]
+    for argv in cases:
+        before = set(tmp.rglob("*"))
+        code, err = _cli(argv, tmp)
+        left = set(tmp.rglob("*")) - before
+        ok = code == 2 and err.count("\n") == 1 and "Traceback" not in err
+        t.record("cli input", ok, f"{' '.join(argv) or '(no arguments)'} → exit {code}: {err.strip()}", lost=len(left))
+
+
+def attack_run_dirs(t: Tally, tmp: Path) -> None:
+    cfg = {"optimizer": "pso", "options": {}, "budget": 4, "seed": 0, "workers": 1, "executor": "serial",
+           "scenarios": ["flat"], "measured_cycles": 1}
+    for what, content in [("missing key", {k: v for k, v in cfg.items() if k != "budget"}),
+                          ("wrong type", dict(cfg, workers="1")), ("not JSON", None), ("store missing", cfg)]:
+        run = tmp / f"resume-{what.replace(' ', '-')}"
+        run.mkdir()
+        (run / "config.json").write_text("{" if content is None else json.dumps(content))
+        if what != "store missing":
+            (run / "store.sqlite").write_bytes(b"")
+        before = {p.name: p.stat().st_size for p in run.iterdir()}
+        code, err = _cli(["optimize", "--resume", str(run), "--quiet", "--no-figures"], tmp)
+        after = {p.name: p.stat().st_size for p in run.iterdir()}
+        ok = code == 2 and err.count("\n") == 1 and ("config.json" in err or "store.sqlite" in err)
+        t.record("run directory", ok, f"resume with {what} → exit {code}: {err.strip()}",
+                 lost=int(before != after))
+    # a complete run, resumed: nothing recomputed, nothing lost
+    run = tmp / "complete"
+    code, err = _cli(["optimize", "--optimizer", "pso", "--budget", "4", "--population", "2", "--scenario", "flat",
+                      "--cycles", "1", "--executor", "serial", "--quiet", "--no-figures", "--out", str(run)], tmp)
+    first = json.loads((run / "summary.json").read_text()) if code == 0 else {}
+    code2, err2 = _cli(["optimize", "--resume", str(run), "--executor", "serial", "--quiet", "--no-figures"], tmp)
+    again = json.loads((run / "summary.json").read_text()) if code2 == 0 else {}
+    ok = code == 0 and code2 == 0 and again.get("best_fitness") == first.get("best_fitness")
+    t.record("run directory", ok, f"resume of a complete run → exits {code}, {code2}: {err2.strip()[-200:]}",
+             lost=max(0, first.get("n_evaluations", 0) - again.get("n_evaluations", 0)))
+
+
+# ---------------------------------------------------------------------------------------------- fuzzing
+def attack_fuzz(t: Tally, n: int, seed: int = 2024) -> None:
+    lo, hi = widened_box(0.5)
+    rng = np.random.default_rng(seed)
+    settings = Settings(measured_cycles=1)
+    for i in range(n):
+        m = Morphology.from_vector(lo + rng.random(len(PARAMETER_NAMES)) * (hi - lo))
+        try:
+            res = evaluate(m, "flat", settings)
+        except Exception as exc:  # noqa: BLE001
+            t.record("fuzzed morphologies", False, f"#{i}: {type(exc).__name__}: {exc}")
+            continue
+        obj = res.objectives["flat"]
+        values = [getattr(obj, k) for k in ("energy", "rotation", "torque", "translation", "vibration", "mass")]
+        penalised = obj.fell or obj.diverged or obj.no_progress
+        # the fitness is always finite; an objective is NaN only where the measured window has no sample
+        # (a run that fell or diverged before it: objectives.py's rule), and such a run is flagged
+        finite = math.isfinite(res.multi_fitness) and (
+            all(math.isfinite(v) for v in values) or ((obj.fell or obj.diverged) and obj.completed_fraction < 1))
+        flagged = bool(res.flags["flat"]) if penalised else True
+        t.record("fuzzed morphologies", finite and flagged,
+                 f"#{i}: fitness {res.multi_fitness!r}, flags {res.flags['flat']}, objectives {values}")
+
+
+# ---------------------------------------------------------------------------------------------- determinism
+_PROBE = """
+import gymnasium as gym, numpy as np, hexapod_gym
+from hexapod_gym import Morphology, Settings, evaluate
+m = Morphology.from_vector(np.array({vector}))
+out = [evaluate(m, "flat", Settings(measured_cycles=1)).multi_fitness]
+env = gym.make("Szabadka3-Uphill30-v0", measured_cycles=1, reward="dense", reset_noise_scale=0.02)
+obs, _ = env.reset(seed=7)
+ret = 0.0
+for k in range(50):
+    obs, r, *_ = env.step(np.full(24, 0.1, np.float32))
+    ret += r
+out += [ret, float(obs.sum())]
+print(" ".join(float(v).hex() for v in out))
+"""
+
+
+def attack_determinism(t: Tally, n: int) -> None:
+    lo, hi = widened_box(0.2)
+    rng = np.random.default_rng(7)
+    for i in range(n):
+        vector = (lo + rng.random(len(PARAMETER_NAMES)) * (hi - lo)).tolist()
+        code = _PROBE.format(vector=repr(vector))
+        runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+                for _ in range(2)]
+        outs = [r.stdout.strip() for r in runs]
+        ok = all(r.returncode == 0 for r in runs) and outs[0] == outs[1] and outs[0] != ""
+        t.record("determinism", ok, f"morphology #{i}: {outs} {runs[0].stderr[-300:]}")
+
+
+# ---------------------------------------------------------------------------------------------- env abuse
+def _rss_mb() -> float:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def attack_env_abuse(t: Tally, n_resets: int) -> None:
+    import gymnasium as gym
+
+    env = gym.make("Szabadka3-Flat-v0", measured_cycles=1).unwrapped
+    zero = np.zeros(24, np.float32)
+    try:
+        env.step(zero)
+        t.record("env abuse", False, "step before reset was accepted")
+    except gym.error.ResetNeeded:
+        t.record("env abuse", True, "step before reset")
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, term, trunc, info = env.step(zero)
+        done = term or trunc
+    try:
+        env.step(zero)
+        t.record("env abuse", False, "step after the episode's end was accepted")
+    except gym.error.ResetNeeded:
+        t.record("env abuse", True, "step after done")
+    # a refused reset leaves the env usable with its previous body
+    before = env.morphology
+    try:
+        env.reset(options={"morphology": {"body_height": -1.0}})
+    except ValueError:
+        pass
+    obs, _ = env.reset(seed=0)
+    t.record("env abuse", env.morphology == before and obs.shape == (67,), "reset after a refused morphology")
+    # resets with new bodies: a valid, finite episode start each time, and no memory growth
+    lo, hi = widened_box(0.3)
+    rng = np.random.default_rng(3)
+    rss = []
+    for i in range(n_resets):
+        m = Morphology.from_vector(lo + rng.random(len(PARAMETER_NAMES)) * (hi - lo))
+        obs, info = env.reset(seed=i, options={"morphology": m})
+        for _ in range(5):
+            obs, _, term, trunc, _ = env.step(zero)
+            if term or trunc:  # a fuzzed body may fall at once
+                break
+        rss.append(_rss_mb())
+        t.record("env abuse", bool(np.all(np.isfinite(obs))) and env.morphology == m, f"reset with new body #{i}")
+    if len(rss) >= 4:
+        half = len(rss) // 2
+        growth = (rss[-1] - rss[half]) / rss[half]
+        t.record("env abuse", growth < 0.10, f"RSS {rss[half]:.0f} → {rss[-1]:.0f} MB over the second half of "
+                                             f"{len(rss)} resets ({100 * growth:+.1f} %)")
+    env.close()
+    env.close()  # closing twice is harmless
+    t.record("env abuse", True, "close twice")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="a few fuzzed morphologies and resets (a test runs this)")
+    args = ap.parse_args(argv)
+    n_fuzz, n_det, n_resets = (3, 1, 5) if args.quick else (36, 3, 40)
+    t = Tally()
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        attack_api(t)
+        attack_env(t)
+        attack_cli(t, tmp)
+        attack_run_dirs(t, tmp)
+    attack_fuzz(t, n_fuzz)
+    attack_determinism(t, n_det)
+    attack_env_abuse(t, n_resets)
+    print(f"Reliability attack (application side){' --quick' if args.quick else ''}: "
+          f"{time.perf_counter() - t0:.0f} s")
+    print(t.table())
+    if t.failures:
+        print("\nfailures:")
+        for f in t.failures:
+            print("  " + f)
+    return 1 if t.failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
