@@ -161,6 +161,9 @@ def _cli(argv, cwd: Path) -> tuple[int, str]:
                 code = cli(argv)
             except SystemExit as exc:
                 code = exc.code
+            except Exception as exc:  # noqa: BLE001  (a traceback: the case fails)
+                code = f"uncaught {type(exc).__name__}"
+                print(f"Traceback: {type(exc).__name__}: {exc}", file=sys.stderr)
     finally:
         os.chdir(old)
     return code, err.getvalue()

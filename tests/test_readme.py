@@ -45,6 +45,8 @@ QUICK_FORMS: list[tuple[str, tuple]] = [
     (r"^python benchmarks/optimizer_comparison\.py$",
      ("delegated", "tests/test_benchmarks.py::test_optimizer_comparison_and_paper_reproduction_quick",
       "7 optimisers × 2 seeds even in quick mode")),
+    (r"^python benchmarks/reliability_attack\.py\b",
+     ("delegated", "tests/test_reliability_attack.py::test_quick_attack_finds_no_failure", "it has its own test")),
     (r"^python benchmarks/optimizer_throughput\.py\b",
      ("delegated", "tests/test_optimizers_benchmark.py::test_quick_mode_writes_every_measurement",
       "≈ 100 s of CPU in quick mode on the hexapod problem; its test runs the quick mode on the cheap problem")),
