@@ -7,8 +7,8 @@ stderr and no traceback (CLI), a finite flagged result (fuzzing), the same bits 
 an unchanged state (abuse) — and counts as a failure otherwise.  "data lost": files or evaluations a case
 destroyed or left behind (a run directory after a failed start, a store that a refused resume changed).
 
-    python benchmarks/reliability_attack.py            # 36 fuzzed morphologies, 40 resets with new bodies
-    python benchmarks/reliability_attack.py --quick    # 3 and 5 (a test runs this)
+    python benchmarks/reliability_attack.py            # 120 fuzzed morphologies × 3 scenarios, 200 new bodies
+    python benchmarks/reliability_attack.py --quick    # 2 × 3 and 5 (a test runs this)
 
 Prints the table (category, attempts, failures, data lost) and every failure; exit status 1 if any failed.
 """
@@ -43,6 +43,7 @@ class Tally:
     def __init__(self):
         self.rows: dict[str, list[int]] = {}
         self.failures: list[str] = []
+        self.notes: list[str] = []  # what was measured besides pass/fail
 
     def record(self, category: str, ok: bool, what: str, lost: int = 0) -> None:
         row = self.rows.setdefault(category, [0, 0, 0])
@@ -235,26 +236,36 @@ def attack_run_dirs(t: Tally, tmp: Path) -> None:
 
 # ---------------------------------------------------------------------------------------------- fuzzing
 def attack_fuzz(t: Tally, n: int, seed: int = 2024) -> None:
+    """``n`` morphologies drawn uniformly from the search box widened by half its width (cut to validity), each
+    on the paper's three scenarios with one measured cycle."""
+    from hexapod_gym.scenarios import PAPER_SET
+
     lo, hi = widened_box(0.5)
     rng = np.random.default_rng(seed)
     settings = Settings(measured_cycles=1)
+    from collections import Counter
+
+    flags = Counter()
     for i in range(n):
         m = Morphology.from_vector(lo + rng.random(len(PARAMETER_NAMES)) * (hi - lo))
         try:
-            res = evaluate(m, "flat", settings)
+            res = evaluate(m, PAPER_SET, settings)
         except Exception as exc:  # noqa: BLE001
             t.record("fuzzed morphologies", False, f"#{i}: {type(exc).__name__}: {exc}")
             continue
-        obj = res.objectives["flat"]
-        values = [getattr(obj, k) for k in ("energy", "rotation", "torque", "translation", "vibration", "mass")]
-        penalised = obj.fell or obj.diverged or obj.no_progress
-        # the fitness is always finite; an objective is NaN only where the measured window has no sample
-        # (a run that fell or diverged before it: objectives.py's rule), and such a run is flagged
-        finite = math.isfinite(res.multi_fitness) and (
-            all(math.isfinite(v) for v in values) or ((obj.fell or obj.diverged) and obj.completed_fraction < 1))
-        flagged = bool(res.flags["flat"]) if penalised else True
-        t.record("fuzzed morphologies", finite and flagged,
-                 f"#{i}: fitness {res.multi_fitness!r}, flags {res.flags['flat']}, objectives {values}")
+        for ws in res.scenarios:
+            obj = res.objectives[ws.name]
+            values = [getattr(obj, k) for k in ("energy", "rotation", "torque", "translation", "vibration", "mass")]
+            penalised = obj.fell or obj.diverged or obj.no_progress
+            # the fitness is always finite; an objective is NaN only where the measured window has no sample
+            # (a run that fell or diverged before it: objectives.py's rule), and such a run is flagged
+            finite = math.isfinite(res.fitness[ws.name]) and (
+                all(math.isfinite(v) for v in values) or ((obj.fell or obj.diverged) and obj.completed_fraction < 1))
+            flagged = bool(res.flags[ws.name]) if penalised else True
+            flags[",".join(res.flags[ws.name]) or "walked"] += 1
+            t.record("fuzzed rollouts", finite and flagged,
+                     f"#{i} {ws.name}: fitness {res.fitness[ws.name]!r}, flags {res.flags[ws.name]}, objectives {values}")
+    t.notes.append("fuzzed rollouts by flags: " + ", ".join(f"{k} {v}" for k, v in flags.most_common()))
 
 
 # ---------------------------------------------------------------------------------------------- determinism
@@ -340,6 +351,8 @@ def attack_env_abuse(t: Tally, n_resets: int) -> None:
     if len(rss) >= 4:
         half = len(rss) // 2
         growth = (rss[-1] - rss[half]) / rss[half]
+        t.notes.append(f"RSS over {len(rss)} resets with new bodies: {rss[0]:.0f} MB after the first, {rss[half]:.0f} MB "
+                       f"at the middle, {rss[-1]:.0f} MB at the end ({100 * growth:+.1f} % over the second half)")
         t.record("env abuse", growth < 0.10, f"RSS {rss[half]:.0f} → {rss[-1]:.0f} MB over the second half of "
                                              f"{len(rss)} resets ({100 * growth:+.1f} %)")
     env.close()
@@ -351,7 +364,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="a few fuzzed morphologies and resets (a test runs this)")
     args = ap.parse_args(argv)
-    n_fuzz, n_det, n_resets = (3, 1, 5) if args.quick else (36, 3, 40)
+    n_fuzz, n_det, n_resets = (2, 1, 5) if args.quick else (120, 5, 200)
     t = Tally()
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as d:
@@ -366,6 +379,8 @@ def main(argv=None) -> int:
     print(f"Reliability attack (application side){' --quick' if args.quick else ''}: "
           f"{time.perf_counter() - t0:.0f} s")
     print(t.table())
+    for note in t.notes:
+        print(note)
     if t.failures:
         print("\nfailures:")
         for f in t.failures:
