@@ -39,12 +39,23 @@ QUICK_FORMS: list[tuple[str, tuple]] = [
     (r"^hexapod-gym validate\b", ("run", "--quick --workers 1", {})),
     (r"^hexapod-gym render\b", ("run", "--seconds 0.2 --width 64 --height 48 --quiet", {})),
     (r"^hexapod-gym (scenarios|--version|--help)$", ("run", "", {})),
+    # commands of other parts of the README (argparse keeps the last --budget/--population given)
+    (r"^hexapod-gym export\b", ("run", "--width 64 --height 48", {})),
+    (r"^hexapod-gym pareto --resume\b", ("run", "--quiet --no-figures", {})),
+    (r"^hexapod-gym pareto\b", ("run", "--budget 6 --population 4 --scenario flat --cycles 1 --executor serial "
+                                      "--quiet --no-figures --out {out}", {})),
     (r"^python benchmarks/paper_reproduction\.py\b", ("run", "--quick --workers 1 --out {out}", {})),
     (r"^python benchmarks/simulation_speed\.py$",
      ("delegated", "tests/test_benchmarks.py::test_simulation_speed_quick", "its quick mode takes ≈ 30 s of CPU")),
     (r"^python benchmarks/optimizer_comparison\.py$",
      ("delegated", "tests/test_benchmarks.py::test_optimizer_comparison_and_paper_reproduction_quick",
       "7 optimisers × 2 seeds even in quick mode")),
+    (r"^python benchmarks/paper_conventions\.py$",
+     ("delegated", "tests/test_benchmarks.py::test_paper_conventions_quick", "a study of every convention variant")),
+    (r"^python benchmarks/choose_cycle_period\.py$",
+     ("delegated", "tests/test_benchmarks.py::test_robustness_sweep_and_cycle_period_quick", "a sweep of periods")),
+    (r"^python benchmarks/pareto_comparison\.py\b",
+     ("delegated", "tests/test_pareto_benchmark.py::test_pareto_comparison_quick", "several MO optimisers × seeds")),
     (r"^python benchmarks/reliability_attack\.py\b",
      ("delegated", "tests/test_reliability_attack.py::test_quick_attack_finds_no_failure", "it has its own test")),
     (r"^python benchmarks/optimizer_throughput\.py\b",
@@ -153,7 +164,11 @@ def _argv(command: str, tmp: Path, out: Path) -> list[str]:
     for old, new in subs.items():
         assert old in command, (command, old)
         command = command.replace(old, new)
-    words = shlex.split(command) + shlex.split(extra.format(tmp=tmp, out=out))
+    words, more = shlex.split(command), shlex.split(extra.format(tmp=tmp, out=out))
+    if "--out" in words and "--out" in more:  # the README's own output (e.g. one that a --resume line reads)
+        i = more.index("--out")
+        del more[i:i + 2]
+    words += more
     if words[0] == "hexapod-gym":
         return [sys.executable, "-m", "hexapod_gym", *words[1:]]
     return [sys.executable, *words[1:]]
@@ -172,8 +187,12 @@ def test_every_readme_command_and_python_block_runs_in_its_quick_form(tmp_path):
         script.write_text(block)
         jobs.append((f"python block {i}", [sys.executable, script.name]))
     assert all(any(old in b for b in readme_python_blocks()) for old in PYTHON_QUICK)
-    with ThreadPoolExecutor(2) as pool:
-        done = list(pool.map(lambda job: (job[0], _run(job[1], tmp_path)), jobs))
+    # a --resume continues a run that another README command starts: those run after the others
+    first, then = [j for j in jobs if "--resume" not in j[1]], [j for j in jobs if "--resume" in j[1]]
+    done = []
+    for batch in (first, then):
+        with ThreadPoolExecutor(2) as pool:
+            done += list(pool.map(lambda job: (job[0], _run(job[1], tmp_path)), batch))
     failed = [(c, out.stderr.strip().splitlines()[-3:]) for c, out in done if out.returncode != 0]
     assert not failed, failed
     outputs = dict(done)
