@@ -16,6 +16,7 @@ from __future__ import annotations
 import importlib
 
 from .base import ConfiguredOptimizer, Optimizer, Option
+from .extras import MissingExtraError, missing_extra
 from .minimize import TIMING_COLUMNS, GenerationInfo, Result, minimize, resume
 from .problem import PENALTY_FITNESS, Evaluation, ParameterSpace, Problem, QuadraticProblem, SubspaceProblem
 from .registry import ENTRY_POINT_GROUP, available, create, register
@@ -29,14 +30,21 @@ __all__ = [
     "minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS",
     "Optimizer", "Option", "ConfiguredOptimizer", "register", "available", "create", "ENTRY_POINT_GROUP",
     "RunStore", "Problem", "ParameterSpace", "Evaluation", "QuadraticProblem", "SubspaceProblem",
-    "PENALTY_FITNESS", *_LAZY,
+    "PENALTY_FITNESS", "MissingExtraError", *_LAZY,
 ]
 
 
 def __getattr__(name: str):
     if name not in _LAZY:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    try:
+        module = importlib.import_module(f".{_LAZY[name]}", __name__)
+    except ModuleNotFoundError as exc:  # GA without pymoo: name the extra
+        error = missing_extra(exc, f"optimizers.{name}")
+        if error is None:
+            raise
+        raise error from None
+    value = getattr(module, name)
     globals()[name] = value
     return value
 

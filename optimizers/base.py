@@ -26,11 +26,31 @@ import numpy as np
 
 from .problem import ParameterSpace
 
-__all__ = ["Option", "Optimizer", "ConfiguredOptimizer"]
+__all__ = ["Option", "Optimizer", "ConfiguredOptimizer", "as_integer", "MAX_SEED"]
+
+#: The largest seed: NumPy's legacy ``RandomState`` (which nevergrad seeds) takes seeds in [0, 2**32 − 1].
+MAX_SEED = 2**32 - 1
 
 #: Points asked outside [0, 1] by less than this (rounding in a plugin's arithmetic) are put on the bound;
 #: anything further outside is a plugin bug and raises.
 _UNIT_TOLERANCE = 1e-9
+
+
+def as_integer(name: str, value, low: int | None = None, high: int | None = None) -> int:
+    """``value`` as an ``int``, or a one-line ``ValueError`` naming ``name`` and the valid range.
+
+    The one rule for the integer arguments of ``minimize`` and the executors (``seed``, ``budget``,
+    ``n_workers``): an ``int`` or a NumPy integer; a bool, a float (even ``2.0``) or a string is refused,
+    never rounded or parsed.
+    """
+    valid = f"({'-inf' if low is None else f'[{low}'}, {'inf)' if high is None else f'{high}]'}"
+    valid = valid[1:] if low is not None else valid
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer in {valid}, got {value!r}")
+    value = int(value)
+    if (low is not None and value < low) or (high is not None and value > high):
+        raise ValueError(f"{name} must be an integer in {valid}, got {value!r}")
+    return value
 
 
 @dataclass(frozen=True)

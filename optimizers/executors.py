@@ -11,10 +11,19 @@
 ``"dask-local"``                a new ``distributed.LocalCluster(n_workers, threads_per_worker=1,
                                 processes=True, host="127.0.0.1")`` (its HTTP server on a free port),
                                 closed at the end
-``"dask://HOST:PORT"``          a running scheduler (``dask scheduler`` / ``dask worker tcp://HOST:PORT``)
+``"dask://HOST:PORT"``          a running scheduler (``dask scheduler`` / ``dask worker tcp://HOST:PORT``);
+``"tcp://HOST:PORT"``           the same (the address ``dask scheduler`` prints)
 a ``concurrent.futures.Executor`` used as is (not shut down)
 a ``distributed.Client``        used as is (not closed)
 =============================== =====================================================================
+
+``"processes"`` and ``"dask-local"`` with more workers than the machine has cores warn once (the
+evaluations then share the cores; nothing is capped).  The Dask executors need the ``dask`` extra.
+
+Warm-up: a problem's optional ``warm_up()`` (building environments, compiling, computing references) runs
+once per problem object in each process — in a worker process's initializer, elsewhere before its first
+evaluation — and never inside the time ``eval_time_s`` measures.  A worker process of ``"processes"`` exits
+when its parent process dies (SIGKILL included): a thread waits on the parent's sentinel.
 
 On Dask the problem is scattered to every worker once and shared by that worker's tasks (so it must be
 thread-safe on workers with several threads); a user executor gets ``(problem, x)`` with every task.
@@ -40,10 +49,15 @@ from __future__ import annotations
 import concurrent.futures as cf
 import logging
 import multiprocessing
+import multiprocessing.connection
+import os
 import pickle
 import signal
+import threading
 import time
 import traceback
+import warnings
+import weakref
 from abc import ABC, abstractmethod
 from collections import deque
 from collections.abc import Iterator, Sequence
@@ -51,10 +65,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .base import as_integer
+from .extras import require
 from .problem import PENALTY_FITNESS, Evaluation, Problem
 
 __all__ = ["Outcome", "Backend", "SerialBackend", "ProcessBackend", "ExecutorBackend", "DaskBackend",
-           "evaluate_point", "make_backend"]
+           "evaluate_point", "make_backend", "check_executor", "warm_up", "WorkersFailedError", "SPAWN_HINT"]
+
+#: The usual cause of worker processes that cannot start, said where they fail.
+SPAWN_HINT = ("with the 'spawn' start method each worker imports the main script again, so a script that "
+              "calls minimize must guard it with `if __name__ == \"__main__\":`")
+
+
+class WorkersFailedError(RuntimeError):
+    """The workers cannot evaluate at all (they die before starting, or every first evaluation fails)."""
 
 WORKER_FAILED = "worker_failed"
 EVALUATION_ERROR = "evaluation_error"
@@ -76,8 +100,39 @@ class Outcome:
     attempts: int = 1
 
 
+#: Problems warmed up in this process: ``id → (weak reference, traceback of a failed warm-up or None)``.
+_WARMED: dict[int, tuple] = {}
+
+
+def warm_up(problem: Problem) -> str | None:
+    """Run ``problem.warm_up()`` once per problem object in this process; the traceback if it failed."""
+    entry = _WARMED.get(id(problem))
+    if entry is not None and entry[0]() is problem:
+        return entry[1]
+    error = None
+    hook = getattr(problem, "warm_up", None)
+    if hook is not None:
+        try:
+            hook()
+        except Exception:
+            error = traceback.format_exc()
+    try:
+        ref = weakref.ref(problem)
+    except TypeError:  # not weak-referenceable: keep it alive instead
+        ref = (lambda kept: lambda: kept)(problem)
+    _WARMED[id(problem)] = (ref, error)
+    return error
+
+
 def evaluate_point(problem: Problem, x) -> tuple[Evaluation | None, str | None, float]:
-    """Run in the worker: ``(evaluation, None, seconds)`` or ``(None, traceback, seconds)``."""
+    """Run in the worker: ``(evaluation, None, seconds)`` or ``(None, traceback, seconds)``.
+
+    ``seconds`` is the time of ``problem.evaluate`` alone; the problem's warm-up (first call in a process)
+    comes before it and is not counted.
+    """
+    failed_warm_up = warm_up(problem)
+    if failed_warm_up is not None:
+        return None, "the problem's warm_up() failed in this worker:\n" + failed_warm_up, 0.0
     start = time.perf_counter()
     try:
         evaluation = problem.evaluate(np.asarray(x, dtype=float))
@@ -102,6 +157,9 @@ def _worker_failed(index: int, x) -> Outcome:
 
 class Backend(ABC):
     """Evaluates batches of points of one problem; a context manager that releases what it started."""
+
+    #: How many evaluations run at once.
+    n_workers: int = 1
 
     def __init__(self, problem: Problem):
         self.problem = problem
@@ -159,8 +217,12 @@ class _FuturesBackend(Backend):
             return future.result()
         except Exception as exc:
             if self._is_worker_death(exc):
+                self._check_workers_started()
                 raise _WorkerDied from exc
             raise
+
+    def _check_workers_started(self) -> None:
+        """Raise :class:`WorkersFailedError` if no worker ever started (then retrying is pointless)."""
 
     def run(self, items):
         queue, in_flight, suspects = deque(items), {}, []
@@ -195,14 +257,38 @@ class _FuturesBackend(Backend):
 _WORKER_PROBLEM: Problem | None = None
 
 
-def _install_problem(problem_bytes: bytes) -> None:
-    """Worker initializer: keep the problem for the worker's lifetime; leave Ctrl-C to the parent."""
-    global _WORKER_PROBLEM
+#: Why the problem could not be installed in this worker (its traceback), if it could not.
+_WORKER_ERROR: str | None = None
+
+
+def _exit_with_parent() -> None:
+    parent = multiprocessing.parent_process()
+    if parent is None:
+        return
+    multiprocessing.connection.wait([parent.sentinel])  # ready when the parent process has ended
+    os._exit(1)
+
+
+def _install_problem(problem_bytes: bytes, started) -> None:
+    """Worker initializer: exit with the parent; leave Ctrl-C and SIGTERM to the parent; keep the problem
+    for the worker's lifetime and warm it up; count the workers that got this far in ``started``."""
+    global _WORKER_PROBLEM, _WORKER_ERROR
+    threading.Thread(target=_exit_with_parent, name="exit-with-parent", daemon=True).start()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _WORKER_PROBLEM = pickle.loads(problem_bytes)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    with started.get_lock():
+        started.value += 1
+    try:
+        _WORKER_PROBLEM = pickle.loads(problem_bytes)
+    except Exception:
+        _WORKER_ERROR = "the problem could not be unpickled in a worker process:\n" + traceback.format_exc()
+        return
+    warm_up(_WORKER_PROBLEM)  # a failure is reported by each evaluation
 
 
 def _evaluate_installed(x):
+    if _WORKER_PROBLEM is None:
+        return None, _WORKER_ERROR, 0.0
     return evaluate_point(_WORKER_PROBLEM, x)
 
 
@@ -214,12 +300,19 @@ class ProcessBackend(_FuturesBackend):
         self.n_workers = n_workers
         self._context = multiprocessing.get_context(start_method)
         self._problem_bytes = pickle.dumps(problem)
+        self._started = self._context.Value("i", 0)  # worker processes that reached their initializer
         self.pool = self._new_pool()
         self.replacements = 0
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
-        return cf.ProcessPoolExecutor(self.n_workers, mp_context=self._context,
-                                      initializer=_install_problem, initargs=(self._problem_bytes,))
+        return cf.ProcessPoolExecutor(self.n_workers, mp_context=self._context, initializer=_install_problem,
+                                      initargs=(self._problem_bytes, self._started))
+
+    def _check_workers_started(self):
+        if self._started.value == 0:
+            self.close(cancel=True)
+            raise WorkersFailedError(f"the worker processes died before they could start (their tracebacks, "
+                                     f"if any, are on stderr above): {SPAWN_HINT}")
 
     def _submit(self, x):
         try:
@@ -235,7 +328,11 @@ class ProcessBackend(_FuturesBackend):
         self.replacements += 1
 
     def close(self, cancel=False):
-        self.pool.shutdown(wait=not cancel, cancel_futures=True)
+        if cancel:  # interrupted: end the evaluations in flight instead of waiting for them
+            for process in list((getattr(self.pool, "_processes", None) or {}).values()):
+                if process.is_alive():
+                    process.terminate()
+        self.pool.shutdown(wait=True, cancel_futures=True)
 
 
 class ExecutorBackend(_FuturesBackend):
@@ -260,6 +357,7 @@ class DaskBackend(_FuturesBackend):
     def __init__(self, problem: Problem, client, *, cluster=None, owns_client: bool = False):
         super().__init__(problem)
         self.client, self.cluster, self._owns_client = client, cluster, owns_client
+        self.n_workers = max(1, sum(client.nthreads().values()))
         self._scatter()
 
     def _scatter(self) -> None:
@@ -296,6 +394,7 @@ class DaskBackend(_FuturesBackend):
 
 
 def _local_dask(problem: Problem, n_workers: int) -> DaskBackend:
+    require("distributed", "executor 'dask-local'")
     import dask
     from distributed import Client, LocalCluster
 
@@ -305,26 +404,37 @@ def _local_dask(problem: Problem, n_workers: int) -> DaskBackend:
     return DaskBackend(problem, Client(cluster), cluster=cluster, owns_client=True)
 
 
-_EXECUTOR_NAMES = "'serial', 'processes', 'dask-local', 'dask://HOST:PORT'"
+_EXECUTOR_NAMES = "'serial', 'processes', 'dask-local', 'dask://HOST:PORT' (or 'tcp://HOST:PORT')"
+_SCHEDULER_PREFIXES = ("dask://", "tcp://")
+
+
+def _scheduler_address(executor: str) -> str | None:
+    """``HOST:PORT`` of a ``dask://`` or ``tcp://`` executor string, else ``None``."""
+    for prefix in _SCHEDULER_PREFIXES:
+        if executor.startswith(prefix):
+            return executor[len(prefix):]
+    return None
 
 
 def check_executor(executor, n_workers: int) -> None:
     """Raise a ``ValueError`` naming the problem if ``executor``/``n_workers`` cannot work; starts nothing.
 
-    Strings are checked fully (name, ``serial`` with one worker, ``dask://HOST:PORT`` with an integer port);
-    executor and client objects are accepted as they are (:func:`make_backend` checks their type).
+    Strings are checked fully (name, ``serial`` with one worker, ``dask://HOST:PORT`` or ``tcp://HOST:PORT``
+    with an integer port); executor and client objects are accepted as they are (:func:`make_backend`
+    checks their type).  ``n_workers``: an integer ≥ 1 (:func:`~optimizers.base.as_integer`).
     """
-    if isinstance(n_workers, bool) or not isinstance(n_workers, int) or n_workers < 1:
-        raise ValueError(f"n_workers must be an integer in [1, inf), got {n_workers!r}")
+    n_workers = as_integer("n_workers", n_workers, 1)
     if not isinstance(executor, str):
         return
+    address = _scheduler_address(executor)
     if executor == "serial":
         if n_workers != 1:
             raise ValueError(f"executor='serial' evaluates one point at a time; n_workers must be 1, got {n_workers}")
-    elif executor.startswith("dask://"):
-        host, _, port = executor[len("dask://"):].rpartition(":")
+    elif address is not None:
+        host, _, port = address.rpartition(":")
         if not host or not port.isdigit() or not 0 < int(port) < 65536:
-            raise ValueError(f"executor {executor!r}: expected dask://HOST:PORT with a port in [1, 65535]")
+            raise ValueError(f"executor {executor!r}: expected dask://HOST:PORT or tcp://HOST:PORT with a port "
+                             f"in [1, 65535]")
     elif executor not in ("processes", "dask-local"):
         raise ValueError(f"executor must be None, {_EXECUTOR_NAMES}, a concurrent.futures.Executor or a "
                          f"distributed.Client, got {executor!r}")
@@ -332,9 +442,14 @@ def check_executor(executor, n_workers: int) -> None:
 
 def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
     """The backend for ``minimize(executor=…, n_workers=…)`` (see the module docstring for the forms)."""
-    if executor is None and isinstance(n_workers, int) and not isinstance(n_workers, bool):
+    if executor is None and isinstance(n_workers, (int, np.integer)) and not isinstance(n_workers, bool):
         executor = "serial" if n_workers == 1 else "processes"
     check_executor(executor, n_workers)
+    n_workers = int(n_workers)
+    cores = _cores()
+    if executor in ("processes", "dask-local") and n_workers > cores:
+        warnings.warn(f"n_workers={n_workers} is more than this machine's {cores} cores: the {n_workers} worker "
+                      f"processes will share them (each evaluation runs slower; nothing gets faster)", stacklevel=3)
     if isinstance(executor, str):
         if executor != "serial":
             try:
@@ -348,10 +463,11 @@ def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
             return ProcessBackend(problem, n_workers)
         if executor == "dask-local":
             return _local_dask(problem, n_workers)
-        if executor.startswith("dask://"):
+        if _scheduler_address(executor) is not None:
+            require("distributed", f"executor {executor!r}")
             from distributed import Client
 
-            address = "tcp://" + executor[len("dask://"):]
+            address = "tcp://" + _scheduler_address(executor)
             try:
                 client = Client(address, timeout="10s")
             except (OSError, TimeoutError) as exc:
@@ -363,3 +479,11 @@ def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
         return DaskBackend(problem, executor)
     raise ValueError(f"executor must be None, 'serial', 'processes', 'dask-local', 'dask://HOST:PORT', a "
                      f"concurrent.futures.Executor or a distributed.Client, got {executor!r}")
+
+
+def _cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1

@@ -72,12 +72,23 @@ class HexapodProblem(Problem):
             reference_objectives(ws.scenario, settings)
 
     def morphology(self, x) -> Morphology:
-        values = dict(self.fixed)
-        values.update(zip(self.space.names, np.asarray(x, dtype=float).tolist()))
-        return Morphology(**values)
+        """The design at ``x`` (one value per optimised parameter, in ``space.names`` order)."""
+        values = np.asarray(x)
+        if values.dtype.kind not in "iuf":  # strings, bools, objects: refused, not converted
+            raise ValueError(f"x must be a vector of numbers, got dtype {values.dtype} ({x!r:.80})")
+        values = values.astype(float)
+        if values.shape != (self.space.dim,):
+            raise ValueError(f"x must hold {self.space.dim} values, one per optimised parameter "
+                             f"({', '.join(self.space.names)}), got shape {values.shape}")
+        return Morphology(**{**self.fixed, **dict(zip(self.space.names, values.tolist()))})
 
     def parameters(self, x) -> dict[str, float]:
         return self.morphology(x).to_dict()
+
+    def warm_up(self) -> None:
+        """Evaluate the initial structure once: builds each scenario's environment, compiles the numba
+        kernels (or loads them from the cache) and computes the reference objectives in this process."""
+        self.evaluate(self.space.x0)
 
     def evaluate(self, x) -> Evaluation:
         m = self.morphology(x)

@@ -13,16 +13,27 @@ stored for that generation (bit for bit: a mismatch means a non-deterministic pl
 stored results are reused and only the missing points are evaluated.  So no completed evaluation is lost
 or run twice, and a resumed run ends with the same history as an uninterrupted one.
 
-Ctrl-C (``KeyboardInterrupt``): the store write in progress is finished, the store is marked
-``interrupted`` and closed, workers are released, and the ``KeyboardInterrupt`` is re-raised; resume later.
+Ctrl-C (``KeyboardInterrupt``) or SIGTERM (how ``timeout``, SLURM and ``kill`` stop a job; raised as
+:class:`Terminated`, a ``KeyboardInterrupt``, when SIGTERM has no handler of the caller's): the store write
+in progress is finished, the store is marked ``interrupted`` and closed, the worker processes are ended,
+and the exception is re-raised; resume later.  A resume that fails before it evaluates anything (a store
+that does not match, a damaged checkpoint, an unreachable scheduler) leaves the stored status as it was.
+
+Workers that cannot evaluate at all stop the run with one :class:`~optimizers.executors.WorkersFailedError`
+instead of a history of penalties: worker processes that die before they start, or a session whose first
+evaluations — one per worker, at least two, at most the first batch — all fail (``evaluation_error`` or
+``worker_failed``); those are not stored.
 """
 
 from __future__ import annotations
 
 import importlib.metadata
 import platform
+import signal
+import threading
 import time
 from collections.abc import Callable, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -31,15 +42,15 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from . import registry
-from .base import Optimizer
-from .executors import make_backend
+from .base import MAX_SEED, Optimizer, as_integer
+from .executors import EVALUATION_ERROR, SPAWN_HINT, WORKER_FAILED, WorkersFailedError, make_backend
 from .problem import Problem
 from .store import EvaluationRecord, RunStore, normalise
 
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS"]
+__all__ = ["minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS", "Terminated"]
 
 #: History columns that measure time (they differ between runs; everything else is reproducible).
 TIMING_COLUMNS = ("wall_time_s", "eval_time_s")
@@ -118,11 +129,45 @@ def _versions(opt: Optimizer) -> dict[str, str]:
     return versions
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived during :func:`minimize` (handled like Ctrl-C: the run can be resumed)."""
+
+
+@contextmanager
+def _sigterm_as_interrupt():
+    """Raise :class:`Terminated` on SIGTERM while the run goes on (main thread, no handler of the caller's)."""
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) != signal.SIG_DFL:
+        yield
+        return
+
+    def terminated(signum, frame):
+        raise Terminated("SIGTERM")
+
+    signal.signal(signal.SIGTERM, terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+_FAILED_FLAGS = {WORKER_FAILED, EVALUATION_ERROR}
+
+
+def _all_failed_error(failed: list[EvaluationRecord], n_workers: int, parallel: bool) -> WorkersFailedError:
+    flags = sorted({f for r in failed for f in r.flags if f in _FAILED_FLAGS})
+    error = next((r.error for r in failed if r.error), "") or ""
+    cause = error.strip().splitlines()[-1] if error.strip() else "no error text"
+    hint = f" ({SPAWN_HINT})" if parallel else ""
+    return WorkersFailedError(
+        f"every worker failed its first evaluation ({len(failed)} of {len(failed)} with {n_workers} worker(s): "
+        f"{', '.join(flags)}): {cause}; nothing was stored for them{hint}")
+
+
 def _open_store(path, meta: dict, resume: bool) -> tuple[RunStore, bool]:
     path = Path(path)
-    if not (resume and path.exists()):
+    if not (resume and path.exists()):  # resume=True on a missing file starts the run (documented)
         return RunStore.create(path, meta), False
-    store = RunStore.open(path)
+    store = RunStore.open(path, write=True)
     stored = store.meta
     diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
     if diffs:
@@ -216,34 +261,38 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         Called with a :class:`GenerationInfo` after each generation; returning ``True`` stops the run
         (``Result.stopped_early``; a resume continues it).
     seed:
-        Seed of the optimiser; the same seed gives the same history.
+        Seed of the optimiser, an integer in [0, 2**32 − 1]; the same seed gives the same history.
+        ``seed``, ``budget`` and ``n_workers`` follow one rule (:func:`~optimizers.base.as_integer`): an
+        ``int`` or a NumPy integer, never a bool, a float or a string.
     store, resume:
-        Path of the SQLite run store (see :mod:`optimizers.store`); ``resume=True`` continues the run stored
-        there (or starts it, if the file does not exist yet).  Without ``resume`` the file must not exist.
+        Path of the SQLite run store (see :mod:`optimizers.store`; its directory must exist);
+        ``resume=True`` continues the run stored there, or starts it if the file does not exist yet (so
+        the same call starts and continues a run).  Without ``resume`` the file must not exist.
     progress:
         Show a tqdm bar (evaluations done / budget, best fitness, ETA).
     """
     name, make = _resolve(optimizer)
     options = dict(options or {})
     space = problem.space
-    if budget is not None and (isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1):
-        raise ValueError(f"budget must be an integer in [1, inf), got {budget!r}")
+    seed = as_integer("seed", seed, 0, MAX_SEED)
+    as_integer("n_workers", n_workers, 1)
+    if budget is not None:
+        budget = as_integer("budget", budget, 1)
     opt = make(space, seed, budget=budget, **options)
     if budget is None:
         budget = opt.default_budget()
         if budget is None:
             raise ValueError(f"budget is required for optimizer {name!r} (it has no default budget)")
         opt = make(space, seed, budget=budget, **options)
-    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1:
-        raise ValueError(f"budget must be an integer in [1, inf), got {budget!r}")
-    budget = int(budget)
+    budget = as_integer("budget", budget, 1)
     meta = {"problem": problem.describe(), "optimizer": name, "options": opt.config, "seed": int(seed),
             "budget": budget, "versions": _versions(opt), "created_at": time.time(), "status": "running"}
 
     run_store, resumed = _open_store(store, meta, resume) if store is not None else (None, False)
     history = _History()
     generation, n_told, offset_s = 0, 0, 0.0
-    status = "failed"
+    # What the store's status becomes at the end; None: leave it (a resume that fails before it evaluates)
+    status = None if resumed else "failed"
     try:
         if resumed:
             history = _History(run_store.evaluations().values())
@@ -252,13 +301,39 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
             if checkpoint is not None:
                 opt.load_state_dict(checkpoint.state)
                 generation, n_told = checkpoint.generation + 1, checkpoint.n_told
-            run_store.set_meta("status", "running")
         start = time.perf_counter()
         best = history.best()
         records = history.rows
         bar = tqdm(total=budget, initial=len(records), unit="eval", desc=name, disable=not progress)
         stopped, verify = False, resumed
-        with make_backend(executor, n_workers, problem) as backend, bar:
+        # The first outcomes of this session are held back until one succeeds (see the module docstring)
+        probation, held = None, []
+
+        def record(outcome) -> None:
+            nonlocal best
+            ev = outcome.evaluation
+            r = EvaluationRecord(outcome.index, generation, outcome.x, problem.parameters(outcome.x),
+                                 dict(ev.objectives), ev.fitness, ev.flags, outcome.error, outcome.attempts,
+                                 outcome.eval_time_s, offset_s + time.perf_counter() - start, time.time())
+            if probation:
+                if _FAILED_FLAGS & set(ev.flags):
+                    held.append(r)
+                    if len(held) >= probation:
+                        raise _all_failed_error(held, backend.n_workers, not isinstance(executor_used, str)
+                                                or executor_used != "serial")
+                    return
+            for r in [*held, r]:
+                if run_store is not None:
+                    run_store.write_evaluation(r)
+                row = history.add(r)
+                if best is None or (row.fitness, row.eval) < (best.fitness, best.eval):
+                    best = row
+                    bar.set_postfix(best=f"{best.fitness:.6g}", refresh=False)
+                bar.update(1)
+            held.clear()
+
+        executor_used = executor if executor is not None else ("serial" if n_workers == 1 else "processes")
+        with _sigterm_as_interrupt(), make_backend(executor, n_workers, problem) as backend, bar:
             if best is not None:
                 bar.set_postfix(best=f"{best.fitness:.6g}")
             while n_told < budget and not stopped:
@@ -268,19 +343,15 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                     _check_stored(records, indices, xs, generation, name)
                     verify = False
                 missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
+                if missing and probation is None:
+                    probation = min(max(2, backend.n_workers), len(missing))
+                if missing and status is None:  # a resume that gets this far is running again
+                    run_store.set_meta("status", "running")
+                    status = "failed"
                 for outcome in backend.run(missing):
-                    ev = outcome.evaluation
-                    record = EvaluationRecord(outcome.index, generation, outcome.x, problem.parameters(outcome.x),
-                                              dict(ev.objectives), ev.fitness, ev.flags, outcome.error,
-                                              outcome.attempts, outcome.eval_time_s,
-                                              offset_s + time.perf_counter() - start, time.time())
-                    if run_store is not None:
-                        run_store.write_evaluation(record)
-                    row = history.add(record)
-                    if best is None or (row.fitness, row.eval) < (best.fitness, best.eval):
-                        best = row
-                        bar.set_postfix(best=f"{best.fitness:.6g}", refresh=False)
-                    bar.update(1)
+                    record(outcome)
+                    if not held:
+                        probation = 0
                 fitnesses = np.array([records[i].fitness for i in indices])
                 opt.tell(xs, fitnesses)
                 n_told += len(xs)
@@ -292,13 +363,17 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                     stopped = bool(callback(info))
                 generation += 1
         status = "complete" if n_told >= budget else "stopped"
-    except KeyboardInterrupt:
-        status = "interrupted"
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (Terminated)
+        if status is not None:
+            status = "interrupted"
         raise
     finally:
         if run_store is not None:
-            run_store.set_meta("status", status)
-            run_store.close()
+            try:
+                if status is not None:
+                    run_store.set_meta("status", status)
+            finally:
+                run_store.close()
     return Result(best_parameters=problem.parameters(best.x), best_fitness=best.fitness, best_x=best.x.copy(),
                   best_eval=best.eval, history=history.frame(), n_evaluations=len(records), optimizer=name,
                   options=dict(opt.config), seed=int(seed), budget=budget,
@@ -313,7 +388,7 @@ def resume(path: str | Path, problem: Problem, *, optimizer=None, **kwargs) -> R
     ``optimizer`` is needed only when the run used a factory that is not registered under its name;
     ``kwargs`` go to :func:`minimize` (``executor``, ``n_workers``, ``callback``, ``progress``).
     """
-    store = RunStore.open(path)
+    store = RunStore.open(path, write=True)  # reports what a crash lost, once, and records it
     try:
         meta = store.meta
     finally:

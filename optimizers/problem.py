@@ -123,6 +123,11 @@ class Problem(ABC):
         """All parameters of the design at ``x`` by name (the optimised ones and any fixed ones)."""
         return self.space.as_dict(x)
 
+    def warm_up(self) -> None:
+        """Optional: pay the one-time costs of evaluating in this process (build models, compile, compute
+        references) so that they do not count as the first evaluation's time.  Each worker process runs it
+        once before its first evaluation (see :mod:`optimizers.executors`); the default does nothing."""
+
     def describe(self) -> dict:
         """JSON-able description, stored with a run so that ``resume`` can check it is the same problem."""
         return {"class": type(self).__qualname__, "names": list(self.space.names),
@@ -190,6 +195,11 @@ class SubspaceProblem(Problem):
 
     def evaluate(self, x) -> Evaluation:
         return self.base.evaluate(self.full_vector(x))
+
+    def warm_up(self) -> None:
+        warm_up = getattr(self.base, "warm_up", None)
+        if warm_up is not None:
+            warm_up()
 
     def parameters(self, x) -> dict[str, float]:
         return self.base.parameters(self.full_vector(x))

@@ -19,6 +19,7 @@ import warnings
 from collections.abc import Callable
 
 from .base import Optimizer
+from .extras import missing_extra
 from .problem import ParameterSpace
 
 __all__ = ["ENTRY_POINT_GROUP", "register", "available", "create", "factory"]
@@ -62,7 +63,14 @@ def factory(name: str) -> Factory:
         return nevergrad_factory(name[len(_NG_PREFIX):])
     if name not in _REGISTRY and name in _BUILTIN:
         module, attribute = _BUILTIN[name].split(":")
-        _REGISTRY[name] = getattr(importlib.import_module(module), attribute)
+        try:
+            loaded_module = importlib.import_module(module)
+        except ModuleNotFoundError as exc:  # a plugin whose extra is not installed (ga: pymoo)
+            error = missing_extra(exc, f"optimizer {name!r}")
+            if error is None:
+                raise
+            raise error from None
+        _REGISTRY[name] = getattr(loaded_module, attribute)
     if name not in _REGISTRY:
         ep = _entry_points().get(name)
         if ep is not None:

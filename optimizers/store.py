@@ -3,8 +3,9 @@
 Tables:
 
 ``meta``         ``key → JSON value``: ``problem`` (``problem.describe()``), ``optimizer``, ``options``, ``seed``,
-                 ``budget``, ``versions``, ``created_at`` (Unix s) and ``status`` (``running``/``complete``/
-                 ``stopped``/``interrupted``).
+                 ``budget``, ``versions``, ``created_at`` (Unix s), ``status`` (``running``/``complete``/
+                 ``stopped``/``interrupted``/``failed``), ``told`` (see *Consistency*) and ``recoveries``
+                 (what :meth:`RunStore.open` found wrong and reported, with the time).
 ``evaluations``  one row per completed evaluation, committed in its own transaction as it completes:
                  ``eval`` (index in ask order), ``generation``, ``x`` (the optimised vector, JSON, exact
                  floats), ``parameters`` and ``objectives`` (JSON objects), ``fitness``, ``flags`` (JSON
@@ -13,21 +14,55 @@ Tables:
 ``checkpoints``  the optimiser's ``state_dict()`` (cloudpickle) after the ``tell`` of ``generation``,
                  with ``n_told`` evaluations told so far; only the latest is kept.
 
-WAL with ``synchronous=NORMAL``: a committed evaluation survives the death of the process (SIGKILL); a power
-failure can lose the last commits but never corrupts the file.  Writes are made with SIGINT deferred, so
-Ctrl-C never interrupts a transaction half-way.  One run writes to a store at a time (a second one fails on
-its first duplicate evaluation index, leaving the file intact).
+Durability.  WAL with ``synchronous=NORMAL``: a committed evaluation survives the death of the process
+(SIGKILL); a power failure can lose the last commits but never corrupts the file.  Commits go to the
+write-ahead log ``<store>-wal`` first; after each generation's checkpoint, after :meth:`RunStore.create`
+and at :meth:`RunStore.close` the log is folded into the main file (``PRAGMA wal_checkpoint(TRUNCATE)``,
+which waits for readers in the middle of a read).  So the main file *alone* holds every evaluation up to
+the last checkpointed generation, whenever the process dies; only the generation in flight lives in the
+log until then.  :meth:`RunStore.export` writes a self-contained copy at any time (SQLite's backup API,
+consistent even while a run writes); copy that, not the live file.  Writes are made with SIGINT and SIGTERM
+deferred, so neither interrupts a transaction half-way.
+
+One writer.  A writer (:meth:`RunStore.create`, ``open(write=True)``) holds an exclusive ``flock`` on the
+small file ``<store>-lock`` next to the store (released by the kernel when the process dies); a second
+writer gets :class:`StoreBusyError` at once.  The writer also keeps in that file, as text, the number of
+evaluations it has committed (rewritten after each commit, no fsync: it survives a SIGKILL like the
+commits do).  On systems without ``fcntl`` (Windows) there is neither lock nor count.
+
+Consistency.  What can go wrong after a crash, and what :meth:`RunStore.open` does about it (checked while
+no writer is alive; it warns with a :class:`StoreRecoveryWarning`, and ``write=True`` also records the
+report in ``meta["recoveries"]``; a resume then evaluates the lost evaluations again):
+
+- *The log is lost* (the main file copied alone, or ``-wal`` deleted) or *torn* (truncated, a frame
+  damaged): SQLite itself replays what is intact and silently drops the rest.  The count in ``-lock``
+  against the rows stored tells exactly how many committed evaluations were lost; only evaluations of the
+  generation in flight can be (the main file holds everything up to the last checkpoint).  Without the
+  ``-lock`` file (copied with the main file alone) the loss is reported as possible, not counted: when the
+  run did not close the store (``status`` ``running``), its log is missing or torn, and the store holds
+  no evaluation beyond its checkpoint.  A torn log is recognised by reading its frame headers and
+  checksums before SQLite does (the WAL format, https://www.sqlite.org/fileformat.html#the_write_ahead_log):
+  a partial frame, a damaged frame of the current log, or a damaged header.  A log cut exactly at a
+  transaction boundary is seen only through the count.
+- *Told evaluations are missing or changed* (a damaged main file, a store edited by hand): at each
+  checkpoint ``meta["told"]`` records the generation, ``n_told`` and a SHA-256 over the rows told;
+  ``open(write=True)`` recomputes it and refuses (:class:`StoreError`) on a mismatch, since such a store
+  cannot be resumed exactly.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import os
 import pickle
 import signal
 import sqlite3
+import struct
 import threading
 import time
+import warnings
 from collections.abc import Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -37,7 +72,13 @@ from typing import Any
 import cloudpickle
 import numpy as np
 
-__all__ = ["RunStore", "EvaluationRecord", "Checkpoint"]
+try:
+    import fcntl
+except ImportError:  # Windows: no writer lock
+    fcntl = None
+
+__all__ = ["RunStore", "EvaluationRecord", "Checkpoint", "StoreError", "StoreBusyError", "StoreExistsError",
+           "StoreRecoveryWarning", "inspect_wal"]
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -48,6 +89,31 @@ CREATE TABLE IF NOT EXISTS evaluations (
 CREATE TABLE IF NOT EXISTS checkpoints (
     generation INTEGER PRIMARY KEY, n_told INTEGER NOT NULL, state BLOB NOT NULL, created_at REAL NOT NULL);
 """
+_TABLES = {"meta", "evaluations", "checkpoints"}
+
+
+class StoreError(ValueError):
+    """A run store that cannot be used as asked (damaged, inconsistent, read-only, not a store); names it."""
+
+    def __init__(self, path, message: str):
+        super().__init__(message)
+        self.path = Path(path)
+
+
+class StoreBusyError(StoreError):
+    """Another process is writing the store (a second resume of a run that is still running)."""
+
+
+class StoreExistsError(FileExistsError):
+    """``create`` of a store that exists; ``path`` is the store (the CLI says ``--resume RUN_DIR``)."""
+
+    def __init__(self, path):
+        super().__init__(f"run store {path} already exists; pass resume=True to continue that run or choose a new path")
+        self.path = Path(path)
+
+
+class StoreRecoveryWarning(UserWarning):
+    """What :meth:`RunStore.open` found lost or damaged after a crash (see the module docstring)."""
 
 
 @dataclass
@@ -84,76 +150,304 @@ def normalise(value):
     return json.loads(json.dumps(value, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o)))
 
 
+_DEFERRED = (signal.SIGINT, signal.SIGTERM)
+
+
 @contextmanager
-def _sigint_deferred():
-    """Hold a Ctrl-C that arrives during a write until the write is over (main thread only)."""
+def _signals_deferred():
+    """Hold a Ctrl-C or SIGTERM that arrives during a write until the write is over (main thread only)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     caught = []
-    previous = signal.signal(signal.SIGINT, lambda *args: caught.append(args))
+    previous = {sig: signal.signal(sig, lambda *args: caught.append(args[0])) for sig in _DEFERRED}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
-        if caught:
-            signal.raise_signal(signal.SIGINT)  # delivered to the restored handler: KeyboardInterrupt by default
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for sig in dict.fromkeys(caught):
+            signal.raise_signal(sig)  # delivered to the restored handler (KeyboardInterrupt for SIGINT)
+
+
+# ---------------------------------------------------------------------------------------- the WAL file
+_WAL_MAGIC = (0x377F0682, 0x377F0683)  # checksums little-endian / big-endian words
+_WAL_HEADER, _FRAME_HEADER = 32, 24
+
+
+@dataclass(frozen=True)
+class WalState:
+    """What the write-ahead log next to a store holds (:func:`inspect_wal`), before SQLite replays it.
+
+    ``committed_frames``: frames up to the last intact commit frame (SQLite replays these);
+    ``discarded_bytes``: bytes after them that SQLite will drop; ``torn``: some of those bytes belong to the
+    current log (a partial frame, a damaged frame with the log's salt, or a log without a valid header),
+    i.e. the log was cut or damaged, not merely left with stale frames of an earlier cycle.
+    """
+
+    exists: bool
+    size: int = 0
+    committed_frames: int = 0
+    discarded_bytes: int = 0
+    torn: bool = False
+    reason: str = ""
+
+
+def _checksum(data: bytes, s0: int, s1: int, big_endian: bool) -> tuple[int, int]:
+    words = struct.unpack((">" if big_endian else "<") + f"{len(data) // 4}I", data)
+    for i in range(0, len(words), 2):
+        s0 = (s0 + words[i] + s1) & 0xFFFFFFFF
+        s1 = (s1 + words[i + 1] + s0) & 0xFFFFFFFF
+    return s0, s1
+
+
+def inspect_wal(store_path: str | Path) -> WalState:
+    """Read ``<store>-wal``'s header and frames (checksums included) without SQLite; see :class:`WalState`."""
+    wal = Path(str(store_path) + "-wal")
+    try:
+        data = wal.read_bytes()
+    except FileNotFoundError:
+        return WalState(False)
+    size = len(data)
+    if size == 0:
+        return WalState(True)
+    if size < _WAL_HEADER:
+        return WalState(True, size, 0, size, True, f"the log is {size} bytes, shorter than its header")
+    magic, version, page_size, _, salt1, salt2, c1, c2 = struct.unpack(">8I", data[:_WAL_HEADER])
+    if magic not in _WAL_MAGIC or not (512 <= page_size <= 65536 and page_size & (page_size - 1) == 0):
+        return WalState(True, size, 0, size, True, "the log's header is damaged")
+    big = magic == _WAL_MAGIC[1]
+    s0, s1 = _checksum(data[:24], 0, 0, big)
+    if (s0, s1) != (c1, c2):
+        return WalState(True, size, 0, size, True, "the log's header is damaged")
+    frame = _FRAME_HEADER + page_size
+    offset, n, committed, committed_end = _WAL_HEADER, 0, 0, _WAL_HEADER
+    torn, reason = False, ""
+    while True:
+        if offset + frame > size:
+            if offset < size:  # a partial frame: cut, or a kill in the middle of a write
+                torn, reason = True, f"the log ends in a partial frame ({size - offset} of {frame} bytes)"
+            break
+        page_no, db_size, f_salt1, f_salt2, f1, f2 = struct.unpack(">6I", data[offset:offset + _FRAME_HEADER])
+        if (f_salt1, f_salt2) != (salt1, salt2):
+            break  # a stale frame of an earlier cycle of the log: legitimately ignored
+        s0, s1 = _checksum(data[offset:offset + 8], s0, s1, big)
+        s0, s1 = _checksum(data[offset + _FRAME_HEADER:offset + frame], s0, s1, big)
+        if (s0, s1) != (f1, f2) or page_no == 0:
+            torn, reason = True, f"frame {n} of the log is damaged"
+            break
+        n += 1
+        offset += frame
+        if db_size:
+            committed, committed_end = n, offset
+    return WalState(True, size, committed, size - committed_end, torn, reason)
+
+
+# ---------------------------------------------------------------------------------------- digest
+def _told_digest(db: sqlite3.Connection, n_told: int) -> str:
+    """SHA-256 over the stored rows ``eval < n_told`` (index, exact x text, fitness, flags, error)."""
+    h = hashlib.sha256()
+    for row in db.execute("SELECT eval, generation, x, fitness, flags, error FROM evaluations WHERE eval < ? "
+                          "ORDER BY eval", (n_told,)):
+        h.update(f"{row[0]}|{row[1]}|{row[2]}|{float(row[3]).hex()}|{row[4]}|{row[5]}\n".encode())
+    return h.hexdigest()
 
 
 class RunStore:
     """A run's SQLite file; :meth:`create` a new one or :meth:`open` an existing one."""
 
-    def __init__(self, path: str | Path, connection: sqlite3.Connection):
+    def __init__(self, path: str | Path, connection: sqlite3.Connection, lock_fd: int | None = None, *,
+                 writer: bool = False):
         self.path = Path(path)
         self._db = connection
+        self._lock_fd = lock_fd
+        self.writer = writer
+        self._committed = 0
 
+    # -- opening -------------------------------------------------------------------------------------
     @classmethod
-    def _connect(cls, path: Path) -> sqlite3.Connection:
+    def _connect(cls, path: Path) -> tuple[sqlite3.Connection, str]:
+        """The connection, in WAL mode, and the journal mode the file was in before (``"wal"`` or another)."""
         db = sqlite3.connect(path, isolation_level=None, timeout=30.0)
-        db.execute("PRAGMA journal_mode=WAL")
-        db.execute("PRAGMA synchronous=NORMAL")
-        return db
+        try:
+            before = db.execute("PRAGMA journal_mode").fetchone()[0]
+            db.execute("PRAGMA journal_mode=WAL")
+            db.execute("PRAGMA synchronous=NORMAL")
+        except BaseException:
+            db.close()
+            raise
+        return db, before
+
+    @staticmethod
+    def _lock(path: Path, exclusive: bool) -> int | None:
+        """A ``flock`` on ``<store>-lock`` (the fd), ``None`` without fcntl; busy: raise / ``-1`` if shared."""
+        if fcntl is None:
+            return None
+        lock_path = Path(str(path) + "-lock")
+        try:
+            fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            if exclusive:
+                raise StoreError(path, f"run store {path}: cannot create its lock file {lock_path} ({exc.strerror})") from exc
+            return None
+        try:
+            fcntl.flock(fd, (fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH) | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            if exclusive:
+                raise StoreBusyError(path, f"another process is writing run store {path}; wait for it to end "
+                                           f"(or stop it) before resuming") from None
+            return -1
+        return fd
+
+    @staticmethod
+    def _unlock(fd: int | None) -> None:
+        if fd is not None and fd >= 0:
+            os.close(fd)  # closing the descriptor releases the flock
 
     @classmethod
     def create(cls, path: str | Path, meta: Mapping[str, Any]) -> "RunStore":
-        """A new store at ``path`` (which must not exist) with the run's metadata."""
+        """A new store at ``path`` (which must not exist; its directory must) with the run's metadata."""
         path = Path(path)
-        if path.exists():
-            raise FileExistsError(f"run store {path} already exists; pass resume=True to continue that run "
-                                  f"or choose a new path")
-        store = cls(path, cls._connect(path))
+        if not path.parent.is_dir():
+            raise FileNotFoundError(f"run store {path}: directory {path.parent} does not exist")
+        fd = cls._lock(path, exclusive=True)
+        try:
+            if path.exists():
+                raise StoreExistsError(path)
+            try:
+                store = cls(path, cls._connect(path)[0], fd, writer=True)
+            except sqlite3.DatabaseError as exc:
+                raise _store_error(path, exc) from exc
+        except BaseException:
+            cls._unlock(fd)
+            raise
         with store._transaction() as db:
             for statement in filter(str.strip, _SCHEMA.split(";")):
                 db.execute(statement)
             db.executemany("INSERT INTO meta VALUES (?, ?)", [(k, _json(normalise(v))) for k, v in meta.items()])
+        _write_counter(fd, 0)
+        store.fold_wal()  # the schema and the metadata in the main file from the start
         return store
 
     @classmethod
-    def open(cls, path: str | Path) -> "RunStore":
-        """An existing store (raises ``FileNotFoundError`` / ``ValueError`` if it is missing or not a store)."""
+    def open(cls, path: str | Path, *, write: bool = False) -> "RunStore":
+        """An existing store; ``write=True`` to continue writing it (one writer at a time).
+
+        Raises ``FileNotFoundError`` if it is missing, :class:`StoreError` if it is not a run store or (with
+        ``write``) its told evaluations do not match its last checkpoint, :class:`StoreBusyError` if another
+        process writes it; warns (:class:`StoreRecoveryWarning`) about a lost or torn log (module docstring).
+        """
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"no run store at {path}")
+        fd = cls._lock(path, exclusive=write) if write else None
         try:
-            store = cls(path, cls._connect(path))
+            store = cls._open_locked(path, fd, write)
+        except BaseException:
+            cls._unlock(fd)
+            raise
+        return store
+
+    @classmethod
+    def _open_locked(cls, path: Path, fd, write: bool) -> "RunStore":
+        probe = fd if write else cls._lock(path, exclusive=False)
+        no_writer = probe != -1  # a live writer's log is in use: nothing to judge
+        wal = inspect_wal(path) if no_writer else WalState(True)
+        committed = _read_counter(probe) if no_writer else None
+        if not write:
+            cls._unlock(probe)
+        try:
+            db, mode = cls._connect(path)
+        except sqlite3.DatabaseError as exc:  # not SQLite at all, or a damaged file
+            raise StoreError(path, f"{path} is not a readable run store: {exc}") from exc
+        store = cls(path, db, fd, writer=write)
+        try:
             tables = {r[0] for r in store._db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         except sqlite3.DatabaseError as exc:  # not SQLite at all, or a damaged file
-            raise ValueError(f"{path} is not a readable run store: {exc}") from exc
-        if not {"meta", "evaluations", "checkpoints"} <= tables:
-            store.close()
-            raise ValueError(f"{path} is not a hexapod-gym run store")
+            store._db.close()
+            raise StoreError(path, f"{path} is not a readable run store: {exc}") from exc
+        if not _TABLES <= tables:
+            store._db.close()
+            if not tables and not wal.exists:
+                raise StoreError(path, f"{path} holds no run-store tables: an empty SQLite file (a store copied "
+                                       f"without its write-ahead log {path.name}-wal?)")
+            raise StoreError(path, f"{path} is not a hexapod-gym run store")
+        reports = store._recovery_reports(wal, mode == "wal", committed) if no_writer else []
+        for message in reports:
+            warnings.warn(message, StoreRecoveryWarning, stacklevel=3)
+        if write:
+            if reports:
+                store.set_meta("recoveries", store.meta.get("recoveries", [])
+                               + [{"at": time.time(), "report": m} for m in reports])
+            store._verify_told()
+            store._committed = store.count()  # what was lost is reported; count from what is there
+            _write_counter(fd, store._committed)
         return store
+
+    def _recovery_reports(self, wal: WalState, in_wal_mode: bool, committed: int | None) -> list[str]:
+        """What was lost, in words (module docstring, *Consistency*); empty if nothing is known lost."""
+        rows = self.count()
+        row = self._db.execute("SELECT generation, n_told FROM checkpoints ORDER BY generation DESC LIMIT 1").fetchone()
+        n_told = 0 if row is None else row[1]
+        since = "since the start of the run" if row is None else f"after generation {row[0]}, {n_told} told"
+        log = (f"its write-ahead log {self.path.name}-wal is missing" if not wal.exists and in_wal_mode
+               else f"its write-ahead log is torn: {wal.reason}" if wal.torn else "")
+        again = f"{rows} evaluations remain and a resume evaluates the lost ones again"
+        if committed is not None:  # the writer's own count of its commits: the loss is known exactly
+            if committed <= rows:
+                return []
+            return [f"run store {self.path}: {committed - rows} of the {committed} evaluations the run committed are "
+                    f"lost ({log or 'its write-ahead log was replaced'}; they were in the generation in flight, "
+                    f"{since}); {again}"]
+        if self.meta.get("status") != "running" or not log or rows > n_told:
+            return []  # closed cleanly, or the log was folded in (rows beyond the checkpoint are there)
+        return [f"run store {self.path}: {log} and the run did not close the store: evaluations of the "
+                f"generation in flight ({since}) may be lost (without {self.path.name}-lock their number is "
+                f"unknown); {again}"]
+
+    def _verify_told(self) -> None:
+        told = self.meta.get("told")
+        checkpoint = self._db.execute("SELECT generation, n_told FROM checkpoints ORDER BY generation DESC "
+                                      "LIMIT 1").fetchone()
+        if checkpoint is None:
+            return
+        generation, n_told = checkpoint
+        stored = self._db.execute("SELECT COUNT(*) FROM evaluations WHERE eval < ?", (n_told,)).fetchone()[0]
+        if stored != n_told:
+            raise StoreError(self.path, f"run store {self.path} is inconsistent: its checkpoint of generation "
+                                        f"{generation} has told {n_told} evaluations but only {stored} of them are "
+                                        f"stored; it cannot be resumed exactly (export what is left with "
+                                        f"RunStore.export and start a new run)")
+        if (isinstance(told, Mapping) and (told.get("generation"), told.get("n_told")) == (generation, n_told)
+                and told.get("sha256") != _told_digest(self._db, n_told)):
+            raise StoreError(self.path, f"run store {self.path} is inconsistent: the {n_told} evaluations told up to "
+                                        f"generation {generation} are not those its checkpoint recorded (a damaged "
+                                        f"or edited file); it cannot be resumed exactly")
 
     @contextmanager
     def _transaction(self):
-        with _sigint_deferred():
-            self._db.execute("BEGIN IMMEDIATE")
+        with _signals_deferred():
             try:
-                yield self._db
-            except BaseException:
-                self._db.execute("ROLLBACK")
-                raise
-            self._db.execute("COMMIT")
+                self._db.execute("BEGIN IMMEDIATE")
+                try:
+                    yield self._db
+                except BaseException:
+                    self._db.execute("ROLLBACK")
+                    raise
+                self._db.execute("COMMIT")
+            except sqlite3.DatabaseError as exc:
+                raise _store_error(self.path, exc) from exc
+
+    def fold_wal(self) -> None:
+        """Copy the write-ahead log into the main file and empty it (``PRAGMA wal_checkpoint(TRUNCATE)``)."""
+        try:
+            busy, _, _ = self._db.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchone()
+        except sqlite3.DatabaseError as exc:
+            raise _store_error(self.path, exc) from exc
+        if busy:  # a reader kept a read transaction open for the whole busy timeout
+            warnings.warn(f"run store {self.path}: a reader kept the write-ahead log busy; the main file "
+                          f"lags behind it until the next checkpoint", StoreRecoveryWarning, stacklevel=2)
 
     # -- metadata ------------------------------------------------------------------------------------
     @property
@@ -171,6 +465,8 @@ class RunStore:
                r.eval_time_s, r.wall_time_s, r.completed_at)
         with self._transaction() as db:
             db.execute("INSERT INTO evaluations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", row)
+        self._committed += 1
+        _write_counter(self._lock_fd, self._committed)
 
     def evaluations(self) -> dict[int, EvaluationRecord]:
         """Every stored evaluation by index."""
@@ -184,31 +480,93 @@ class RunStore:
 
     # -- checkpoints ---------------------------------------------------------------------------------
     def write_checkpoint(self, generation: int, n_told: int, state: dict) -> None:
+        """Replace the checkpoint, record the told evaluations' digest, and fold the log into the main file."""
         blob = cloudpickle.dumps(state)
         with self._transaction() as db:
+            told = {"generation": generation, "n_told": n_told, "sha256": _told_digest(db, n_told)}
             db.execute("DELETE FROM checkpoints")
             db.execute("INSERT INTO checkpoints VALUES (?, ?, ?, ?)", (generation, n_told, blob, time.time()))
+            db.execute("INSERT OR REPLACE INTO meta VALUES ('told', ?)", (_json(told),))
+        self.fold_wal()
 
     def latest_checkpoint(self) -> Checkpoint | None:
+        """The latest checkpoint; a :class:`StoreError` naming the store if its blob cannot be read."""
         row = self._db.execute("SELECT generation, n_told, state FROM checkpoints ORDER BY generation DESC "
                                "LIMIT 1").fetchone()
         if row is None:
             return None
-        return Checkpoint(row[0], row[1], pickle.loads(row[2]))
+        try:
+            state = pickle.loads(row[2])
+        except Exception as exc:  # UnpicklingError, EOFError, a missing class...: all mean "unreadable"
+            raise StoreError(self.path, f"run store {self.path}: the optimiser checkpoint of generation {row[0]} "
+                                        f"cannot be read ({type(exc).__name__}: {exc}); the store is damaged") from exc
+        return Checkpoint(row[0], row[1], state)
 
     def elapsed_s(self) -> float:
         """Run time already spent in earlier sessions (the latest ``wall_time_s`` stored)."""
         value = self._db.execute("SELECT MAX(wall_time_s) FROM evaluations").fetchone()[0]
         return 0.0 if value is None or not math.isfinite(value) else float(value)
 
+    # -- copies --------------------------------------------------------------------------------------
+    def export(self, destination: str | Path) -> Path:
+        """A self-contained copy of the store at ``destination`` (which must not exist): SQLite's backup API,
+        a consistent snapshot even while a run writes, in rollback-journal mode (one file, no ``-wal``)."""
+        destination = Path(destination)
+        if destination.exists():
+            raise FileExistsError(f"cannot export run store {self.path}: {destination} already exists")
+        if not destination.parent.is_dir():
+            raise FileNotFoundError(f"cannot export run store {self.path}: directory {destination.parent} does not exist")
+        out = sqlite3.connect(destination)
+        try:
+            self._db.backup(out)
+            out.execute("PRAGMA journal_mode=DELETE")
+        except BaseException:
+            out.close()
+            destination.unlink(missing_ok=True)
+            raise
+        out.close()
+        return destination
+
     def close(self) -> None:
-        """Close the connection (SQLite folds the WAL into the main file when the last one closes)."""
+        """Fold the log into the main file (a writer), close the connection and release the writer lock."""
         if self._db is not None:
-            self._db.close()
-            self._db = None
+            try:
+                if self.writer:
+                    self.fold_wal()
+            finally:
+                self._db.close()
+                self._db = None
+                self._unlock(self._lock_fd)
+                self._lock_fd = None
 
     def __enter__(self) -> "RunStore":
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+_COUNTER_WIDTH = 21  # "%20d\n"
+
+
+def _write_counter(fd: int | None, n: int) -> None:
+    """Write the writer's count of committed evaluations into its lock file (SIGKILL-safe: no fsync needed)."""
+    if fd is not None and fd >= 0:
+        os.pwrite(fd, f"{n:20d}\n".encode(), 0)
+
+
+def _read_counter(fd: int | None) -> int | None:
+    if fd is None or fd < 0:
+        return None
+    text = os.pread(fd, _COUNTER_WIDTH, 0).decode(errors="replace").strip()
+    return int(text) if text.isdigit() else None
+
+
+def _store_error(path, exc: sqlite3.DatabaseError) -> StoreError:
+    """A one-line error naming the store for an SQLite failure."""
+    text = str(exc)
+    if "readonly" in text or "read-only" in text:
+        return StoreError(path, f"run store {path} is read-only ({text}); a run needs to write its store")
+    if "unable to open" in text:
+        return StoreError(path, f"run store {path} cannot be opened ({text})")
+    return StoreError(path, f"run store {path}: {text}")
