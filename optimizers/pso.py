@@ -35,7 +35,8 @@ class PSO(Optimizer):
 
     name = "pso"
     options = {
-        "popsize": Option(80, "particles, evaluated together as one generation (paper: 80 or 120)", int, 1),
+        "popsize": Option(80, "particles, evaluated together as one generation (paper: 80 or 120); at least 2, "
+                              "the CLI's --population rule too (one particle has no swarm to learn from)", int, 2),
         "generations": Option(None, "generations; if set, the default budget is popsize × generations "
                                     "(paper: 30 or 40)", int, 1, allow_none=True),
         "inertia": Option(0.9, "w, weight of the previous velocity", float, 0.0, 1.0),

@@ -391,16 +391,18 @@ class RunStore:
         row = self._db.execute("SELECT generation, n_told FROM checkpoints ORDER BY generation DESC LIMIT 1").fetchone()
         n_told = 0 if row is None else row[1]
         since = "since the start of the run" if row is None else f"after generation {row[0]}, {n_told} told"
-        log = (f"its write-ahead log {self.path.name}-wal is missing" if not wal.exists and in_wal_mode
+        running = self.meta.get("status") == "running"
+        log = (f"its write-ahead log {self.path.name}-wal is missing" if not wal.exists and in_wal_mode and running
                else f"its write-ahead log is torn: {wal.reason}" if wal.torn else "")
         again = f"{rows} evaluations remain and a resume evaluates the lost ones again"
         if committed is not None:  # the writer's own count of its commits: the loss is known exactly
             if committed <= rows:
                 return []
+            where = (f"they were in the generation in flight, {since}" if rows >= n_told
+                     else "some had been told: the main file was damaged or edited")
             return [f"run store {self.path}: {committed - rows} of the {committed} evaluations the run committed are "
-                    f"lost ({log or 'its write-ahead log was replaced'}; they were in the generation in flight, "
-                    f"{since}); {again}"]
-        if self.meta.get("status") != "running" or not log or rows > n_told:
+                    f"lost ({log or 'the file changed after the run wrote it'}; {where}); {again}"]
+        if not running or not log or rows > n_told:
             return []  # closed cleanly, or the log was folded in (rows beyond the checkpoint are there)
         return [f"run store {self.path}: {log} and the run did not close the store: evaluations of the "
                 f"generation in flight ({since}) may be lost (without {self.path.name}-lock their number is "

@@ -48,13 +48,18 @@ def test_social_term_pulls_towards_the_swarm_best_by_a_random_fraction():
 
 
 def test_cognitive_term_pulls_towards_the_particle_best():
-    opt = PSO(SPACE, popsize=1, inertia=0.0, cognitive=1.0, social=0.0, vmax=1.0)
-    opt.x = np.array([[0.2, 0.2, 0.2]])
-    opt.tell(opt.ask(), [1.0])  # personal best (0.2, …); the particle does not move (p = x)
-    assert np.allclose(opt.x, 0.2)
-    opt.x = np.array([[0.6, 0.6, 0.6]])
-    opt.tell(opt.ask(), [3.0])  # worse: the best stays at 0.2, the particle moves towards it
-    assert np.all((opt.x >= 0.2) & (opt.x <= 0.6)) and np.allclose(opt.p, 0.2)
+    opt = PSO(SPACE, popsize=2, inertia=0.0, cognitive=1.0, social=0.0, vmax=1.0)  # particle 1: a bystander
+    opt.x = np.array([[0.2, 0.2, 0.2], [0.9, 0.9, 0.9]])
+    opt.tell(opt.ask(), [1.0, 5.0])  # personal best (0.2, …); the particle does not move (p = x)
+    assert np.allclose(opt.x[0], 0.2)
+    opt.x = np.array([[0.6, 0.6, 0.6], [0.9, 0.9, 0.9]])
+    opt.tell(opt.ask(), [3.0, 5.0])  # worse: the best stays at 0.2, the particle moves towards it
+    assert np.all((opt.x[0] >= 0.2) & (opt.x[0] <= 0.6)) and np.allclose(opt.p[0], 0.2)
+
+
+def test_a_swarm_has_at_least_two_particles_in_the_api_as_on_the_command_line():
+    with pytest.raises(ValueError, match=r"pso: option 'popsize' must be an integer in \[2, inf\], got 1"):
+        PSO(SPACE, popsize=1)
 
 
 @given(st.floats(0.0, 1.0), st.floats(0.0, 4.0), st.floats(0.0, 4.0), st.floats(0.01, 1.0),
@@ -84,9 +89,9 @@ def test_reflect_mirrors_back_and_reverses_that_velocity_component():
 
 
 def test_velocity_is_clamped_to_vmax_before_the_move():
-    x, v = np.full((1, 3), 0.5), np.array([[0.9, -0.9, 0.05]])
-    new_x, new_v = _one_step(x, v, [1.0], inertia=1.0, vmax=0.1)
-    assert np.allclose(new_v, [[0.1, -0.1, 0.05]]) and np.allclose(new_x, 0.5 + new_v)
+    x, v = np.full((2, 3), 0.5), np.array([[0.9, -0.9, 0.05]] * 2)  # p = g = x: pure inertia
+    new_x, new_v = _one_step(x, v, [1.0, 1.0], inertia=1.0, vmax=0.1)
+    assert np.allclose(new_v, [[0.1, -0.1, 0.05]] * 2) and np.allclose(new_x, 0.5 + new_v)
 
 
 def test_partial_generation_updates_only_the_evaluated_particles():
