@@ -15,7 +15,11 @@ subset of the parameters:
 
 Budget split (defaults): the pilot gets ``pilot_fraction`` = 1/3 of the budget, step 1 ``step1_fraction``
 = 1/2 of the rest, step 2 the remainder; with a pilot history, steps 1 and 2 share the whole budget.
-A phase ends exactly at its share: a generation of the inner optimiser is truncated there.
+A phase ends exactly at its share: a generation of the inner optimiser is truncated there.  A phase with
+fewer than ``MIN_GENERATIONS`` (3) inner generations gives a ``UserWarning`` naming the phase, its
+evaluations, the inner batch size and the budget that would give every phase 3 generations; below the hard
+minimum (a pilot of 3 evaluations, the fewest a CR is computed from, and one evaluation per step) the
+budget is refused.
 
 Every point asked holds the non-optimised parameters at exactly their phase's fixed values, so no
 parameter moves outside its phase.  :meth:`report` gives the CR table, the groups and each phase's best.
@@ -23,6 +27,7 @@ parameter moves outside its phase.  :meth:`report` gives the CR table, the group
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -38,8 +43,11 @@ from .problem import ParameterSpace
 __all__ = ["TwoStep"]
 
 _PHASES = ("pilot", "step1", "step2")
-#: The fewest pilot evaluations a convergence rate can be computed from.
+#: The fewest pilot evaluations a convergence rate can be computed from (the hard minimum).
 _MIN_PILOT = 3
+#: Fewer inner generations than this in a phase give a warning: the phase is then little more than the
+#: inner optimiser's random start (a judgement, not from the paper, which ran 30–40 generations per phase).
+MIN_GENERATIONS = 3
 
 
 def _read_history(path: str) -> pd.DataFrame:
@@ -104,17 +112,12 @@ class TwoStep(Optimizer):
         if unknown:
             raise ValueError(f"two-step: option 'carry_over' names unknown parameter(s) {', '.join(map(repr, unknown))}; "
                              f"valid: 'paper', 'none' or names among {', '.join(self.space.names)}")
-        if c["pilot_history"] is not None:
-            n_pilot = 0
-        else:
-            n_pilot = max(_MIN_PILOT, int(round(c["pilot_fraction"] * self.budget)))
-        rest = self.budget - n_pilot
-        n1 = max(1, int(round(c["step1_fraction"] * rest)))
-        n2 = rest - n1
-        if n2 < 1 or rest < 2:
+        self.phase_budget = self._split(self.budget)
+        if min(self.phase_budget["step1"], self.phase_budget["step2"]) < 1:
             raise ValueError(f"two-step: budget {self.budget} is too small: the pilot needs {_MIN_PILOT} evaluations "
                              f"and each step at least one")
-        self.phase_budget = {"pilot": n_pilot, "step1": n1, "step2": n2}
+        self._warn_short_phases()
+        n_pilot, n1 = self.phase_budget["pilot"], self.phase_budget["step1"]
         self.phase_start = {"pilot": 0, "step1": n_pilot, "step2": n_pilot + n1}
         self.cr: pd.Series | None = None
         self.groups: dict[str, list[str]] = {}
@@ -129,6 +132,39 @@ class TwoStep(Optimizer):
             history = _read_history(c["pilot_history"])
             self._rank(history)
             self._enter("step1", self.groups["step1"], fixed=self.space.x0.copy(), start=self.space.x0.copy())
+
+    def _split(self, budget: int) -> dict[str, int]:
+        """Evaluations per phase for ``budget`` (see the module docstring)."""
+        c = self.config
+        n_pilot = 0 if c["pilot_history"] is not None else max(_MIN_PILOT, int(round(c["pilot_fraction"] * budget)))
+        rest = budget - n_pilot
+        n1 = max(1, int(round(c["step1_fraction"] * rest)))
+        return {"pilot": n_pilot, "step1": n1, "step2": rest - n1}
+
+    def _warn_short_phases(self) -> None:
+        """A ``UserWarning`` for each phase with fewer than :data:`MIN_GENERATIONS` inner generations (then
+        the inner optimiser has barely started, and the pilot's CR ranking rests on its first random points)."""
+        d, k = self.space.dim, self.config["top_k"]
+        n_carry = {"paper": 2, "none": 0}.get(self.config["carry_over"].strip(), len(_carry_names(self.config["carry_over"])))
+        dims = {"pilot": d, "step1": k, "step2": min(d, d - k + n_carry)}
+        batch = {}
+        for phase, n in self.phase_budget.items():
+            if n:  # the inner plugin's batch size on a space of the phase's dimension (CMA-ES's depends on it)
+                sub = ParameterSpace(self.space.names[:dims[phase]], self.space.lower[:dims[phase]],
+                                     self.space.upper[:dims[phase]], self.space.x0[:dims[phase]])
+                inner = registry.create(self.config["inner"], sub, 0, budget=n, **self.config["inner_options"])
+                batch[phase] = len(inner.ask())
+        short = [ph for ph in batch if self.phase_budget[ph] < MIN_GENERATIONS * batch[ph]]
+        if not short:
+            return
+        enough = self.budget
+        while any(self._split(enough)[ph] < MIN_GENERATIONS * batch[ph] for ph in batch):
+            enough += 1
+        for ph in short:
+            warnings.warn(f"two-step: phase {ph!r} gets {self.phase_budget[ph]} evaluations, "
+                          f"{self.phase_budget[ph] / batch[ph]:.2g} generations of the inner {self.config['inner']!r} "
+                          f"(popsize {batch[ph]}); a budget of {enough} gives every phase {MIN_GENERATIONS} generations",
+                          UserWarning, stacklevel=4)
 
     def _enter(self, phase: str, names: list[str], fixed: np.ndarray, start: np.ndarray) -> None:
         sp = self.space

@@ -157,3 +157,21 @@ def test_same_seed_same_history():
     _, b = _run(150, seed=5)
     cols = [c for c in a.history.columns if c not in ("wall_time_s", "eval_time_s")]
     pd.testing.assert_frame_equal(a.history[cols], b.history[cols])
+
+
+def test_phases_of_fewer_than_three_inner_generations_are_warned_about_with_the_budget_that_suffices():
+    q = _problem()
+    with pytest.warns(UserWarning) as caught:
+        TwoStep(q.space, 0, budget=80, inner_options={"popsize": 40})  # the issue's --budget 80
+    messages = [str(w.message) for w in caught]
+    assert len(messages) == 3 and all("a budget of 360 gives every phase 3 generations" in m for m in messages)
+    assert messages[0].startswith("two-step: phase 'pilot' gets 27 evaluations, 0.68 generations of the inner "
+                                  "'pso' (popsize 40)")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        TwoStep(q.space, 0, budget=360, inner_options={"popsize": 40})  # the advised budget: silent
+    with pytest.raises(ValueError) as info:
+        TwoStep(q.space, 0, budget=3, inner_options={"popsize": 4})  # below the hard minimum: refused
+    assert "budget 3 is too small: the pilot needs 3 evaluations and each step at least one" in str(info.value)
