@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import re
 import logging
 
 import numpy as np
@@ -164,3 +165,36 @@ def test_the_real_simulation_gives_the_same_bits_on_every_executor():
 
 def _reproducible_frame(history):
     return history.drop(columns=list(TIMING_COLUMNS))
+
+
+def test_the_dask_executors_name_their_extra_when_dask_is_missing(monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if dask[distributed] were not installed
+    for executor in ("dask-local", "tcp://127.0.0.1:8786"):
+        with pytest.raises(ValueError, match=rf"executor '{executor}' needs distributed, which is not installed: "
+                                             r"pip install 'hexapod-gym\[dask\]'"):
+            make_backend(executor, 2, PROBLEM)
+
+
+def test_the_address_dask_scheduler_prints_is_accepted():
+    from optimizers.executors import check_executor
+
+    check_executor("tcp://10.0.0.5:8786", 1)
+    check_executor("dask://10.0.0.5:8786", 1)
+    with pytest.raises(ValueError, match=r"expected dask://HOST:PORT or tcp://HOST:PORT"):
+        check_executor("tcp://10.0.0.5", 1)
+
+
+def test_more_workers_than_cores_warn_with_the_core_count():
+    from optimizers.executors import _cores
+
+    with pytest.warns(UserWarning, match=rf"n_workers={_cores() + 1} is more than this machine's {_cores()} cores"):
+        backend = make_backend("processes", _cores() + 1, PROBLEM)  # no process starts before a submit
+    backend.close()
+
+
+@pytest.mark.parametrize("value", [1.5, 2.0, True, "2", None])
+def test_n_workers_follows_the_integer_rule(value):
+    with pytest.raises(ValueError, match=rf"n_workers must be an integer in \[1, inf\), got {re.escape(repr(value))}"):
+        optimizers.minimize(PROBLEM, 4, n_workers=value, **RUN)

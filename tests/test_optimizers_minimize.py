@@ -96,3 +96,21 @@ def test_bad_optimizer_argument():
         optimizers.minimize(QuadraticProblem(3), 5, optimizer=42, progress=False)
     with pytest.raises(ValueError, match="unknown optimiser 'nope'"):
         optimizers.minimize(QuadraticProblem(3), 5, optimizer="nope", progress=False)
+
+
+@pytest.mark.parametrize("argument, value, valid", [
+    ("seed", 1.5, r"\[0, 4294967295\]"), ("seed", True, r"\[0, 4294967295\]"), ("seed", "3", r"\[0, 4294967295\]"),
+    ("seed", -1, r"\[0, 4294967295\]"), ("seed", 2**32, r"\[0, 4294967295\]"),
+    ("budget", 10.0, r"\[1, inf\)"), ("budget", False, r"\[1, inf\)"), ("budget", "10", r"\[1, inf\)"),
+])
+def test_integer_arguments_are_refused_not_rounded(argument, value, valid):
+    kwargs = {"budget": 10, "seed": 0, argument: value}
+    with pytest.raises(ValueError, match=rf"^{argument} must be an integer in {valid}, got "):
+        optimizers.minimize(QuadraticProblem(3), kwargs.pop("budget"), optimizer="random", progress=False, **kwargs)
+
+
+def test_numpy_integers_are_integers():
+    a = optimizers.minimize(QuadraticProblem(3), np.int64(10), optimizer="random", seed=np.uint32(4),
+                            n_workers=np.int8(1), progress=False)
+    b = optimizers.minimize(QuadraticProblem(3), 10, optimizer="random", seed=4, progress=False)
+    assert a.seed == 4 and a.budget == 10 and a.history["fitness"].equals(b.history["fitness"])

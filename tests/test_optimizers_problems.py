@@ -195,3 +195,18 @@ def test_a_real_fall_is_flagged_and_penalised_in_the_history_and_the_store(tmp_p
     store.close()
     assert len(records) == 3
     assert all("flat:fall" in r.flags and 10.0 <= r.fitness <= 20.0 for r in records.values())
+
+
+def test_the_hexapod_problem_refuses_vectors_of_the_wrong_length_or_type():
+    from hexapod_gym.fitness import Settings
+    from optimizers.hexapod import HexapodProblem
+
+    problem = HexapodProblem(["flat"], Settings(measured_cycles=1))  # all 19 parameters
+    x0 = problem.space.x0
+    for bad in (x0[:18], np.append(x0, 0.1), x0.reshape(1, 19)):
+        for method in (problem.morphology, problem.parameters, problem.evaluate):
+            with pytest.raises(ValueError, match=r"^x must hold 19 values, one per optimised parameter \(outer_leg_y_distance, "):
+                method(bad)
+    with pytest.raises(ValueError, match="x must be a vector of numbers, got dtype <U"):
+        problem.morphology([str(v) for v in x0])
+    assert problem.morphology(x0).to_dict() == problem.parameters(x0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.metadata
+import re
 import sys
 from pathlib import Path
 
@@ -108,8 +109,8 @@ def test_a_broken_entry_point_warns_and_is_unknown(tmp_path, monkeypatch, clean_
 
 
 @pytest.mark.parametrize("options, message", [
-    ({"popsize": 0}, "pso: option 'popsize' must be an integer in [1, inf], got 0"),
-    ({"popsize": 2.5}, "pso: option 'popsize' must be an integer in [1, inf], got 2.5"),
+    ({"popsize": 0}, "pso: option 'popsize' must be an integer in [2, inf], got 0"),
+    ({"popsize": 2.5}, "pso: option 'popsize' must be an integer in [2, inf], got 2.5"),
     ({"inertia": 1.2}, "pso: option 'inertia' must be a number in [0, 1], got 1.2"),
     ({"social": float("nan")}, "pso: option 'social' must be a number in [0, 4], got nan"),
     ({"bounds": "wrap"}, "pso: option 'bounds' must be one of 'clip', 'reflect', got 'wrap'"),
@@ -163,3 +164,16 @@ def test_ask_tell_protocol_is_enforced():
         opt.tell(xs, [1.0, np.inf, 1.0, 1.0])
     opt.tell(xs[:2], [2.0, 1.0])  # a prefix is fine
     assert np.array_equal(opt.recommend(), xs[1]) and opt.n_told == 2
+
+
+def test_a_plugin_whose_extra_is_missing_names_the_extra(monkeypatch, clean_registry):
+    monkeypatch.delitem(registry._REGISTRY, "ga", raising=False)
+    for module in [m for m in sys.modules if m == "pymoo" or m.startswith("pymoo.") or m == "optimizers.ga"]:
+        monkeypatch.delitem(sys.modules, module)
+    monkeypatch.setitem(sys.modules, "pymoo", None)  # as if pymoo were not installed
+    message = "optimizer 'ga' needs pymoo, which is not installed: pip install 'hexapod-gym[ga]'"
+    with pytest.raises(optimizers.MissingExtraError, match=re.escape(message)):
+        registry.factory("ga")
+    with pytest.raises(ValueError, match=re.escape(message)):  # a ValueError too: the CLI prints it in one line
+        optimizers.minimize(QuadraticProblem(3), 4, optimizer="ga", progress=False)
+    assert registry.factory("ng:DE") is not None  # nevergrad is part of the core install
