@@ -39,7 +39,7 @@ report in ``meta["recoveries"]``; a resume then evaluates the lost evaluations a
   against the rows stored tells exactly how many committed evaluations were lost; only evaluations of the
   generation in flight can be (the main file holds everything up to the last checkpoint).  Without the
   ``-lock`` file (copied with the main file alone) the loss is reported as possible, not counted: when the
-  run did not close the store (``status`` ``running``), its log is missing or torn, and the store holds
+  run did not close the store (``status`` ``running``), its log is missing (or empty) or torn, and the store holds
   no evaluation beyond its checkpoint.  A torn log is recognised by reading its frame headers and
   checksums before SQLite does (the WAL format, https://www.sqlite.org/fileformat.html#the_write_ahead_log):
   a partial frame, a damaged frame of the current log, or a damaged header.  A log cut exactly at a
@@ -392,8 +392,9 @@ class RunStore:
         n_told = 0 if row is None else row[1]
         since = "since the start of the run" if row is None else f"after generation {row[0]}, {n_told} told"
         running = self.meta.get("status") == "running"
-        log = (f"its write-ahead log {self.path.name}-wal is missing" if not wal.exists and in_wal_mode and running
-               else f"its write-ahead log is torn: {wal.reason}" if wal.torn else "")
+        # an empty log is as good as a missing one: any reader, even a read-only one, creates it anew
+        log = (f"its write-ahead log {self.path.name}-wal is missing or empty" if wal.size == 0 and in_wal_mode
+               and running else f"its write-ahead log is torn: {wal.reason}" if wal.torn else "")
         again = f"{rows} evaluations remain and a resume evaluates the lost ones again"
         if committed is not None:  # the writer's own count of its commits: the loss is known exactly
             if committed <= rows:
@@ -406,7 +407,7 @@ class RunStore:
             return []  # closed cleanly, or the log was folded in (rows beyond the checkpoint are there)
         return [f"run store {self.path}: {log} and the run did not close the store: evaluations of the "
                 f"generation in flight ({since}) may be lost (without {self.path.name}-lock their number is "
-                f"unknown); {again}"]
+                f"unknown; none, if the run was killed right after its checkpoint); {again}"]
 
     def _verify_told(self) -> None:
         told = self.meta.get("told")

@@ -28,3 +28,16 @@ def test_quick_mode_writes_every_measurement(tmp_path):
     store = table[table["metric"] == "size_per_1000_evals"]["value"]
     assert len(store) == 1 and 0.1 < store.iloc[0] < 100  # MB per 1000 evaluations
     assert "speed-up" in done.stdout and sorted(p.name for p in tmp_path.iterdir()) == ["throughput.csv"]
+
+
+def test_reliability_quick_mode_runs_the_store_scenarios_without_a_failure(tmp_path):
+    # the signal scenarios (sigterm, sigkill-workers) are tests of their own in test_optimizers_lifecycle.py
+    scenarios = ["sigkill", "main-file-only", "torn-wal", "concurrent-resume"]
+    script = SCRIPT.parent / "reliability_store.py"
+    done = subprocess.run([sys.executable, str(script), "--quick", *(f"--scenario={s}" for s in scenarios)],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr[-2000:]
+    rows = [line.split() for line in done.stdout.splitlines()[1:5]]
+    assert [r[0] for r in rows] == scenarios
+    assert all(r[1] == "1" and r[2] == "0" for r in rows)  # one attempt each, no failure
+    assert list(tmp_path.iterdir()) == []
