@@ -130,6 +130,28 @@ def cmd_optimize(args) -> int:
     return 0
 
 
+# ---------------------------------------------------------------------------------------------- store-export
+def cmd_store_export(args) -> int:
+    from optimizers.store import RunStore
+
+    source = Path(args.run)
+    store_path = source / "store.sqlite" if source.is_dir() else source
+    with RunStore.open(store_path) as store:
+        out = store.export(args.out)
+        n = store.count()
+    print(f"exported the {n} evaluations of {store_path} to {out} (one self-contained file)")
+    return 0
+
+
+def _add_store_export(sub) -> None:
+    x = sub.add_parser("store-export", help="copy a run's store into one self-contained file",
+                       description="Copy RUN_DIR/store.sqlite (or a store file) into OUT with SQLite's backup API: "
+                                   "a consistent snapshot, even of a running run, in one file without -wal.")
+    x.add_argument("run", metavar="RUN_DIR", help="a run directory or a store file")
+    x.add_argument("out", metavar="OUT", help="the file to write (must not exist)")
+    x.set_defaults(func=cmd_store_export)
+
+
 # ---------------------------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -192,6 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("scenarios", help="the registered scenario ids", description="List the Gymnasium ids.")
     s.set_defaults(func=cmd_scenarios)
+    _add_store_export(sub)
     return p
 
 

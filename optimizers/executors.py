@@ -435,6 +435,9 @@ def check_executor(executor, n_workers: int) -> None:
         if not host or not port.isdigit() or not 0 < int(port) < 65536:
             raise ValueError(f"executor {executor!r}: expected dask://HOST:PORT or tcp://HOST:PORT with a port "
                              f"in [1, 65535]")
+        require("distributed", f"executor {executor!r}")
+    elif executor == "dask-local":
+        require("distributed", f"executor {executor!r}")
     elif executor not in ("processes", "dask-local"):
         raise ValueError(f"executor must be None, {_EXECUTOR_NAMES}, a concurrent.futures.Executor or a "
                          f"distributed.Client, got {executor!r}")

@@ -257,3 +257,17 @@ def test_an_empty_sqlite_file_is_not_called_a_foreign_file(tmp_path):
     sqlite3.connect(path).execute("PRAGMA user_version=1").connection.close()  # a store copied without its log, as
     with pytest.raises(StoreError, match="holds no run-store tables.*without its write-ahead log run.db-wal"):
         RunStore.open(path)  # WAL-only stores were before the main file was checkpointed
+
+
+def test_the_store_export_command_writes_a_self_contained_copy(tmp_path, capsys):
+    from hexapod_gym.cli import main
+
+    run = tmp_path / "run"
+    run.mkdir()
+    optimizers.minimize(_problem(), BUDGET, store=run / "store.sqlite", **RUN)
+    assert main(["store-export", str(run), str(tmp_path / "copy.db")]) == 0
+    assert f"exported the {BUDGET} evaluations of {run / 'store.sqlite'}" in capsys.readouterr().out
+    with RunStore.open(tmp_path / "copy.db") as store:
+        assert store.count() == BUDGET and store.meta["status"] == "complete"
+    assert main(["store-export", str(run), str(tmp_path / "copy.db")]) == 2  # never overwrites
+    assert "already exists" in capsys.readouterr().err
