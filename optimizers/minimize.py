@@ -153,14 +153,39 @@ def _sigterm_as_interrupt():
 _FAILED_FLAGS = {WORKER_FAILED, EVALUATION_ERROR}
 
 
-def _all_failed_error(failed: list[EvaluationRecord], n_workers: int, parallel: bool) -> WorkersFailedError:
-    flags = sorted({f for r in failed for f in r.flags if f in _FAILED_FLAGS})
-    error = next((r.error for r in failed if r.error), "") or ""
-    cause = error.strip().splitlines()[-1] if error.strip() else "no error text"
-    hint = f" ({SPAWN_HINT})" if parallel else ""
-    return WorkersFailedError(
-        f"every worker failed its first evaluation ({len(failed)} of {len(failed)} with {n_workers} worker(s): "
-        f"{', '.join(flags)}): {cause}; nothing was stored for them{hint}")
+class _Probation:
+    """Holds back the first outcomes of a session while every one of them failed; when as many have failed as
+    there are workers (at least two, at most the first batch), the run stops (see the module docstring)."""
+
+    def __init__(self, parallel: bool):
+        self.parallel, self.size, self.held = parallel, None, []
+        self.n_workers = 1
+
+    def begin(self, n_workers: int, batch: int) -> None:
+        if self.size is None:
+            self.size, self.n_workers = min(max(2, n_workers), batch), n_workers
+
+    def admit(self, record: EvaluationRecord) -> list[EvaluationRecord]:
+        """The records to store now (``record`` and any held back): none while all have failed so far."""
+        if not self.size:
+            return [record]
+        if _FAILED_FLAGS & set(record.flags):
+            self.held.append(record)
+            if len(self.held) >= self.size:
+                raise self._error()
+            return []
+        self.size = 0  # one success: the workers work
+        admitted, self.held = [*self.held, record], []
+        return admitted
+
+    def _error(self) -> WorkersFailedError:
+        flags = sorted({f for r in self.held for f in r.flags if f in _FAILED_FLAGS})
+        error = next((r.error for r in self.held if r.error), "") or ""
+        cause = error.strip().splitlines()[-1] if error.strip() else "no error text"
+        hint = f" ({SPAWN_HINT})" if self.parallel else ""
+        return WorkersFailedError(
+            f"every worker failed its first evaluation ({len(self.held)} of {len(self.held)} with {self.n_workers} "
+            f"worker(s): {', '.join(flags)}): {cause}; nothing was stored for them{hint}")
 
 
 def _open_store(path, meta: dict, resume: bool) -> tuple[RunStore, bool]:
@@ -306,33 +331,7 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         records = history.rows
         bar = tqdm(total=budget, initial=len(records), unit="eval", desc=name, disable=not progress)
         stopped, verify = False, resumed
-        # The first outcomes of this session are held back until one succeeds (see the module docstring)
-        probation, held = None, []
-
-        def record(outcome) -> None:
-            nonlocal best
-            ev = outcome.evaluation
-            r = EvaluationRecord(outcome.index, generation, outcome.x, problem.parameters(outcome.x),
-                                 dict(ev.objectives), ev.fitness, ev.flags, outcome.error, outcome.attempts,
-                                 outcome.eval_time_s, offset_s + time.perf_counter() - start, time.time())
-            if probation:
-                if _FAILED_FLAGS & set(ev.flags):
-                    held.append(r)
-                    if len(held) >= probation:
-                        raise _all_failed_error(held, backend.n_workers, not isinstance(executor_used, str)
-                                                or executor_used != "serial")
-                    return
-            for r in [*held, r]:
-                if run_store is not None:
-                    run_store.write_evaluation(r)
-                row = history.add(r)
-                if best is None or (row.fitness, row.eval) < (best.fitness, best.eval):
-                    best = row
-                    bar.set_postfix(best=f"{best.fitness:.6g}", refresh=False)
-                bar.update(1)
-            held.clear()
-
-        executor_used = executor if executor is not None else ("serial" if n_workers == 1 else "processes")
+        probation = _Probation(parallel=executor not in ("serial", None) or n_workers != 1)
         with _sigterm_as_interrupt(), make_backend(executor, n_workers, problem) as backend, bar:
             if best is not None:
                 bar.set_postfix(best=f"{best.fitness:.6g}")
@@ -343,15 +342,25 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                     _check_stored(records, indices, xs, generation, name)
                     verify = False
                 missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
-                if missing and probation is None:
-                    probation = min(max(2, backend.n_workers), len(missing))
+                if missing:
+                    probation.begin(backend.n_workers, len(missing))
                 if missing and status is None:  # a resume that gets this far is running again
                     run_store.set_meta("status", "running")
                     status = "failed"
                 for outcome in backend.run(missing):
-                    record(outcome)
-                    if not held:
-                        probation = 0
+                    ev = outcome.evaluation
+                    record = EvaluationRecord(outcome.index, generation, outcome.x, problem.parameters(outcome.x),
+                                              dict(ev.objectives), ev.fitness, ev.flags, outcome.error,
+                                              outcome.attempts, outcome.eval_time_s,
+                                              offset_s + time.perf_counter() - start, time.time())
+                    for record in probation.admit(record):
+                        if run_store is not None:
+                            run_store.write_evaluation(record)
+                        row = history.add(record)
+                        if best is None or (row.fitness, row.eval) < (best.fitness, best.eval):
+                            best = row
+                            bar.set_postfix(best=f"{best.fitness:.6g}", refresh=False)
+                        bar.update(1)
                 fitnesses = np.array([records[i].fitness for i in indices])
                 opt.tell(xs, fitnesses)
                 n_told += len(xs)
