@@ -28,7 +28,8 @@ One writer.  A writer (:meth:`RunStore.create`, ``open(write=True)``) holds an e
 small file ``<store>-lock`` next to the store (released by the kernel when the process dies); a second
 writer gets :class:`StoreBusyError` at once.  The writer also keeps in that file, as text, the number of
 evaluations it has committed (rewritten after each commit, no fsync: it survives a SIGKILL like the
-commits do).  On systems without ``fcntl`` (Windows) there is neither lock nor count.
+commits do; a death between a commit and its count leaves the count one short, so a loss is then
+under-counted by one, never invented).  On systems without ``fcntl`` (Windows) there is neither lock nor count.
 
 Consistency.  What can go wrong after a crash, and what :meth:`RunStore.open` does about it (checked while
 no writer is alive; it warns with a :class:`StoreRecoveryWarning`, and ``write=True`` also records the
@@ -244,13 +245,20 @@ def inspect_wal(store_path: str | Path) -> WalState:
 
 
 # ---------------------------------------------------------------------------------------- digest
-def _told_digest(db: sqlite3.Connection, n_told: int) -> str:
-    """SHA-256 over the stored rows ``eval < n_told`` (index, exact x text, fitness, flags, error)."""
-    h = hashlib.sha256()
-    for row in db.execute("SELECT eval, generation, x, fitness, flags, error FROM evaluations WHERE eval < ? "
-                          "ORDER BY eval", (n_told,)):
+def _told_digest(db: sqlite3.Connection, n_told: int, start: int = 0, previous: str = "") -> str:
+    """SHA-256 chained over the told generations: each generation's rows (index, generation, exact x text,
+    fitness, flags, error) hashed onto the digest of the generations before.  ``start``/``previous``
+    continue a chain from the digest of the first ``start`` evaluations (each checkpoint adds one
+    generation, so a run hashes each row once)."""
+    digest, h, current = previous, None, None
+    for row in db.execute("SELECT eval, generation, x, fitness, flags, error FROM evaluations WHERE eval >= ? AND "
+                          "eval < ? ORDER BY eval", (start, n_told)):
+        if row[1] != current:
+            if h is not None:
+                digest = h.hexdigest()
+            h, current = hashlib.sha256(digest.encode()), row[1]
         h.update(f"{row[0]}|{row[1]}|{row[2]}|{float(row[3]).hex()}|{row[4]}|{row[5]}\n".encode())
-    return h.hexdigest()
+    return digest if h is None else h.hexdigest()
 
 
 class RunStore:
@@ -263,6 +271,7 @@ class RunStore:
         self._lock_fd = lock_fd
         self.writer = writer
         self._committed = 0
+        self._told = None  # meta["told"] as this writer last wrote or verified it
 
     # -- opening -------------------------------------------------------------------------------------
     @classmethod
@@ -422,11 +431,13 @@ class RunStore:
                                         f"{generation} has told {n_told} evaluations but only {stored} of them are "
                                         f"stored; it cannot be resumed exactly (export what is left with "
                                         f"RunStore.export and start a new run)")
-        if (isinstance(told, Mapping) and (told.get("generation"), told.get("n_told")) == (generation, n_told)
-                and told.get("sha256") != _told_digest(self._db, n_told)):
+        if not (isinstance(told, Mapping) and (told.get("generation"), told.get("n_told")) == (generation, n_told)):
+            return  # written before digests were kept
+        if told.get("sha256") != _told_digest(self._db, n_told):
             raise StoreError(self.path, f"run store {self.path} is inconsistent: the {n_told} evaluations told up to "
                                         f"generation {generation} are not those its checkpoint recorded (a damaged "
                                         f"or edited file); it cannot be resumed exactly")
+        self._told = dict(told)
 
     @contextmanager
     def _transaction(self):
@@ -486,10 +497,15 @@ class RunStore:
         """Replace the checkpoint, record the told evaluations' digest, and fold the log into the main file."""
         blob = cloudpickle.dumps(state)
         with self._transaction() as db:
-            told = {"generation": generation, "n_told": n_told, "sha256": _told_digest(db, n_told)}
+            told = self._told
+            if not (isinstance(told, Mapping) and isinstance(told.get("n_told"), int) and told["n_told"] <= n_told):
+                told = {"n_told": 0, "sha256": ""}  # a store written before digests were kept: from the start
+            told = {"generation": generation, "n_told": n_told,
+                    "sha256": _told_digest(db, n_told, told["n_told"], told["sha256"])}
             db.execute("DELETE FROM checkpoints")
             db.execute("INSERT INTO checkpoints VALUES (?, ?, ?, ?)", (generation, n_told, blob, time.time()))
             db.execute("INSERT OR REPLACE INTO meta VALUES ('told', ?)", (_json(told),))
+        self._told = told
         self.fold_wal()
 
     def latest_checkpoint(self) -> Checkpoint | None:
