@@ -198,3 +198,4 @@ def test_more_workers_than_cores_warn_with_the_core_count():
 def test_n_workers_follows_the_integer_rule(value):
     with pytest.raises(ValueError, match=rf"n_workers must be an integer in \[1, inf\), got {re.escape(repr(value))}"):
         optimizers.minimize(PROBLEM, 4, n_workers=value, **RUN)
+

@@ -19,7 +19,7 @@ import pytest
 import optimizers
 from optimizers import TIMING_COLUMNS, QuadraticProblem, RunStore
 from optimizers.executors import WorkersFailedError
-from test_optimizers_problems import FailingProblem, SlowQuadratic, calls
+from test_optimizers_problems import FailingProblem, SlowQuadratic, WarmingProblem, calls
 
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
@@ -76,19 +76,6 @@ def test_one_failing_first_evaluation_is_recorded_and_the_run_goes_on():
     result = optimizers.minimize(FailsFirst(4), 12, optimizer="random", options={"popsize": 6}, seed=2, progress=False)
     assert result.history.loc[0, "flags"] == ("evaluation_error",) and result.n_evaluations == 12
     assert (result.history.loc[1:, "flags"] == ()).all()
-
-
-class WarmingProblem(QuadraticProblem):
-    """A quadratic whose ``warm_up`` takes ``warm_s`` and appends this process's id to ``log_path``."""
-
-    def __init__(self, dim=3, *, warm_s=0.3, log_path=None, **kwargs):
-        super().__init__(dim, **kwargs)
-        self.warm_s, self.log_path = warm_s, log_path
-
-    def warm_up(self):
-        time.sleep(self.warm_s)
-        with open(self.log_path, "a") as f:
-            f.write(f"{os.getpid()}\n")
 
 
 @pytest.mark.parametrize("executor, n_workers", [("serial", 1), ("processes", 2)])

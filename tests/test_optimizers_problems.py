@@ -111,6 +111,19 @@ class CountingProblem(QuadraticProblem):
         return evaluation
 
 
+class WarmingProblem(QuadraticProblem):
+    """A quadratic whose ``warm_up`` takes ``warm_s`` and appends its process id to ``log_path``."""
+
+    def __init__(self, dim=3, *, warm_s=0.3, log_path=None, **kwargs):
+        super().__init__(dim, **kwargs)
+        self.warm_s, self.log_path = warm_s, log_path
+
+    def warm_up(self):
+        time.sleep(self.warm_s)
+        with open(self.log_path, "a") as f:
+            f.write(f"{os.getpid()}\n")
+
+
 class SimulatedCrash(BaseException):
     """Stands for the process dying: not an ``Exception``, so nothing records it as a failed evaluation."""
 
