@@ -28,6 +28,7 @@ evaluations — one per worker, at least two, at most the first batch — all fa
 from __future__ import annotations
 
 import importlib.metadata
+import multiprocessing
 import platform
 import signal
 import threading
@@ -296,6 +297,10 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
     progress:
         Show a tqdm bar (evaluations done / budget, best fitness, ETA).
     """
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        # a spawned worker importing the main script, which calls minimize at its top level: stop at once
+        # (the same test as multiprocessing's own "bootstrapping phase" error), before any work
+        raise WorkersFailedError(f"minimize was called while a worker process imported the main script: {SPAWN_HINT}")
     name, make = _resolve(optimizer)
     options = dict(options or {})
     space = problem.space

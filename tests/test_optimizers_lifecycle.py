@@ -31,14 +31,12 @@ def _env() -> dict:
 
 def test_a_quick_start_script_without_the_main_guard_stops_at_once_with_the_spawn_idiom(tmp_path):
     script = tmp_path / "quick_start.py"
+    # the README's quick start, on the cheap stand-in problem (what fails is the script, not the physics)
     script.write_text(textwrap.dedent("""
-        from hexapod_gym.fitness import Settings
-        from optimizers import minimize
-        from optimizers.hexapod import HexapodProblem
+        from optimizers import QuadraticProblem, minimize
 
-        problem = HexapodProblem(["flat"], Settings(measured_cycles=1), parameters=["body_height"])
-        result = minimize(problem, budget=8, optimizer="cmaes", n_workers=2, executor="processes", seed=1,
-                          progress=False)
+        result = minimize(QuadraticProblem(4), budget=8, optimizer="cmaes", n_workers=2, executor="processes",
+                          seed=1, progress=False)
         print("RESULT", result.best_fitness)
     """))
     start = time.monotonic()
