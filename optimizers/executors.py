@@ -42,6 +42,10 @@ and tells in ask order, so results never depend on the backend.  Faults:
   so the first death reaches us; a remote scheduler applies its own ``allowed-failures`` (Dask's default: 3
   reschedules) before we see a ``KilledWorker``.  A user-supplied ``concurrent.futures`` executor cannot be
   replaced: a worker death there raises ``RuntimeError``.
+- worker processes of ``"processes"`` that die before any of them reached its initializer (a script
+  without ``if __name__ == "__main__":`` under ``spawn``) raise :class:`WorkersFailedError` at once, with
+  no retry.  Interrupted (Ctrl-C, SIGTERM), the backend terminates its worker processes instead of waiting
+  for their evaluations.
 """
 
 from __future__ import annotations
