@@ -481,6 +481,9 @@ class RunStore:
             try:
                 if self.writer:
                     self.fold_wal()
+            except StoreError as exc:  # the commits are safe in the log; say so instead of hiding another error
+                warnings.warn(f"{exc}; the main file lags behind its write-ahead log, keep both files",
+                              StoreRecoveryWarning, stacklevel=2)
             finally:
                 self._db.close()
                 self._db = None
