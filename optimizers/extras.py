@@ -13,7 +13,7 @@ from types import ModuleType
 __all__ = ["EXTRAS", "MissingExtraError", "require", "missing_extra"]
 
 #: Top-level module → the extra that installs it.
-EXTRAS = {"pymoo": "ga", "distributed": "dask", "dask": "dask", "optuna": "optuna", "ioh": "ioh",
+EXTRAS = {"pymoo": "ga", "distributed": "dask", "dask": "dask", "optuna": "optuna", "cmaes": "optuna", "ioh": "ioh",
           "pyarrow": "parquet", "imageio_ffmpeg": "video", "stable_baselines3": "rl", "torch": "rl"}
 
 
