@@ -18,17 +18,29 @@ evaluation's objective vector is recorded among its objectives under those names
 store's objectives JSON); a multi-objective plugin is built with the problem's ``n_objectives`` and told
 the vectors, any other plugin minimises the scalar ``fitness``.
 
-Ctrl-C (``KeyboardInterrupt``): the store write in progress is finished, the store is marked
-``interrupted`` and closed, workers are released, and the ``KeyboardInterrupt`` is re-raised; resume later.
+Ctrl-C (``KeyboardInterrupt``) or SIGTERM (how ``timeout``, SLURM and ``kill`` stop a job; raised as
+:class:`Terminated`, a ``KeyboardInterrupt``, when SIGTERM has no handler of the caller's): the store write
+in progress is finished, the store is marked ``interrupted`` and closed, the worker processes are ended,
+and the exception is re-raised; resume later.  A resume that fails before it evaluates anything (a store
+that does not match, a damaged checkpoint, an unreachable scheduler) leaves the stored status as it was.
+
+Workers that cannot evaluate at all stop the run with one :class:`~optimizers.executors.WorkersFailedError`
+instead of a history of penalties: worker processes that die before they start, or a session whose first
+evaluations — one per worker, at least two, at most the first batch — all fail (``evaluation_error`` or
+``worker_failed``); those are not stored.
 """
 
 from __future__ import annotations
 
 import functools
 import importlib.metadata
+import multiprocessing
 import platform
+import signal
+import threading
 import time
 from collections.abc import Callable, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -37,8 +49,8 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from . import registry
-from .base import Optimizer
-from .executors import make_backend
+from .base import MAX_SEED, Optimizer, as_integer
+from .executors import EVALUATION_ERROR, SPAWN_HINT, WORKER_FAILED, WorkersFailedError, make_backend
 from .multiobjective import is_multi_objective, recorded_vector
 from .problem import Problem
 from .store import EvaluationRecord, RunStore, normalise
@@ -46,7 +58,7 @@ from .store import EvaluationRecord, RunStore, normalise
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS"]
+__all__ = ["minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS", "Terminated"]
 
 #: History columns that measure time (they differ between runs; everything else is reproducible).
 TIMING_COLUMNS = ("wall_time_s", "eval_time_s")
@@ -126,11 +138,70 @@ def _versions(opt: Optimizer) -> dict[str, str]:
     return versions
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived during :func:`minimize` (handled like Ctrl-C: the run can be resumed)."""
+
+
+@contextmanager
+def _sigterm_as_interrupt():
+    """Raise :class:`Terminated` on SIGTERM while the run goes on (main thread, no handler of the caller's)."""
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) != signal.SIG_DFL:
+        yield
+        return
+
+    def terminated(signum, frame):
+        raise Terminated("SIGTERM")
+
+    signal.signal(signal.SIGTERM, terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+_FAILED_FLAGS = {WORKER_FAILED, EVALUATION_ERROR}
+
+
+class _Probation:
+    """Holds back the first outcomes of a session while every one of them failed; when as many have failed as
+    there are workers (at least two, at most the first batch), the run stops (see the module docstring)."""
+
+    def __init__(self, parallel: bool):
+        self.parallel, self.size, self.held = parallel, None, []
+        self.n_workers = 1
+
+    def begin(self, n_workers: int, batch: int) -> None:
+        if self.size is None:
+            self.size, self.n_workers = min(max(2, n_workers), batch), n_workers
+
+    def admit(self, record: EvaluationRecord) -> list[EvaluationRecord]:
+        """The records to store now (``record`` and any held back): none while all have failed so far."""
+        if not self.size:
+            return [record]
+        if _FAILED_FLAGS & set(record.flags):
+            self.held.append(record)
+            if len(self.held) >= self.size:
+                raise self._error()
+            return []
+        self.size = 0  # one success: the workers work
+        admitted, self.held = [*self.held, record], []
+        return admitted
+
+    def _error(self) -> WorkersFailedError:
+        flags = sorted({f for r in self.held for f in r.flags if f in _FAILED_FLAGS})
+        error = next((r.error for r in self.held if r.error), "") or ""
+        cause = error.strip().splitlines()[-1] if error.strip() else "no error text"
+        hint = f" ({SPAWN_HINT})" if self.parallel else ""
+        return WorkersFailedError(
+            f"every worker failed its first evaluation ({len(self.held)} of {len(self.held)} with {self.n_workers} "
+            f"worker(s): {', '.join(flags)}): {cause}; nothing was stored for them{hint}")
+
+
 def _open_store(path, meta: dict, resume: bool) -> tuple[RunStore, bool]:
     path = Path(path)
-    if not (resume and path.exists()):
+    if not (resume and path.exists()):  # resume=True on a missing file starts the run (documented)
         return RunStore.create(path, meta), False
-    store = RunStore.open(path)
+    store = RunStore.open(path, write=True)
     stored = store.meta
     diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
     if diffs:
@@ -229,18 +300,27 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         Called with a :class:`GenerationInfo` after each generation; returning ``True`` stops the run
         (``Result.stopped_early``; a resume continues it).
     seed:
-        Seed of the optimiser; the same seed gives the same history.
+        Seed of the optimiser, an integer in [0, 2**32 − 1]; the same seed gives the same history.
+        ``seed``, ``budget`` and ``n_workers`` follow one rule (:func:`~optimizers.base.as_integer`): an
+        ``int`` or a NumPy integer, never a bool, a float or a string.
     store, resume:
-        Path of the SQLite run store (see :mod:`optimizers.store`); ``resume=True`` continues the run stored
-        there (or starts it, if the file does not exist yet).  Without ``resume`` the file must not exist.
+        Path of the SQLite run store (see :mod:`optimizers.store`; its directory must exist);
+        ``resume=True`` continues the run stored there, or starts it if the file does not exist yet (so
+        the same call starts and continues a run).  Without ``resume`` the file must not exist.
     progress:
         Show a tqdm bar (evaluations done / budget, best fitness, ETA).
     """
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        # a spawned worker importing the main script, which calls minimize at its top level: stop at once
+        # (the same test as multiprocessing's own "bootstrapping phase" error), before any work
+        raise WorkersFailedError(f"minimize was called while a worker process imported the main script: {SPAWN_HINT}")
     name, make = _resolve(optimizer)
     options = dict(options or {})
     space = problem.space
-    if budget is not None and (isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1):
-        raise ValueError(f"budget must be an integer in [1, inf), got {budget!r}")
+    seed = as_integer("seed", seed, 0, MAX_SEED)
+    as_integer("n_workers", n_workers, 1)
+    if budget is not None:
+        budget = as_integer("budget", budget, 1)
     # Multi-objective: the optimiser is built for the problem's number of objectives and told the vectors.
     vector_names = tuple(problem.objective_names)
     multi = is_multi_objective(make)
@@ -255,16 +335,15 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         if budget is None:
             raise ValueError(f"budget is required for optimizer {name!r} (it has no default budget)")
         opt = make(space, seed, budget=budget, **options)
-    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1:
-        raise ValueError(f"budget must be an integer in [1, inf), got {budget!r}")
-    budget = int(budget)
+    budget = as_integer("budget", budget, 1)
     meta = {"problem": problem.describe(), "optimizer": name, "options": opt.config, "seed": int(seed),
             "budget": budget, "versions": _versions(opt), "created_at": time.time(), "status": "running"}
 
     run_store, resumed = _open_store(store, meta, resume) if store is not None else (None, False)
     history = _History()
     generation, n_told, offset_s = 0, 0, 0.0
-    status = "failed"
+    # What the store's status becomes at the end; None: leave it (a resume that fails before it evaluates)
+    status = None if resumed else "failed"
     try:
         if resumed:
             history = _History(run_store.evaluations().values())
@@ -273,13 +352,13 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
             if checkpoint is not None:
                 opt.load_state_dict(checkpoint.state)
                 generation, n_told = checkpoint.generation + 1, checkpoint.n_told
-            run_store.set_meta("status", "running")
         start = time.perf_counter()
         best = history.best()
         records = history.rows
         bar = tqdm(total=budget, initial=len(records), unit="eval", desc=name, disable=not progress)
         stopped, verify = False, resumed
-        with make_backend(executor, n_workers, problem) as backend, bar:
+        probation = _Probation(parallel=executor not in ("serial", None) or n_workers != 1)
+        with _sigterm_as_interrupt(), make_backend(executor, n_workers, problem) as backend, bar:
             if best is not None:
                 bar.set_postfix(best=f"{best.fitness:.6g}")
             while n_told < budget and not stopped:
@@ -289,6 +368,11 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                     _check_stored(records, indices, xs, generation, name)
                     verify = False
                 missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
+                if missing:
+                    probation.begin(backend.n_workers, len(missing))
+                if missing and status is None:  # a resume that gets this far is running again
+                    run_store.set_meta("status", "running")
+                    status = "failed"
                 for outcome in backend.run_batches(missing):
                     ev = outcome.evaluation
                     objectives = dict(ev.objectives)
@@ -301,13 +385,14 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                                               objectives, ev.fitness, ev.flags, outcome.error,
                                               outcome.attempts, outcome.eval_time_s,
                                               offset_s + time.perf_counter() - start, time.time())
-                    if run_store is not None:
-                        run_store.write_evaluation(record)
-                    row = history.add(record)
-                    if best is None or (row.fitness, row.eval) < (best.fitness, best.eval):
-                        best = row
-                        bar.set_postfix(best=f"{best.fitness:.6g}", refresh=False)
-                    bar.update(1)
+                    for record in probation.admit(record):
+                        if run_store is not None:
+                            run_store.write_evaluation(record)
+                        row = history.add(record)
+                        if best is None or (row.fitness, row.eval) < (best.fitness, best.eval):
+                            best = row
+                            bar.set_postfix(best=f"{best.fitness:.6g}", refresh=False)
+                        bar.update(1)
                 fitnesses = np.array([records[i].fitness for i in indices])
                 if multi:
                     opt.tell(xs, fitnesses, [recorded_vector(records[i].objectives(), vector_names) for i in indices])
@@ -322,13 +407,17 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                     stopped = bool(callback(info))
                 generation += 1
         status = "complete" if n_told >= budget else "stopped"
-    except KeyboardInterrupt:
-        status = "interrupted"
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (Terminated)
+        if status is not None:
+            status = "interrupted"
         raise
     finally:
         if run_store is not None:
-            run_store.set_meta("status", status)
-            run_store.close()
+            try:
+                if status is not None:
+                    run_store.set_meta("status", status)
+            finally:
+                run_store.close()
     return Result(best_parameters=problem.parameters(best.x), best_fitness=best.fitness, best_x=best.x.copy(),
                   best_eval=best.eval, history=history.frame(), n_evaluations=len(records), optimizer=name,
                   options=dict(opt.config), seed=int(seed), budget=budget,
@@ -343,7 +432,7 @@ def resume(path: str | Path, problem: Problem, *, optimizer=None, **kwargs) -> R
     ``optimizer`` is needed only when the run used a factory that is not registered under its name;
     ``kwargs`` go to :func:`minimize` (``executor``, ``n_workers``, ``callback``, ``progress``).
     """
-    store = RunStore.open(path)
+    store = RunStore.open(path, write=True)  # reports what a crash lost, once, and records it
     try:
         meta = store.meta
     finally:

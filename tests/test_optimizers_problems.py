@@ -111,6 +111,19 @@ class CountingProblem(QuadraticProblem):
         return evaluation
 
 
+class WarmingProblem(QuadraticProblem):
+    """A quadratic whose ``warm_up`` takes ``warm_s`` and appends its process id to ``log_path``."""
+
+    def __init__(self, dim=3, *, warm_s=0.3, log_path=None, **kwargs):
+        super().__init__(dim, **kwargs)
+        self.warm_s, self.log_path = warm_s, log_path
+
+    def warm_up(self):
+        time.sleep(self.warm_s)
+        with open(self.log_path, "a") as f:
+            f.write(f"{os.getpid()}\n")
+
+
 class SimulatedCrash(BaseException):
     """Stands for the process dying: not an ``Exception``, so nothing records it as a failed evaluation."""
 
@@ -195,3 +208,18 @@ def test_a_real_fall_is_flagged_and_penalised_in_the_history_and_the_store(tmp_p
     store.close()
     assert len(records) == 3
     assert all("flat:fall" in r.flags and 10.0 <= r.fitness <= 20.0 for r in records.values())
+
+
+def test_the_hexapod_problem_refuses_vectors_of_the_wrong_length_or_type():
+    from hexapod_gym.fitness import Settings
+    from optimizers.hexapod import HexapodProblem
+
+    problem = HexapodProblem(["flat"], Settings(measured_cycles=1))  # all 19 parameters
+    x0 = problem.space.x0
+    for bad in (x0[:18], np.append(x0, 0.1), x0.reshape(1, 19)):
+        for method in (problem.morphology, problem.parameters, problem.evaluate):
+            with pytest.raises(ValueError, match=r"^x must hold 19 values, one per optimised parameter \(outer_leg_y_distance, "):
+                method(bad)
+    with pytest.raises(ValueError, match="x must be a vector of numbers, got dtype <U"):
+        problem.morphology([str(v) for v in x0])
+    assert problem.morphology(x0).to_dict() == problem.parameters(x0)
