@@ -45,6 +45,8 @@ QUICK_FORMS: list[tuple[str, tuple]] = [
     (r"^hexapod-gym pareto\b", ("run", "--budget 6 --population 4 --scenario flat --cycles 1 --executor serial "
                                       "--quiet --no-figures --out {out}", {})),
     (r"^python benchmarks/paper_reproduction\.py\b", ("run", "--quick --workers 1 --out {out}", {})),
+    (r"^python benchmarks/simulation_speed\.py --batch$",
+     ("delegated", "tests/test_benchmarks.py::test_simulation_speed_quick", "its quick mode runs the batch rows")),
     (r"^python benchmarks/simulation_speed\.py$",
      ("delegated", "tests/test_benchmarks.py::test_simulation_speed_quick", "its quick mode takes ≈ 30 s of CPU")),
     (r"^python benchmarks/optimizer_comparison\.py$",

@@ -58,3 +58,10 @@ def test_the_vector_env_checks_its_arguments():
         env.step(np.zeros(24, np.float32))
     with pytest.raises(ValueError, match="num_envs must be an integer"):
         SzabadkaVectorEnv(0)
+
+
+def test_make_vec_passes_the_ids_time_limit_and_a_shorter_one_is_refused():
+    envs = gym.make_vec("Szabadka3-Flat-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    envs.close()
+    with pytest.raises(ValueError, match="max_episode_steps=10 would cut"):
+        gym.make_vec("Szabadka3-Flat-v0", num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=10)

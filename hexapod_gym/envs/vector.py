@@ -51,7 +51,8 @@ class SzabadkaVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 100}
 
-    def __init__(self, num_envs: int = 1, *, threads: int = 1, scenario_id: str | None = None, **env_kwargs):
+    def __init__(self, num_envs: int = 1, *, threads: int = 1, scenario_id: str | None = None,
+                 max_episode_steps: int | None = None, **env_kwargs):
         if not is_whole(num_envs, minimum=1):
             raise ValueError(f"num_envs must be an integer in [1, inf), got {num_envs!r}")
         if not is_whole(threads, minimum=1):
@@ -65,6 +66,12 @@ class SzabadkaVectorEnv(VectorEnv):
             self.envs = tuple(make_named_env(scenario_id, **env_kwargs) for _ in range(int(num_envs)))
         else:
             self.envs = tuple(SzabadkaEnv(**env_kwargs) for _ in range(int(num_envs)))
+        # gym.make_vec passes the id's max_episode_steps; each sub-env ends with its protocol, which no shorter
+        # limit may cut (the episode's fitness arrives with its last step)
+        steps = self.envs[0].episode_steps
+        if max_episode_steps is not None and max_episode_steps != -1 and max_episode_steps < steps:
+            raise ValueError(f"max_episode_steps={max_episode_steps} would cut the {steps}-step episode before its "
+                             f"fitness; the vector env's sub-envs end with their protocol (give None or ≥ {steps})")
         self.num_envs, self.threads = int(num_envs), int(threads)
         first = self.envs[0]
         self.single_observation_space, self.single_action_space = first.observation_space, first.action_space
