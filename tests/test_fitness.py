@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+
 from hexapod_gym.evaluate import as_weighted_scenarios, evaluate
 from hexapod_gym.fitness import Settings, reference_objectives, scenario_fitness
 from hexapod_gym.morphology import Morphology, paper_optimum
@@ -101,12 +102,13 @@ def test_catalogue_and_validation_grid():
 
 
 def test_a_design_that_does_not_walk_scores_like_a_fall_never_better():
-    # the paper's optimum slides back down a 40° slope (our model): it completes but makes no progress
-    res = evaluate(paper_optimum(), ["uphill40"], Settings(measured_cycles=1))
-    obj = res.objectives["uphill40"]
-    assert not obj.fell and obj.no_progress and obj.progress < 0.25 and "no_progress" in res.flags["uphill40"]
+    # a 4 mm stride on 30° uphill: the robot completes the window but covers 9 % of its commanded distance
+    res = evaluate(Morphology(trajectory_length=0.004), ["uphill30"], Settings(measured_cycles=1))
+    (name,) = res.objectives
+    obj = res.objectives[name]
+    assert not obj.fell and obj.no_progress and obj.progress < 0.25 and "no_progress" in res.flags[name]
     s = Settings()
-    assert s.fall_penalty <= res.fitness["uphill40"] <= 2 * s.fall_penalty
+    assert s.fall_penalty <= res.fitness[name] <= 2 * s.fall_penalty
     standing = evaluate(Morphology(trajectory_length=0.0), [Scenario()], Settings(measured_cycles=1))
     assert standing.objectives["flat"].progress == 0.0
     assert standing.fitness["flat"] == pytest.approx(2 * s.fall_penalty)  # no stride at all: the worst

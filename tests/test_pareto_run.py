@@ -71,6 +71,7 @@ def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluati
 
     run = tmp_path / "run"
     argv = ["pareto", *TINY, "--no-figures", "--out", str(run)]
+    monkeypatch.setattr(HexapodMOProblem, "warm_up", lambda self: None)  # only the run's evaluations are counted
     monkeypatch.setattr(HexapodMOProblem, "evaluate", interrupted)
     assert main(argv) == 130
     with sqlite3.connect(run / "store.sqlite") as con:
@@ -89,7 +90,7 @@ def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluati
     (["pareto", "--objective", "energy"], "--objective: give two or more distinct names"),
     (["pareto", "--objective", "energy", "--objective", "speed"], "--objective: give two or more distinct names"),
     (["pareto", "--optimizer", "simplex"], "unknown optimiser 'simplex'"),
-    (["pareto", "--budget", "0"], "--budget must be a positive"),
+    (["pareto", "--budget", "0"], "argument --budget: must be an integer in [1, inf]"),
     (["pareto", "--optimum", "/no/such/summary.json"], "does not exist"),
     (["pareto", "--resume", "/no/such/run"], "is not a run directory"),
 ])
