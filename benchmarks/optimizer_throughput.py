@@ -98,8 +98,10 @@ def throughput(problem: Problem, evals: int, executor: str, n_workers: int) -> d
                                  n_workers=n_workers, seed=0, progress=False)
     total_s = time.perf_counter() - start
     done = np.sort(result.history["wall_time_s"].to_numpy())
-    warm = min(2 * n_workers, evals - 2)
-    steady = (len(done) - 1 - warm) / (done[-1] - done[warm])
+    # steady state: the generations after the first (which pays the workers' start and warm-up); counted by
+    # generation, not by completion, since a batching problem completes a worker's share all at once
+    first = min(16, evals - 1) - 1
+    steady = (len(done) - 1 - first) / (done[-1] - done[first])
     return {"steady": steady, "total": evals / total_s, "mean_eval_s": float(result.history["eval_time_s"].mean())}
 
 
