@@ -86,7 +86,9 @@ def test_crash_between_the_last_evaluation_and_the_checkpoint(name, tmp_path, mo
 
 
 def _run_in_subprocess(path, name, options, budget, sleep_s):
-    code = (f"import sys; sys.path.insert(0, {str(TESTS)!r})\n"
+    # Ctrl-C as a user sends it, even when this suite runs in the background (which starts it ignored)
+    code = (f"import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+            f"sys.path.insert(0, {str(TESTS)!r})\n"
             "import numpy as np, optimizers\n"
             "from test_optimizers_problems import SlowQuadratic\n"
             f"optimizers.minimize(SlowQuadratic(4, sleep_s={sleep_s}, x0=np.ones(4)), {budget}, optimizer={name!r}, "
@@ -219,6 +221,14 @@ def test_store_contents(tmp_path):
 
 
 def test_ctrl_c_during_a_write_is_held_until_the_write_is_committed(tmp_path, monkeypatch):
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal, even in the background
+    try:
+        _ctrl_c_during_a_write(tmp_path, monkeypatch)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _ctrl_c_during_a_write(tmp_path, monkeypatch):
     store = RunStore.create(tmp_path / "run.db", {"budget": 1})
     execute = store._db.execute
 
