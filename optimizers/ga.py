@@ -25,7 +25,7 @@ from pymoo.problems.static import StaticProblem
 
 from .base import Optimizer, Option
 
-__all__ = ["GA"]
+__all__ = ["GA", "pymoo_ask", "pymoo_tell"]
 
 
 class GA(Optimizer):
@@ -54,18 +54,30 @@ class GA(Optimizer):
         self._first = True
 
     def _ask(self) -> np.ndarray:
-        pop = self.algorithm.ask()
-        if pop is None or len(pop) == 0:
-            self.algorithm.termination.force_termination = False
-            pop = Population.new("X", self.rng.random((self.config["popsize"], self.space.dim)))
-        if self._first and self.config["start_at_x0"]:
-            pop[0].set("X", self.space.to_unit(self.space.x0_in_box()))
-        self._first = False
-        self._pending = pop
-        return np.array(pop.get("X"), dtype=float)
+        return pymoo_ask(self)
 
     def _tell(self, units: np.ndarray, fitnesses: np.ndarray) -> None:
-        pop = self._pending[: len(units)]
-        Evaluator().eval(StaticProblem(self.problem, F=fitnesses[:, None]), pop)
-        self.algorithm.tell(infills=pop)
-        self._pending = None
+        pymoo_tell(self, len(units), fitnesses[:, None])
+
+
+def pymoo_ask(opt) -> np.ndarray:
+    """The next batch of a plugin that drives a pymoo algorithm (``opt.algorithm``, ``opt.rng``, ``opt.config``
+    with ``popsize`` and ``start_at_x0``): pymoo's ``ask()``, a uniform random batch from the plugin's generator if
+    mating produced none, and ``space.x0_in_box()`` as the first point of the first batch."""
+    pop = opt.algorithm.ask()
+    if pop is None or len(pop) == 0:
+        opt.algorithm.termination.force_termination = False
+        pop = Population.new("X", opt.rng.random((opt.config["popsize"], opt.space.dim)))
+    if opt._first and opt.config["start_at_x0"]:
+        pop[0].set("X", opt.space.to_unit(opt.space.x0_in_box()))
+    opt._first = False
+    opt._pending = pop
+    return np.array(pop.get("X"), dtype=float)
+
+
+def pymoo_tell(opt, n: int, F: np.ndarray) -> None:
+    """Tell the pymoo algorithm the objective values ``F`` (n × objectives) of the first ``n`` asked points."""
+    pop = opt._pending[:n]
+    Evaluator().eval(StaticProblem(opt.problem, F=F), pop)
+    opt.algorithm.tell(infills=pop)
+    opt._pending = None

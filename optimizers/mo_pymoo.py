@@ -24,15 +24,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pymoo.core.evaluator import Evaluator
 from pymoo.core.population import Population
 from pymoo.core.problem import Problem as PymooProblem
 from pymoo.core.termination import NoTermination
 from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
-from pymoo.problems.static import StaticProblem
 
 from .base import Option
+from .ga import pymoo_ask, pymoo_tell
 from .multiobjective import MultiObjectiveOptimizer
 
 __all__ = ["NSGA2", "NSGA3", "SMSEMOA", "MOEAD", "das_dennis_partitions"]
@@ -83,21 +82,10 @@ class _PymooMultiObjective(MultiObjectiveOptimizer):
         self._first = True
 
     def _ask(self) -> np.ndarray:
-        pop = self.algorithm.ask()
-        if pop is None or len(pop) == 0:
-            self.algorithm.termination.force_termination = False
-            pop = Population.new("X", self.rng.random((self.config["popsize"], self.space.dim)))
-        if self._first and self.config["start_at_x0"]:
-            pop[0].set("X", self.space.to_unit(self.space.x0_in_box()))
-        self._first = False
-        self._pending = pop
-        return np.array(pop.get("X"), dtype=float)
+        return pymoo_ask(self)
 
     def _tell_vectors(self, units: np.ndarray, values: np.ndarray) -> None:
-        pop = self._pending[: len(units)]
-        Evaluator().eval(StaticProblem(self.problem, F=values), pop)
-        self.algorithm.tell(infills=pop)
-        self._pending = None
+        pymoo_tell(self, len(units), values)
 
 
 class NSGA2(_PymooMultiObjective):
