@@ -421,16 +421,15 @@ class ProcessBackend(_FuturesBackend):
                                      f"if any, are on stderr above): {SPAWN_HINT}")
 
     def _submit(self, x):
-        try:
-            return self.pool.submit(_evaluate_installed, x)
-        except cf.process.BrokenProcessPool as exc:
-            failed = cf.Future()
-            failed.set_exception(exc)
-            return failed
+        return self._submit_to_pool(_evaluate_installed, x)
 
     def _submit_batch(self, xs):
+        return self._submit_to_pool(_evaluate_installed_batch, xs)
+
+    def _submit_to_pool(self, fn, arg):
+        """``pool.submit(fn, arg)``; a pool already broken gives a failed future (a worker death), not an error."""
         try:
-            return self.pool.submit(_evaluate_installed_batch, xs)
+            return self.pool.submit(fn, arg)
         except cf.process.BrokenProcessPool as exc:
             failed = cf.Future()
             failed.set_exception(exc)
