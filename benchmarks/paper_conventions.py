@@ -106,6 +106,8 @@ MODIFIERS: dict[str, tuple[dict, dict, str]] = {
     "pid": (_pd(3.0, 3.0), {}, "PID drive, Ki = 3 V/(rad·s)"),
     "rot_nominal": ({}, dict(rotation_reference="nominal"), "f_r about the nominal orientation"),
     "torque_leg": ({}, dict(torque_units="leg"), "f_τ over all 18 leg units"),
+    "step1ms": (dict(simulation=dict(timestep=0.001, cycle_period_s=1.05)), {},
+                "SPEC's 1 ms physics step with the 1.05 s cycle chosen on it (not converged: timestep_convergence.py)"),
 }
 BASES = {"previous": (PREVIOUS, "the model before this study"), "defaults": (DEFAULT_CONSTANTS, "the chosen defaults")}
 
@@ -133,7 +135,7 @@ STUDY = ("previous", "previous+sine", "previous+hip_y", "previous+mu2", "previou
          "previous+period1.2", "previous+eta0.62", "previous+kp10", "previous+pid", "previous+rot_nominal",
          "previous+torque_leg", "defaults", "defaults+cosine", "defaults+centre_y", "defaults+mu1", "defaults+hip_z",
          "defaults+x_forward", "defaults+period1.2", "defaults+eta0.62", "defaults+kp10", "defaults+pid",
-         "defaults+rot_nominal", "defaults+torque_leg")
+         "defaults+rot_nominal", "defaults+torque_leg", "defaults+step1ms")
 
 
 def _premises(m: Morphology, scenario: Scenario, constants: PhysicalConstants, measured_cycles: int | None) -> dict:

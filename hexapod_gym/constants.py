@@ -63,7 +63,7 @@ class MotorConstants:
     #: efficient").  1.0 = no gearhead loss beyond the validated joint friction (FrictionConstants).
     gearhead_efficiency: float = 1.0
     # Inductance is not modelled: its electrical time constant L/R ≈ 33 µs (SPEC §2) is negligible at the
-    # 1 ms step.  ``nominal_voltage`` and ``rated_torque`` are recorded for reference (the drives are limited
+    # 0.5 ms step.  ``nominal_voltage`` and ``rated_torque`` are recorded for reference (the drives are limited
     # by the battery voltage, not by a torque limit).
 
     @property
@@ -261,8 +261,13 @@ class WalkingConstants:
 class SimulationConstants:
     """Integration and protocol settings (SPEC §2–§3)."""
 
-    #: Physics step [s] (SPEC §2: 1 ms; 2 ms makes the stiff feet hop).
-    timestep: float = 0.001
+    #: Physics step [s].  Chosen by convergence (``benchmarks/timestep_convergence.py``: 23 designs, the Eq. 13
+    #: fitness against a 0.125 ms step): SPEC §2's 1 ms is not converged for stiff, heavily damped feet (the
+    #: paper's optimised 19.6 kN/m, 319 N·s/m on a 20 g foot: the foot hops at ≈ 31 Hz on flat ground, unloaded
+    #: in 17 % of mid-stance samples, and slides 1.4 mm per stance; gone at 0.5 ms and below), deviating by
+    #: 0.23 in median and up to 0.63, which an optimiser exploits; 0.5 ms deviates by 0.023 in median (90 % of
+    #: designs within 0.12) for 1.5× the cost; 0.25 ms by 0.006 for 2.7×.
+    timestep: float = 0.0005
     #: Walking algorithm, IK and output sample rate [Hz] (paper §3).
     control_rate_hz: float = 100.0
     #: Gait cycle period [s], one value for all morphologies (SPEC §3, paper §4.4: "the highest speed at which
@@ -270,9 +275,10 @@ class SimulationConstants:
     #: at which the initial structure follows its foot trajectory on all three optimisation scenarios (flat,
     #: ±30°): no IK failure, no drive at its voltage limit for more than 1 % of the window, feet off the ground
     #: for ≥ 95 % of the planned swing samples, RMS foot-position error ≤ 2.5 mm (5 % of its step height).
-    #: ``benchmarks/choose_cycle_period.py`` reproduces the sweep (1.00 s: a drive saturated 11.7 % of the
-    #: window on 30° uphill; 1.05 s: 1.0 %).
-    cycle_period_s: float = 1.05
+    #: ``benchmarks/choose_cycle_period.py`` reproduces the sweep (at the 0.5 ms step: 1.00 s, a drive
+    #: saturated 6 % of the window on 30° uphill; 1.05 s, an RMS foot error of 2.51 mm on 30° downhill; 1.10 s
+    #: meets every bound).
+    cycle_period_s: float = 1.10
     #: Settling time at the nominal pose before the warm-up cycle [s].  Measured (initial structure, flat
     #: and ±30°): after 0.25 s the body moves at 0.5–0.7 mm/s and the measured objectives agree with a
     #: 0.5 s settle to four digits.

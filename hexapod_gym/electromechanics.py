@@ -4,7 +4,7 @@ Motor side (one of 24 identical units; ``force`` and ``velocity`` are MuJoCo's `
 ``actuator_velocity``, i.e. the motor-shaft torque [N·m] and speed [rad/s]):
 
 * armature current ``i = τ / (η·Kt)`` [A], η the gearhead efficiency (``MotorConstants``; inductance
-  negligible at the 1 ms step, SPEC §2);
+  negligible at the 0.5 ms step, SPEC §2);
 * terminal voltage ``v = R·i + Ke·ω`` [V];
 * unit output torque ``τ_out = N·τ`` [N·m] (N = 134).
 

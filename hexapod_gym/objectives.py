@@ -10,7 +10,7 @@ Conventions (SPEC §5):
 * rotations are measured from the slope-aligned nominal body orientation, in degrees; f_r counts their
   fluctuation about the window's mean (a steady tilt is reported apart as ``attitude_offset``);
 * the battery current is ``I_sum`` of the linear drivers (Σ|i_k|, or the PWM alternative), and
-  ``U_bat·I_sum`` is integrated at the 1 ms physics rate (``Trace.battery_power`` is its mean per 10 ms).
+  ``U_bat·I_sum`` is integrated at the physics rate (0.5 ms) (``Trace.battery_power`` is its mean per 10 ms).
 """
 
 from __future__ import annotations

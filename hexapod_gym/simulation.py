@@ -1,7 +1,7 @@
 """The simulation loop: gait targets in, 100 Hz trace out (paper §3; SPEC §2–§3).
 
 Per control period (10 ms): the drives move their set-points linearly to the period's new motor
-set-points over 10 physics steps of 1 ms (the dcmotor PD runs inside each step, in C; the 10 steps are one
+set-points over the period's physics steps (20 of 0.5 ms; the dcmotor PD runs inside each step, in C; they are one
 call of MuJoCo's ``rollout``), and the state is copied into pre-allocated buffers: the body and joint state once per period (100 Hz, paper §3), the motor
 torques and speeds after every physics step, so that the energy integrates the battery power at the
 physics rate and each period's peak drive voltage (the saturation flag) is exact.  (With the interpolated

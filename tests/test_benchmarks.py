@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hexapod_gym.constants import DEFAULT_CONSTANTS
+
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
@@ -71,8 +73,8 @@ def test_optimizer_comparison_and_paper_reproduction_quick(tmp_path):
 def test_robustness_sweep_and_cycle_period_quick(tmp_path):
     text = _run("robustness_sweep.py", "--quick", cwd=tmp_path)
     assert "20 morphologies" in text and "PROBLEM" not in text
-    text = _run("choose_cycle_period.py", "--lo", "1.0", "--hi", "1.1", cwd=tmp_path)
-    assert "chosen cycle period: 1.05 s" in text
+    text = _run("choose_cycle_period.py", "--lo", "1.05", "--hi", "1.15", cwd=tmp_path)
+    assert f"chosen cycle period: {DEFAULT_CONSTANTS.simulation.cycle_period_s:g} s" in text
 
 
 def test_paper_conventions_quick(tmp_path):
@@ -103,3 +105,15 @@ def test_convergence_rate_stability_ranks_the_parameters_that_drive_the_fitness(
     report = json.loads(text)[str(tmp_path / "history.csv")]
     assert report["ranking"][:2] == [PARAMETERS[3].name, PARAMETERS[11].name]
     assert report["bootstrap_top_shared_median"] >= 8 or report["bootstrap_rho_median"] > 0.3
+
+
+def test_timestep_convergence_quick(tmp_path):
+    """The quick study: the finest step deviates from itself by nothing; the 1 ms step makes the paper's final
+    structure's stiff feet hop on flat ground (unloaded mid-stance samples), the default step does not."""
+    _run("timestep_convergence.py", "--quick", "--out", str(tmp_path / "ts"), cwd=tmp_path)
+    summary = pd.read_csv(tmp_path / "ts" / "summary.csv").set_index("timestep_ms")
+    assert list(summary.index) == [1.0, 0.5]
+    assert summary.loc[0.5, "max_abs_deviation"] == 0.0 and summary.loc[1.0, "max_abs_deviation"] > 0.0
+    assert summary.loc[1.0, "final_flat_unloaded_stance_fraction"] > 0.05
+    assert summary.loc[DEFAULT_CONSTANTS.simulation.timestep * 1e3, "final_flat_unloaded_stance_fraction"] == 0.0
+    assert len(pd.read_csv(tmp_path / "ts" / "designs.csv")) == 2

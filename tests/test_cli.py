@@ -5,6 +5,11 @@ import sys
 import pytest
 
 from hexapod_gym.cli import main
+from hexapod_gym.constants import DEFAULT_CONSTANTS
+
+#: The render's episode: the settle, the warm-up cycle and one measured cycle [s].
+_ONE_CYCLE_EPISODE_S = round(DEFAULT_CONSTANTS.simulation.settle_s
+                             + (DEFAULT_CONSTANTS.simulation.warmup_cycles + 1) * DEFAULT_CONSTANTS.simulation.cycle_period_s, 2)
 
 COMMANDS = ["optimize", "evaluate", "validate", "render", "scenarios"]
 
@@ -69,7 +74,7 @@ def test_evaluate_reads_json_and_yaml_files(tmp_path, capsys):
     (["evaluate", "--scenario", "slope_deg=10,gait=gallop"], "scenario gait 'gallop' is unknown"),
     (["render", "--out", "x.mp4", "--fps", "30"], "fps must divide the 100 Hz control rate"),
     (["render", "--out", "x.mp4", "--seconds", "-1"], "seconds must be a positive number, got -1.0"),
-    (["render", "--out", "x.png", "--at", "99"], "at_s = 99 s is past the end of the episode; valid: up to 2.35 s"),
+    (["render", "--out", "x.png", "--at", "99"], f"at_s = 99 s is past the end of the episode; valid: up to {_ONE_CYCLE_EPISODE_S:g} s"),
 ])
 def test_user_errors_are_one_line_with_nonzero_exit(argv, message, capsys):
     assert main(argv) == 2

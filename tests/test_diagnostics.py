@@ -60,6 +60,23 @@ def test_initial_structure_walks_40_degrees_uphill():
     assert tr.completed and tr.displacement() / commanded >= 0.85
 
 
-@pytest.mark.parametrize("slope", [30.0, -30.0])
-def test_paper_final_structure_stance_feet_do_not_slide_on_slopes(slope):
-    assert stance_slip(paper_optimum(), Scenario(slope_deg=slope)).median_contact < 0.5e-3
+@pytest.mark.parametrize("slope", [0.0, 30.0, -30.0])
+def test_paper_final_structure_stance_feet_do_not_slide(slope):
+    slip = stance_slip(paper_optimum(), Scenario(slope_deg=slope))
+    tr = slip.trace
+    w = slice(tr.measure_start, tr.measure_stop)
+    assert slip.median_contact < 0.5e-3
+    assert np.mean(tr.foot_force[w][tr.stance[w].astype(bool)] <= 0) < 0.01  # the stance feet carry load (no hop)
+
+
+def test_a_1_ms_step_makes_the_stiff_feet_hop():
+    """Negative control for the time step: at SPEC's 1 ms the paper's final structure (19.6 kN/m, 319 N·s/m
+    on a 20 g foot) hops at about 31 Hz on flat ground — its stance feet lose contact in part of their
+    mid-stance samples and slide about 1.4 mm per stance; the default step resolves it (the test above)."""
+    coarse = replace(DEFAULT_CONSTANTS, simulation=replace(DEFAULT_CONSTANTS.simulation, timestep=0.001))
+    slip = stance_slip(paper_optimum(), Scenario(), constants=coarse)
+    tr = slip.trace
+    w = slice(tr.measure_start, tr.measure_stop)
+    assert DEFAULT_CONSTANTS.simulation.timestep < 0.001
+    assert np.mean(tr.foot_force[w][tr.stance[w].astype(bool)] <= 0) > 0.05
+    assert slip.median_contact > 0.5e-3

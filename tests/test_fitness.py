@@ -102,8 +102,8 @@ def test_catalogue_and_validation_grid():
 
 
 def test_a_design_that_does_not_walk_scores_like_a_fall_never_better():
-    # a 4 mm stride on 30° uphill: the robot completes the window but covers 9 % of its commanded distance
-    res = evaluate(Morphology(trajectory_length=0.004), ["uphill30"], Settings(measured_cycles=1))
+    # a 3 mm stride on 30° uphill: the robot completes the window but covers 12 % of its commanded distance
+    res = evaluate(Morphology(trajectory_length=0.003), ["uphill30"], Settings(measured_cycles=1))
     (name,) = res.objectives
     obj = res.objectives[name]
     assert not obj.fell and obj.no_progress and obj.progress < 0.25 and "no_progress" in res.flags[name]

@@ -72,7 +72,7 @@ def test_electromechanical_parameters_on_joints_and_tendons():
         assert model.dof_damping[model.jnt_dofadr[foot]] == Morphology().foot_damping
         np.testing.assert_allclose(model.jnt_range[foot], [-0.01, 0.01])
     assert np.all(model.actuator_gear[:, 0] == C.motor.gear_ratio)
-    assert model.opt.timestep == 0.001
+    assert model.opt.timestep == C.simulation.timestep
 
 
 @pytest.mark.parametrize("slope", [-40.0, 15.0, 30.0])

@@ -54,6 +54,8 @@ QUICK_FORMS: list[tuple[str, tuple]] = [
       "7 optimisers × 2 seeds even in quick mode")),
     (r"^python benchmarks/paper_conventions\.py$",
      ("delegated", "tests/test_benchmarks.py::test_paper_conventions_quick", "a study of every convention variant")),
+    (r"^python benchmarks/timestep_convergence\.py$",
+     ("delegated", "tests/test_benchmarks.py::test_timestep_convergence_quick", "24 designs at four time steps")),
     (r"^python benchmarks/choose_cycle_period\.py$",
      ("delegated", "tests/test_benchmarks.py::test_robustness_sweep_and_cycle_period_quick", "a sweep of periods")),
     (r"^python benchmarks/pareto_comparison\.py\b",

@@ -17,6 +17,7 @@ from hexapod_gym.morphology import Morphology, widened_box
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.scenarios import PAPER_SET
 from hexapod_gym.simulation import Simulation
+from hexapod_gym.constants import DEFAULT_CONSTANTS
 
 ONE_CYCLE = Settings(measured_cycles=1)
 _WLO, _WHI = widened_box(0.5)
@@ -123,7 +124,7 @@ def test_python_stepping_fails_the_same_way(monkeypatch):
 
     def failing(m, d, *a):
         calls["n"] += 1
-        if calls["n"] > 305:
+        if calls["n"] > 30 * DEFAULT_CONSTANTS.simulation.substeps + 5:  # in the 31st period
             raise mujoco.FatalError("mj_stackAlloc: insufficient memory")
         return real(m, d, *a)
 
@@ -168,7 +169,6 @@ def test_a_period_that_mujoco_resets_is_flagged_and_dropped(monkeypatch):
 def test_constants_refuse_periods_that_are_not_whole_steps():
     from dataclasses import replace
 
-    from hexapod_gym.constants import DEFAULT_CONSTANTS
 
     with pytest.raises(ValueError, match="whole number of timesteps"):
         replace(DEFAULT_CONSTANTS.simulation, timestep=0.0015)

@@ -10,6 +10,7 @@ from hexapod_gym.envs.vector import SzabadkaVectorEnv
 ENV_ID = "Szabadka3-Uphill30-v0"
 FALLS = {"electronics_cog_z_offset": -0.05, "body_height": 0.07}  # ends its episodes at once (terminated)
 BODIES = [None, FALLS, {"body_height": 0.095, "foot_damping": 310.0}]
+EPISODE_STEPS = gym.make(ENV_ID, measured_cycles=1).unwrapped.episode_steps  # the one-cycle protocol's length
 
 
 def test_the_vector_env_steps_like_single_envs_through_an_episode_and_an_autoreset():
@@ -24,7 +25,7 @@ def test_the_vector_env_steps_like_single_envs_through_an_episode_and_an_autores
     assert np.array_equal(obs_n, obs_s) and info_n.keys() == info_s.keys()
     rng = np.random.default_rng(0)
     ended = np.zeros(3, int)
-    for step in range(240):  # the protocol's 235 steps, its autoreset and a few steps of the next episode
+    for step in range(EPISODE_STEPS + 5):  # the protocol's steps, its autoreset and a few steps of the next episode
         actions = rng.uniform(-0.1, 0.1, native.action_space.shape).astype(np.float32)
         actions[:, :] *= step % 3 != 0  # every third step the built-in gait exactly (its fast path)
         got, want = native.step(actions), sync.step(actions)

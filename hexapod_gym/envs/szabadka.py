@@ -117,7 +117,7 @@ class SzabadkaEnv(gym.Env):
     | ``gait``             | ``"ripple"``  | ``ripple``, ``tripod`` or ``wave``                           |
     | ``morphology``       | initial       | the morphology before any ``reset`` option                   |
     | ``measured_cycles``  | 3             | measured gait cycles                                         |
-    | ``cycle_period_s``   | 1.05          | gait cycle period [s]                                        |
+    | ``cycle_period_s``   | 1.10          | gait cycle period [s]                                        |
     | ``weights``          | Eq. 12        | objective → weight (Eq. 11): energy, mass, dexterity, translation, rotation, vibration, torque |
     | ``settings``         | ``Settings()``| full evaluation settings (the three above override it)       |
     | ``control``          | ``"residual"``| ``residual`` or ``joint``                                    |
