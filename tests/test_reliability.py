@@ -27,7 +27,7 @@ def _wide_morphology(u):
     return Morphology.from_vector(_WLO + np.asarray(u) * (_WHI - _WLO))
 
 
-@settings(max_examples=500, deadline=None)
+@settings(max_examples=250, deadline=None)  # ≈ 0.15 s each on the 0.5 ms step
 @given(u=st.lists(st.floats(0.0, 1.0), min_size=19, max_size=19), which=st.integers(0, 2))
 def test_random_wide_morphologies_never_raise_and_every_penalty_is_flagged(u, which):
     m = _wide_morphology(u)
@@ -55,7 +55,7 @@ def test_random_wide_morphologies_never_raise_and_every_penalty_is_flagged(u, wh
 
 
 def test_an_unstable_design_diverges_into_a_flagged_finite_penalty():
-    # a 1e9 N/m foot spring on a 20 g foot cannot be integrated at 1 ms (ω·Δt ≈ 220)
+    # a 1e9 N/m foot spring on a 20 g foot cannot be integrated at the 0.5 ms step (ω·Δt ≈ 110)
     res = evaluate(Morphology(foot_spring_stiffness=1e9), [Scenario()], ONE_CYCLE)
     obj = res.objectives["flat"]
     assert obj.diverged and "diverged" in res.flags["flat"]
