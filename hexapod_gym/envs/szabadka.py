@@ -13,9 +13,9 @@ import numpy as np
 from gymnasium import spaces
 
 from ..evaluate import flags_of
-from ..fitness import EQ12_WEIGHTS, Settings, reference_objectives, scenario_fitness
+from ..fitness import EQ12_WEIGHTS, Settings, normalised_terms, reference_objectives, scenario_fitness
 from ..morphology import Morphology
-from ..objectives import objectives_from_trace, selected_units
+from ..objectives import Objectives, objectives_from_trace, selected_units
 from ..scenario import Scenario
 from ..simulation import Simulation, joint_to_motor
 from ..trace import rpy_of
@@ -72,9 +72,11 @@ class SzabadkaEnv(gym.Env):
     window earn 0.  Step m of the window's N earns ``−(F_m − F_{m−1})`` with ``F_m = (m/N)·e_m`` and
     ``e_m`` the fitness of the window so far from running sums (energy per metre, RMS rotation, spread of
     the units' RMS torques, IK failures, mass, translation — see ``envs/running_fitness.py``); the terms
-    are in ``info`` as ``reward_<objective>``.  The last step replaces the estimate by the exact fitness
-    (``info["reward_correction"]``): it brings the vibration term, if weighted, and a fall's or a
-    no-progress penalty (``fall_penalty·(2 − completed fraction)``).  A fall ends the episode (terminated).
+    are in ``info`` as ``reward_<objective>``.  The last step adds what only the whole window decides: the
+    vibration term, if weighted (``info["reward_vibration"]``), or, for a run that fell, diverged or made no
+    progress, its penalty in place of the estimate (``fall_penalty·(2 − completed fraction)``,
+    ``info["reward_penalty"]``); then ``info["reward_correction"]``, the rounding between the sum of the
+    rewards and the fitness (≤ 1e-9·fitness, tested).  A fall ends the episode (terminated).
 
     ``reward="dense"``: a shaped locomotion reward for RL, each step
     ``forward·Δx/(v_cmd·Δt) − energy·P/P_ref − rotation·(|roll| + |pitch|)/0.1 rad − fall·[fell]`` with
@@ -415,6 +417,8 @@ class SzabadkaEnv(gym.Env):
         if terminated or truncated:
             final = self._final_info(info)
             if self.reward_mode == "fitness":
+                reward += self._whole_window_reward(self._return_so_far + reward, final)
+                # the rewards and the fitness add the same terms in different orders: only rounding is left
                 correction = -final["fitness"] - (self._return_so_far + reward)
                 reward += correction
                 info["reward_correction"] = correction
@@ -429,6 +433,22 @@ class SzabadkaEnv(gym.Env):
         sim = self._sim
         failed = self._fails_per_sample[k] if self.control == "residual" else 0
         return self._running.update(self._buf, sim._force[k], sim.last_period_power(), failed, info)
+
+    def _whole_window_reward(self, return_so_far: float, info: dict) -> float:
+        """What only the whole window decides, added to the last reward of the fitness reward: for a run that
+        fell, diverged or made no progress, the penalty that replaces the running estimate
+        (``info["reward_penalty"]``, the whole difference); for a completed one the vibration term, if weighted
+        (an FFT of the window, ``info["reward_vibration"]``).  The running terms are not touched: they must
+        reach their objectives on their own (the remaining ``reward_correction`` is rounding)."""
+        obj = Objectives(**info["objectives"])
+        if obj.fell or obj.diverged or obj.no_progress:  # scenario_fitness scores these the penalty
+            info["reward_penalty"] = penalty = -info["fitness"] - return_so_far
+            return penalty
+        if not self.settings.weight_map.get("vibration"):
+            return 0.0
+        ref = Objectives(**info["reference_objectives"])
+        info["reward_vibration"] = term = -normalised_terms(obj, ref, self.settings)["vibration"]
+        return term
 
     def _dense_reward(self, k: int, q, terminated: bool, info: dict) -> float:
         sim = self._sim
