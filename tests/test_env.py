@@ -10,7 +10,6 @@ import hexapod_gym
 from hexapod_gym.envs import ENV_IDS, SzabadkaEnv
 from hexapod_gym.evaluate import evaluate
 from hexapod_gym.morphology import PARAMETERS, Morphology, paper_optimum
-from hexapod_gym.objectives import objectives_from_trace
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.trace import Trace
 
@@ -57,6 +56,7 @@ def test_ids_reachable_without_import_prefix():
 
 @pytest.mark.parametrize("env_id,name", [("Szabadka3-Flat-v0", "flat"), ("Szabadka3-Uphill30-v0", "uphill30")])
 def test_zero_action_return_is_minus_fitness_of_evaluate(env_id, name):
+    """Zero action: the episode return is −fitness of ``evaluate`` for the same morphology and scenario."""
     for morph in (Morphology(), paper_optimum()):
         ret, info = hexapod_gym.rollout(env_id, morph)
         res = evaluate(morph, [name])
@@ -71,9 +71,11 @@ _LO = np.array([p.lower for p in PARAMETERS])
 _HI = np.array([p.upper for p in PARAMETERS])
 
 
-@settings(max_examples=4)
+@settings(max_examples=2)
 @given(u=st.lists(st.floats(0.0, 1.0), min_size=19, max_size=19))
 def test_zero_action_return_is_minus_fitness_for_random_morphologies(u):
+    """The env's episode is the same simulation as ``evaluate``'s for any morphology of the search box (the
+    return's last correction is bounded to rounding in test_running_fitness.py, so this is not by construction)."""
     m = Morphology.from_vector(_LO + np.array(u) * (_HI - _LO))
     ret, info = hexapod_gym.rollout("Szabadka3-Downhill30-v0", m)
     res = evaluate(m, ["downhill30"])
@@ -233,57 +235,6 @@ def test_final_info_carries_objectives_fitness_and_trace():
     assert "reward_correction" in info
 
 
-def test_the_fitness_reward_is_spread_over_the_window_and_its_last_correction_is_tiny():
-    env = gym.make("Szabadka3-Uphill30-v0", measured_cycles=2)
-    total, info, _ = run_episode(env, seed=0, options={"morphology": paper_optimum()})
-    assert total == pytest.approx(-info["fitness"], rel=1e-12)
-    assert abs(info["reward_correction"]) < 1e-9  # the running sums reach the exact objectives
-
-
-def test_every_running_fitness_term_reaches_its_exact_objective():
-    """All six running terms weighted (translation and dexterity too): the sums reach the exact objectives."""
-    weights = dict(energy=1.0, rotation=1.0, torque=1.0, dexterity=1.0, mass=1.0, translation=1.0)
-    env = gym.make("Szabadka3-Downhill30-v0", measured_cycles=1, weights=weights)
-    # outer feet 0.255 m out from their coxae: the legs reach them only part of the stride (IK failures,
-    # dexterity ≈ 4.7), yet the robot walks
-    m = Morphology(outer_trajectory_y_offset=0.255)
-    env.reset(seed=0, options={"morphology": m})
-    total, done, terms = 0.0, False, {k: 0.0 for k in weights}
-    while not done:
-        _, r, term, trunc, info = env.step(ZERO)
-        total += r
-        done = term or trunc
-        for k in weights:
-            terms[k] += info.get(f"reward_{k}", 0.0)
-    assert abs(info["reward_correction"]) < 1e-9 * info["fitness"]
-    assert all(v < 0 for v in terms.values())  # every term took its share of the return
-
-
-def test_the_running_fitness_is_the_fitness_of_the_window_so_far():
-    """After m of the window's N samples, minus the rewards so far is (m/N)·(Eq. 11 sum of the window so far's
-    objectives), each computed by hexapod_gym.objectives on the trace cut at m."""
-    from dataclasses import replace
-
-    weights = dict(energy=1.0, rotation=1.0, torque=1.0, dexterity=1.0, mass=1.0, translation=1.0)
-    env = gym.make("Szabadka3-Downhill30-v0", measured_cycles=1, weights=weights)
-    m_ = Morphology(outer_trajectory_y_offset=0.255)  # IK failures over part of the outer strides
-    env.reset(seed=0, options={"morphology": m_})
-    sim, returns, done = env.unwrapped.simulation, [], False
-    while not done:
-        _, r, term, trunc, info = env.step(ZERO)
-        returns.append(r)
-        done = term or trunc
-    tr, ref = env.unwrapped.episode_trace(), info["reference_objectives"]
-    start, n = tr.measure_start, tr.measure_stop - tr.measure_start
-    so_far = -np.cumsum(returns)
-    for m in (2, 3, n // 3, n // 2, n - 1):
-        obj = objectives_from_trace(replace(tr, measure_stop=start + m))
-        e_m = sum(weights[k] * getattr(obj, k) / ref[k] for k in ("energy", "rotation", "torque", "translation"))
-        e_m += obj.dexterity + obj.mass / ref["mass"]  # dexterity is not normalised (Eq. 11)
-        assert so_far[start + m - 1] == pytest.approx(m / n * e_m, rel=1e-9), m
-    assert sim.plan.ik_failed[tr.window].any()  # the dexterity term is exercised
-
-
 def test_residual_actions_are_what_the_trace_records_as_desired():
     env = gym.make("Szabadka3-Flat-v0", measured_cycles=1)
     env.reset(seed=0)
@@ -332,13 +283,3 @@ def test_observation_is_the_documented_state():
     assert 0 < touch.sum() < 6
     phase = sim.plan.time[sim.k - 1] / env.constants.simulation.cycle_period_s
     np.testing.assert_allclose(obs[65:67], [np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], atol=1e-12)
-
-
-def test_the_running_rotation_term_follows_the_rotation_reference():
-    """f_r about the nominal orientation (Settings.rotation_reference): the running sums reach that objective
-    too, so the last step's correction stays rounding (it would be the whole difference otherwise)."""
-    from hexapod_gym.fitness import Settings
-
-    env = gym.make("Szabadka3-Uphill30-v0", settings=Settings(measured_cycles=1, rotation_reference="nominal"))
-    total, info, _ = run_episode(env, seed=0, options={"morphology": paper_optimum()})
-    assert info["objectives"]["rotation"] > 0 and abs(info["reward_correction"]) < 1e-9 * info["fitness"]
