@@ -89,3 +89,44 @@ def test_trace_battery_voltage_and_energy_follow_the_battery_model(initial_trace
     w = tr.window
     assert tr.drive_voltage_limit[w].max() < 12.0
     np.testing.assert_allclose(tr.drive_voltage_limit[1:], tr.battery_voltage[:-1], rtol=0, atol=1e-12)
+
+
+def _motor_input_power(tr):
+    """Electrical power each motor takes, ``max(u·i, 0)`` per physics step [W], (n, substeps, 24): the DC motor's
+    terminal voltage and current (``em.motor_voltage``, ``em.motor_current``) of the recorded drive."""
+    u = em.motor_voltage(tr.actuator_force, tr.actuator_velocity, C)
+    i = em.motor_current(tr.actuator_force, C)
+    return np.maximum(u * i, 0.0)
+
+
+def test_pwm_driver_end_to_end_the_battery_delivers_what_the_motors_take():
+    """``Settings(driver="pwm")`` through ``evaluate`` and the env.  Power balance of an ideal switching driver:
+    at every physics step the battery's output ``U_bat·I_sum`` is the motors' electrical input Σ max(u·i, 0),
+    so the recorded battery power is its mean over each period.  A linear driver draws Σ|i| at ``U_bat`` ≥ |u|,
+    so it takes at least that (it burns the difference), and the same walk costs more energy per metre.  The env's
+    episode is the same simulation: its fitness is ``evaluate``'s, its running energy term reaches it."""
+    import gymnasium as gym
+
+    from hexapod_gym.evaluate import evaluate
+    from hexapod_gym.fitness import Settings
+
+    pwm, linear = Settings(measured_cycles=1, driver="pwm"), Settings(measured_cycles=1)
+    res = evaluate(Morphology(), ["flat"], pwm, return_traces=True)
+    tr = res.traces["flat"]
+    assert tr.driver == "pwm" and tr.completed
+    w = tr.window
+    np.testing.assert_allclose(tr.battery_power[w], _motor_input_power(tr)[w].sum(axis=2).mean(axis=1), rtol=1e-9)
+    lin = evaluate(Morphology(), ["flat"], linear, return_traces=True)
+    lt = lin.traces["flat"]
+    assert np.all(lt.battery_power[w] >= _motor_input_power(lt)[w].sum(axis=2).mean(axis=1) - 1e-9)
+    e_pwm, e_lin = res.objectives["flat"].energy, lin.objectives["flat"].energy
+    assert e_pwm < 0.8 * e_lin  # measured 0.33 (initial structure, flat, one cycle: 536 against 1636 J/m)
+    env = gym.make("Szabadka3-Flat-v0", settings=pwm, trace_in_info=False)
+    env.reset(seed=0)
+    total, energy_share, done = 0.0, 0.0, False
+    while not done:
+        _, r, term, trunc, info = env.step(np.zeros(24, np.float32))
+        total, energy_share, done = total + r, energy_share + info.get("reward_energy", 0.0), term or trunc
+    assert info["fitness"] == res.fitness["flat"] and info["objectives"]["energy"] == e_pwm
+    assert total == pytest.approx(-res.fitness["flat"], rel=1e-12)
+    assert -energy_share == pytest.approx(e_pwm / res.references["flat"].energy, rel=1e-9)

@@ -1,6 +1,4 @@
-import csv
 import math
-from importlib import resources
 
 import numpy as np
 import pytest
@@ -9,20 +7,41 @@ from hypothesis import given, strategies as st
 from hexapod_gym.morphology import PARAMETER_NAMES, PARAMETERS, Morphology, paper_optimum
 
 
-def _csv_rows():
-    text = resources.files("hexapod_gym").joinpath("data/parameters.csv").read_text()
-    return list(csv.DictReader(text.splitlines()))
+#: The paper's Table 2 (Burkus et al. 2022), typed in from the paper, in mm / N/m / N·s/m: name, initial value,
+#: optimisation limits ("+/-40 mm" about the initial value written out).  An oracle independent of the
+#: shipped data/parameters.csv the package reads.
+TABLE_2 = (
+    ("outer_leg_y_distance", 100, 60, 140),  # Y distance between legs within the outer pairs, +/-40 mm
+    ("inner_leg_y_distance", 100, 60, 140),  # ... within the inner pair, +/-40 mm
+    ("inner_coxa_x_offset", 0, -40, 40),
+    ("inner_coxa_z_offset", 0, -5, 5),
+    ("outer_femur_length", 160, 140, 180),
+    ("inner_femur_length", 160, 160, 180),
+    ("outer_tibia_length", 120, 120, 160),
+    ("inner_tibia_length", 120, 120, 160),
+    ("electronics_cog_x_offset", 0, -50, 50),
+    ("electronics_cog_z_offset", 0, -50, 50),
+    ("foot_spring_stiffness", 10000, 15000, 20000),  # N/m
+    ("foot_damping", 100, 50, 500),  # N·s/m
+    ("body_height", 120, 70, 120),
+    ("trajectory_height", 50, 10, 100),
+    ("trajectory_length", 40, 45, 50),
+    ("outer_trajectory_x_offset", 0, -40, 40),
+    ("inner_trajectory_x_offset", 0, -40, 40),
+    ("outer_trajectory_y_offset", 160, 120, 140),
+    ("inner_trajectory_y_offset", 160, 120, 200),
+)
 
 
-def test_nineteen_parameters_in_csv_order_with_initial_values():
-    rows = _csv_rows()
-    assert len(PARAMETERS) == 19
-    assert PARAMETER_NAMES == tuple(r["name"] for r in rows)
+def test_the_nineteen_parameters_have_the_initial_values_and_limits_of_the_paper_table_2():
+    """Names in the paper's order, initial structure and search box as printed in Table 2 (lengths in m)."""
+    assert PARAMETER_NAMES == tuple(row[0] for row in TABLE_2)
     m = Morphology()
-    for r in rows:
-        assert getattr(m, r["name"]) == float(r["initial"])
-        spec = Morphology.spec(r["name"])
-        assert (spec.lower, spec.upper) == (float(r["lower"]), float(r["upper"]))
+    for name, initial, lower, upper in TABLE_2:
+        scale = 1.0 if name in ("foot_spring_stiffness", "foot_damping") else 1e-3  # mm → m
+        assert getattr(m, name) == pytest.approx(initial * scale, abs=1e-12), name
+        spec = Morphology.spec(name)
+        assert (spec.lower, spec.upper) == pytest.approx((lower * scale, upper * scale), abs=1e-12), name
 
 
 def test_initial_structure_is_valid_although_outside_three_search_limits():

@@ -154,3 +154,15 @@ def test_applied_forces_act_on_the_robot():
     lateral = pushed.position_slope[:, 1] - calm.position_slope[:, 1]
     assert np.array_equal(lateral[:100], np.zeros(100))  # identical before the push
     assert abs(lateral[-1]) > 0.003  # 30 N sideways from then on: millimetres off course (0 if it were dropped)
+
+
+@pytest.mark.parametrize("gait,duty_factor", [("tripod", 1 / 2), ("ripple", 2 / 3), ("wave", 5 / 6)])
+def test_each_gait_walks_flat_ground_at_least_90_percent_of_its_kinematic_advance(gait, duty_factor):
+    """Every gait walks: each foot pushes the body one stride L back-to-front while it is on the ground, a
+    fraction β (the duty factor) of the cycle, so an ideal walk advances L/β per cycle (tripod 2L, ripple 1.5L,
+    wave 1.2L).  The initial structure (L = 40 mm, paper Table 2) covers at least 90 % of it in one measured
+    cycle on flat ground (measured 97–99 %), and no more than 110 %."""
+    tr = simulate(Morphology(), Scenario(gait=gait), measured_cycles=1)
+    assert tr.completed
+    ideal = 0.040 / duty_factor
+    assert 0.9 * ideal <= tr.displacement() <= 1.1 * ideal
