@@ -128,12 +128,23 @@ def test_validate_runs_the_54_scenarios_and_writes_tables(tmp_path, capsys):
 TINY = ["--budget", "12", "--population", "3", "--scenario", "flat", "--cycles", "1", "--quiet"]
 
 
-def test_optimize_writes_the_run_directory(tmp_path, capsys):
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """The default main job (two-step) on TINY, two workers: its run directory and its stdout."""
+    import contextlib
+    import io
+
+    run, out = tmp_path_factory.mktemp("tiny") / "run", io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main(["optimize", *TINY, "--workers", "2", "--out", str(run)]) == 0
+    return run, out.getvalue()
+
+
+def test_optimize_writes_the_run_directory(tiny_run, capsys):
     import pandas as pd
 
-    run = tmp_path / "run"
-    assert main(["optimize", *TINY, "--workers", "2", "--out", str(run)]) == 0
-    assert "best multi-scenario fitness" in capsys.readouterr().out
+    run, stdout = tiny_run
+    assert "best multi-scenario fitness" in stdout
     for name in ("config.json", "store.sqlite", "history.csv", "history.parquet", "summary.json", "convergence.png",
                  "objectives.png", "parameters.png", "robot.png"):
         assert (run / name).exists(), name
@@ -151,36 +162,39 @@ def test_optimize_writes_the_run_directory(tmp_path, capsys):
     assert "already holds a run" in capsys.readouterr().err
 
 
-def test_optimize_resume_finishes_a_killed_run(tmp_path):
+def test_optimize_resume_finishes_a_killed_two_step_run_as_an_uninterrupted_one(tmp_path, tiny_run):
+    """The main job's default optimiser (two-step) SIGKILLed inside step 1 (6 of 12 evaluations stored: pilot 4,
+    step 1 4, step 2 4): ``optimize --resume`` completes it, evaluating only the missing 6, and its history is
+    the uninterrupted run's (``tiny_run``, on two workers: the history does not depend on the executor)."""
     import signal
     import sqlite3
-    import time
+    from pathlib import Path
 
-    run = tmp_path / "killed"
-    argv = ["hexapod-gym", "optimize", "--optimizer", "pso", "--budget", "30", "--population", "4", "--scenario",
-            "flat", "--cycles", "1", "--executor", "serial", "--quiet", "--no-figures",  # serial: 1 worker
-            "--out", str(run)]
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    done = 0
-    while time.time() < deadline and done < 8:
-        time.sleep(0.2)
-        if (run / "store.sqlite").exists():
-            try:
-                with sqlite3.connect(run / "store.sqlite") as con:
-                    done = con.execute("select count(*) from evaluations").fetchone()[0]
-            except sqlite3.Error:
-                pass
+    import pandas as pd
+
+    from optimizers import TIMING_COLUMNS
+    from stop_points import child_code, wait_for_stop
+
+    run, reference = tmp_path / "killed", tiny_run[0]
+    args = ["optimize", *TINY, "--executor", "serial", "--no-figures"]
+    code = child_code(6, str(Path(__file__).resolve().parent),
+                      f"import runpy; sys.argv = ['hexapod-gym', *{args!r}, '--out', {str(run)!r}]\n"
+                      "runpy.run_module('hexapod_gym', run_name='__main__')\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    wait_for_stop(proc)
     proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert 8 <= done < 30
+    proc.communicate(timeout=60)
+    with sqlite3.connect(run / "store.sqlite") as con:
+        assert con.execute("select count(*) from evaluations").fetchone()[0] == 6
     out = subprocess.run(["hexapod-gym", "optimize", "--resume", str(run), "--quiet", "--no-figures"],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     summary = json.loads((run / "summary.json").read_text())
-    assert summary["n_evaluations"] == 30
-    with sqlite3.connect(run / "store.sqlite") as con:
-        assert con.execute("select count(distinct eval) from evaluations").fetchone()[0] == 30
+    assert summary["n_evaluations"] == 12 and summary["optimizer"] == "two-step"
+    resumed, uninterrupted = (pd.read_csv(d / "history.csv").drop(columns=list(TIMING_COLUMNS))
+                              for d in (run, reference))
+    pd.testing.assert_frame_equal(resumed, uninterrupted)
+    assert resumed.phase.tolist() == ["pilot"] * 4 + ["step1"] * 4 + ["step2"] * 4
 
 
 @pytest.mark.parametrize("argv,message", [

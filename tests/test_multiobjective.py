@@ -18,6 +18,7 @@ import optimizers
 from optimizers import TIMING_COLUMNS, Evaluation, QuadraticProblem, RunStore
 from optimizers.multiobjective import (DTLZ2Problem, MultiObjectiveOptimizer, dominates, hypervolume,
                                        is_multi_objective, knee_point, non_dominated, non_dominated_sort)
+from stop_points import child_code, wait_for_stop
 
 TESTS = Path(__file__).resolve().parent
 
@@ -185,40 +186,21 @@ def test_mo_plugin_resumes_after_a_crash_mid_generation(name, tmp_path):
     assert _reproducible(resumed).equals(_reproducible(_run(name, DTLZ2Problem(), 17, 3)))
 
 
-def _count(path) -> int:
-    import sqlite3
-
-    if not path.exists():
-        return 0
-    try:
-        db = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5)
-        try:
-            return db.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
-        finally:
-            db.close()
-    except sqlite3.OperationalError:
-        return 0
-
-
 @pytest.mark.parametrize("name", list(MO_PLUGINS))
 def test_mo_plugin_resumes_after_sigkill(name, tmp_path):
     path, log, budget = tmp_path / "run.db", tmp_path / "calls.txt", 30
-    code = (f"import sys; sys.path.insert(0, {str(TESTS)!r})\n"
-            "import optimizers\nfrom test_multiobjective import SlowDTLZ2, MO_PLUGINS\n"
-            f"optimizers.minimize(SlowDTLZ2(sleep_s=0.02), {budget}, optimizer={name!r}, "
-            f"options=MO_PLUGINS[{name!r}], seed=3, store={str(path)!r}, progress=False)\n")
+    code = child_code(10, str(TESTS),  # the child blocks once 10 evaluations are stored (stop_points.py)
+                      "import optimizers\nfrom test_multiobjective import SlowDTLZ2, MO_PLUGINS\n"
+                      f"optimizers.minimize(SlowDTLZ2(), {budget}, optimizer={name!r}, "
+                      f"options=MO_PLUGINS[{name!r}], seed=3, store={str(path)!r}, progress=False)\n")
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while _count(path) < 10:
-        assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline, "the run never got going"
-        time.sleep(0.005)
+    wait_for_stop(proc)
     os.kill(proc.pid, signal.SIGKILL)
     proc.communicate(timeout=60)
     assert proc.returncode == -signal.SIGKILL
     with RunStore.open(path) as store:
         done = store.count()
-    assert 10 <= done < budget
+    assert done == 10
     resumed = optimizers.resume(path, SlowDTLZ2(log_path=str(log)), progress=False)
     assert _calls(log) == budget - done
     assert _reproducible(resumed).equals(_reproducible(_run(name, DTLZ2Problem(), budget, 3)))

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
 import textwrap
@@ -15,11 +14,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from stop_points import wait_for_stop
+from test_optimizers_problems import FailingProblem, SlowQuadratic, WarmingProblem, calls
 
 import optimizers
 from optimizers import TIMING_COLUMNS, QuadraticProblem, RunStore
 from optimizers.executors import WorkersFailedError
-from test_optimizers_problems import FailingProblem, SlowQuadratic, WarmingProblem, calls
 
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
@@ -97,11 +97,15 @@ def test_a_failing_warm_up_is_each_evaluation_s_error():
 
 
 # ------------------------------------------------------------------------------------ signals and orphans
-def _start_run(path, budget, sleep_s=0.05):
+def _start_run(path, budget, stop_after, sleep_s=0.05):
+    """A run on two worker processes in a child that blocks once ``stop_after`` evaluations are stored
+    (stop_points.py); :func:`stop_points.wait_for_stop` returns when it is there."""
     code = textwrap.dedent(f"""
         import numpy as np, optimizers
         from test_optimizers_problems import SlowQuadratic
         if __name__ == "__main__":
+            import stop_points
+            stop_points.stop_after_stored({stop_after})
             optimizers.minimize(SlowQuadratic(4, sleep_s={sleep_s}, x0=np.ones(4)), {budget}, optimizer="pso",
                                 options={{"popsize": 8}}, seed=3, executor="processes", n_workers=2,
                                 store={str(path)!r}, progress=False)
@@ -110,25 +114,6 @@ def _start_run(path, budget, sleep_s=0.05):
     script.write_text(code)
     return subprocess.Popen([sys.executable, str(script)], env=_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-
-
-def _count(path) -> int:
-    try:
-        db = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5)
-        try:
-            return db.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
-        finally:
-            db.close()
-    except sqlite3.OperationalError:  # not created yet
-        return 0
-
-
-def _wait_for_evaluations(proc, path, n):
-    deadline = time.monotonic() + 120
-    while _count(path) < n:
-        assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline, "the run never got going"
-        time.sleep(0.05)
 
 
 def _children(pid) -> list[int]:
@@ -166,8 +151,8 @@ pytestmark_linux = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reas
 @pytestmark_linux
 def test_sigterm_ends_the_workers_marks_the_store_interrupted_and_the_run_resumes_exactly(tmp_path):
     path, budget = tmp_path / "run.db", 40
-    proc = _start_run(path, budget)
-    _wait_for_evaluations(proc, path, 10)
+    proc = _start_run(path, budget, stop_after=10)
+    wait_for_stop(proc)
     children = _children(proc.pid)
     assert len(children) >= 2  # the two workers (and multiprocessing's resource tracker)
     proc.send_signal(signal.SIGTERM)
@@ -188,8 +173,8 @@ def test_sigterm_ends_the_workers_marks_the_store_interrupted_and_the_run_resume
 @pytestmark_linux
 def test_the_workers_of_a_killed_parent_exit_within_seconds(tmp_path):
     path = tmp_path / "run.db"
-    proc = _start_run(path, 400, sleep_s=0.2)
-    _wait_for_evaluations(proc, path, 4)
+    proc = _start_run(path, 400, stop_after=4, sleep_s=0.2)
+    wait_for_stop(proc)
     children = _children(proc.pid)
     assert len(children) >= 2
     proc.kill()

@@ -9,15 +9,15 @@ import signal
 import sqlite3
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from stop_points import child_code, wait_for_stop
+from test_optimizers_problems import CrashingProblem, SimulatedCrash, SlowQuadratic, calls
 
 import optimizers
 from optimizers import TIMING_COLUMNS, QuadraticProblem, RunStore
-from test_optimizers_problems import CrashingProblem, SimulatedCrash, SlowQuadratic, calls
 
 TESTS = Path(__file__).resolve().parent
 
@@ -64,6 +64,26 @@ def test_crash_mid_generation_then_resume_matches_an_uninterrupted_run(name, tmp
     _assert_same_run(resumed, _reference(name, options), path)
 
 
+TWO_STEP = {"top_k": 2, "inner_options": {"popsize": 6}}  # budget 23: pilot 8, step 1 8, step 2 7 evaluations
+
+
+@pytest.mark.filterwarnings("ignore:two-step. phase:UserWarning")  # phases of 1–2 inner generations: on purpose
+@pytest.mark.parametrize("crash_at", [8, 11, 16])
+def test_two_step_resumes_across_its_phases_as_an_uninterrupted_run(crash_at, tmp_path):
+    """The main job's default optimiser, crashed with all the pilot's evaluations stored but not told (8: the CR
+    ranking and step 1's inner optimiser still to come), inside step 1 (11), and with step 1 complete but not told
+    (16: step 2's inner optimiser still to be built from step 1's best): the resume ends as an uninterrupted run."""
+    path, log = tmp_path / "run.db", tmp_path / "calls.txt"
+    with pytest.raises(SimulatedCrash):
+        optimizers.minimize(CrashingProblem(_problem(), crash_at), BUDGET, optimizer="two-step", options=TWO_STEP,
+                            seed=3, store=path, progress=False)
+    resumed = optimizers.resume(path, _problem(log_path=str(log)), progress=False)
+    assert len(calls(log)) == BUDGET - crash_at
+    _assert_same_run(resumed, _reference("two-step", TWO_STEP), path)
+    assert resumed.extra["phase_evaluations"] == {"pilot": [0, 8], "step1": [8, 16], "step2": [16, 23]}
+    assert resumed.extra == _reference("two-step", TWO_STEP).extra  # the same CR table, groups and phase bests
+
+
 @pytest.mark.parametrize("name", ["pso", "ga"])
 def test_crash_between_the_last_evaluation_and_the_checkpoint(name, tmp_path, monkeypatch):
     options, path, log = DETERMINISTIC[name], tmp_path / "run.db", tmp_path / "calls.txt"
@@ -85,50 +105,36 @@ def test_crash_between_the_last_evaluation_and_the_checkpoint(name, tmp_path, mo
     _assert_same_run(resumed, _reference(name, options), path)
 
 
-def _run_in_subprocess(path, name, options, budget, sleep_s):
+def _run_in_subprocess(path, name, options, budget, stop_after):
+    """The run in a child process that blocks once ``stop_after`` evaluations are stored (stop_points.py)."""
     # Ctrl-C as a user sends it, even when this suite runs in the background (which starts it ignored)
-    code = (f"import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
-            f"sys.path.insert(0, {str(TESTS)!r})\n"
-            "import numpy as np, optimizers\n"
-            "from test_optimizers_problems import SlowQuadratic\n"
-            f"optimizers.minimize(SlowQuadratic(4, sleep_s={sleep_s}, x0=np.ones(4)), {budget}, optimizer={name!r}, "
-            f"options={options!r}, seed=3, store={str(path)!r}, progress=False)\n")
+    code = child_code(stop_after, str(TESTS),
+                      "import signal; signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+                      "import numpy as np, optimizers\n"
+                      "from test_optimizers_problems import SlowQuadratic\n"
+                      f"optimizers.minimize(SlowQuadratic(4, x0=np.ones(4)), {budget}, optimizer={name!r}, "
+                      f"options={options!r}, seed=3, store={str(path)!r}, progress=False)\n")
     return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def _count(path) -> int:
-    if not path.exists():
-        return 0
-    try:
-        db = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5)
-        try:
-            return db.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
-        finally:
-            db.close()
-    except sqlite3.OperationalError:  # the schema is not there yet
-        return 0
-
-
-def _interrupt_when(proc, path, n, sig):
-    deadline = time.monotonic() + 60
-    while _count(path) < n:
-        assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline, "the run never got going"
-        time.sleep(0.005)
+def _interrupt_at_stop(proc, sig):
+    wait_for_stop(proc)
     proc.send_signal(sig)
     return proc.communicate(timeout=60)
 
 
 @pytest.mark.parametrize("name", ["pso", "cmaes"])
 def test_sigkill_mid_run_then_resume(name, tmp_path):
+    """SIGKILL in the middle of generation 4 (27 of 60 stored, popsize 8): the store is intact, and the resume
+    evaluates exactly the 33 missing and ends as an uninterrupted run."""
     options, path, log, budget = {"popsize": 8}, tmp_path / "run.db", tmp_path / "calls.txt", 60
-    proc = _run_in_subprocess(path, name, options, budget, sleep_s=0.01)
-    _interrupt_when(proc, path, 27, signal.SIGKILL)
+    proc = _run_in_subprocess(path, name, options, budget, stop_after=27)
+    _interrupt_at_stop(proc, signal.SIGKILL)
     assert proc.returncode == -signal.SIGKILL
     with RunStore.open(path) as store:
         done = store.count()
         assert store.meta["status"] == "running"
-    assert 27 <= done < budget
+    assert done == 27
     db = sqlite3.connect(path)
     assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
     db.close()
@@ -138,14 +144,17 @@ def test_sigkill_mid_run_then_resume(name, tmp_path):
 
 
 def test_ctrl_c_closes_the_store_cleanly_and_the_run_resumes(tmp_path):
+    """Ctrl-C (SIGINT) after 20 stored evaluations: the store is closed (log folded, status interrupted) and the
+    resume ends as an uninterrupted run."""
     path, log, budget = tmp_path / "run.db", tmp_path / "calls.txt", 60
-    proc = _run_in_subprocess(path, "pso", {"popsize": 8}, budget, sleep_s=0.01)
-    _, stderr = _interrupt_when(proc, path, 20, signal.SIGINT)
+    proc = _run_in_subprocess(path, "pso", {"popsize": 8}, budget, stop_after=20)
+    _, stderr = _interrupt_at_stop(proc, signal.SIGINT)
     assert proc.returncode != 0 and "KeyboardInterrupt" in stderr
     assert not Path(str(path) + "-wal").exists() or Path(str(path) + "-wal").stat().st_size == 0
     with RunStore.open(path) as store:
         assert store.meta["status"] == "interrupted"
         done = store.count()
+    assert done == 20
     resumed = optimizers.resume(path, _problem(log_path=str(log)), progress=False)
     assert len(calls(log)) == budget - done
     _assert_same_run(resumed, _reference("pso", {"popsize": 8}, budget), path)

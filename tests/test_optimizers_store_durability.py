@@ -15,11 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from stop_points import child_code, wait_for_stop
+from test_optimizers_problems import SlowQuadratic, calls
 
 import optimizers
 from optimizers import TIMING_COLUMNS, RunStore
 from optimizers.store import StoreBusyError, StoreError, StoreExistsError, StoreRecoveryWarning, inspect_wal
-from test_optimizers_problems import SlowQuadratic, calls
 
 TESTS = Path(__file__).resolve().parent
 RUN = {"optimizer": "pso", "options": {"popsize": 6}, "seed": 3, "progress": False}
@@ -58,32 +59,20 @@ def test_the_main_file_alone_holds_every_checkpointed_generation_during_a_run(tm
 
 
 def _killed_run(tmp_path, budget=60):
-    """A run in a subprocess, SIGKILLed in the middle of a generation (synchronised on the store's count)."""
+    """A run in a subprocess, SIGKILLed in the middle of generation 3 (evaluations 24…31, popsize 8): the child
+    blocks once 28 are stored (stop_points.py) and is killed there."""
     path = tmp_path / "run.db"
-    code = textwrap.dedent(f"""
-        import sys; sys.path.insert(0, {str(TESTS)!r})
+    code = child_code(28, str(TESTS), textwrap.dedent(f"""
         import numpy as np, optimizers
         from test_optimizers_problems import SlowQuadratic
-        optimizers.minimize(SlowQuadratic(4, sleep_s=0.02, x0=np.ones(4)), {budget}, optimizer="pso",
+        optimizers.minimize(SlowQuadratic(4, x0=np.ones(4)), {budget}, optimizer="pso",
                             options={{"popsize": 8}}, seed=3, store={str(path)!r}, progress=False)
-    """)
+    """))
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    while _count(path) < 28:  # generation 3 (evaluations 24…31) in flight
-        assert proc.poll() is None, proc.communicate()
+    wait_for_stop(proc)
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=60)
     return path
-
-
-def _count(path) -> int:
-    try:
-        db = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=5)
-        try:
-            return db.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
-        finally:
-            db.close()
-    except sqlite3.OperationalError:
-        return 0
 
 
 def _lost(caught) -> tuple[int, int]:
@@ -110,7 +99,7 @@ def test_a_killed_run_loses_nothing_up_to_its_checkpoint_and_a_lost_or_torn_log_
         warnings.simplefilter("always")
         resumed = optimizers.resume(alone / "run.db", _problem(), progress=False)
     lost, committed = _lost(caught)
-    assert committed >= 28 and lost == committed - 24  # the 24 told evaluations are in the main file
+    assert committed == 28 and lost == 4  # the 24 told evaluations are in the main file
     assert _reproducible(resumed).equals(_reproducible(reference))
     with RunStore.open(alone / "run.db") as store:
         assert "lost" in store.meta["recoveries"][0]["report"]
@@ -129,7 +118,7 @@ def test_a_killed_run_loses_nothing_up_to_its_checkpoint_and_a_lost_or_torn_log_
         warnings.simplefilter("always")
         resumed = optimizers.resume(torn / "run.db", _problem(log_path=str(log)), progress=False)
     lost, committed = _lost(caught)
-    assert lost >= 1 and committed >= 28
+    assert lost >= 1 and committed == 28
     assert len(calls(log)) == 60 - (committed - lost)  # exactly the lost ones and the rest are evaluated
     assert _reproducible(resumed).equals(_reproducible(reference))
 
