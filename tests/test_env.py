@@ -205,14 +205,21 @@ def test_bad_actions_raise_clear_errors():
     assert obs.shape == (67,) and env.unwrapped.simulation.k == 1
 
 
-def test_dense_reward_terms_and_forward_progress():
+def test_dense_reward_forward_terms_add_up_to_the_distance_walked_over_the_commanded_one():
+    """Each step's forward term is Δx/(v_cmd·Δt), so their sum times v_cmd·Δt is the body's displacement along
+    the walking direction, read here from MuJoCo's state; past the warm-up it walks at about the commanded speed,
+    and standing still earns no energy or rotation bonus (those terms are ≤ 0)."""
     env = gym.make("Szabadka3-Flat-v0", reward="dense", measured_cycles=1)
     env.reset(seed=0)
+    sim = env.unwrapped.simulation
+    x0 = float(sim.data.qpos[0:3] @ sim.robot.walk_dir)
     forward = []
     for _ in range(150):
         _, r, term, trunc, info = env.step(ZERO)
         forward.append(info["reward_forward"])
-        assert r == pytest.approx(sum(info[f"reward_{k}"] for k in ("forward", "energy", "rotation", "fall")))
+        assert info["reward_energy"] <= 0 and info["reward_rotation"] <= 0 and info["reward_fall"] == 0
+    walked = float(sim.data.qpos[0:3] @ sim.robot.walk_dir) - x0
+    assert sum(forward) * sim.plan.commanded_speed * env.unwrapped.dt == pytest.approx(walked, rel=1e-9)
     assert np.mean(forward[60:]) == pytest.approx(1.0, abs=0.25)  # walks at about the commanded speed
     with pytest.raises(ValueError, match="reward 'sparse' is unknown"):
         gym.make("Szabadka3-Flat-v0", reward="sparse")

@@ -57,9 +57,26 @@ def test_normalisation_is_per_scenario_and_settings():
     a = reference_objectives(Scenario(), Settings())
     b = reference_objectives(Scenario(), Settings(measured_cycles=2))
     c = reference_objectives(Scenario(), Settings(weights={"energy": 5.0}))  # weights do not change f⁰
-    assert a is c
-    assert a.energy != b.energy
+    assert a == c
+    assert a != b
     assert Settings().reference_key(Scenario()) != Settings(driver="pwm").reference_key(Scenario())
+
+
+def _objectives(**values) -> Objectives:
+    base = dict.fromkeys(Objectives.__dataclass_fields__, 0.0)
+    base.update(fell=False, diverged=False, no_progress=False, completed_fraction=1.0, progress=1.0)
+    return Objectives(**{**base, **values})
+
+
+def test_the_fitness_of_a_non_initial_design_by_hand():
+    """Eq. 12 on hand-made objectives: f = f_E/f_E⁰ + f_r/f_r⁰ + f_τ/f_τ⁰ + f_d (f_d not normalised); Eq. 11
+    with other weights, mass and vibration among them."""
+    ref = _objectives(energy=250.0, rotation=0.4, torque=0.05, mass=5.0, vibration=2.0, translation=0.002)
+    obj = _objectives(energy=300.0, rotation=0.2, torque=0.06, mass=4.0, vibration=3.0, translation=0.001,
+                      dexterity=0.5)
+    assert scenario_fitness(obj, ref) == pytest.approx(1.2 + 0.5 + 1.2 + 0.5, abs=1e-12)  # 3.4
+    s = Settings(weights={"energy": 2.0, "mass": 1.0, "vibration": 0.5, "translation": 3.0})
+    assert scenario_fitness(obj, ref, s) == pytest.approx(2 * 1.2 + 0.8 + 0.5 * 1.5 + 3 * 0.5, abs=1e-12)  # 5.45
 
 
 def test_fall_penalty_is_finite_and_grows_with_earlier_falls():

@@ -1,5 +1,6 @@
 """Each objective on a small hand-made trace whose answer is worked out in the comments."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -95,8 +96,15 @@ def test_objectives_from_trace_use_the_measured_window(initial_traces):
     tr = initial_traces[0.0]
     obj = ob.objectives_from_trace(tr)
     w = tr.window
-    assert obj.energy_j == pytest.approx(tr.battery_power[w].sum() * tr.dt)
-    assert obj.energy == pytest.approx(obj.energy_j / tr.displacement())
+    # a power record of 10 W over the window's n samples and 1 MW outside it: E = 10 W × n × 10 ms
+    power = np.full_like(tr.period_power, 1e6)
+    power[w] = 10.0
+    hand = ob.objectives_from_trace(dataclasses.replace(tr, period_power=power))
+    n = w.stop - w.start
+    assert hand.energy_j == pytest.approx(10.0 * n * 0.01, rel=1e-12)
+    assert hand.energy == pytest.approx(hand.energy_j / hand.displacement, rel=1e-12)  # Eq. 2: E/Δx
+    # three ripple cycles of a 40 mm stride: 3·L/β = 180 mm (test_simulation's kinematic advance)
+    assert hand.displacement == obj.displacement == pytest.approx(0.180, rel=0.05)
     assert obj.mass == pytest.approx(5.748)
     assert obj.dexterity == 0.0 and obj.completed_fraction == 1.0 and not obj.fell
     leg = ob.objectives_from_trace(tr, torque_units="leg")

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from hexapod_gym.evaluate import evaluate
-from hexapod_gym.fitness import Settings, normalised_terms, reference_objectives
+from hexapod_gym.fitness import Settings, reference_objectives
 from hexapod_gym.morphology import Morphology, widened_box
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.scenarios import PAPER_SET
@@ -49,9 +49,9 @@ def test_random_wide_morphologies_never_raise_and_every_penalty_is_flagged(u, wh
     if failed:
         assert ONE_CYCLE.fall_penalty <= fitness <= 2 * ONE_CYCLE.fall_penalty
     else:
-        assert np.all(np.isfinite(tr.qpos)) and fitness == pytest.approx(
-            sum(normalised_terms(res.objectives[ws.name], reference_objectives(ws.scenario, ONE_CYCLE),
-                                 ONE_CYCLE).values()), rel=1e-12)
+        obj, ref = res.objectives[ws.name], reference_objectives(ws.scenario, ONE_CYCLE)
+        eq12 = obj.energy / ref.energy + obj.rotation / ref.rotation + obj.torque / ref.torque + obj.dexterity
+        assert np.all(np.isfinite(tr.qpos)) and fitness == pytest.approx(eq12, rel=1e-12)  # Eq. 12 as printed
 
 
 def test_an_unstable_design_diverges_into_a_flagged_finite_penalty():

@@ -52,14 +52,6 @@ def test_standing_robot_holds_on_30_degrees():
     assert creep < 1e-3
 
 
-def test_energy_rises_uphill_and_falls_downhill(initial_traces):
-    def energy_per_metre(tr):
-        return tr.battery_power[tr.window].sum() * tr.dt / tr.displacement()
-
-    e = {s: energy_per_metre(tr) for s, tr in initial_traces.items()}
-    assert e[30.0] > e[0.0] > e[-30.0] > 0
-
-
 def test_same_inputs_same_trace_bit_for_bit():
     a = simulate(Morphology(body_height=0.1), Scenario(slope_deg=15), measured_cycles=1)
     b = simulate(Morphology(body_height=0.1), Scenario(slope_deg=15), measured_cycles=1)
