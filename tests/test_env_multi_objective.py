@@ -53,8 +53,21 @@ def test_episode_sum_is_minus_the_objective_vector():
         assert not (obj.fell or obj.diverged or obj.no_progress) and (obj.dexterity > 0) == ik
         assert total == pytest.approx(-np.array(expected), rel=1e-9, abs=1e-9)
         assert info["objective_vector"] == pytest.approx(expected, rel=1e-12)
-        # the per-step shares carried most of it; the last step only corrects the running estimate
-        assert np.all(np.abs(info["reward_vector_correction"]) < np.abs(total))
+        # the per-step shares carried it all: the last step corrects rounding only
+        assert np.all(np.abs(info["reward_vector_correction"]) <= 1e-9 * np.abs(info["objective_vector"]))
+    env.close()
+
+
+def test_a_failed_run_gets_its_penalty_on_every_objective_as_a_named_term():
+    """A design that does not walk (3 mm stride uphill): g is the penalty on every objective, brought by
+    ``reward_vector_penalty``; the correction stays rounding."""
+    env = gym.make("Szabadka3MO-Uphill30-v0", measured_cycles=1)
+    total, info = _episode(env, {"trajectory_length": 0.003})
+    assert "no_progress" in info["flags"]
+    assert info["objective_vector"] == pytest.approx([info["fitness"]] * 3, rel=1e-12)
+    assert total == pytest.approx(-info["objective_vector"], rel=1e-12)
+    assert np.all(info["reward_vector_penalty"] != 0)
+    assert np.all(np.abs(info["reward_vector_correction"]) <= 1e-9 * np.abs(info["objective_vector"]))
     env.close()
 
 

@@ -62,8 +62,10 @@ class SzabadkaMOEnv(SzabadkaEnv):
     ``Box(-inf, inf, (len(objectives),), float64)``; component ``o`` of step ``m``'s reward is the scalar
     fitness reward's share of objective ``o`` (``info["reward_<o>"]``: ``−(F_{m,o} − F_{m−1,o})`` of the
     running estimate, see ``envs/running_fitness.py``) plus the dexterity share ``info["reward_dexterity"]``
-    (the IK penalty counts on every objective).  The last step adds ``info["reward_vector_correction"]``
-    so that the **episode sum is exactly minus the objective vector** of :func:`objective_vector`::
+    (the IK penalty counts on every objective).  For a run that fell, diverged or made no progress the last
+    step adds the penalty in place of the estimate (``info["reward_vector_penalty"]``); then, for every run,
+    ``info["reward_vector_correction"]``, rounding only (≤ 1e-9·|g|, tested), so that the **episode sum is minus
+    the objective vector** of :func:`objective_vector`::
 
         Σ_m r_m = −g,   g_o = f_o / f⁰_o + f_d   (a completed walk; f⁰ the initial structure's in this scenario)
                         g_o = fall_penalty·(2 − c) on every objective (a fall, divergence or no progress)
@@ -105,7 +107,10 @@ class SzabadkaMOEnv(SzabadkaEnv):
         if terminated or truncated:
             g = objective_vector(info["objectives"], info["reference_objectives"], info["fitness"],
                                  self.objective_names, self.settings.weight_map["dexterity"])
-            correction = -g - (self._vector_so_far + vector)
+            if "reward_penalty" in info:  # a failed run: its penalty replaces the estimate on every objective
+                info["reward_vector_penalty"] = penalty = -g - (self._vector_so_far + vector)
+                vector = vector + penalty
+            correction = -g - (self._vector_so_far + vector)  # otherwise the shares reach g: rounding only
             vector = vector + correction
             info["reward_vector_correction"] = correction
             info["objective_vector"] = g
