@@ -57,7 +57,7 @@ def _peak_memory_mb() -> tuple[float, float]:
 
 def _problem(quick: bool):
     from hexapod_gym.fitness import Settings
-    from optimizers.hexapod import HexapodProblem
+    from hexapod_gym.app.problem import HexapodProblem
 
     return HexapodProblem(["flat"], Settings(measured_cycles=1)) if quick else HexapodProblem()
 

@@ -35,7 +35,7 @@ import pandas as pd
 from hexapod_gym.fitness import Settings
 from hexapod_gym.morphology import PARAMETERS
 from optimizers import minimize
-from optimizers.hexapod import HexapodProblem
+from hexapod_gym.app.problem import HexapodProblem
 
 RESULTS = Path(__file__).parent / "results" / "optimizer_comparison"
 DEFAULT_OPTIMIZERS = ("pso", "cmaes", "ga", "two-step", "random", "ng:NGOpt", "ng:DE", "optuna:TPESampler",

@@ -11,7 +11,7 @@ Quality indicator (fixed before any run, as the field requires — never derived
   (1 = the paper's initial structure, which Eq. 12 normalises by too);
 * hypervolume of the non-dominated set of **all evaluations so far** (an unbounded archive, so every
   optimiser, scalar ones included, is measured the same way) with the reference point ``(1.1, 1.1, 1.1)``
-  (``hexapod_gym.pareto_run.REFERENCE_POINT``): designs at most 10 % worse than the initial structure in
+  (``hexapod_gym.app.pareto_run.REFERENCE_POINT``): designs at most 10 % worse than the initial structure in
   every objective count; the initial structure alone scores 0.001.  Computed exactly (``moocore``).
 
 Outputs (in ``--out``): ``runs.csv`` (optimiser, seed, evaluation, hypervolume after it), ``final.csv``,
@@ -42,9 +42,9 @@ import numpy as np
 import pandas as pd
 
 from hexapod_gym.fitness import Settings
-from hexapod_gym.pareto_run import REFERENCE_POINT, evaluate_designs, reference_designs
+from hexapod_gym.app.pareto_run import REFERENCE_POINT, evaluate_designs, reference_designs
 from optimizers import minimize
-from optimizers.hexapod_mo import HexapodMOProblem
+from hexapod_gym.app.mo_problem import HexapodMOProblem
 from optimizers.multiobjective import hypervolume, hypervolume_trace, non_dominated
 
 RESULTS = Path(__file__).parent / "results" / "pareto_comparison"

@@ -32,7 +32,7 @@ import numpy as np
 
 import hexapod_gym  # noqa: F401  (registers the ids)
 from hexapod_gym import Morphology, Scenario, Settings, evaluate
-from hexapod_gym.cli import main as cli
+from hexapod_gym.app.cli import main as cli
 from hexapod_gym.evaluate import as_weighted_scenarios, scenario_set
 from hexapod_gym.morphology import PARAMETER_NAMES, widened_box
 

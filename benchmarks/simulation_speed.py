@@ -16,7 +16,7 @@ Measured, for the same compiled model and the same trajectory (medians over ``--
 * one model build (MjSpec + compile), one 3-scenario set (flat, Uphill30, Downhill30) of simulations,
   the peak resident memory of this process, and of a fresh process that evaluates the 3-scenario fitness
   through ``evaluate`` and through ``rollout`` (the env, which loads numba);
-* evaluations per second of the 3-scenario problem (``optimizers.hexapod.HexapodProblem``) with 1 and 2
+* evaluations per second of the 3-scenario problem (``hexapod_gym.app.problem.HexapodProblem``) with 1 and 2
   worker processes and a 2-worker Dask ``LocalCluster`` (``--evaluations`` each; the same measurement as
   ``optimizer_throughput.py --problem hexapod``, which also covers memory and the store).
 
@@ -311,7 +311,7 @@ def main(argv=None) -> list[dict]:
                          unit="MB"))
 
     from hexapod_gym.fitness import Settings
-    from optimizers.hexapod import HexapodProblem
+    from hexapod_gym.app.problem import HexapodProblem
 
     throughput = _throughput_module().throughput
     if args.quick:  # flat ground, one measured cycle: exercises the path, not the paper problem's cost

@@ -20,14 +20,17 @@ from .base import ConfiguredOptimizer, Optimizer, Option
 from .extras import MissingExtraError, missing_extra
 from .minimize import TIMING_COLUMNS, GenerationInfo, Result, minimize, resume
 from .problem import PENALTY_FITNESS, Evaluation, ParameterSpace, Problem, QuadraticProblem, SubspaceProblem
+from . import registry as _registry
 from .registry import ENTRY_POINT_GROUP, available, create, register
 from .store import RunStore
 
-#: The plugin classes, imported when first used.
-_LAZY = {"PSO": "pso", "CMAES": "cmaes", "GA": "ga", "RandomSearch": "random_search",
-         "NevergradOptimizer": "nevergrad_plugin", "TwoStep": "two_step", "convergence_rate": "convergence",
-         "MultiObjectiveOptimizer": "multiobjective", "DTLZ2Problem": "multiobjective", "NSGA2": "mo_pymoo",
-         "NSGA3": "mo_pymoo", "SMSEMOA": "mo_pymoo", "MOEAD": "mo_pymoo", "MultiObjectiveRandomSearch": "mo_random"}
+#: The classes and functions of the plugin modules, imported when first used: every built-in plugin of the
+#: registry's table (``registry.BUILTIN``, the one list of them) under its class name, and the public names of
+#: plugin modules that are not plugins themselves.
+_LAZY = {attribute: module.rpartition(".")[2]
+         for module, attribute in (path.split(":") for path in _registry.BUILTIN.values())}
+_LAZY.update({"NevergradOptimizer": "nevergrad_plugin", "convergence_rate": "convergence",
+              "MultiObjectiveOptimizer": "multiobjective", "DTLZ2Problem": "multiobjective"})
 
 __all__ = [
     "minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS",

@@ -326,7 +326,7 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
     multi = is_multi_objective(make)
     if multi and problem.n_objectives < 2:
         raise ValueError(f"optimizer {name!r} is multi-objective; the problem has one objective (give it "
-                         f"objective_names, e.g. optimizers.hexapod_mo.HexapodMOProblem)")
+                         f"objective_names, e.g. hexapod_gym.app.mo_problem.HexapodMOProblem)")
     if multi:
         make = functools.partial(make, n_objectives=problem.n_objectives)
     opt = make(space, seed, budget=budget, **options)

@@ -1,7 +1,7 @@
 """What an optimiser minimises: a parameter space and a deterministic, picklable evaluation.
 
 ``Problem`` is the contract between the optimiser plugins and whatever they optimise.  The hexapod
-problem (``optimizers.hexapod.HexapodProblem``) evaluates morphologies through the Gymnasium
+problem (``hexapod_gym.app.problem.HexapodProblem``, in the application above this package) evaluates morphologies through the Gymnasium
 environments; ``QuadraticProblem`` is a cheap stand-in with a known optimum, for tests and examples.
 """
 
@@ -124,6 +124,9 @@ class Problem(ABC):
 
     space: ParameterSpace
     objective_names: tuple[str, ...] = ()
+    #: A value no evaluation's ``fitness`` can go below, if the problem knows one (e.g. a sum of
+    #: non-negative terms: 0); ``-inf`` when unknown.  Adapters that want an optimum bound read it (ioh).
+    fitness_lower_bound: float = -math.inf
 
     @property
     def n_objectives(self) -> int:

@@ -22,17 +22,18 @@ from .base import Optimizer
 from .extras import missing_extra
 from .problem import ParameterSpace
 
-__all__ = ["ENTRY_POINT_GROUP", "register", "available", "create", "factory"]
+__all__ = ["ENTRY_POINT_GROUP", "BUILTIN", "register", "available", "create", "factory"]
 
 ENTRY_POINT_GROUP = "hexapod_gym.optimizers"
 
 Factory = Callable[..., Optimizer]
 
-#: Built-ins as ``"module:attribute"``, imported when first looked up.
-_BUILTIN = {"pso": "optimizers.pso:PSO", "cmaes": "optimizers.cmaes:CMAES", "ga": "optimizers.ga:GA",
+#: The built-in plugins as ``"module:attribute"``, imported when first looked up (``optimizers.<attribute>``
+#: reaches the same classes).
+BUILTIN = {"pso": "optimizers.pso:PSO", "cmaes": "optimizers.cmaes:CMAES", "ga": "optimizers.ga:GA",
             "random": "optimizers.random_search:RandomSearch", "two-step": "optimizers.two_step:TwoStep"}
 #: Multi-objective built-ins (``optimizers.multiobjective``): they need a problem with two or more objectives.
-_BUILTIN.update({"nsga2": "optimizers.mo_pymoo:NSGA2", "nsga3": "optimizers.mo_pymoo:NSGA3",
+BUILTIN.update({"nsga2": "optimizers.mo_pymoo:NSGA2", "nsga3": "optimizers.mo_pymoo:NSGA3",
                  "smsemoa": "optimizers.mo_pymoo:SMSEMOA", "moead": "optimizers.mo_pymoo:MOEAD",
                  "mo-random": "optimizers.mo_random:MultiObjectiveRandomSearch"})
 _REGISTRY: dict[str, Factory] = {}
@@ -47,7 +48,7 @@ def register(name: str, factory: Factory, *, replace: bool = False) -> None:
                          f"{_OPTUNA_PREFIX!r}, got {name!r}")
     if not callable(factory):
         raise ValueError(f"factory for {name!r} must be callable, got {factory!r}")
-    if (name in _REGISTRY or name in _BUILTIN) and not replace and _REGISTRY.get(name) is not factory:
+    if (name in _REGISTRY or name in BUILTIN) and not replace and _REGISTRY.get(name) is not factory:
         raise ValueError(f"optimiser {name!r} is already registered; pass replace=True to overwrite it")
     _REGISTRY[name] = factory
 
@@ -58,7 +59,7 @@ def _entry_points() -> dict[str, importlib.metadata.EntryPoint]:
 
 def available() -> list[str]:
     """Registered names (built-in, registered, entry points), sorted; any ``ng:<name>`` works besides."""
-    return sorted(set(_BUILTIN) | set(_REGISTRY) | set(_entry_points()))
+    return sorted(set(BUILTIN) | set(_REGISTRY) | set(_entry_points()))
 
 
 def factory(name: str) -> Factory:
@@ -71,8 +72,8 @@ def factory(name: str) -> Factory:
         from .optuna_plugin import optuna_factory
 
         return optuna_factory(name[len(_OPTUNA_PREFIX):])
-    if name not in _REGISTRY and name in _BUILTIN:
-        module, attribute = _BUILTIN[name].split(":")
+    if name not in _REGISTRY and name in BUILTIN:
+        module, attribute = BUILTIN[name].split(":")
         try:
             loaded_module = importlib.import_module(module)
         except ModuleNotFoundError as exc:  # a plugin whose extra is not installed (ga: pymoo)

@@ -88,7 +88,7 @@ def test_hexapod_evaluate_batch_equals_evaluate_and_the_environments_fitness():
     from hexapod_gym.fitness import Settings
     from hexapod_gym.rollout import rollout
     from hexapod_gym.scenarios import GENERIC_ID
-    from optimizers.hexapod import HexapodProblem
+    from hexapod_gym.app.problem import HexapodProblem
 
     settings = Settings(measured_cycles=1)
     problem = HexapodProblem(["flat", "uphill30"], settings, parameters=["body_height", "foot_damping"],

@@ -4,7 +4,7 @@ import sys
 
 import pytest
 
-from hexapod_gym.cli import main
+from hexapod_gym.app.cli import main
 from hexapod_gym.constants import DEFAULT_CONSTANTS
 
 #: The render's episode: the settle, the warm-up cycle and one measured cycle [s].
@@ -204,10 +204,10 @@ def test_optimize_errors(argv, message, capsys, tmp_path, monkeypatch):
 
 
 def test_optimize_paper_budget_per_optimizer():
-    from hexapod_gym.cli import build_parser
-    from hexapod_gym.runs import _config_from_args
+    from hexapod_gym.app.cli import build_parser
+    from hexapod_gym.app.runs import resolve_config
 
-    parse = lambda *a: _config_from_args(build_parser().parse_args(["optimize", *a]))  # noqa: E731
+    parse = lambda *a: resolve_config(build_parser().parse_args(["optimize", *a]))  # noqa: E731
     two = parse("--paper")
     assert two["budget"] == 3 * 80 * 30 and two["options"]["inner_options"] == {"popsize": 80}
     pso = parse("--paper", "--optimizer", "pso")

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hexapod_gym.cli import main
+from hexapod_gym.app.cli import main
 from hexapod_gym.constants import DEFAULT_CONSTANTS
 from hexapod_gym.export import export_design, parameter_sheet, to_mjcf
 from hexapod_gym.model import build_model, build_spec

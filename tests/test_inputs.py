@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hexapod_gym import Morphology, Scenario, Settings, evaluate
-from hexapod_gym.cli import main
+from hexapod_gym.app.cli import main
 from hexapod_gym.evaluate import as_weighted_scenarios
 from hexapod_gym.fitness import MAX_MEASURED_CYCLES
 

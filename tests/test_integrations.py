@@ -40,7 +40,7 @@ class TwoObjectives(Problem):
 @pytest.fixture(scope="module")
 def hexapod():
     from hexapod_gym.fitness import Settings
-    from optimizers.hexapod import HexapodProblem
+    from hexapod_gym.app.problem import HexapodProblem
 
     return HexapodProblem(["flat"], Settings(measured_cycles=1))
 
@@ -95,11 +95,11 @@ def test_optuna_batch_size_and_options_pass_through():
     assert tpe.study.sampler._n_startup_trials == 3 and len(tpe.ask()) == 8
     nsga = optimizers.create("optuna:NSGAIISampler", QUAD.space, 0)
     assert nsga.popsize == 50 == nsga.study.sampler._population_size
-    from hexapod_gym.cli import build_parser
-    from hexapod_gym.runs import _config_from_args
+    from hexapod_gym.app.cli import build_parser
+    from hexapod_gym.app.runs import resolve_config
 
     args = build_parser().parse_args(["optimize", "--optimizer", "optuna:TPESampler", "--population", "6"])
-    assert _config_from_args(args)["options"] == {"popsize": 6}  # the CLI's --population reaches the plugin
+    assert resolve_config(args)["options"] == {"popsize": 6}  # the CLI's --population reaches the plugin
 
 
 def test_optuna_bad_options_are_one_line_errors():

@@ -139,7 +139,7 @@ def test_the_front_kept_by_the_plugin_is_the_non_dominated_set_of_the_history():
 # ---------------------------------------------------------------------------------------------- the contract
 def test_every_multi_objective_builtin_is_in_the_contract():
     # the built-ins of the multi-objective modules (importing every plugin module costs seconds: nevergrad, cma)
-    mo = {n for n, where in optimizers.registry._BUILTIN.items() if where.startswith("optimizers.mo_")}
+    mo = {n for n, where in optimizers.registry.BUILTIN.items() if where.startswith("optimizers.mo_")}
     assert mo == set(MO_PLUGINS) and mo <= set(optimizers.available())
     assert all(is_multi_objective(optimizers.registry.factory(n)) for n in mo)
     assert all(issubclass(optimizers.registry.factory(n), MultiObjectiveOptimizer) for n in mo)

@@ -90,7 +90,7 @@ def test_the_batched_hexapod_problem_gives_the_history_of_the_environments_path(
     from hexapod_gym.rollout import rollout
     from hexapod_gym.scenarios import GENERIC_ID
     from optimizers import Evaluation
-    from optimizers.hexapod import OBJECTIVE_KEYS, HexapodProblem
+    from hexapod_gym.app.problem import OBJECTIVE_KEYS, HexapodProblem
 
     class EnvPath(HexapodProblem):
         def evaluate_batch(self, points, *, threads=1):

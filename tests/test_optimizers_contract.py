@@ -39,7 +39,7 @@ def _subspace():
 def _hexapod():
     """One tiny real-environment problem: four parameters, flat ground, one measured cycle."""
     from hexapod_gym.fitness import Settings
-    from optimizers.hexapod import HexapodProblem
+    from hexapod_gym.app.problem import HexapodProblem
 
     return HexapodProblem(["flat"], Settings(measured_cycles=1),
                           parameters=["body_height", "trajectory_height", "foot_damping", "inner_femur_length"])

@@ -151,7 +151,7 @@ def test_a_worker_death_in_a_user_executor_is_a_clear_error():
 def test_the_real_simulation_gives_the_same_bits_on_every_executor():
     """Issue 9: same morphology and scenario, same fitness bit for bit, serially, on processes and on Dask."""
     from hexapod_gym.fitness import Settings
-    from optimizers.hexapod import HexapodProblem
+    from hexapod_gym.app.problem import HexapodProblem
 
     problem = HexapodProblem(["uphill30"], Settings(measured_cycles=1),
                              parameters=["body_height", "foot_damping", "outer_femur_length"])

@@ -260,7 +260,7 @@ def test_an_empty_sqlite_file_is_not_called_a_foreign_file(tmp_path):
 
 
 def test_the_store_export_command_writes_a_self_contained_copy(tmp_path, capsys):
-    from hexapod_gym.cli import main
+    from hexapod_gym.app.cli import main
 
     run = tmp_path / "run"
     run.mkdir()

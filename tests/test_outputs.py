@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hexapod_gym import Morphology
-from hexapod_gym.cli import main
+from hexapod_gym.app.cli import main
 
 
 def test_evaluate_footer_is_the_initial_structure_on_the_evaluated_set(capsys):

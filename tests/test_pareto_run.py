@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hexapod_gym.cli import main
+from hexapod_gym.app.cli import main
 from hexapod_gym.morphology import PARAMETER_NAMES
 from optimizers.multiobjective import dominates, hypervolume
 
@@ -59,7 +59,7 @@ def test_pareto_writes_the_front_the_hypervolume_and_the_references(tmp_path, ca
 
 
 def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluation(tmp_path, monkeypatch):
-    from optimizers.hexapod_mo import HexapodMOProblem
+    from hexapod_gym.app.mo_problem import HexapodMOProblem
 
     evaluate, calls = HexapodMOProblem.evaluate, []
 

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from hexapod_gym.cli import main
+from hexapod_gym.app.cli import main
 
 TINY = ["--optimizer", "pso", "--budget", "4", "--population", "2", "--scenario", "flat", "--cycles", "1",
         "--executor", "serial", "--no-figures"]
@@ -66,12 +66,12 @@ def test_resume_without_a_store_is_refused_not_restarted(tmp_path, capsys):
 
 
 def test_the_store_s_resume_true_is_said_as_the_cli_flag(tmp_path, capsys, monkeypatch):
-    import optimizers
+    import hexapod_gym.app.runs as runs
 
     def taken(*args, **kwargs):  # another process created the store between the check and the start
         raise FileExistsError("run store x already exists; pass resume=True to continue that run")
 
-    monkeypatch.setattr(optimizers, "minimize", taken)
+    monkeypatch.setattr(runs, "minimize", taken)
     run = tmp_path / "run"
     assert main(["optimize", *TINY, "--out", str(run)]) == 2
     err = capsys.readouterr().err

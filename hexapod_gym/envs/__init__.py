@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from ..constants import DEFAULT_CONSTANTS
+from ..gait import plan_gait
+from ..layout import leg_layout
+from ..morphology import Morphology
+from ..scenario import Scenario
 from ..scenarios import CATALOGUE, GENERIC_ID, scenario_by_id
+from .multi_objective import register_mo_envs
 from .szabadka import SzabadkaEnv
 
 __all__ = ["SzabadkaEnv", "register_envs", "ENV_IDS", "make_named_env", "make_generic_env", "default_episode_steps"]
@@ -23,12 +29,6 @@ ENV_IDS: tuple[str, ...] = tuple(s.env_id for s in CATALOGUE) + (GENERIC_ID,)
 def default_episode_steps(scenario=None) -> int:
     """Steps of a complete episode of the default protocol in ``scenario`` (default flat ground): from the gait
     plan of the initial structure (settle, warm-up, measured cycles at the control rate)."""
-    from ..constants import DEFAULT_CONSTANTS
-    from ..gait import plan_gait
-    from ..layout import leg_layout
-    from ..morphology import Morphology
-    from ..scenario import Scenario
-
     m = Morphology()
     return int(plan_gait(m, scenario or Scenario(), leg_layout(m, DEFAULT_CONSTANTS), DEFAULT_CONSTANTS).n_samples)
 
@@ -45,10 +45,7 @@ def register_envs() -> None:
     if GENERIC_ID not in gym.registry:
         gym.register(id=GENERIC_ID, entry_point=_ENTRY, vector_entry_point=_VECTOR_ENTRY[1],
                      max_episode_steps=default_episode_steps())
-    # the vector-reward (multi-objective) ids, Szabadka3MO-…
-    from .multi_objective import register_mo_envs
-
-    register_mo_envs()
+    register_mo_envs()  # the vector-reward (multi-objective) ids, Szabadka3MO-…
 
 
 def _warn_if_cut(env: SzabadkaEnv, env_id: str) -> SzabadkaEnv:

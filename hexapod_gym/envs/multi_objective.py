@@ -7,7 +7,7 @@ reward vector, and the ids are registered with ``disable_env_checker=True`` (Gym
 scalar reward); ``mo_gymnasium.make`` and its wrappers (``LinearReward``, ...) apply unchanged.
 
 :func:`objective_vector` is the one definition of a scenario's objective vector, shared with
-``optimizers.hexapod_mo.HexapodMOProblem`` (which combines it over a scenario set with Eq. 13's weights).
+``hexapod_gym.app.mo_problem.HexapodMOProblem`` (which combines it over a scenario set with Eq. 13's weights).
 """
 
 from __future__ import annotations

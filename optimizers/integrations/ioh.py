@@ -13,11 +13,9 @@ The optimum placeholder.  ioh wants a problem's optimum ``(x*, y*)``; it uses ``
 whether the target was hit (``state.final_target_found``) and never writes it to the Analyzer's files.
 Our problems' optima are unknown, so ``x*`` is NaN and ``y*`` is, unless ``optimum=`` gives one:
 
-* ``HexapodProblem``: **0.0**, a lower bound that cannot be reached: each scenario's fitness
-  (paper Eq. 12) is a sum of non-negative ratios ``f_E/f_E⁰ + f_d + f_r/f_r⁰ + f_τ/f_τ⁰``
-  (energy, rotation and torque spread are ≥ 0; walking needs energy), and Eq. 13's weights are positive;
 * ``QuadraticProblem``: its true optimum (``problem.optimum``, ``offset``);
-* any other problem: ``-inf`` (ioh's own default for an unknown optimum).
+* any other problem: its ``fitness_lower_bound`` (``-inf``, ioh's own default for an unknown optimum, unless
+  the problem knows a bound: the hexapod problem's is 0.0, which cannot be reached).
 
 Snippet (one run of PSO on the cheap stand-in problem, logged for IOHanalyzer)::
 
@@ -60,14 +58,10 @@ def _ioh():
 
 def optimum_placeholder(problem: Problem) -> tuple[np.ndarray, float]:
     """``(x*, y*)`` given to ioh for ``problem`` (see the module docstring for what it means)."""
-    from ..hexapod import HexapodProblem
-
     dim = problem.space.dim
     if isinstance(problem, QuadraticProblem):
         return np.asarray(problem.optimum, float).copy(), float(problem.offset)
-    if isinstance(problem, HexapodProblem):
-        return np.full(dim, np.nan), 0.0
-    return np.full(dim, np.nan), -math.inf
+    return np.full(dim, np.nan), float(getattr(problem, "fitness_lower_bound", -math.inf))
 
 
 class IOHProblem:

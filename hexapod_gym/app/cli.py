@@ -1,0 +1,402 @@
+"""The ``hexapod-gym`` command: optimise, evaluate, validate, render, export, list scenarios, the Pareto front.
+
+Errors a user can make (unknown parameter, bad value, missing or malformed file, unknown scenario or
+optimiser) end with a one-line message on stderr and exit status 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sqlite3
+import sys
+from pathlib import Path
+
+from optimizers.store import RunStore
+
+__all__ = ["main", "build_parser"]
+
+EXIT_USER_ERROR = 2
+
+
+class _UserError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's error format: one line on stderr, exit status 2."""
+
+    def error(self, message):
+        self.exit(EXIT_USER_ERROR, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _int_in(lo: int, hi: int | None = None):
+    """An argparse type: an integer in [lo, hi] (the message names the range; argparse names the flag)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text, 10)
+        except ValueError:
+            value = None
+        if value is None or "_" in text or value < lo or (hi is not None and value > hi):
+            raise argparse.ArgumentTypeError(f"must be an integer in [{lo}, {'inf' if hi is None else hi}], got {text!r}")
+        return value
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def _cycles_type():
+    from ..fitness import MAX_MEASURED_CYCLES
+
+    return _int_in(1, MAX_MEASURED_CYCLES)
+
+
+def _cycles_help() -> str:
+    from ..fitness import MAX_MEASURED_CYCLES
+
+    return (f"measured gait cycles per evaluation, 1…{MAX_MEASURED_CYCLES} (default 3; the bound: a simulation "
+            f"holds ≈ 1.1 MB per cycle)")
+
+
+#: Seeds are those of numpy's generators.
+_SEED_MAX = 2**32 - 1
+
+
+def _add_morphology_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("morphology (default: the paper's initial structure)")
+    g.add_argument("--initial", action="store_true", help="the paper's initial structure (Table 2)")
+    g.add_argument("--paper-optimum", nargs="?", const="two_step_second_120x40", metavar="COLUMN",
+                   help="a parameter set of the paper's Table 7 (default column: two_step_second_120x40)")
+    g.add_argument("--file", metavar="PATH", help="a JSON/YAML mapping of parameter names to values, or a run's summary.json")
+    g.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override one parameter, SI units (repeatable)")
+
+
+def _morphology(args):
+    from ..morphology_io import parse_assignments, resolve_morphology, search_box_notes
+
+    m = resolve_morphology(initial=args.initial, paper=args.paper_optimum, file=args.file, assignments=args.set)
+    for note in search_box_notes(m, parse_assignments(args.set)):
+        print(note, file=sys.stderr)
+    return m
+
+
+def _scenarios(names):
+    from ..evaluate import scenario_set
+
+    return scenario_set(names)
+
+
+# ---------------------------------------------------------------------------------------------- commands
+def cmd_scenarios(args) -> int:
+    from ..scenarios import CATALOGUE, GENERIC_ID, PAPER_SET
+
+    print(f"{'id':<28} {'name':<16} {'slope [deg]':>11} {'payload [kg]':>12} {'friction':>8}  gait")
+    for s in CATALOGUE:
+        sc = s.scenario
+        print(f"{s.env_id:<28} {s.name:<16} {sc.slope_deg:>11g} {sc.payload_kg:>12g} {sc.friction:>8g}  {sc.gait}")
+    print(f"{GENERIC_ID:<28} {'(generic)':<16} {'slope_deg=':>11} {'payload_kg=':>12} {'friction=':>8}  gait=")
+    print("paper optimisation set (Eq. 13): " + " + ".join(f"{w.weight:g}·{w.name}" for w in PAPER_SET))
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    import pandas as pd
+
+    from ..evaluate import evaluate
+    from ..fitness import Settings, scenario_fitness
+
+    m = _morphology(args)
+    settings = Settings(measured_cycles=args.cycles) if args.cycles is not None else Settings()
+    res = evaluate(m, _scenarios(args.scenario), settings)
+    df = res.to_frame()
+    cols = ["scenario", "weight", "energy", "cost_of_transport", "rotation", "torque", "dexterity", "translation",
+            "vibration", "mass", "speed", "fitness", "flags"]
+    if args.json:
+        print(json.dumps({"morphology": m.to_dict(), "multi_fitness": res.multi_fitness,
+                          "scenarios": df.to_dict(orient="records")}, indent=2, default=float))
+        return 0
+    # the initial structure's value on this very set: each scenario's fitness of the reference against itself
+    initial = sum(ws.weight * scenario_fitness(res.references[ws.name], res.references[ws.name], settings)
+                  for ws in res.scenarios)
+    floored = [res.objectives[ws.name].displacement <= settings.min_displacement for ws in res.scenarios]
+    penalised = [bool(set(res.flags[ws.name]) & {"fall", "diverged", "no_progress"}) for ws in res.scenarios]
+    table = df[cols].copy()
+    table["energy"] = [f"{e:.5g}" + ("*" if f else "") for e, f in zip(df["energy"], floored)]
+    table["fitness"] = [f"{v:.5g}" + ("†" if p else "") for v, p in zip(df["fitness"], penalised)]
+    with pd.option_context("display.width", 200, "display.max_columns", 30, "display.float_format", "{:.5g}".format):
+        print(table.to_string(index=False))
+    print(f"multi-scenario fitness: {res.multi_fitness:.6g}  (initial structure on this set: {initial:.6g})")
+    print("units: energy J/m, rotation deg, torque N·m, translation m, vibration m/s², mass kg, speed m/s")
+    if any(floored):
+        print(f"*: moved less than {settings.min_displacement * 1000:g} mm; the energy is E over that floor "
+              f"(f_E = E / {settings.min_displacement * 1000:g} mm), not a cost per metre walked")
+    if any(penalised):
+        print(f"†: a penalty, not a sum of terms: the run fell or diverged (scored {settings.fall_penalty:g}·(2 − completed "
+              f"fraction of the window)) or made no progress (scored {settings.fall_penalty:g}·(2 − progress/"
+              f"{settings.min_progress:g}))")
+    return 0
+
+
+#: What ``validate``'s rows are (printed under the table and in ``--help``).
+_VALIDATE_ROWS = ("rows: energy = f_E [J/m]; energy_norm_paper = f_E − 39·slope_deg (the paper's slope normalisation, "
+                  "§5.5); energy_norm_fitted = f_E − c·slope_deg with c fitted to the original structure; torque = "
+                  "f_τ [N·m]; rotation = f_r [deg].  In a paired test the slope term cancels: the energy_norm rows "
+                  "have the energy's t and p, only their means differ.")
+
+
+#: ``validate --quick``: every 9th scenario of the grid (6 of 54, slopes −40…40°) with one measured cycle — a
+#: check that the command and its tests run, not a validation.
+QUICK_VALIDATION_EVERY = 9
+
+
+def cmd_validate(args) -> int:
+    import pandas as pd
+
+    from ..fitness import Settings
+    from ..validation import PAPER_SLOPE_COEFFICIENT, validate
+
+    from ..scenarios import VALIDATION_GRID
+
+    m = _morphology(args)
+    if args.quick and args.cycles is not None:
+        raise ValueError("--quick sets --cycles 1; give one of them")
+    cycles = 1 if args.quick else args.cycles
+    grid = VALIDATION_GRID[::QUICK_VALIDATION_EVERY] if args.quick else VALIDATION_GRID
+    res = validate(m, scenarios=grid, settings=Settings(measured_cycles=cycles) if cycles is not None else Settings(),
+                   n_workers=args.workers, progress=not args.quiet)
+    with pd.option_context("display.width", 200, "display.float_format", "{:.4g}".format):
+        print(res.tests.to_string(index=False))
+    print(_VALIDATE_ROWS)
+    print(f"slope coefficient of the energy: fitted {res.fitted_slope_coefficient:.3g} J/m/deg "
+          f"(paper: {PAPER_SLOPE_COEFFICIENT:g}); scenarios excluded (a structure fell, diverged or made no progress): {res.excluded}")
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        res.table.to_csv(out / "validation_scenarios.csv", index=False)
+        res.tests.to_csv(out / "validation_tests.csv", index=False)
+        print(f"written: {out / 'validation_scenarios.csv'}, {out / 'validation_tests.csv'}")
+    return 0
+
+
+def cmd_render(args) -> int:
+    from ..render import save_picture, save_video, snapshot, walk_frames
+
+    m = _morphology(args)
+    ws = _scenarios([args.scenario])[0]
+    out = Path(args.out)
+    suffix = out.suffix.lower()
+    if suffix in (".png", ".jpg", ".jpeg"):
+        save_picture(out, snapshot(m, ws.scenario, width=args.width, height=args.height, at_s=args.at))
+    elif suffix in (".mp4", ".gif"):
+        frames = walk_frames(m, ws.scenario, width=args.width, height=args.height, fps=args.fps,
+                             seconds=args.seconds, progress=not args.quiet)
+        save_video(out, frames, fps=args.fps)
+    else:
+        raise ValueError(f"--out must end in .png, .jpg, .mp4 or .gif, got {out.name!r}")
+    print(f"written: {out}")
+    return 0
+
+
+def cmd_optimize(args) -> int:
+    from .runs import run_optimization
+
+    summary = run_optimization(args)
+    print(f"best multi-scenario fitness: {summary['best_fitness']:.6g} (initial structure: "
+          f"{summary['initial_fitness']:.6g}); run directory: {summary['run_dir']}")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------- export
+def cmd_export(args) -> int:
+    from ..export import export_design
+
+    ws = _scenarios([args.scenario])[0]
+    done = export_design(_morphology(args), args.out, scenario=ws.scenario, picture=not args.no_picture,
+                         width=args.width, height=args.height)
+    written = [done.mjcf, done.sheet_csv, done.sheet_md, done.morphology_json] + ([done.picture] if done.picture else [])
+    print("written: " + ", ".join(str(p) for p in written))
+    print(f"open it: python -m mujoco.viewer --mjcf={done.mjcf}")
+    return 0
+
+
+def _add_export_command(sub) -> None:
+    x = sub.add_parser("export", help="the design as a MuJoCo model (MJCF), a parameter sheet and a picture",
+                       description="Write robot.xml (MJCF that compiles to the library's model exactly), "
+                                   "parameters.csv / parameters.md (dimensions in mm, masses, spring-damper, gait, "
+                                   "scenario), morphology.json and robot.png into a directory.")
+    _add_morphology_args(x)
+    x.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
+    x.add_argument("--scenario", default="flat", help="the scenario the model stands on (default flat)")
+    x.add_argument("--width", type=_int_in(16, 1920), default=640, help="picture width [px]")
+    x.add_argument("--height", type=_int_in(16, 1080), default=480, help="picture height [px]")
+    x.add_argument("--no-picture", action="store_true", help="skip the rendered picture")
+    x.set_defaults(func=cmd_export)
+
+
+def cmd_pareto(args) -> int:
+    from .pareto_run import run_pareto
+
+    summary = run_pareto(args)
+    print(f"non-dominated designs: {summary['front_size']} of {summary['n_evaluations']} evaluations; hypervolume "
+          f"{summary['hypervolume']:.4g} (objectives / initial, reference {summary['reference_point'][0]:g}); "
+          f"run directory: {summary['run_dir']}")
+    return 0
+
+
+def _add_pareto_parser(sub) -> None:
+    """``hexapod-gym pareto``: the multi-objective run (``hexapod_gym.pareto_run``)."""
+    m = sub.add_parser("pareto", help="the Pareto front of energy, rotation and torque differences",
+                       description="Optimise the 19 parameters on Eq. 12's objectives as a vector (NSGA-II by "
+                                   "default) and write a run directory: store, history, the non-dominated set "
+                                   "(front.csv), hypervolume over evaluations, figures and renders.")
+    m.add_argument("--optimizer", help="nsga2 (default), nsga3, smsemoa, moead, mo-random, or any registered "
+                   "optimiser (a single-objective one minimises Eq. 13)")
+    m.add_argument("--budget", type=_int_in(1), help="number of evaluations (default: about 10 minutes on 2 cores)")
+    m.add_argument("--population", type=_int_in(2), help="population size (default 40)")
+    m.add_argument("--workers", type=_int_in(1), help="parallel evaluations (default: 2; 1 with --executor serial)")
+    m.add_argument("--executor", help="processes (default), serial, dask-local, or dask://HOST:PORT")
+    m.add_argument("--seed", type=_int_in(0, _SEED_MAX), help="random seed (default 0)")
+    m.add_argument("--out", metavar="RUN_DIR", help="run directory (default: runs/<time>-pareto-<optimizer>-seed<seed>)")
+    m.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory")
+    m.add_argument("--scenario", action="append", metavar="SCENARIO",
+                   help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
+    m.add_argument("--objective", action="append", metavar="NAME",
+                   help="an objective (repeatable; default: energy, rotation, torque — Eq. 12's)")
+    m.add_argument("--optimum", metavar="SUMMARY_JSON", help="mark this design (e.g. an optimize run's "
+                   "summary.json: the scalar Eq. 12 optimum) on the front")
+    m.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
+    m.add_argument("--quiet", action="store_true", help="no progress bar")
+    m.add_argument("--no-figures", action="store_true", help="skip the figures and renders")
+    m.set_defaults(func=cmd_pareto)
+# ---------------------------------------------------------------------------------------------- store-export
+def cmd_store_export(args) -> int:
+    source = Path(args.run)
+    store_path = source / "store.sqlite" if source.is_dir() else source
+    with RunStore.open(store_path) as store:
+        out = store.export(args.out)
+        n = store.count()
+    print(f"exported the {n} evaluations of {store_path} to {out} (one self-contained file)")
+    return 0
+
+
+def _add_store_export(sub) -> None:
+    x = sub.add_parser("store-export", help="copy a run's store into one self-contained file",
+                       description="Copy RUN_DIR/store.sqlite (or a store file) into OUT with SQLite's backup API: "
+                                   "a consistent snapshot, even of a running run, in one file without -wal.")
+    x.add_argument("run", metavar="RUN_DIR", help="a run directory or a store file")
+    x.add_argument("out", metavar="OUT", help="the file to write (must not exist)")
+    x.set_defaults(func=cmd_store_export)
+
+
+# ---------------------------------------------------------------------------------------------- parser
+def build_parser() -> argparse.ArgumentParser:
+    from .. import __version__
+    from .config import DEFAULT_BUDGET, DEFAULT_POPULATION
+
+    p = _Parser(
+        prog="hexapod-gym",
+        description="Structural optimisation of the Szabad(ka)-III hexapod (Burkus et al., Machines 2022) on MuJoCo.")
+    p.add_argument("--version", action="version", version=f"hexapod-gym {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    o = sub.add_parser("optimize", help="optimise the morphology (the main job)",
+                       description="Optimise the 19 parameters on the paper's 3-scenario fitness (Eq. 13) and write a "
+                                   "run directory: store, history (CSV, Parquet), summary.json and figures.  The run "
+                                   "directory is printed first; progress goes to stderr.")
+    o.add_argument("--optimizer", help="a registered optimiser: two-step (default), pso, cmaes, ga, "
+                   "random, ng:<nevergrad name>, or a plugin")
+    o.add_argument("--inner", help="the inner optimiser of two-step (default: pso)")
+    o.add_argument("--budget", type=_int_in(1), help=f"number of evaluations (default {DEFAULT_BUDGET}: about 10 "
+                   f"minutes on 2 cores)")
+    o.add_argument("--population", type=_int_in(2), help=f"population / swarm size (default {DEFAULT_POPULATION}, "
+                   f"--paper 80; cmaes: its own 4 + 3 ln d unless given)")
+    o.add_argument("--workers", type=_int_in(1), help="parallel evaluations (default: 2; 1 with --executor serial); "
+                   "may be changed on --resume")
+    o.add_argument("--executor",
+                   help="processes (default), serial, batched (this process, each generation stepped together "
+                        "on --workers threads), dask-local, or dask://HOST:PORT of a running scheduler; may be "
+                        "changed on --resume (e.g. when the Dask scheduler is gone): where the evaluations run does "
+                        "not change any result")
+    o.add_argument("--seed", type=_int_in(0, _SEED_MAX), help="random seed (default 0)")
+    o.add_argument("--out", metavar="RUN_DIR", help="run directory (default: runs/<time>-<optimizer>-seed<seed>)")
+    o.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory (its config.json "
+                   "and store.sqlite); only --executor and --workers may be given with it")
+    o.add_argument("--paper", action="store_true", help="the paper's settings: PSO 80 particles × 30 generations per step")
+    o.add_argument("--scenario", action="append", metavar="SCENARIO",
+                   help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
+    o.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
+    o.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
+    o.add_argument("--no-figures", action="store_true", help="skip the figures and renders")
+    o.set_defaults(func=cmd_optimize)
+
+    e = sub.add_parser("evaluate", help="evaluate a morphology on scenarios",
+                       description="Print every objective and the fitness of a morphology, per scenario, and the "
+                                   "initial structure's value on the same set.")
+    _add_morphology_args(e)
+    e.add_argument("--scenario", action="append", default=[], metavar="SCENARIO",
+                   help="a name (flat, uphill30, payload1.0kg, ...), a Gymnasium id, or slope_deg=…,payload_kg=…[,weight=…] "
+                        "(repeatable; default: the paper's set)")
+    e.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
+    e.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    e.set_defaults(func=cmd_evaluate)
+
+    v = sub.add_parser("validate", help="the paper's 54-scenario check with paired t-tests",
+                       description="Original structure against the given one on slopes −40…40° × payloads 0…2.5 kg, "
+                                   "paired t-tests of the raw objectives. " + _VALIDATE_ROWS)
+    _add_morphology_args(v)
+    v.add_argument("--workers", type=_int_in(1), default=2, help="parallel processes (default 2)")
+    v.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
+    v.add_argument("--out", metavar="DIR", help="write the per-scenario table and the tests as CSV here")
+    v.add_argument("--quiet", action="store_true", help="no progress bar")
+    v.add_argument("--quick", action="store_true", help="a smoke test: 6 of the 54 scenarios (every 9th), 1 measured "
+                   "cycle")
+    v.set_defaults(func=cmd_validate)
+
+    r = sub.add_parser("render", help="a picture or a video of a morphology walking",
+                       description="Render offscreen (MUJOCO_GL=egl on headless Linux).  A video holds the episode of "
+                                   "one evaluation with measured_cycles=1: settling, one warm-up gait cycle and one "
+                                   "measured cycle, unless --seconds cuts it short.")
+    _add_morphology_args(r)
+    r.add_argument("--scenario", default="flat")
+    r.add_argument("--out", required=True, help="output file: .png/.jpg (a picture) or .mp4/.gif (a video)")
+    r.add_argument("--width", type=_int_in(16, 1920), default=640)
+    r.add_argument("--height", type=_int_in(16, 1080), default=480)
+    r.add_argument("--fps", type=int, default=25, help="video frame rate, a divisor of the 100 Hz control rate (default 25)")
+    r.add_argument("--seconds", type=float, help="video length [s] (default: settle, one warm-up and one measured "
+                   "cycle)")
+    r.add_argument("--at", type=float, default=1.0, help="time of the picture [s]")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=cmd_render)
+
+    _add_pareto_parser(sub)
+
+    s = sub.add_parser("scenarios", help="the registered scenario ids", description="List the Gymnasium ids.")
+    s.set_defaults(func=cmd_scenarios)
+    _add_export_command(sub)
+    _add_store_export(sub)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # a usage error has been printed (one line, by _Parser.error); --help exits 0
+        if exc.code == EXIT_USER_ERROR:
+            return EXIT_USER_ERROR
+        raise
+    try:
+        return args.func(args)
+    except (ValueError, OSError, sqlite3.DatabaseError, _UserError) as exc:
+        # OSError: missing/unreadable files, an unreachable Dask scheduler; DatabaseError: a corrupt store
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"hexapod-gym {args.command}: error: {msg}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print(f"hexapod-gym {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

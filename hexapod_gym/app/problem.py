@@ -1,0 +1,157 @@
+"""The hexapod problem: minimise the paper's multi-scenario fitness of a morphology (SPEC §7).
+
+One evaluation simulates the built-in gait (the environments' zero-action episode) in each weighted
+scenario and returns ``Σ_s W_s·f_s``, with ``f_s`` = ``hexapod_gym.fitness.scenario_fitness`` of the
+scenario's objectives (Eq. 13 by default, 12 for the initial structure).  A batch of points is simulated
+as one :class:`~hexapod_gym.batch.BatchSimulation` (every point × scenario stepped together, one MuJoCo
+call per control period on ``threads`` threads); the one-point ``evaluate`` is the batch of one, so both
+give the same fitness bit for bit.  It equals the environment's ``info["fitness"]`` (minus its episode
+return up to the last bits: the return is a sum of per-step rewards).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from optimizers.problem import Evaluation, ParameterSpace, Problem
+
+from .. import __version__
+from .._validate import is_whole
+from ..batch import BatchSimulation
+from ..evaluate import as_weighted_scenarios, flags_of
+from ..fitness import Settings, reference_objectives, scenario_fitness
+from ..morphology import PARAMETER_NAMES, Morphology
+from ..objectives import objectives_from_trace
+from ..scenarios import PAPER_SET
+from ..simulation import Simulation
+
+__all__ = ["HexapodProblem", "OBJECTIVE_KEYS"]
+
+#: Objectives kept per scenario in the history (``"<scenario>.<key>"``).
+OBJECTIVE_KEYS = ("energy", "cost_of_transport", "mass", "dexterity", "translation", "rotation", "vibration",
+                  "torque", "displacement", "speed")
+
+
+class HexapodProblem(Problem):
+    """Structural optimisation of the Szabad(ka)-III over (a subset of) the paper's 19 parameters.
+
+    ``scenarios``: a weighted scenario set (default the paper's Eq. 13: 2·flat + Uphill30 + Downhill30);
+    anything :func:`hexapod_gym.evaluate.as_weighted_scenarios` accepts.  ``parameters``: the optimised
+    names (default all 19, in ``PARAMETER_NAMES`` order), searched within the paper's limits (or
+    ``bounds={name: (lo, hi)}``); the others are held at ``fixed`` values (default: the initial structure).
+    ``settings``: the evaluation settings (objective weights, measured cycles, ...).  ``max_batch``: the
+    most simulations (points × scenarios) stepped together by ``evaluate_batch`` (each holds ≈ 4 MB of
+    model, data and record at the default protocol; a larger batch is run in consecutive chunks).
+    """
+
+    #: No design scores below 0: each scenario's fitness (paper Eq. 12) is a sum of non-negative ratios
+    #: ``f_E/f_E⁰ + f_d + f_r/f_r⁰ + f_τ/f_τ⁰`` (energy, rotation and torque spread are ≥ 0; walking needs
+    #: energy), and Eq. 13's weights are non-negative.  The bound cannot be reached.
+    fitness_lower_bound = 0.0
+
+    def __init__(self, scenarios=PAPER_SET, settings: Settings = Settings(), *,
+                 parameters: Sequence[str] | None = None, fixed: Mapping[str, float] | None = None,
+                 bounds: Mapping[str, tuple[float, float]] | None = None, max_batch: int = 24):
+        if not is_whole(max_batch, minimum=1):
+            raise ValueError(f"max_batch must be an integer in [1, inf), got {max_batch!r}")
+        self.max_batch = int(max_batch)
+        self.scenarios = as_weighted_scenarios(scenarios)
+        self.settings = settings
+        names = tuple(parameters) if parameters is not None else PARAMETER_NAMES
+        unknown = [n for n in names if n not in PARAMETER_NAMES]
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {', '.join(map(repr, unknown))}; valid: {', '.join(PARAMETER_NAMES)}")
+        base = Morphology.from_mapping(dict(fixed or {}))  # validates the fixed values too
+        self.fixed = {n: v for n, v in base.to_dict().items() if n not in names}
+        bounds = dict(bounds or {})
+        bad = [n for n in bounds if n not in names]
+        if bad:
+            raise ValueError(f"bounds given for parameter(s) not optimised: {', '.join(bad)}")
+        for n, bound in bounds.items():
+            spec = Morphology.spec(n)
+            try:
+                b_lo, b_hi = (float(v) for v in bound)
+            except (TypeError, ValueError):
+                raise ValueError(f"bounds[{n!r}] must be a pair of numbers (low, high), got {bound!r}") from None
+            if not (np.isfinite(b_lo) and np.isfinite(b_hi) and b_lo < b_hi):
+                raise ValueError(f"bounds[{n!r}] = ({b_lo:g}, {b_hi:g}) must be finite with low < high")
+            if not (spec.is_valid(b_lo) and spec.is_valid(b_hi)):
+                raise ValueError(f"bounds[{n!r}] = ({b_lo:g}, {b_hi:g}) reach outside the physically valid range of "
+                                 f"{n}, {spec.valid_range_text()}")
+        lo = np.array([bounds.get(n, (Morphology.spec(n).lower, None))[0] for n in names], dtype=float)
+        hi = np.array([bounds.get(n, (None, Morphology.spec(n).upper))[1] for n in names], dtype=float)
+        x0 = np.array([base.to_dict()[n] for n in names])
+        self.space = ParameterSpace(names, lo, hi, x0)
+        # The normalisation (the initial structure in each scenario) now, not at the first evaluation: a
+        # scenario the initial structure cannot complete raises here instead of failing every evaluation.
+        for ws in self.scenarios:
+            reference_objectives(ws.scenario, settings)
+
+    def morphology(self, x) -> Morphology:
+        """The design at ``x`` (one value per optimised parameter, in ``space.names`` order)."""
+        values = np.asarray(x)
+        if values.dtype.kind not in "iuf":  # strings, bools, objects: refused, not converted
+            raise ValueError(f"x must be a vector of numbers, got dtype {values.dtype} ({x!r:.80})")
+        values = values.astype(float)
+        if values.shape != (self.space.dim,):
+            raise ValueError(f"x must hold {self.space.dim} values, one per optimised parameter "
+                             f"({', '.join(self.space.names)}), got shape {values.shape}")
+        return Morphology(**{**self.fixed, **dict(zip(self.space.names, values.tolist()))})
+
+    def parameters(self, x) -> dict[str, float]:
+        return self.morphology(x).to_dict()
+
+    def warm_up(self) -> None:
+        """Evaluate the initial structure once: builds each scenario's environment, compiles the numba
+        kernels (or loads them from the cache) and computes the reference objectives in this process."""
+        self.evaluate(self.space.x0)
+
+    def evaluate(self, x) -> Evaluation:
+        return self._evaluate_points([x])[0]
+
+    def evaluate_batch(self, points, *, threads: int = 1) -> list[Evaluation]:
+        """Every point in every scenario as one batch of simulations (chunks of at most ``max_batch``), on
+        ``threads`` threads.  (A subclass that redefines only ``evaluate`` gets its ``evaluate`` per point.)"""
+        if type(self).evaluate is not HexapodProblem.evaluate:
+            return [self.evaluate(x) for x in points]
+        return self._evaluate_points(points, threads)
+
+    def _evaluate_points(self, points, threads: int = 1) -> list[Evaluation]:
+        morphologies = [self.morphology(x) for x in points]
+        cases = [(m, ws) for m in morphologies for ws in self.scenarios]
+        kwargs = self.settings.simulation_kwargs()
+        scored = []  # (objectives, fitness) per case; each chunk's records are dropped once scored
+        for start in range(0, len(cases), self.max_batch):
+            chunk = cases[start:start + self.max_batch]
+            sims = [Simulation(m, ws.scenario, **kwargs) for m, ws in chunk]
+            for (_, ws), trace in zip(chunk, BatchSimulation(sims, threads=threads).run()):
+                obj = objectives_from_trace(trace, **self.settings.objective_kwargs())
+                scored.append((obj, scenario_fitness(obj, reference_objectives(ws.scenario, self.settings),
+                                                     self.settings)))
+            del sims, trace
+        out, per_point = [], len(self.scenarios)
+        for p in range(len(morphologies)):
+            total, objectives, flags = 0.0, {}, []
+            for ws, (obj, fitness) in zip(self.scenarios, scored[p * per_point:(p + 1) * per_point]):
+                total += ws.weight * fitness
+                values = obj.as_dict()
+                for key in OBJECTIVE_KEYS:
+                    objectives[f"{ws.name}.{key}"] = float(values[key])
+                objectives[f"{ws.name}.fitness"] = fitness
+                flags.extend(f"{ws.name}:{f}" for f in flags_of(obj))
+            out.append(Evaluation(total, objectives, tuple(flags)))
+        return out
+
+    def describe(self) -> dict:
+        d = super().describe()
+        d.update(
+            scenarios=[dict(name=w.name, slope_deg=w.scenario.slope_deg, payload_kg=w.scenario.payload_kg,
+                            friction=w.scenario.friction, gait=w.scenario.gait, weight=w.weight) for w in self.scenarios],
+            fixed=self.fixed,
+            settings={k: v for k, v in vars(self.settings).items() if k != "constants"} | {
+                "weights": dict(self.settings.weights), "constants": self.settings.constants.fingerprint()},
+            version=__version__,
+        )
+        return d

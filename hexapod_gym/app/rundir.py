@@ -1,0 +1,115 @@
+"""The run directory shared by ``optimize`` and ``pareto``: its config.json, its store, its default name, and the
+JSON of its summary.
+
+Both commands write ``config.json`` (what was asked, read back by ``--resume``) and ``store.sqlite`` (every
+evaluation, the optimiser's checkpoints) into one directory; what else they write is their own.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib.metadata as _md
+import json
+import platform
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["CONFIG_KEYS", "STORE_NAME", "read_config", "write_config", "default_run_dir", "stored_evaluations",
+           "remove_failed_start", "versions", "json_default"]
+
+#: config.json's keys common to every run and their JSON types (``--resume`` reads them back).
+CONFIG_KEYS = {"optimizer": str, "options": dict, "budget": int, "seed": int, "workers": int, "executor": str,
+               "scenarios": list}
+#: The run store's file name in a run directory.
+STORE_NAME = "store.sqlite"
+#: The distributions whose versions a summary records.
+_VERSIONED = ("hexapod-gym", "mujoco", "gymnasium", "numpy", "cma", "nevergrad", "pymoo", "dask", "pandas")
+
+
+def read_config(run_dir: Path) -> dict:
+    """A run directory's ``config.json``, checked: a one-line ``ValueError`` naming the file and the key."""
+    cfg_path = Path(run_dir) / "config.json"
+    if not cfg_path.exists():
+        raise FileNotFoundError(f"{str(run_dir)!r} is not a run directory (no config.json)")
+    try:
+        config = json.loads(cfg_path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{cfg_path}: not valid JSON ({str(exc).splitlines()[0]})") from None
+    if not isinstance(config, dict):
+        raise ValueError(f"{cfg_path}: must hold a JSON object of the run's settings")
+    for key, kind in CONFIG_KEYS.items():
+        if key not in config:
+            raise ValueError(f"{cfg_path}: missing key {key!r} (a run's config.json has {', '.join(CONFIG_KEYS)})")
+        value = config[key]
+        if isinstance(value, bool) or not isinstance(value, kind):
+            raise ValueError(f"{cfg_path}: {key!r} must be a JSON {kind.__name__}, got {value!r}")
+    cycles = config.get("measured_cycles")
+    if cycles is not None and (isinstance(cycles, bool) or not isinstance(cycles, int)):
+        raise ValueError(f"{cfg_path}: 'measured_cycles' must be an integer or null, got {cycles!r}")
+    if not all(isinstance(s, str) for s in config["scenarios"]):
+        raise ValueError(f"{cfg_path}: 'scenarios' must be a list of scenario words, got {config['scenarios']!r}")
+    return config
+
+
+def write_config(run_dir: Path, config: dict) -> None:
+    """Write ``config.json`` into ``run_dir``."""
+    (Path(run_dir) / "config.json").write_text(json.dumps(config, indent=2))
+
+
+def default_run_dir(label: str, seed: int) -> Path:
+    """``runs/<local time>-<label>-seed<seed>``: a new run's directory when none is given."""
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{stamp}-{label}-seed{seed}"
+
+
+def stored_evaluations(store: Path) -> int:
+    """Evaluations in a run store (0 if it does not exist or holds no table yet, −1 if it cannot be read);
+    read-only."""
+    if not store.exists():
+        return 0
+    try:
+        with sqlite3.connect(f"file:{store}?mode=ro", uri=True) as db:
+            return int(db.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0])
+    except sqlite3.Error:
+        return -1  # unreadable: keep it, it is not ours to judge here
+
+
+def remove_failed_start(run_dir: Path, created: bool) -> None:
+    """After a start that failed before any evaluation: remove what this start wrote (the store and its side
+    files, config.json, and the directory if ``created`` and now empty), so that no directory without results
+    (or a config.json of a run that never ran) is left behind."""
+    store = Path(run_dir) / STORE_NAME
+    if stored_evaluations(store) != 0:
+        return
+    for f in (store, Path(f"{store}-wal"), Path(f"{store}-shm"), Path(f"{store}-journal"), Path(run_dir) / "config.json"):
+        f.unlink(missing_ok=True)
+    if created:
+        try:
+            Path(run_dir).rmdir()
+        except OSError:  # not empty: something else is in it
+            pass
+
+
+def versions() -> dict:
+    """Python's version and those of the installed distributions a result depends on."""
+    out = {"python": platform.python_version()}
+    for dist in _VERSIONED:
+        try:
+            out[dist] = _md.version(dist)
+        except _md.PackageNotFoundError:
+            pass
+    return out
+
+
+def json_default(o):
+    """``json.dumps``'s ``default`` for summaries: numpy scalars and arrays as Python values, objects with a
+    ``to_dict`` as that dict, anything else as its ``str``."""
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if hasattr(o, "to_dict"):
+        return o.to_dict()
+    return str(o)

@@ -1,0 +1,222 @@
+"""The main job, ``hexapod-gym optimize``: one optimisation run and its run directory.
+
+A run directory holds::
+
+    config.json              what was asked (optimiser, options, budget, seed, scenarios) — read by --resume
+    store.sqlite             every evaluation as it completed, and the optimiser's checkpoints
+    history.csv, history.parquet
+    summary.json             best parameters by name with units, objectives before/after, budget, seed,
+                             versions, wall time
+    convergence.png          fitness per evaluation and best so far
+    objectives.png           objectives before/after per scenario and the change in % (paper Fig. 8)
+    parameters.png           the parameters against their limits and the paper's Table 7
+    robot.png                the robot before and after, rendered (paper Fig. 7)
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import sys
+from pathlib import Path
+
+from optimizers import minimize, registry
+from optimizers.executors import check_executor
+from optimizers.two_step import phase_of
+
+from .. import plots
+from ..evaluate import evaluate, scenario_set
+from ..fitness import Settings
+from ..morphology import PARAMETERS, Morphology
+from ..render import snapshot
+from .config import DEFAULT_BUDGET, DEFAULT_POPULATION, PAPER_GENERATIONS, PAPER_POPULATION
+from .problem import HexapodProblem
+from .rundir import (STORE_NAME, default_run_dir, json_default, read_config, remove_failed_start, versions,
+                     write_config)
+
+__all__ = ["run_optimization", "write_run_outputs", "resolve_config", "read_config", "RESUME_MAY_CHANGE",
+           "DEFAULT_BUDGET", "DEFAULT_POPULATION", "PAPER_POPULATION", "PAPER_GENERATIONS"]
+
+def resolve_config(args) -> dict:
+    """The run's config.json from the options asked (``None``: the default), every option checked."""
+    optimizer = args.optimizer if args.optimizer is not None else "two-step"
+    executor = args.executor if args.executor is not None else "processes"
+    seed = args.seed if args.seed is not None else 0
+    two_step = optimizer == "two-step"
+    factory = registry.factory(optimizer)  # unknown names fail here, before a run directory is made
+    if args.inner is not None and not two_step:
+        raise ValueError(f"--inner is two-step's inner optimiser; it does not apply to --optimizer {optimizer}")
+    inner = args.inner if args.inner is not None else "pso"
+    takes_population = getattr(registry.factory(inner) if two_step else factory, "options", {})
+    if args.population is not None and "popsize" not in takes_population:
+        raise ValueError(f"--population does not apply to {inner if two_step else optimizer} (it has no "
+                         f"population option)")
+    population = args.population if args.population is not None else (
+        PAPER_POPULATION if args.paper else DEFAULT_POPULATION)
+    if args.budget is not None:
+        budget = args.budget
+    elif args.paper:
+        # two-step: pilot, step 1 and step 2 each a full 80 × 30 PSO (the paper reused earlier runs as its
+        # pilot); any other optimiser: one 80 × 30 run
+        budget = (3 if two_step else 1) * PAPER_POPULATION * PAPER_GENERATIONS
+    else:
+        budget = DEFAULT_BUDGET
+    if budget < 1:
+        raise ValueError(f"--budget must be a positive number of evaluations, got {budget}")
+    if population < 2:
+        raise ValueError(f"--population must be at least 2, got {population}")
+    workers = args.workers if args.workers is not None else (1 if executor == "serial" else 2)
+    if workers < 1:
+        raise ValueError(f"--workers must be at least 1, got {workers}")
+    check_executor(executor, workers)  # a bad executor fails here too, not after the store is made
+    scenarios = list(args.scenario or [])
+    scenario_set(scenarios)
+    options = {}
+    if two_step:
+        options = {"inner": inner, "inner_options": {"popsize": population} if "popsize" in takes_population else {}}
+    elif "popsize" in takes_population and (args.population is not None or optimizer != "cmaes"):
+        options = {"popsize": population}  # cmaes keeps its own default λ unless --population is given
+    if args.cycles is not None and args.cycles < 1:
+        raise ValueError(f"--cycles must be a positive integer, got {args.cycles}")
+    return dict(optimizer=optimizer, options=options, budget=int(budget), seed=int(seed),
+                workers=int(workers), executor=executor, scenarios=scenarios,
+                measured_cycles=args.cycles, paper=bool(args.paper))
+
+
+#: What may change on ``--resume``: where the evaluations run, which does not change any result (the same seed
+#: gives the same history on every executor); e.g. a run whose Dask scheduler is gone, continued on processes.
+RESUME_MAY_CHANGE = ("--executor", "--workers")
+
+
+def _say(args, text: str) -> None:
+    """Progress of the command, on stderr (stdout keeps the results)."""
+    if not getattr(args, "quiet", False):
+        print(text, file=sys.stderr, flush=True)
+
+
+def _problem(config: dict) -> HexapodProblem:
+    return HexapodProblem(scenario_set(config["scenarios"]), Settings(measured_cycles=config.get("measured_cycles")))
+
+
+def run_optimization(args) -> dict:
+    """Run (or resume) the optimisation that ``args`` describes; write the run directory; return the summary.
+
+    Everything is checked before the run directory is made; a start that fails before its first evaluation
+    leaves nothing behind.
+    """
+    if args.resume:
+        given = [flag for flag, value in (("--optimizer", args.optimizer), ("--inner", args.inner),
+                                          ("--budget", args.budget), ("--population", args.population),
+                                          ("--seed", args.seed), ("--scenario", args.scenario or None),
+                                          ("--cycles", args.cycles), ("--out", args.out),
+                                          ("--paper", args.paper or None)) if value is not None]
+        if given:
+            raise ValueError(f"--resume continues the run exactly as configured in its config.json; "
+                             f"{', '.join(given)} cannot be given with it (only {' and '.join(RESUME_MAY_CHANGE)} "
+                             f"may, as they do not change results)")
+        run_dir = Path(args.resume)
+        config = read_config(run_dir)
+        if not (run_dir / STORE_NAME).exists():
+            raise FileNotFoundError(f"{run_dir / STORE_NAME} is missing: --resume continues a run from its store "
+                                    f"(copy the store back, or start a new run with --out)")
+        changed = {}
+        if args.executor is not None:
+            changed["executor"] = args.executor
+        if args.workers is not None:
+            changed["workers"] = args.workers
+        if changed:
+            executor = changed.get("executor", config["executor"])
+            workers = changed.get("workers", 1 if executor == "serial" else config["workers"])
+            if workers < 1:
+                raise ValueError(f"--workers must be at least 1, got {workers}")
+            check_executor(executor, workers)
+            config.update(executor=executor, workers=int(workers))
+        problem = _problem(config)
+        if changed:
+            write_config(run_dir, config)
+        created = False
+    else:
+        config = resolve_config(args)
+        problem = _problem(config)
+        _check_optimizer_options(config, problem)
+        run_dir = Path(args.out) if args.out else default_run_dir(config["optimizer"], config["seed"])
+        if (run_dir / STORE_NAME).exists():
+            raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
+        created = not run_dir.exists()
+        run_dir.mkdir(parents=True, exist_ok=True)
+        write_config(run_dir, config)
+        # first, before the work: the directory is what --resume needs if the run is interrupted
+        print(f"run directory: {run_dir}  (continue an interrupted run with --resume {run_dir})", file=sys.stderr,
+              flush=True)
+    try:
+        result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
+                          executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
+                          store=run_dir / STORE_NAME, resume=bool(args.resume), progress=not args.quiet)
+    except FileExistsError as exc:  # the store's own wording is the API's (resume=True)
+        raise ValueError(f"{run_dir} already holds a run store; continue it with --resume {run_dir}") from exc
+    except Exception:
+        if not args.resume:
+            remove_failed_start(run_dir, created)
+        raise
+    summary = write_run_outputs(run_dir, problem, result, config, result.wall_time_s,
+                                figures=not getattr(args, "no_figures", False), say=lambda t: _say(args, t))
+    return summary
+
+
+def _check_optimizer_options(config: dict, problem) -> None:
+    """Build the optimiser once, as ``minimize`` will, so that a bad option fails before the run directory."""
+    registry.factory(config["optimizer"])(problem.space, config["seed"], budget=config["budget"], **config["options"])
+
+
+def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s: float, figures: bool = True,
+                      say=lambda text: None) -> dict:
+    """History files, ``summary.json`` and the figures of a finished run.
+
+    ``wall_time_s``: the run's time over all its sessions (``Result.wall_time_s``).  ``say``: progress lines.
+    """
+    run_dir = Path(run_dir)
+    history = result.history.copy()
+    history["flags"] = [";".join(f) for f in history["flags"]]
+    if "phase_evaluations" in result.extra:
+        history.insert(1, "phase", [phase_of(int(i), result.extra) for i in history.index])
+    history.to_csv(run_dir / "history.csv")
+    try:
+        history.to_parquet(run_dir / "history.parquet")
+    except ImportError:  # pyarrow is an optional extra; the CSV holds the same table
+        say("history.parquet not written (it needs pyarrow: pip install 'hexapod-gym[parquet]'); history.csv has it all")
+
+    best = Morphology.from_mapping(result.best_parameters)
+    say(f"evaluating the initial and the best structure on {len(problem.scenarios)} scenario(s) …")
+    before = evaluate(Morphology(), problem.scenarios, problem.settings)
+    after = evaluate(best, problem.scenarios, problem.settings)
+    units = {p.name: p.unit for p in PARAMETERS}
+    summary = {
+        "run_dir": str(run_dir),
+        "optimizer": config["optimizer"],
+        "options": config["options"],
+        "budget": config["budget"],
+        "n_evaluations": int(len(history)),
+        "seed": config["seed"],
+        "workers": config["workers"],
+        "executor": config["executor"],
+        "best_fitness": float(result.best_fitness),
+        "initial_fitness": float(before.multi_fitness),
+        "best_parameters": {k: {"value": v, "unit": units[k]} for k, v in best.to_dict().items()},
+        "objectives_before": before.to_frame().drop(columns=["flags"]).to_dict(orient="records"),
+        "objectives_after": after.to_frame().drop(columns=["flags"]).to_dict(orient="records"),
+        "flags_after": after.flags,
+        "wall_time_s": wall_time_s,
+        "versions": versions(),
+        "finished": _dt.datetime.now().isoformat(timespec="seconds"),
+    }
+    if result.extra:
+        summary["optimizer_report"] = result.extra
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default))
+    if figures:
+        say("writing figures and renders (convergence, objectives, parameters, robot) …")
+        plots.plot_convergence(history, run_dir / "convergence.png", initial_fitness=before.multi_fitness,
+                               title=f"Convergence of {config['optimizer']} (seed {config['seed']})")
+        plots.plot_objectives_before_after(before.to_frame(), after.to_frame(), run_dir / "objectives.png")
+        plots.plot_parameters(best.to_dict(), run_dir / "parameters.png")
+        plots.plot_before_after_images(snapshot(Morphology()), snapshot(best), run_dir / "robot.png")
+    return summary
