@@ -205,9 +205,9 @@ def test_optimize_errors(argv, message, capsys, tmp_path, monkeypatch):
 
 def test_optimize_paper_budget_per_optimizer():
     from hexapod_gym.app.cli import build_parser
-    from hexapod_gym.app.runs import resolve_config
+    from hexapod_gym.app.runs import RunConfig, resolve_config
 
-    parse = lambda *a: resolve_config(build_parser().parse_args(["optimize", *a]))  # noqa: E731
+    parse = lambda *a: resolve_config(RunConfig.from_args(build_parser().parse_args(["optimize", *a])))  # noqa: E731
     two = parse("--paper")
     assert two["budget"] == 3 * 80 * 30 and two["options"]["inner_options"] == {"popsize": 80}
     pso = parse("--paper", "--optimizer", "pso")

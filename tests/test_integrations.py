@@ -96,10 +96,10 @@ def test_optuna_batch_size_and_options_pass_through():
     nsga = optimizers.create("optuna:NSGAIISampler", QUAD.space, 0)
     assert nsga.popsize == 50 == nsga.study.sampler._population_size
     from hexapod_gym.app.cli import build_parser
-    from hexapod_gym.app.runs import resolve_config
+    from hexapod_gym.app.runs import RunConfig, resolve_config
 
     args = build_parser().parse_args(["optimize", "--optimizer", "optuna:TPESampler", "--population", "6"])
-    assert resolve_config(args)["options"] == {"popsize": 6}  # the CLI's --population reaches the plugin
+    assert resolve_config(RunConfig.from_args(args))["options"] == {"popsize": 6}  # the CLI's --population reaches the plugin
 
 
 def test_optuna_bad_options_are_one_line_errors():

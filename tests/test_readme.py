@@ -76,6 +76,7 @@ PYTHON_QUICK = {
     'gym.make("Szabadka3-Uphill30-v0")': 'gym.make("Szabadka3-Uphill30-v0", measured_cycles=1)',
     "evaluate(paper_optimum())": "evaluate(paper_optimum(), settings=hexapod_gym.Settings(measured_cycles=1))",
     "HexapodProblem()": "HexapodProblem(settings=hexapod_gym.Settings(measured_cycles=1))",
+    "RunConfig(budget=60, seed=1,": "RunConfig(budget=6, seed=1, measured_cycles=1, scenarios=('flat',), quiet=True,",
 }
 
 
@@ -207,6 +208,8 @@ def test_every_readme_command_and_python_block_runs_in_its_quick_form(tmp_path):
     assert "initial structure on this set: 12" in outputs["hexapod-gym evaluate --paper-optimum"].stdout
     assert "energy_norm_paper = f_E − 39·slope_deg" in outputs[
         "hexapod-gym validate --paper-optimum --out validation/"].stdout
-    best = re.search(r"^(\S+) \{'outer_leg_y_distance'", outputs["python block 0"].stdout, flags=re.M)
+    quick_start = next(i for i, b in enumerate(readme_python_blocks()) if "minimize(HexapodProblem()" in b)
+    best = re.search(r"^(\S+) \{'outer_leg_y_distance'", outputs[f"python block {quick_start}"].stdout, flags=re.M)
     assert float(best.group(1)) < 1000  # the optimiser's best: no evaluation failed (1000) on the workers
+    assert (tmp_path / "runs" / "from-code" / "history.csv").exists()  # the main job run from code
     assert (tmp_path / "walk.mp4").stat().st_size > 0 and (tmp_path / "validation" / "validation_tests.csv").exists()

@@ -14,6 +14,8 @@ from pathlib import Path
 
 from optimizers.store import RunStore
 
+from .config import DEFAULT_BUDGET, DEFAULT_POPULATION, SEED_MAX as _SEED_MAX
+
 __all__ = ["main", "build_parser"]
 
 EXIT_USER_ERROR = 2
@@ -58,8 +60,6 @@ def _cycles_help() -> str:
             f"holds ≈ 1.1 MB per cycle)")
 
 
-#: Seeds are those of numpy's generators.
-_SEED_MAX = 2**32 - 1
 
 
 def _add_morphology_args(p: argparse.ArgumentParser) -> None:
@@ -199,9 +199,9 @@ def cmd_render(args) -> int:
 
 
 def cmd_optimize(args) -> int:
-    from .runs import run_optimization
+    from .runs import RunConfig, run_optimization
 
-    summary = run_optimization(args)
+    summary = run_optimization(RunConfig.from_args(args))
     print(f"best multi-scenario fitness: {summary['best_fitness']:.6g} (initial structure: "
           f"{summary['initial_fitness']:.6g}); run directory: {summary['run_dir']}")
     return 0
@@ -292,7 +292,6 @@ def _add_store_export(sub) -> None:
 # ---------------------------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
-    from .config import DEFAULT_BUDGET, DEFAULT_POPULATION
 
     p = _Parser(
         prog="hexapod-gym",

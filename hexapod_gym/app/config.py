@@ -1,9 +1,16 @@
-"""What a run of the main job is asked to do: its defaults (imported by the command line's parser, so this module
-stays light: no optimiser is imported here)."""
+"""What a run of the main job is asked to do: :class:`RunConfig` and the defaults (imported by the command line's
+parser, so this module stays light: no optimiser is imported here)."""
 
 from __future__ import annotations
 
-__all__ = ["DEFAULT_BUDGET", "DEFAULT_POPULATION", "PAPER_POPULATION", "PAPER_GENERATIONS"]
+import argparse
+import numbers
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..fitness import MAX_MEASURED_CYCLES
+
+__all__ = ["RunConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "PAPER_POPULATION", "PAPER_GENERATIONS", "SEED_MAX"]
 
 #: Default budget of ``optimize``: about 10 minutes on a 2-core machine (2 workers, ≈ 0.4 s per
 #: evaluation each including overheads; measured, see the README's performance table).
@@ -12,3 +19,86 @@ DEFAULT_BUDGET = 1200
 DEFAULT_POPULATION = 40
 #: The paper's PSO settings for ``--paper`` (§5.4: 80 × 30 per step).
 PAPER_POPULATION, PAPER_GENERATIONS = 80, 30
+
+
+#: Seeds are those of numpy's generators.
+SEED_MAX = 2**32 - 1
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """What one run of the main job (``hexapod-gym optimize``) is asked to do; ``None``: the default.
+
+    Build it in code and pass it to :func:`hexapod_gym.app.runs.run_optimization`, or let the command line
+    parse into it (:meth:`from_args`); both check the same way.  ``resume``: continue the run in that
+    directory exactly as its config.json says (then only ``executor`` and ``workers`` may be given; nothing
+    else may).  ``out``: the run directory of a new run (default ``runs/<time>-<optimizer>-seed<seed>``).
+
+    ======================  ==============================================================================
+    ``optimizer``           a registered optimiser (default ``"two-step"``)
+    ``inner``               two-step's inner optimiser (default ``"pso"``)
+    ``budget``              evaluations (default :data:`DEFAULT_BUDGET`; ``paper``: 80 × 30 per step)
+    ``population``          population / swarm size (default :data:`DEFAULT_POPULATION`; ``paper``: 80)
+    ``workers``             parallel evaluations (default 2; 1 on the ``serial`` executor)
+    ``executor``            ``processes`` (default), ``serial``, ``batched``, ``dask-local``, ``dask://HOST:PORT``
+    ``seed``                random seed, 0 … 2³² − 1 (default 0)
+    ``scenarios``           scenario words (names, ids, ``slope_deg=…,payload_kg=…[,weight=…]``); default
+                            ``()``: the paper's Eq. 13 set
+    ``measured_cycles``     measured gait cycles per evaluation, 1 … ``MAX_MEASURED_CYCLES`` (default 3)
+    ``paper``               the paper's PSO settings (80 particles × 30 generations per step)
+    ``quiet``               no progress bar or progress lines
+    ``figures``             write the figures and renders
+    ======================  ==============================================================================
+    """
+
+    optimizer: str | None = None
+    inner: str | None = None
+    budget: int | None = None
+    population: int | None = None
+    workers: int | None = None
+    executor: str | None = None
+    seed: int | None = None
+    scenarios: tuple[str, ...] = ()
+    measured_cycles: int | None = None
+    paper: bool = False
+    out: str | Path | None = None
+    resume: str | Path | None = None
+    quiet: bool = False
+    figures: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("optimizer", "inner", "executor"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, str) and value):
+                raise ValueError(f"RunConfig.{name} must be a non-empty string or None, got {value!r}")
+        for name, lo, hi in (("budget", 1, None), ("population", 2, None), ("workers", 1, None),
+                             ("seed", 0, SEED_MAX), ("measured_cycles", 1, MAX_MEASURED_CYCLES)):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < lo or (
+                    hi is not None and value > hi):
+                raise ValueError(f"RunConfig.{name} must be an integer in [{lo}, {'inf' if hi is None else hi}] "
+                                 f"or None, got {value!r}")
+            object.__setattr__(self, name, int(value))
+        scenarios = self.scenarios
+        if isinstance(scenarios, str) or not isinstance(scenarios, (tuple, list)) or not all(
+                isinstance(s, str) for s in scenarios):
+            raise ValueError(f"RunConfig.scenarios must be a sequence of scenario words (e.g. ('flat', "
+                             f"'uphill30')), got {scenarios!r}")
+        object.__setattr__(self, "scenarios", tuple(scenarios))
+        for name in ("paper", "quiet", "figures"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"RunConfig.{name} must be True or False, got {getattr(self, name)!r}")
+        for name in ("out", "resume"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (str, Path)) and str(value)):
+                raise ValueError(f"RunConfig.{name} must be a directory path or None, got {value!r}")
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> RunConfig:
+        """The run ``hexapod-gym optimize`` was asked for (its parsed arguments)."""
+        return cls(optimizer=args.optimizer, inner=args.inner, budget=args.budget, population=args.population,
+                   workers=args.workers, executor=args.executor, seed=args.seed,
+                   scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles, paper=bool(args.paper),
+                   out=args.out, resume=args.resume, quiet=bool(args.quiet), figures=not args.no_figures)

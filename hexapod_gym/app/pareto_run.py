@@ -34,7 +34,6 @@ import datetime as _dt
 import json
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -51,7 +50,7 @@ from ..plots import _plt
 from ..render import snapshot
 from .mo_problem import EQ12_OBJECTIVES, MO_OBJECTIVES, HexapodMOProblem
 from .rundir import STORE_NAME, default_run_dir, json_default, read_config, versions, write_config
-from .runs import resolve_config
+from .runs import RunConfig, resolve_config
 
 __all__ = ["run_pareto", "write_pareto_outputs", "reference_designs", "evaluate_designs", "DEFAULT_BUDGET",
            "DEFAULT_OPTIMIZER", "REFERENCE_POINT", "TABLE7_COLUMNS"]
@@ -72,10 +71,11 @@ TABLE7_COLUMNS = ("all_80x30", "all_120x40", "two_step_first_80x30", "two_step_f
 
 
 def _config(args) -> dict:
-    shim = SimpleNamespace(**{**vars(args), "inner": None, "paper": False})
-    shim.optimizer = args.optimizer or DEFAULT_OPTIMIZER
-    shim.budget = args.budget if args.budget is not None else DEFAULT_BUDGET
-    config = resolve_config(shim)  # validates optimiser, budget, population, workers, executor, scenarios
+    asked = RunConfig(optimizer=args.optimizer or DEFAULT_OPTIMIZER,
+                      budget=args.budget if args.budget is not None else DEFAULT_BUDGET,
+                      population=args.population, workers=args.workers, executor=args.executor, seed=args.seed,
+                      scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles)
+    config = resolve_config(asked)  # validates optimiser, budget, population, workers, executor, scenarios
     objectives = list(args.objective or EQ12_OBJECTIVES)
     bad = [o for o in objectives if o not in MO_OBJECTIVES]
     if bad or len(objectives) < 2 or len(set(objectives)) != len(objectives):

@@ -15,9 +15,11 @@ A run directory holds::
 
 from __future__ import annotations
 
+import argparse
 import datetime as _dt
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from optimizers import minimize, registry
@@ -29,16 +31,20 @@ from ..evaluate import evaluate, scenario_set
 from ..fitness import Settings
 from ..morphology import PARAMETERS, Morphology
 from ..render import snapshot
-from .config import DEFAULT_BUDGET, DEFAULT_POPULATION, PAPER_GENERATIONS, PAPER_POPULATION
+from .config import DEFAULT_BUDGET, DEFAULT_POPULATION, PAPER_GENERATIONS, PAPER_POPULATION, RunConfig
 from .problem import HexapodProblem
 from .rundir import (STORE_NAME, default_run_dir, json_default, read_config, remove_failed_start, versions,
                      write_config)
 
-__all__ = ["run_optimization", "write_run_outputs", "resolve_config", "read_config", "RESUME_MAY_CHANGE",
+__all__ = ["RunConfig", "run_optimization", "write_run_outputs", "resolve_config", "read_config", "RESUME_MAY_CHANGE",
            "DEFAULT_BUDGET", "DEFAULT_POPULATION", "PAPER_POPULATION", "PAPER_GENERATIONS"]
 
-def resolve_config(args) -> dict:
-    """The run's config.json from the options asked (``None``: the default), every option checked."""
+def resolve_config(args: RunConfig) -> dict:
+    """The run's config.json from the options asked (``None``: the default), every option checked: an unknown
+    optimiser or executor, an option the optimiser does not take, or a bad scenario fail here, before a run
+    directory is made."""
+    if not isinstance(args, RunConfig):
+        raise ValueError(f"resolve_config takes a RunConfig, got {type(args).__name__} {args!r:.80}")
     optimizer = args.optimizer if args.optimizer is not None else "two-step"
     executor = args.executor if args.executor is not None else "processes"
     seed = args.seed if args.seed is not None else 0
@@ -69,18 +75,18 @@ def resolve_config(args) -> dict:
     if workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
     check_executor(executor, workers)  # a bad executor fails here too, not after the store is made
-    scenarios = list(args.scenario or [])
+    scenarios = list(args.scenarios)
     scenario_set(scenarios)
     options = {}
     if two_step:
         options = {"inner": inner, "inner_options": {"popsize": population} if "popsize" in takes_population else {}}
     elif "popsize" in takes_population and (args.population is not None or optimizer != "cmaes"):
         options = {"popsize": population}  # cmaes keeps its own default λ unless --population is given
-    if args.cycles is not None and args.cycles < 1:
-        raise ValueError(f"--cycles must be a positive integer, got {args.cycles}")
+    if args.measured_cycles is not None and args.measured_cycles < 1:
+        raise ValueError(f"--cycles must be a positive integer, got {args.measured_cycles}")
     return dict(optimizer=optimizer, options=options, budget=int(budget), seed=int(seed),
                 workers=int(workers), executor=executor, scenarios=scenarios,
-                measured_cycles=args.cycles, paper=bool(args.paper))
+                measured_cycles=args.measured_cycles, paper=bool(args.paper))
 
 
 #: What may change on ``--resume``: where the evaluations run, which does not change any result (the same seed
@@ -88,9 +94,9 @@ def resolve_config(args) -> dict:
 RESUME_MAY_CHANGE = ("--executor", "--workers")
 
 
-def _say(args, text: str) -> None:
+def _say(args: RunConfig, text: str) -> None:
     """Progress of the command, on stderr (stdout keeps the results)."""
-    if not getattr(args, "quiet", False):
+    if not args.quiet:
         print(text, file=sys.stderr, flush=True)
 
 
@@ -98,17 +104,24 @@ def _problem(config: dict) -> HexapodProblem:
     return HexapodProblem(scenario_set(config["scenarios"]), Settings(measured_cycles=config.get("measured_cycles")))
 
 
-def run_optimization(args) -> dict:
+def run_optimization(args: RunConfig) -> dict:
     """Run (or resume) the optimisation that ``args`` describes; write the run directory; return the summary.
 
     Everything is checked before the run directory is made; a start that fails before its first evaluation
-    leaves nothing behind.
+    leaves nothing behind.  (An ``argparse.Namespace`` of ``hexapod-gym optimize``, which this took before
+    there was a ``RunConfig``, is still read, with a ``DeprecationWarning``.)
     """
+    if isinstance(args, argparse.Namespace):
+        warnings.warn("run_optimization takes a RunConfig; pass RunConfig.from_args(namespace)", DeprecationWarning,
+                      stacklevel=2)
+        args = RunConfig.from_args(args)
+    if not isinstance(args, RunConfig):
+        raise ValueError(f"run_optimization takes a RunConfig, got {type(args).__name__} {args!r:.80}")
     if args.resume:
         given = [flag for flag, value in (("--optimizer", args.optimizer), ("--inner", args.inner),
                                           ("--budget", args.budget), ("--population", args.population),
-                                          ("--seed", args.seed), ("--scenario", args.scenario or None),
-                                          ("--cycles", args.cycles), ("--out", args.out),
+                                          ("--seed", args.seed), ("--scenario", args.scenarios or None),
+                                          ("--cycles", args.measured_cycles), ("--out", args.out),
                                           ("--paper", args.paper or None)) if value is not None]
         if given:
             raise ValueError(f"--resume continues the run exactly as configured in its config.json; "
@@ -159,7 +172,7 @@ def run_optimization(args) -> dict:
             remove_failed_start(run_dir, created)
         raise
     summary = write_run_outputs(run_dir, problem, result, config, result.wall_time_s,
-                                figures=not getattr(args, "no_figures", False), say=lambda t: _say(args, t))
+                                figures=args.figures, say=lambda t: _say(args, t))
     return summary
 
 
