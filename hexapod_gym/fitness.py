@@ -35,11 +35,14 @@ from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .electromechanics import DRIVERS
 from .morphology import Morphology
 from .objectives import (MIN_DISPLACEMENT_M, MIN_PROGRESS, OBJECTIVE_NAMES, ROTATION_REFERENCES, Objectives,
-                         objectives_from_trace)
+                         objectives_from_trace, qualified_flags)
 from .scenario import Scenario
+from .simulation import simulate
+from .trace import Trace
 
 __all__ = ["Settings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLES", "reference_objectives", "scenario_fitness", "normalised_terms",
-           "clear_reference_cache"]
+           "clear_reference_cache", "ScenarioResult", "RECORDED_OBJECTIVES", "trace_objectives", "scenario_objectives",
+           "score_trace", "score_scenario", "weighted_fitness"]
 
 #: The objective weights of the paper's Eq. 12.
 EQ12_WEIGHTS: dict[str, float] = {"energy": 1.0, "dexterity": 1.0, "rotation": 1.0, "torque": 1.0}
@@ -161,10 +164,7 @@ def reference_objectives(scenario: Scenario, settings: Settings = Settings()) ->
     key = settings.reference_key(scenario)
     ref = _REFERENCE_CACHE.get(key)
     if ref is None:
-        from .simulation import simulate
-
-        trace = simulate(Morphology(), scenario, **settings.simulation_kwargs())
-        ref = objectives_from_trace(trace, **settings.objective_kwargs())
+        ref = scenario_objectives(Morphology(), scenario, settings)
         _REFERENCE_CACHE[key] = ref
     if ref.fell or ref.diverged or ref.no_progress:
         raise ValueError(
@@ -194,3 +194,84 @@ def scenario_fitness(obj: Objectives, ref: Objectives, settings: Settings = Sett
     if obj.no_progress:
         return settings.fall_penalty * (2.0 - min(max(obj.progress / settings.min_progress, 0.0), 1.0))
     return float(sum(normalised_terms(obj, ref, settings).values()))
+
+
+# ---------------------------------------------------------------------------------------------- the pipeline
+# (morphology, scenario, settings) → trace → objectives → normalised by the initial structure → scenario
+# fitness → weighted sum over a scenario set.  ``evaluate``, the envs' final info, the validation and the
+# optimiser problems all go through these functions; only where the trace comes from differs (one simulation,
+# an env's episode, a batch of simulations).
+
+#: The objectives recorded per scenario in optimiser histories and flat records (``"<scenario>.<key>"``).
+RECORDED_OBJECTIVES: tuple[str, ...] = ("energy", "cost_of_transport", "mass", "dexterity", "translation",
+                                        "rotation", "vibration", "torque", "displacement", "speed")
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    """One morphology in one scenario, scored.
+
+    ``reference``: the initial structure's objectives in the same scenario with the same settings (the
+    normalisation); ``None`` where there is none (the initial structure does not complete the scenario), and
+    then ``fitness`` is NaN.  ``trace``: the simulation's record, if kept.
+    """
+
+    objectives: Objectives
+    reference: Objectives | None
+    fitness: float
+    trace: Trace | None = None
+
+    @property
+    def flags(self) -> tuple[str, ...]:
+        return self.objectives.flags
+
+    def record(self, name: str) -> dict[str, float]:
+        """``"<name>.<objective>"`` for :data:`RECORDED_OBJECTIVES`, and ``"<name>.fitness"``."""
+        values = self.objectives.as_dict()
+        rec = {f"{name}.{key}": float(values[key]) for key in RECORDED_OBJECTIVES}
+        rec[f"{name}.fitness"] = self.fitness
+        return rec
+
+    def qualified_flags(self, name: str) -> tuple[str, ...]:
+        """The flags as ``"<name>:<flag>"`` (their form across a scenario set)."""
+        return qualified_flags(name, self.flags)
+
+
+def trace_objectives(trace: Trace, settings: Settings = Settings()) -> Objectives:
+    """Every objective of ``trace``'s measured window, with the objective options of ``settings``."""
+    return objectives_from_trace(trace, **settings.objective_kwargs())
+
+
+def _simulate(morphology, scenario: Scenario, settings: Settings) -> Trace:
+    return simulate(morphology, scenario, **settings.simulation_kwargs())
+
+
+def scenario_objectives(morphology, scenario: Scenario, settings: Settings = Settings()) -> Objectives:
+    """Simulate ``morphology`` in ``scenario`` with ``settings`` and return its raw (not normalised) objectives."""
+    return trace_objectives(_simulate(morphology, scenario, settings), settings)
+
+
+def score_trace(trace: Trace, scenario: Scenario, settings: Settings = Settings(), *,
+                keep_trace: bool = False) -> ScenarioResult:
+    """Score a simulation of ``scenario``: its objectives, normalised by the initial structure's, and the scenario
+    fitness.  A scenario the initial structure cannot complete has no normalisation: ``ValueError``."""
+    ref = reference_objectives(scenario, settings)
+    obj = trace_objectives(trace, settings)
+    return ScenarioResult(obj, ref, scenario_fitness(obj, ref, settings), trace if keep_trace else None)
+
+
+def score_scenario(morphology, scenario: Scenario, settings: Settings = Settings(), *,
+                   keep_trace: bool = False) -> ScenarioResult:
+    """Simulate ``morphology`` in ``scenario`` with ``settings`` and score it (:func:`score_trace`).  The
+    normalisation comes first: a scenario that cannot be normalised raises before anything is simulated."""
+    reference_objectives(scenario, settings)
+    return score_trace(_simulate(morphology, scenario, settings), scenario, settings, keep_trace=keep_trace)
+
+
+def weighted_fitness(scenarios, fitness: Mapping[str, float]) -> float:
+    """The multi-scenario fitness (Eq. 13), ``Σ_s W_s·f_s`` over weighted scenarios (``.name``, ``.weight``),
+    with ``fitness`` each scenario's by name; summed in the set's order."""
+    total = 0.0
+    for ws in scenarios:
+        total += ws.weight * fitness[ws.name]
+    return float(total)

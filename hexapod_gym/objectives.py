@@ -39,6 +39,11 @@ __all__ = [
     "Objectives",
     "objectives_from_trace",
     "selected_units",
+    "FLAGS",
+    "FLAG_SEPARATOR",
+    "flags_of",
+    "qualified_flags",
+    "flags_text",
 ]
 
 #: The objectives of Eq. 11, by the names used in weights and tables.
@@ -208,6 +213,43 @@ class Objectives:
 
     def as_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}  # all scalars: no deep copy needed
+
+    @property
+    def flags(self) -> tuple[str, ...]:
+        """What went wrong in this run, as flag words (see :data:`FLAGS`), in that order."""
+        return flags_of(self)
+
+
+#: The flag words of a run, in the order they are listed: ``fall`` (body on the ground or tilted past 45°),
+#: ``diverged`` (the integration failed), ``ik_failure`` (a foot target out of reach: dexterity > 0),
+#: ``no_progress`` (a completed run that did not walk).  Across a scenario set each word is qualified as
+#: ``"<scenario>:<word>"``; as text (history files, tables) words are joined by :data:`FLAG_SEPARATOR`.
+FLAGS: tuple[str, ...] = ("fall", "diverged", "ik_failure", "no_progress")
+FLAG_SEPARATOR = ";"
+
+
+def flags_of(obj: Objectives) -> tuple[str, ...]:
+    """The flag words of one run (:data:`FLAGS`)."""
+    out = []
+    if obj.fell:
+        out.append("fall")
+    if obj.diverged:
+        out.append("diverged")
+    if obj.dexterity > 0:
+        out.append("ik_failure")
+    if obj.no_progress:
+        out.append("no_progress")
+    return tuple(out)
+
+
+def qualified_flags(scenario_name: str, flags) -> tuple[str, ...]:
+    """One scenario's flag words as they appear across a scenario set: ``"<scenario>:<word>"``."""
+    return tuple(f"{scenario_name}:{f}" for f in flags)
+
+
+def flags_text(flags) -> str:
+    """Flag words as one string (the history files' and tables' form)."""
+    return FLAG_SEPARATOR.join(flags)
 
 
 def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_kind: str = "peak",

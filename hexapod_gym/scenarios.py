@@ -3,12 +3,18 @@
 
 from __future__ import annotations
 
+import math
+import reprlib
+from collections.abc import Iterable
 from dataclasses import dataclass
+from numbers import Real
 
+from .constants import DEFAULT_CONSTANTS
+from .morphology_io import parse_number
 from .scenario import Scenario
 
 __all__ = ["NamedScenario", "CATALOGUE", "GENERIC_ID", "PAPER_SET", "VALIDATION_GRID", "scenario_by_id", "scenario_by_name",
-           "WeightedScenario"]
+           "WeightedScenario", "as_weighted_scenarios", "scenario_set"]
 
 GENERIC_ID = "Szabadka3-v0"
 
@@ -71,3 +77,102 @@ def scenario_by_name(name: str) -> NamedScenario:
         return _BY_NAME[name]
     except KeyError:
         raise ValueError(f"unknown scenario name {name!r}; valid: {', '.join(_BY_NAME)}") from None
+
+
+# ---------------------------------------------------------------------------------------------- parsing
+def as_weighted_scenarios(scenarios) -> tuple[WeightedScenario, ...]:
+    """Normalise the accepted scenario specs to ``WeightedScenario``s with unique names.
+
+    Accepted items: ``WeightedScenario``; ``NamedScenario`` or ``Scenario`` (weight 1); a catalogue name
+    (``"uphill30"``) or Gymnasium id (``"Szabadka3-Uphill30-v0"``); a ``(spec, weight)`` pair of those.
+    """
+    if isinstance(scenarios, (Scenario, WeightedScenario, NamedScenario, str)):
+        scenarios = [scenarios]
+    if not isinstance(scenarios, Iterable):
+        raise ValueError(f"scenarios must be a scenario, a name, an id or a sequence of them, got "
+                         f"{type(scenarios).__name__} {scenarios!r}")
+    out: list[WeightedScenario] = []
+    for item in scenarios:
+        weight = 1.0
+        if isinstance(item, tuple) and len(item) == 2 and not isinstance(item, WeightedScenario):
+            item, weight = item
+            _check_weight(item, weight)
+        if isinstance(item, WeightedScenario):
+            ws = item if weight == 1.0 else WeightedScenario(item.name, item.scenario, item.weight * weight)
+        elif isinstance(item, NamedScenario):
+            ws = WeightedScenario(item.name, item.scenario, float(weight))
+        elif isinstance(item, Scenario):
+            ws = WeightedScenario(_auto_name(item), item, float(weight))
+        elif isinstance(item, str):
+            named = scenario_by_id(item) if item.startswith(("Szabadka3", "hexapod_gym:")) else scenario_by_name(item)
+            ws = WeightedScenario(named.name, named.scenario, float(weight))
+        else:
+            raise ValueError(f"cannot read {item!r} as a scenario (give a Scenario, a name, an id or a pair with a weight)")
+        _check_weight(ws.name, ws.weight)
+        out.append(ws)
+    names = [w.name for w in out]
+    if len(set(names)) != len(names):
+        raise ValueError(f"scenario names must be unique, got {names}")
+    if not out:
+        raise ValueError("at least one scenario is needed")
+    return tuple(out)
+
+
+def _check_weight(name, weight) -> None:
+    """A scenario weight is a real number (not a string, not a bool: neither is converted), finite, ≥ 0."""
+    label = name if isinstance(name, str) else getattr(name, "name", None) or getattr(name, "label", repr(name))
+    if isinstance(weight, bool) or not isinstance(weight, Real):
+        raise ValueError(f"scenario weight of {label!r} must be a finite number ≥ 0, got "
+                         f"{type(weight).__name__} {weight!r}")
+    try:
+        finite = math.isfinite(weight)
+    except OverflowError:  # an int beyond the float range
+        finite = False
+    if not (finite and weight >= 0):
+        raise ValueError(f"scenario weight of {label!r} must be a finite number ≥ 0, got {reprlib.repr(weight)}")
+
+
+def scenario_set(specs) -> tuple[WeightedScenario, ...]:
+    """Scenarios from command-line words: names, Gymnasium ids, or ``slope_deg=20,payload_kg=1[,weight=2]``.
+
+    No words: the paper's Eq. 13 set.
+    """
+    if not specs:
+        return PAPER_SET
+    items = []
+    for spec in specs:
+        if "=" not in spec:
+            items.append(spec)
+            continue
+        try:
+            kv = dict(part.split("=", 1) for part in spec.split(","))
+        except ValueError:
+            raise ValueError(f"custom scenario {spec!r}: write key=value pairs separated by commas") from None
+        keys = ("slope_deg", "payload_kg", "friction", "gait", "weight")
+        unknown = [k for k in kv if k not in keys]
+        if unknown:
+            raise ValueError(f"custom scenario {spec!r}: unknown key {unknown[0]!r}; valid keys are {', '.join(keys)}")
+        values = {}
+        for k, v in kv.items():
+            if k == "gait":
+                values[k] = v
+                continue
+            try:
+                values[k] = parse_number(v, k)
+            except ValueError:
+                raise ValueError(f"custom scenario {spec!r}: {k} must be a finite decimal number, got {v!r}") from None
+        weight = values.pop("weight", 1.0)
+        sc = Scenario(**values)
+        items.append((sc, weight))
+    return as_weighted_scenarios(items)
+
+
+def _auto_name(s: Scenario) -> str:
+    parts = ["flat" if s.slope_deg == 0 else (f"uphill{s.slope_deg:g}" if s.slope_deg > 0 else f"downhill{-s.slope_deg:g}")]
+    if s.payload_kg:
+        parts.append(f"payload{s.payload_kg:g}kg")
+    if s.friction != DEFAULT_CONSTANTS.friction.foot_ground:
+        parts.append(f"mu{s.friction:g}")
+    if s.gait != "ripple":
+        parts.append(s.gait)
+    return "-".join(parts)

@@ -21,11 +21,9 @@ import pandas as pd
 from scipy import stats
 
 from ._validate import is_whole
-from .fitness import Settings
+from .fitness import Settings, scenario_objectives
 from .morphology import Morphology
-from .objectives import objectives_from_trace
 from .scenarios import VALIDATION_GRID
-from .simulation import simulate
 
 __all__ = ["PAPER_SLOPE_COEFFICIENT", "ValidationResult", "validate"]
 
@@ -36,9 +34,7 @@ _COMPARED = ("energy", "energy_norm_paper", "energy_norm_fitted", "torque", "rot
 
 def _objectives(args) -> dict:
     morphology, scenario, settings = args
-    tr = simulate(morphology, scenario, **settings.simulation_kwargs())
-    obj = objectives_from_trace(tr, **settings.objective_kwargs())
-    d = obj.as_dict()
+    d = scenario_objectives(morphology, scenario, settings).as_dict()
     d.update(slope_deg=scenario.slope_deg, payload_kg=scenario.payload_kg)
     return d
 

@@ -14,7 +14,8 @@ from pathlib import Path
 
 from optimizers.store import RunStore
 
-from .config import DEFAULT_BUDGET, DEFAULT_POPULATION, SEED_MAX as _SEED_MAX
+from .config import DEFAULT_BUDGET, DEFAULT_POPULATION
+from .config import SEED_MAX as _SEED_MAX
 
 __all__ = ["main", "build_parser"]
 
@@ -82,7 +83,7 @@ def _morphology(args):
 
 
 def _scenarios(names):
-    from ..evaluate import scenario_set
+    from ..scenarios import scenario_set
 
     return scenario_set(names)
 
@@ -104,7 +105,7 @@ def cmd_evaluate(args) -> int:
     import pandas as pd
 
     from ..evaluate import evaluate
-    from ..fitness import Settings, scenario_fitness
+    from ..fitness import Settings, scenario_fitness, weighted_fitness
 
     m = _morphology(args)
     settings = Settings(measured_cycles=args.cycles) if args.cycles is not None else Settings()
@@ -117,8 +118,9 @@ def cmd_evaluate(args) -> int:
                           "scenarios": df.to_dict(orient="records")}, indent=2, default=float))
         return 0
     # the initial structure's value on this very set: each scenario's fitness of the reference against itself
-    initial = sum(ws.weight * scenario_fitness(res.references[ws.name], res.references[ws.name], settings)
-                  for ws in res.scenarios)
+    initial = weighted_fitness(res.scenarios, {ws.name: scenario_fitness(res.references[ws.name],
+                                                                          res.references[ws.name], settings)
+                                                for ws in res.scenarios})
     floored = [res.objectives[ws.name].displacement <= settings.min_displacement for ws in res.scenarios]
     penalised = [bool(set(res.flags[ws.name]) & {"fall", "diverged", "no_progress"}) for ws in res.scenarios]
     table = df[cols].copy()
@@ -154,9 +156,8 @@ def cmd_validate(args) -> int:
     import pandas as pd
 
     from ..fitness import Settings
-    from ..validation import PAPER_SLOPE_COEFFICIENT, validate
-
     from ..scenarios import VALIDATION_GRID
+    from ..validation import PAPER_SLOPE_COEFFICIENT, validate
 
     m = _morphology(args)
     if args.quick and args.cycles is not None:

@@ -40,16 +40,31 @@ import pandas as pd
 
 from optimizers import minimize
 from optimizers.executors import make_backend
-from optimizers.multiobjective import dominates, hypervolume, hypervolume_trace, knee_point, non_dominated, recorded_vector
+from optimizers.multiobjective import (
+    dominates,
+    hypervolume,
+    hypervolume_trace,
+    knee_point,
+    non_dominated,
+    recorded_vector,
+)
 
-from ..evaluate import scenario_set
 from ..fitness import Settings
 from ..morphology import PARAMETER_NAMES, Morphology, paper_optimum
 from ..morphology_io import load_morphology_file
+from ..objectives import flags_text
 from ..plots import _plt
 from ..render import snapshot
+from ..scenarios import scenario_set
 from .mo_problem import EQ12_OBJECTIVES, MO_OBJECTIVES, HexapodMOProblem
-from .rundir import STORE_NAME, default_run_dir, json_default, read_config, versions, write_config
+from .rundir import (
+    STORE_NAME,
+    default_run_dir,
+    json_default,
+    read_config,
+    versions,
+    write_config,
+)
 from .runs import RunConfig, resolve_config
 
 __all__ = ["run_pareto", "write_pareto_outputs", "reference_designs", "evaluate_designs", "DEFAULT_BUDGET",
@@ -149,7 +164,7 @@ def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time
     run_dir = Path(run_dir)
     objectives = list(problem.objective_names)
     history = result.history.copy()
-    history["flags"] = [";".join(f) for f in history["flags"]]
+    history["flags"] = [flags_text(f) for f in history["flags"]]
     parquet = _has_pyarrow()
     history.to_csv(run_dir / "history.csv")
     if parquet:

@@ -20,18 +20,21 @@ from optimizers.problem import Evaluation, ParameterSpace, Problem
 from .. import __version__
 from .._validate import is_whole
 from ..batch import BatchSimulation
-from ..evaluate import as_weighted_scenarios, flags_of
-from ..fitness import Settings, reference_objectives, scenario_fitness
+from ..fitness import (
+    RECORDED_OBJECTIVES,
+    Settings,
+    reference_objectives,
+    score_trace,
+    weighted_fitness,
+)
 from ..morphology import PARAMETER_NAMES, Morphology
-from ..objectives import objectives_from_trace
-from ..scenarios import PAPER_SET
+from ..scenarios import PAPER_SET, as_weighted_scenarios
 from ..simulation import Simulation
 
 __all__ = ["HexapodProblem", "OBJECTIVE_KEYS"]
 
 #: Objectives kept per scenario in the history (``"<scenario>.<key>"``).
-OBJECTIVE_KEYS = ("energy", "cost_of_transport", "mass", "dexterity", "translation", "rotation", "vibration",
-                  "torque", "displacement", "speed")
+OBJECTIVE_KEYS = RECORDED_OBJECTIVES
 
 
 class HexapodProblem(Problem):
@@ -122,26 +125,22 @@ class HexapodProblem(Problem):
         morphologies = [self.morphology(x) for x in points]
         cases = [(m, ws) for m in morphologies for ws in self.scenarios]
         kwargs = self.settings.simulation_kwargs()
-        scored = []  # (objectives, fitness) per case; each chunk's records are dropped once scored
+        scored = []  # a ScenarioResult per case; each chunk's records are dropped once scored
         for start in range(0, len(cases), self.max_batch):
             chunk = cases[start:start + self.max_batch]
             sims = [Simulation(m, ws.scenario, **kwargs) for m, ws in chunk]
             for (_, ws), trace in zip(chunk, BatchSimulation(sims, threads=threads).run()):
-                obj = objectives_from_trace(trace, **self.settings.objective_kwargs())
-                scored.append((obj, scenario_fitness(obj, reference_objectives(ws.scenario, self.settings),
-                                                     self.settings)))
+                scored.append(score_trace(trace, ws.scenario, self.settings))
             del sims, trace
         out, per_point = [], len(self.scenarios)
         for p in range(len(morphologies)):
-            total, objectives, flags = 0.0, {}, []
-            for ws, (obj, fitness) in zip(self.scenarios, scored[p * per_point:(p + 1) * per_point]):
-                total += ws.weight * fitness
-                values = obj.as_dict()
-                for key in OBJECTIVE_KEYS:
-                    objectives[f"{ws.name}.{key}"] = float(values[key])
-                objectives[f"{ws.name}.fitness"] = fitness
-                flags.extend(f"{ws.name}:{f}" for f in flags_of(obj))
-            out.append(Evaluation(total, objectives, tuple(flags)))
+            results = dict(zip((ws.name for ws in self.scenarios), scored[p * per_point:(p + 1) * per_point]))
+            objectives, flags = {}, []
+            for name, result in results.items():
+                objectives.update(result.record(name))
+                flags.extend(result.qualified_flags(name))
+            fitness = weighted_fitness(self.scenarios, {name: r.fitness for name, r in results.items()})
+            out.append(Evaluation(fitness, objectives, tuple(flags)))
         return out
 
     def describe(self) -> dict:

@@ -27,14 +27,29 @@ from optimizers.executors import check_executor
 from optimizers.two_step import phase_of
 
 from .. import plots
-from ..evaluate import evaluate, scenario_set
+from ..evaluate import evaluate
 from ..fitness import Settings
 from ..morphology import PARAMETERS, Morphology
+from ..objectives import flags_text
 from ..render import snapshot
-from .config import DEFAULT_BUDGET, DEFAULT_POPULATION, PAPER_GENERATIONS, PAPER_POPULATION, RunConfig
+from ..scenarios import scenario_set
+from .config import (
+    DEFAULT_BUDGET,
+    DEFAULT_POPULATION,
+    PAPER_GENERATIONS,
+    PAPER_POPULATION,
+    RunConfig,
+)
 from .problem import HexapodProblem
-from .rundir import (STORE_NAME, default_run_dir, json_default, read_config, remove_failed_start, versions,
-                     write_config)
+from .rundir import (
+    STORE_NAME,
+    default_run_dir,
+    json_default,
+    read_config,
+    remove_failed_start,
+    versions,
+    write_config,
+)
 
 __all__ = ["RunConfig", "run_optimization", "write_run_outputs", "resolve_config", "read_config", "RESUME_MAY_CHANGE",
            "DEFAULT_BUDGET", "DEFAULT_POPULATION", "PAPER_POPULATION", "PAPER_GENERATIONS"]
@@ -189,7 +204,7 @@ def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s:
     """
     run_dir = Path(run_dir)
     history = result.history.copy()
-    history["flags"] = [";".join(f) for f in history["flags"]]
+    history["flags"] = [flags_text(f) for f in history["flags"]]
     if "phase_evaluations" in result.extra:
         history.insert(1, "phase", [phase_of(int(i), result.extra) for i in history.index])
     history.to_csv(run_dir / "history.csv")

@@ -12,10 +12,9 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from ..evaluate import flags_of
-from ..fitness import EQ12_WEIGHTS, Settings, reference_objectives, scenario_fitness
+from ..fitness import EQ12_WEIGHTS, ScenarioResult, Settings, reference_objectives, score_trace, trace_objectives
 from ..morphology import Morphology
-from ..objectives import objectives_from_trace, selected_units
+from ..objectives import selected_units
 from ..scenario import Scenario
 from ..simulation import Simulation, joint_to_motor
 from ..trace import rpy_of
@@ -456,21 +455,19 @@ class SzabadkaEnv(gym.Env):
 
     def _final_info(self, info: dict) -> dict:
         tr = self.episode_trace()
-        obj = objectives_from_trace(tr, **self.settings.objective_kwargs())
         try:
-            ref = self._reference()
-            fit = scenario_fitness(obj, ref, self.settings)
+            res = score_trace(tr, self.scenario, self.settings)
         except ValueError as exc:  # the initial structure itself fails here: no normalisation
             if self.reward_mode == "fitness":
                 raise
-            ref, fit = None, math.nan
+            res = ScenarioResult(trace_objectives(tr, self.settings), None, math.nan)
             info["fitness_error"] = str(exc)
-        info["objectives"] = obj.as_dict()
-        info["fitness"] = fit
-        info["flags"] = flags_of(obj)
+        info["objectives"] = res.objectives.as_dict()
+        info["fitness"] = res.fitness
+        info["flags"] = res.flags
         info["morphology"] = self.morphology.to_dict()
-        if ref is not None:
-            info["reference_objectives"] = ref.as_dict()
+        if res.reference is not None:
+            info["reference_objectives"] = res.reference.as_dict()
         if self.trace_in_info:
             info["trace"] = tr
         return info
