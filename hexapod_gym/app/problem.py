@@ -1,12 +1,12 @@
 """The hexapod problem: minimise the paper's multi-scenario fitness of a morphology (SPEC §7).
 
 One evaluation simulates the built-in gait (the environments' zero-action episode) in each weighted
-scenario and returns ``Σ_s W_s·f_s``, with ``f_s`` = ``hexapod_gym.fitness.scenario_fitness`` of the
-scenario's objectives (Eq. 13 by default, 12 for the initial structure).  A batch of points is simulated
+scenario and returns ``Σ_s W_s·f_s``, with ``f_s`` each scenario's fitness as
+``hexapod_gym.fitness.score_trace`` scores it and the sum ``hexapod_gym.fitness.weighted_fitness`` (Eq. 13 by
+default, 12 for the initial structure): the pipeline ``evaluate`` and the envs use.  A batch of points is simulated
 as one :class:`~hexapod_gym.batch.BatchSimulation` (every point × scenario stepped together, one MuJoCo
 call per control period on ``threads`` threads); the one-point ``evaluate`` is the batch of one, so both
-give the same fitness bit for bit.  It equals the environment's ``info["fitness"]`` (minus its episode
-return up to the last bits: the return is a sum of per-step rewards).
+give the same fitness bit for bit.  It equals the environment's ``info["fitness"]``.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ class HexapodProblem(Problem):
     """Structural optimisation of the Szabad(ka)-III over (a subset of) the paper's 19 parameters.
 
     ``scenarios``: a weighted scenario set (default the paper's Eq. 13: 2·flat + Uphill30 + Downhill30);
-    anything :func:`hexapod_gym.evaluate.as_weighted_scenarios` accepts.  ``parameters``: the optimised
+    anything :func:`hexapod_gym.scenarios.as_weighted_scenarios` accepts.  ``parameters``: the optimised
     names (default all 19, in ``PARAMETER_NAMES`` order), searched within the paper's limits (or
     ``bounds={name: (lo, hi)}``); the others are held at ``fixed`` values (default: the initial structure).
     ``settings``: the evaluation settings (objective weights, measured cycles, ...).  ``max_batch``: the
