@@ -163,6 +163,7 @@ def vector(impl: str, n: int, threads: int, steps: int | None) -> dict:
     import gymnasium as gym
 
     import hexapod_gym  # noqa: F401  (registers the ids)
+    from hexapod_gym.constants import DEFAULT_CONSTANTS
     from hexapod_gym.morphology import Morphology
 
     lo, hi = _box()
@@ -187,7 +188,8 @@ def vector(impl: str, n: int, threads: int, steps: int | None) -> dict:
             break
     elapsed = time.perf_counter() - start
     own, total = _peak_memory_mb()
-    out = {"steps_per_s": n * count * 10 / elapsed, "rss_mb": own, "rss_total_mb": total}
+    substeps = env.envs[0].simulation._ns if impl == "native" else DEFAULT_CONSTANTS.simulation.substeps
+    out = {"steps_per_s": n * count * substeps / elapsed, "rss_mb": own, "rss_total_mb": total}
     if impl == "native":
         sims = [e.simulation for e in env.envs]
         models, controls, initial = _recorded(sims)
