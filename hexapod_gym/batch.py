@@ -66,6 +66,7 @@ class BatchSimulation:
         self._ns = ns
         self._control = np.zeros((n, ns, first.nu))
         self._sensordata = np.zeros((n, ns, first.nsensordata))
+        self._layout()
 
     def _engine(self) -> mj_batch.Batch:
         if self._batch is None:
@@ -92,6 +93,7 @@ class BatchSimulation:
             raise ValueError(f"member index must be an integer in [0, {len(self.members) - 1}], got {i!r}")
         self._check_member(i, sim)
         self.members[i] = sim
+        self._layout()
         if self._batch is not None:
             self._batch.set_models([s.model for s in self.members])
 
@@ -108,6 +110,47 @@ class BatchSimulation:
         for s in self.members:
             s.reset()
 
+    def _layout(self) -> None:
+        """The batch's per-member constants as arrays (one row per member), for its vectorised bookkeeping."""
+        sims, m = self.members, self.members[0].model
+        n = len(sims)
+
+        def offset(bit) -> int:  # where a component starts in an mjSTATE_INTEGRATION row
+            return mujoco.mj_stateSize(m, _INTEGRATION & (int(bit) - 1))
+
+        self._q0, self._nqv = offset(mujoco.mjtState.mjSTATE_QPOS), m.nq + m.nv
+        a0 = offset(mujoco.mjtState.mjSTATE_QFRC_APPLIED)
+        a1 = offset(mujoco.mjtState.mjSTATE_XFRC_APPLIED) + mujoco.mj_stateSize(
+            m, int(mujoco.mjtState.mjSTATE_XFRC_APPLIED))
+        self._applied = slice(a0, a1)  # qfrc_applied and xfrc_applied, adjacent in the row
+        longest = max(s._n for s in sims)
+        self._plan = np.zeros((n, longest, m.nu))  # each member's per-period motor set-points (its ctrl_plan)
+        for i, s in enumerate(sims):
+            self._plan[i, :s._n] = s.ctrl_plan
+        self._w = sims[0]._ramp_w  # (substeps, 1): the same for every member (same substeps)
+        self._kt = np.array([s._kt for s in sims])
+        self._u_open = np.array([s._u_open for s in sims])
+        self._r_int = np.array([s._r_int for s in sims])
+        self._linear = all(s.driver == "linear" for s in sims)
+        self._dt = np.array([s._control_dt for s in sims])
+        self._half = np.array([s._half_step for s in sims])
+        self._cos_fall = np.array([s._cos_fall for s in sims])
+        self._normal = np.array([s._normal for s in sims])
+        self._contact = np.array([s._contact_adr for s in sims])
+        self._one_contact = bool((self._contact == self._contact[0]).all())
+        self._nq = m.nq
+        self._stop = np.array([s.stop_on_fall for s in sims])
+        r = sims[0].robot
+        self._force_cols = slice(r.sensor_actuator_force, r.sensor_actuator_force + m.nu)
+        # each member's battery current after each step and last set-point live in rows of these; the
+        # member's own attributes are views of its row (rebound each period: a reset gives it new arrays)
+        self._i_fine = np.zeros((n, self._ns))
+        self._i_buf = np.zeros((n, self._ns))  # work buffers of the battery update
+        self._abs = np.zeros((n, self._ns, m.nu))
+        self._last = np.zeros((n, m.nu))
+        self._i_fine_rows = list(self._i_fine)
+        self._last_rows = list(self._last)
+
     def advance(self, ctrls: Sequence[np.ndarray | None] | None = None,
                 joint_targets: Sequence[np.ndarray | None] | None = None, *,
                 members: Sequence[int] | None = None) -> list[int]:
@@ -116,47 +159,122 @@ class BatchSimulation:
         ``ctrls[i]``, ``joint_targets[i]``: member ``i``'s arguments of :meth:`Simulation.advance` (default,
         or ``None`` entries: its built-in gait's).  ``members``: only these (default: all); members that
         are done are skipped.
+
+        The bookkeeping of :meth:`Simulation.advance` (set-point ramps, battery voltage, fall and divergence
+        checks) is done for all the batched members at once, with numpy calls on arrays over the members
+        that compute each member's numbers with the same operations in the same order (elementwise, or
+        reductions along the same contiguous axis): the same bits.  Per member there remain the copies
+        into its own record and the loading and saving of its ``MjData``.
         """
         sims, n = self.members, len(self.members)
         for name, seq in (("ctrls", ctrls), ("joint_targets", joint_targets)):
             if seq is not None and len(seq) != n:
                 raise ValueError(f"{name} must have one entry per member ({n}), got {len(seq)}")
         live = [i for i in (range(n) if members is None else members) if not sims[i].done]
+        engine = self._engine()
+        state, get_state = engine.state, mujoco.mj_getState
         batched = []
         for i in live:
             s = sims[i]
-            ctrl = None if ctrls is None else ctrls[i]
-            targets = None if joint_targets is None else joint_targets[i]
-            if not s.use_rollout or np.count_nonzero(s._qfrc_applied) or np.count_nonzero(s._xfrc_applied):
-                s.advance(ctrl, targets)  # its physics from Python, alone
+            if not s.use_rollout:
+                s.advance(None if ctrls is None else ctrls[i], None if joint_targets is None else joint_targets[i])
                 continue
-            self._control[len(batched)] = s._begin_period(ctrl, targets)
-            mujoco.mj_getState(s.model, s.data, self._engine().state[i], _INTEGRATION)
+            get_state(s.model, s.data, state[i], _INTEGRATION)
             batched.append(i)
         if not batched:
             return live
-        ids = np.array(batched, dtype=np.int32)
+        ids = np.array(batched, dtype=np.intp)
+        pushed = np.flatnonzero(state[ids, self._applied].any(axis=1))
+        if len(pushed):  # applied forces: these members' physics from Python, alone (as Simulation does)
+            for i in ids[pushed].tolist():
+                sims[i].advance(None if ctrls is None else ctrls[i],
+                                None if joint_targets is None else joint_targets[i])
+            ids = np.delete(ids, pushed)
+            batched = ids.tolist()
+            if not batched:
+                return live
         j = len(batched)
-        engine = self._engine()
+        ks = np.array([sims[i].k for i in batched], dtype=np.intp)
+        # the set-points: start + w·(target − start) for all members at once; on the plan the start is the
+        # plan's previous set-point (as Simulation.ramp_plan), off it the last set-point applied
+        start = self._plan[ids, np.maximum(ks - 1, 0)]
+        target = self._plan[ids, ks]
+        for row, i in enumerate(batched):
+            s = sims[i]
+            k = s.k
+            if joint_targets is not None and joint_targets[i] is not None:
+                s._targets[k] = joint_targets[i]
+            ctrl = None if ctrls is None else ctrls[i]
+            if ctrl is not None or not s._on_plan:
+                start[row] = s._last_ctrl
+                if ctrl is not None:
+                    target[row] = ctrl
+                s._on_plan = ctrl is None
+            s._vlim[k] = s._vmax[0]
+        control = self._control[:j]
+        np.multiply(self._w, (target - start)[:, None, :], out=control)
+        np.add(start[:, None, :], control, out=control)
+        self._last[ids] = control[:, -1]
         self._warning_number[ids] = 0  # each period's warnings, as rollout counts them
         failed: dict[int, str] = {}
+        fine = self._sensordata[:j]
         try:
-            engine.rollout(self._ns, self._control[:j], record=("sensordata",), ids=ids,
-                           out={"sensordata": self._sensordata[:j]})
+            engine.rollout(self._ns, control, record=("sensordata",), ids=ids, out={"sensordata": fine})
         except mj_batch.SimulationError as exc:  # those members kept their state; the others ran to the end
             failed = {int(i): engine.error(int(i)) for i in exc.ids}
-        state, warn, fine = engine.state, self._warning_number, self._sensordata
+        # the battery: U₀ − R·(mean battery current of the period), clamped to [0, U₀] (Simulation._end_period)
+        if self._linear:
+            i_fine = np.add.reduce(np.abs(fine[:, :, self._force_cols], out=self._abs[:j]), axis=2,
+                                   out=self._i_buf[:j])
+            i_fine /= self._kt[ids, None]
+        else:  # the PWM driver's current, per member from its record (Simulation._battery_current_fine)
+            i_fine = np.zeros((j, self._ns))
+            for row, i in enumerate(batched):
+                if i not in failed:
+                    s = sims[i]
+                    s._fine[s.k] = fine[row]
+                    i_fine[row] = s._battery_current_fine(s.k, s.k + 1)[0]
+        i_mean = np.add.reduce(i_fine, axis=1) / self._ns
+        u_open = self._u_open[ids]
+        vmax = np.minimum(np.maximum(u_open - self._r_int[ids] * i_mean, 0.0), u_open)
+        self._i_fine[ids] = i_fine
+        # the checks of Simulation._check, for all members at once
+        q0, nq = self._q0, self._nq
+        rows = state[ids, :q0 + nq + 6]  # time, qpos and the first 6 of qvel
+        warned = self._warning_number[ids][:, _WARNING_INDEX].any(axis=1)
+        late = rows[:, 0] < (ks + 1) * self._dt[ids] - self._half[ids]
+        probe = rows[:, q0 + 2] + rows[:, q0 + nq]
+        probe += rows[:, q0 + nq + 5]
+        diverged = late | ~np.isfinite(probe)
+        qw, qx, qy, qz = (rows[:, q0 + c] for c in range(3, 7))
+        nrm = self._normal[ids]
+        cos_tilt = (2 * (qx * qz + qw * qy)) * nrm[:, 0] + (2 * (qy * qz - qw * qx)) * nrm[:, 1] + (
+            1 - 2 * (qx * qx + qy * qy)) * nrm[:, 2]
+        contact = (fine[:, -1, self._contact[0]] if self._one_contact else
+                   fine[np.arange(j), -1, self._contact[ids]]) > 0
+        tilted = cos_tilt < self._cos_fall[ids]
+        flagged = (warned | diverged | (self._stop[ids] & (contact | tilted))).tolist()
+        qv = slice(q0, q0 + self._nqv)
+        i_means, vmaxes = i_mean.tolist(), vmax.tolist()
+        set_state, i_rows, last_rows = mujoco.mj_setState, self._i_fine_rows, self._last_rows
         for row, i in enumerate(batched):
             s = sims[i]
             if i in failed:
+                s._i_fine, s._last_ctrl = i_rows[i], last_rows[i]
                 s._engine_error(failed[i])
                 continue
-            s._fine[s.k] = fine[row]
-            mujoco.mj_setState(s.model, s.data, state[i], _INTEGRATION)
-            counts = warn[i, _WARNING_INDEX]
-            for w, c in zip(s._warn_stats, counts.tolist()):
-                w.number = c
-            s._end_period()
+            k = s.k
+            s._fine[k] = fine[row]
+            s.state[k] = state[i, qv]
+            set_state(s.model, s.data, state[i], _INTEGRATION)
+            s._i_fine, s._last_ctrl, s._i_mean = i_rows[i], last_rows[i], i_means[row]
+            s._vmax[:] = vmaxes[row]
+            s.k = k + 1
+            if flagged[row]:  # rare: the member's own check, for its messages
+                counts = self._warning_number[i, _WARNING_INDEX]
+                for w, c in zip(s._warn_stats, counts.tolist()):
+                    w.number = c
+                s._check(s.data, s.state[k], s._fine[k, -1])
         return live
 
     def run(self) -> list[Trace]:

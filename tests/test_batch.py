@@ -123,3 +123,49 @@ def test_hexapod_evaluate_batch_equals_evaluate_and_the_environments_fitness():
     got = tagged.evaluate_batch(points)
     assert [e.objectives.pop("tagged") for e in got] == [1.0, 1.0]
     assert [e.fitness for e in got] == [e.fitness for e in batch]
+
+
+def test_the_batch_follows_each_members_own_path_through_the_period():
+    """The vectorised bookkeeping against one simulation at a time, where it branches per member: the PWM
+    driver's battery current, set-points off the built-in plan and back on it (the ramp then starts from the
+    last set-point applied), a push through ``data.xfrc_applied`` (that period stepped alone, from Python),
+    ``use_rollout`` off, another member's constants, and a member reset in the middle of the run."""
+    from dataclasses import replace
+
+    from hexapod_gym.constants import DEFAULT_CONSTANTS
+
+    weak = replace(DEFAULT_CONSTANTS, battery=replace(DEFAULT_CONSTANTS.battery, internal_resistance_ohm=0.5))
+    specs = [dict(), dict(driver="pwm"), dict(), dict(), dict(constants=weak), dict()]
+    bodies = [Morphology(), Morphology(body_height=0.095), Morphology(foot_damping=310.0), Morphology(),
+              Morphology(trajectory_length=0.047), Morphology()]
+    scenarios = [UP30, FLAT, DOWN30, FLAT, UP30, DOWN30]
+    OFF, PUSH, RESET = range(20, 30), 60, 50  # member 2 off the plan; member 3 pushed; member 5 reset
+
+    def drive(sims, step):
+        k = {i: s.k for i, s in enumerate(sims)}
+        ctrls = [None] * len(sims)
+        if k[2] in OFF:
+            ctrls[2] = sims[2].ctrl_plan[k[2]] * 1.01
+        if k[3] == PUSH:
+            sims[3].data.xfrc_applied[sims[3].robot.torso_body] = [0.0, 20.0, 0, 0, 0, 0]
+        elif k[3] == PUSH + 1:
+            sims[3].data.xfrc_applied[:] = 0.0
+        step(ctrls)
+        if sims[5].k == RESET and not getattr(sims[5], "_was_reset", False):
+            sims[5].reset()
+            sims[5]._was_reset = True
+
+    def build():
+        sims = [Simulation(m, sc, measured_cycles=1, **kw) for m, sc, kw in zip(bodies, scenarios, specs)]
+        sims[4].use_rollout = False
+        return sims
+
+    alone = build()
+    while not all(s.done for s in alone):
+        drive(alone, lambda ctrls: [s.advance(c) for s, c in zip(alone, ctrls) if not s.done])
+    sims = build()
+    batch = BatchSimulation(sims, threads=1)
+    while not batch.done:
+        drive(sims, batch.advance)
+    assert [_digest(s.trace()) for s in sims] == [_digest(s.trace()) for s in alone]
+    assert [s.last_period_power() for s in sims] == [s.last_period_power() for s in alone]
