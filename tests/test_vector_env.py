@@ -66,3 +66,32 @@ def test_make_vec_passes_the_ids_time_limit_and_a_shorter_one_is_refused():
     envs.close()
     with pytest.raises(ValueError, match="max_episode_steps=10 would cut"):
         gym.make_vec("Szabadka3-Flat-v0", num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=10)
+
+
+def test_joint_control_and_the_action_checks_match_the_single_env():
+    """The vector env checks and converts all its sub-envs' actions at once: with ``control="joint"`` it steps
+    like single envs bit for bit, and it refuses what the single env refuses, with the same message."""
+    kwargs = dict(measured_cycles=1, control="joint")
+    native = SzabadkaVectorEnv(2, scenario_id=ENV_ID, **kwargs)
+    sync = gym.vector.SyncVectorEnv([lambda m=m: gym.make(ENV_ID, morphology=m, **kwargs) for m in BODIES[::2]])
+    native.reset(seed=1, options={"morphology": BODIES[::2]})
+    sync.reset(seed=1)
+    single = gym.make(ENV_ID, **kwargs).unwrapped
+    single.reset(seed=1)
+    for step in range(30):
+        desired = np.stack([e.unwrapped.simulation.desired[e.unwrapped.simulation.k] for e in sync.envs])
+        actions = desired.reshape(2, 24).astype(np.float32)
+        got, want = native.step(actions), sync.step(actions)
+        for a, b in zip(got[:4], want[:4]):
+            assert np.array_equal(a, b), step
+    lo = single.action_space.low
+    for bad, message in ((np.full(24, np.nan), "action must be finite"),
+                         (lo - 1.0, "action outside the action space"),
+                         (np.zeros(24, bool), "action must be 24 real numbers")):
+        with pytest.raises(ValueError) as one:
+            single.step(bad)
+        with pytest.raises(ValueError) as many:
+            native.step(np.stack([lo, bad]).astype(bad.dtype))
+        assert str(many.value) == str(one.value) and message in str(one.value)
+    native.close()
+    sync.close()

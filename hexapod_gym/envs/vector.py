@@ -135,27 +135,101 @@ class SzabadkaVectorEnv(VectorEnv):
                              f"got {a.shape}")
         envs, n = self.envs, self.num_envs
         reset_infos, begun = {}, {}
-        ctrls, targets = [None] * n, [None] * n
+        stepping = []
         for i, env in enumerate(envs):
             if self._autoreset_envs[i]:
                 self._observations[i], reset_infos[i] = env.reset()
             else:
-                begun[i], ctrls[i], targets[i] = env._begin_step(a[i])
+                stepping.append(i)
+        ctrls, targets = self._begin_steps(a, stepping)
+        for i in stepping:
+            begun[i] = envs[i]._sim.k
         if reset_infos:
             self._sync()
-        self._batch.advance(ctrls, targets, members=list(begun))
-        infos: dict[str, Any] = {}
+        self._batch.advance(ctrls, targets, members=stepping)
+        step_infos = []
         for i, env in enumerate(envs):
             if i in reset_infos:
                 self._rewards[i], self._terminations[i], self._truncations[i] = 0.0, False, False
-                info = reset_infos[i]
+                step_infos.append(reset_infos[i])
             else:
                 (self._observations[i], self._rewards[i], self._terminations[i], self._truncations[i],
                  info) = env._end_step(begun[i])
-            infos = self._add_info(infos, info, i)
+                step_infos.append(info)
         np.logical_or(self._terminations, self._truncations, out=self._autoreset_envs)
         return (self._observations.copy(), self._rewards.copy(), self._terminations.copy(),
-                self._truncations.copy(), infos)
+                self._truncations.copy(), self._vector_infos(step_infos))
+
+    def _begin_steps(self, a: np.ndarray, stepping: list[int]) -> tuple[list, list]:
+        """:meth:`SzabadkaEnv._begin_step` of the sub-envs ``stepping`` at once (the same checks, messages and
+        set-points, the arithmetic on all their actions in one numpy call each): their ``ctrls`` and
+        ``joint_targets`` for the batch (``None`` for the built-in gait)."""
+        from gymnasium.error import ResetNeeded
+
+        from ..simulation import joint_to_motor
+
+        envs, n = self.envs, self.num_envs
+        ctrls, targets = [None] * n, [None] * n
+        if not stepping:
+            return ctrls, targets
+        first = envs[0]
+        for i in stepping:
+            sim = envs[i]._sim
+            if sim is None:
+                raise ResetNeeded("call reset() before using the environment")
+            if sim.done:
+                raise ResetNeeded("the episode has ended; call reset()")
+        if a.dtype.kind not in "fiu":
+            raise ValueError(f"action must be 24 real numbers (shape (24,); booleans and strings are not converted), "
+                             f"got shape {a.shape[1:]} of {a.dtype}")
+        rows = np.asarray(stepping)
+        if first.control == "residual":
+            rows = rows[np.count_nonzero(a[rows], axis=1) > 0]  # a zero action: the built-in gait exactly
+        if len(rows):
+            act = a[rows].astype(float)
+            lo, hi = first.action_space.low, first.action_space.high
+            if not np.all(np.isfinite(act)):
+                raise ValueError("action must be finite")
+            if np.any(act < lo - 1e-6) or np.any(act > hi + 1e-6):
+                raise ValueError(f"action outside the action space [{lo.min():g}, {hi.max():g}] "
+                                 f"(control={first.control!r})")
+            act = act.reshape(len(rows), 6, 4)
+            if first.control == "residual":
+                desired = np.stack([envs[i]._sim.desired[envs[i]._sim.k] for i in rows.tolist()])
+                joint = desired + first.action_scale * act
+            else:
+                joint = act
+            motor = joint_to_motor(joint, first.constants)
+            for r, i in enumerate(rows.tolist()):
+                targets[i], ctrls[i] = joint[r], motor[r]
+        for i in stepping:
+            env = envs[i]
+            if env._sim.k == env._measure_start and env.reward_mode == "fitness":
+                env._running.start(float(env._rot_t[0] @ env._sim.data.qpos[0:3]))
+        return ctrls, targets
+
+    def _vector_infos(self, infos: list[dict]) -> dict[str, Any]:
+        """Gymnasium's vector infos of the sub-envs' ``infos`` (``VectorEnv._add_info`` of each in turn); a step
+        whose infos hold only floats (the per-step reward terms) builds each key's array in one call."""
+        if all(type(v) is float for info in infos for v in info.values()):
+            keys: dict[str, tuple[list, list]] = {}
+            for i, info in enumerate(infos):
+                for key, value in info.items():
+                    got = keys.get(key)
+                    if got is None:
+                        keys[key] = got = ([], [])
+                    got[0].append(i)
+                    got[1].append(value)
+            out: dict[str, Any] = {}
+            for key, (idx, values) in keys.items():
+                array, mask = np.zeros(self.num_envs), np.zeros(self.num_envs, dtype=np.bool_)
+                array[idx], mask[idx] = values, True
+                out[key], out[f"_{key}"] = array, mask
+            return out
+        out = {}
+        for i, info in enumerate(infos):
+            out = self._add_info(out, info, i)
+        return out
 
     def render(self):
         """Each sub-env's frame (``render_mode="rgb_array"``), as a tuple."""
