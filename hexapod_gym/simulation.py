@@ -88,9 +88,7 @@ class Simulation:
         self.ctrl_plan = joint_to_motor(self.desired, constants)  # (n, 24)
         ns = constants.simulation.substeps
         self._ramp_w = (np.arange(1, ns + 1) / ns)[:, None]  # first-order hold: step j of ns reaches (j+1)/ns
-        previous = np.vstack([self.ctrl_plan[:1], self.ctrl_plan[:-1]])
-        #: Each period's per-physics-step set-points along the built-in plan (first-order hold), (n, ns, 24).
-        self.ramp_plan = previous[:, None, :] + self._ramp_w * (self.ctrl_plan - previous)[:, None, :]
+        self._ramp_plan: np.ndarray | None = None  # made when first asked for (a batch never asks: it ramps itself)
         self.model = self.robot.model
         self._vmax = self.model.actuator_gainprm[:, 7]
         self._cos_fall = math.cos(constants.simulation.fall_tilt_rad)
@@ -160,7 +158,19 @@ class Simulation:
             self._rollout = mj_rollout.Rollout(nthread=0)  # runs on the calling thread
         # rollout writes into these only if they are C-contiguous float64 (else into a silent copy)
         assert self._fine[0].flags.c_contiguous and self._fine.dtype == np.float64
-        assert self.ramp_plan[0].flags.c_contiguous and self.ramp_plan.dtype == np.float64
+
+    @property
+    def ramp_plan(self) -> np.ndarray:
+        """Each period's per-physics-step set-points along the built-in plan (first-order hold), (n, ns, 24):
+        period ``k`` goes from ``ctrl_plan[k − 1]`` (``ctrl_plan[0]`` for the first) to ``ctrl_plan[k]``.  Made
+        on first use (≈ 1.8 MB on the default protocol; a ``BatchSimulation`` ramps its members itself)."""
+        if self._ramp_plan is None:
+            previous = np.vstack([self.ctrl_plan[:1], self.ctrl_plan[:-1]])
+            ramp = previous[:, None, :] + self._ramp_w * (self.ctrl_plan - previous)[:, None, :]
+            # rollout reads its controls only if they are C-contiguous float64 (else it copies them)
+            assert ramp[0].flags.c_contiguous and ramp.dtype == np.float64
+            self._ramp_plan = ramp
+        return self._ramp_plan
 
     def __reduce_ex__(self, protocol):
         raise TypeError("a Simulation cannot be copied or pickled (its buffers are views of its MjModel and MjData); "
