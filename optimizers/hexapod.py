@@ -3,9 +3,9 @@
 One evaluation simulates the built-in gait (the environments' zero-action episode) in each weighted
 scenario and returns ``Σ_s W_s·f_s``, with ``f_s`` = ``hexapod_gym.fitness.scenario_fitness`` of the
 scenario's objectives (Eq. 13 by default, 12 for the initial structure).  A batch of points is simulated
-as one :class:`~hexapod_gym.batch.BatchSimulation` (every point × scenario stepped together, one MuJoCo
-call per control period on ``threads`` threads); the one-point ``evaluate`` is the batch of one, so both
-give the same fitness bit for bit.  It equals the environment's ``info["fitness"]`` (minus its episode
+in :class:`~hexapod_gym.batch.BatchSimulation` batches (every point × scenario of a chunk stepped together, one
+MuJoCo call per control period; on ``threads`` threads, each thread a chunk of its own); the one-point
+``evaluate`` is the batch of one, so both give the same fitness bit for bit.  It equals the environment's ``info["fitness"]`` (minus its episode
 return up to the last bits: the return is a sum of per-step rewards).
 """
 
@@ -104,8 +104,9 @@ class HexapodProblem(Problem):
         return self._evaluate_points([x])[0]
 
     def evaluate_batch(self, points, *, threads: int = 1) -> list[Evaluation]:
-        """Every point in every scenario as one batch of simulations (chunks of at most ``max_batch``), on
-        ``threads`` threads.  (A subclass that redefines only ``evaluate`` gets its ``evaluate`` per point.)"""
+        """Every point in every scenario as batches of simulations: chunks of at most ``max_batch`` one after
+        another, or on ``threads`` threads chunks of ``max_batch // threads``, each thread building, stepping
+        and scoring one chunk at a time.  (A subclass that redefines only ``evaluate`` gets its ``evaluate`` per point.)"""
         if type(self).evaluate is not HexapodProblem.evaluate:
             return [self.evaluate(x) for x in points]
         return self._evaluate_points(points, threads)
@@ -117,15 +118,33 @@ class HexapodProblem(Problem):
         morphologies = [self.morphology(x) for x in points]
         cases = [(m, ws) for m in morphologies for ws in self.scenarios]
         kwargs = self.settings.simulation_kwargs()
-        scored = []  # (objectives, fitness) per case; each chunk's records are dropped once scored
-        for start in range(0, len(cases), self.max_batch):
-            chunk = cases[start:start + self.max_batch]
+
+        def chunk_scores(chunk) -> list:  # (objectives, fitness) per case; the chunk's records dropped once scored
             sims = [Simulation(m, ws.scenario, **kwargs) for m, ws in chunk]
-            for (_, ws), trace in zip(chunk, BatchSimulation(sims, threads=threads).run()):
+            out = []
+            for (_, ws), trace in zip(chunk, BatchSimulation(sims, threads=1).run()):
                 obj = objectives_from_trace(trace, **self.settings.objective_kwargs())
-                scored.append((obj, scenario_fitness(obj, reference_objectives(ws.scenario, self.settings),
-                                                     self.settings)))
-            del sims, trace
+                out.append((obj, scenario_fitness(obj, reference_objectives(ws.scenario, self.settings),
+                                                  self.settings)))
+            return out
+
+        threads = max(1, min(int(threads), len(cases)))
+        if threads == 1:
+            scored = [sc for start in range(0, len(cases), self.max_batch)
+                      for sc in chunk_scores(cases[start:start + self.max_batch])]
+        else:
+            # Each of ``threads`` threads builds, steps (one batch, its physics with the GIL released) and
+            # scores chunks of max_batch/threads cases in turn: one thread's model builds and scoring overlap the
+            # other threads' physics, where shares of one batch would wait for each other at its end; at most
+            # max_batch simulations are alive at once, as with one chunk
+            from concurrent.futures import ThreadPoolExecutor
+
+            for ws in self.scenarios:  # the normalisation runs, once, before the threads need them
+                reference_objectives(ws.scenario, self.settings)
+            size = max(1, self.max_batch // threads)
+            chunks = [cases[start:start + size] for start in range(0, len(cases), size)]
+            with ThreadPoolExecutor(threads, thread_name_prefix="hexapod-evaluate") as pool:
+                scored = [sc for part in pool.map(chunk_scores, chunks) for sc in part]
         out, per_point = [], len(self.scenarios)
         for p in range(len(morphologies)):
             total, objectives, flags = 0.0, {}, []

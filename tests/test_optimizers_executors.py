@@ -149,7 +149,8 @@ def test_a_worker_death_in_a_user_executor_is_a_clear_error():
 
 
 def test_the_real_simulation_gives_the_same_bits_on_every_executor():
-    """Issue 9: same morphology and scenario, same fitness bit for bit, serially, on processes and on Dask."""
+    """Issue 9: same morphology and scenario, same fitness bit for bit, serially, on processes, on Dask and
+    batched on two threads."""
     from hexapod_gym.fitness import Settings
     from optimizers.hexapod import HexapodProblem
 
@@ -157,9 +158,9 @@ def test_the_real_simulation_gives_the_same_bits_on_every_executor():
                              parameters=["body_height", "foot_damping", "outer_femur_length"])
     run = {"optimizer": "random", "options": {"popsize": 4}, "seed": 3, "progress": False}
     histories = [optimizers.minimize(problem, 4, executor=ex, n_workers=n, **run).history
-                 for ex, n in (("serial", 1), ("processes", 2), ("dask-local", 2))]
+                 for ex, n in (("serial", 1), ("processes", 2), ("dask-local", 2), ("batched", 2))]
     bits = [[f.hex() for f in h["fitness"]] for h in histories]
-    assert bits[0] == bits[1] == bits[2]
+    assert bits[0] == bits[1] == bits[2] == bits[3]  # batched x2: two threads, each stepping a chunk of its own
     assert _reproducible_frame(histories[0]).equals(_reproducible_frame(histories[2]))
 
 
