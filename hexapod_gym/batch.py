@@ -4,9 +4,11 @@ Every morphology compiles to a model of the same sizes (SPEC §2: the topology i
 a batch — any morphologies, on any scenarios — are stepped by one call of MuJoCo's own batching,
 ``mujoco.batch.Batch.rollout``, per control period: the period's physics steps of every live member, in C,
 with the GIL released (``advance``: on a pool of ``threads`` threads; ``run``: ``threads`` shares of the
-members, each one such call per period from its own Python thread).  Between the calls each member does its own
-bookkeeping with :class:`~hexapod_gym.simulation.Simulation`'s code (set-points, battery voltage, recording,
-fall and divergence checks), so a member's trace is **bit for bit** the trace ``simulate`` gives it alone
+members, each one such call per period from its own Python thread).  Between the calls the bookkeeping of
+:class:`~hexapod_gym.simulation.Simulation` (set-point ramps, battery voltage, warning, clock, finiteness and
+fall checks) is done for all the batched members at once, numpy calls over the members that compute each
+member's numbers with the single simulation's operations in its order; each member's record and ``MjData``
+are its own, so a member's trace is **bit for bit** the trace ``simulate`` gives it alone
 (``tests/test_batch.py``).  A member that falls or diverges leaves the batch; the others go on unchanged.
 
 Why ``mujoco.batch`` rather than ``mujoco.rollout``: ``rollout`` steps the members on one ``MjData`` per
