@@ -121,13 +121,16 @@ class Simulation:
         nq = m.nq
         self._i_height, self._i_vel0, self._i_vel5 = 2, nq, nq + 5  # the finiteness probe of _check
         ns = c.simulation.substeps
-        # sensordata after every physics step (energy is integrated at 1 kHz); the actuator forces and
+        # sensordata after every physics step (energy is integrated at the physics rate); the actuator forces and
         # velocities are views of it, and the 100 Hz sensor record is each period's last step
         self._fine = np.zeros((n, ns, m.nsensordata))
         af, av = r.sensor_actuator_force, r.sensor_actuator_velocity
         self._force = self._fine[:, :, af:af + m.nu]
         self._vel = self._fine[:, :, av:av + m.nu]
         self._sens = self._fine[:, -1, :]
+        # the public read API (``period_sensors``, ``drive_torques``): read-only views of the same buffers
+        self._sens_view, self._force_view = self._sens.view(), self._force.view()
+        self._sens_view.flags.writeable = self._force_view.flags.writeable = False
         self._vlim = np.zeros(n)
         self._targets = self.desired.copy()  # the joint targets actually commanded (an env may override)
         self._power = np.zeros(0)  # period_power, computed when asked for
@@ -158,6 +161,23 @@ class Simulation:
             self._rollout = mj_rollout.Rollout(nthread=0)  # runs on the calling thread
         # rollout writes into these only if they are C-contiguous float64 (else into a silent copy)
         assert self._fine[0].flags.c_contiguous and self._fine.dtype == np.float64
+
+    @property
+    def period_sensors(self) -> np.ndarray:
+        """MuJoCo's sensordata at the end of each control period, (n_samples, nsensordata), read-only; rows
+        from ``k`` on are not yet simulated."""
+        return self._sens_view
+
+    @property
+    def drive_torques(self) -> np.ndarray:
+        """Motor-shaft torque of each of the 24 drives after every physics step [N·m], (n_samples, substeps, 24),
+        read-only (MuJoCo's actuator-force sensors); rows from ``k`` on are not yet simulated."""
+        return self._force_view
+
+    @property
+    def state_spec(self) -> int:
+        """The ``mujoco.mjtState`` bits of a row of ``state`` (qpos and qvel), for ``mj_getState``/``mj_setState``."""
+        return self._state_spec
 
     @property
     def ramp_plan(self) -> np.ndarray:

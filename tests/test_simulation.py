@@ -2,10 +2,12 @@ import json
 import subprocess
 import sys
 
+import mujoco
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from hexapod_gym.constants import DEFAULT_CONSTANTS
 from hexapod_gym.morphology import PARAMETERS, Morphology, paper_optimum
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.simulation import Simulation, simulate
@@ -158,3 +160,22 @@ def test_each_gait_walks_flat_ground_at_least_90_percent_of_its_kinematic_advanc
     assert tr.completed
     ideal = 0.040 / duty_factor
     assert 0.9 * ideal <= tr.displacement() <= 1.1 * ideal
+
+
+def test_the_public_read_api_shows_the_record_and_cannot_change_it():
+    """``period_sensors``, ``drive_torques`` and ``state_spec``: what an env reads of a running simulation, the
+    same numbers as the finished trace, and read-only (a writer would corrupt the trace)."""
+    sim = Simulation(None, Scenario(), measured_cycles=1)
+    for _ in range(5):
+        sim.advance()
+    with pytest.raises(ValueError, match="read-only"):
+        sim.period_sensors[0, 0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        sim.drive_torques[0, 0, 0] = 1.0
+    tr = sim.trace()
+    assert np.array_equal(sim.period_sensors[:5], tr.sensordata[:5])
+    assert np.array_equal(sim.drive_torques[:5], tr.actuator_force[:5])
+    assert sim.drive_torques.shape[1:] == (DEFAULT_CONSTANTS.simulation.substeps, 24)
+    state = np.zeros(sim.state.shape[1])
+    mujoco.mj_getState(sim.model, sim.data, state, sim.state_spec)
+    assert np.array_equal(state, sim.state[4])

@@ -320,9 +320,9 @@ class SzabadkaEnv(gym.Env):
         sim = self._sim
         k = sim.k
         if k:  # the state and sensors the simulation recorded at the end of period k − 1
-            state, sensors = sim.state[k - 1], sim._sens[k - 1]
+            state, sensors = sim.state[k - 1], sim.period_sensors[k - 1]
         else:  # the initial state (after any reset noise)
-            mujoco.mj_getState(sim.model, sim.data, self._state, sim._state_spec)
+            mujoco.mj_getState(sim.model, sim.data, self._state, sim.state_spec)
             state, sensors = self._state, sim.data.sensordata
         buf = self._buf = np.empty(_N_POS + _N_OBS)
         ptr, idx, val = self._csr
@@ -431,7 +431,7 @@ class SzabadkaEnv(gym.Env):
             return 0.0
         sim = self._sim
         failed = self._fails_per_sample[k] if self.control == "residual" else 0
-        return self._running.update(self._buf, sim._force[k], sim.last_period_power(), failed, info)
+        return self._running.update(self._buf, sim.drive_torques[k], sim.last_period_power(), failed, info)
 
     def _whole_window_reward(self, return_so_far: float, info: dict) -> float:
         """What only the whole window decides, added to the last reward of the fitness reward: for a run that
