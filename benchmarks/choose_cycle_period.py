@@ -62,7 +62,8 @@ def main(argv=None) -> float | None:
     print(f"{'T [s]':>6} " + " ".join(f"{'sat' + s:>7} {'lift' + s:>7} {'err' + s + ' mm':>10}"
                                      for s in ("+0", "+30", "-30")) + "  follows")
     for r in rows:
-        cells = " ".join(f"{r['sat' + s]:7.3f} {r['lift' + s]:7.3f} {1e3 * r['err' + s]:10.2f}" for s in ("+0", "+30", "-30"))
+        cells = " ".join(f"{r['sat' + s]:7.3f} {r['lift' + s]:7.3f} {1e3 * r['err' + s]:10.2f}"
+                         for s in ("+0", "+30", "-30"))
         print(f"{r['period_s']:6.2f} {cells}  {r['follows']}")
     chosen = None
     for r in reversed(rows):  # the fastest period from which every slower one on the grid also follows

@@ -32,10 +32,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hexapod_gym.app.problem import HexapodProblem
 from hexapod_gym.fitness import Settings
 from hexapod_gym.morphology import PARAMETERS
 from optimizers import minimize
-from hexapod_gym.app.problem import HexapodProblem
 
 RESULTS = Path(__file__).parent / "results" / "optimizer_comparison"
 DEFAULT_OPTIMIZERS = ("pso", "cmaes", "ga", "two-step", "random", "ng:NGOpt", "ng:DE", "optuna:TPESampler",

@@ -98,7 +98,8 @@ MODIFIERS: dict[str, tuple[dict, dict, str]] = {
     "centre_y": (dict(walking=dict(y_offset_reference="centre")), {}, "Y offsets from the centre line"),
     "hip_z": (dict(walking=dict(foot_height_reference="hip")), {}, "feet body_height below each coxa"),
     "x_forward": (dict(walking=dict(outer_x_offset="forward")), {}, "outer X offset moves both outer pairs forward"),
-    "mu1": (dict(friction=dict(foot_ground=DEFAULT_CONSTANTS.friction.paper_coulomb)), {}, "Coulomb μ = 1 (paper Table 2)"),
+    "mu1": (dict(friction=dict(foot_ground=DEFAULT_CONSTANTS.friction.paper_coulomb)), {},
+            "Coulomb μ = 1 (paper Table 2)"),
     "mu2": (dict(friction=dict(foot_ground=2.0)), {}, "non-slip feet, μ = 2"),
     "period1.2": (dict(simulation=dict(cycle_period_s=1.2)), {}, "cycle period 1.2 s"),
     "eta0.62": (dict(motor=dict(gearhead_efficiency=0.62)), {}, "4-stage planetary gearhead, η = 0.62"),
@@ -144,7 +145,8 @@ def _premises(m: Morphology, scenario: Scenario, constants: PhysicalConstants, m
     tr = slip.trace
     commanded = tr.commanded_speed * (tr.planned_stop - tr.measure_start) * tr.dt
     return dict(slip_mm=1e3 * slip.median_contact, slipc_mm=1e3 * slip.median_centre, lift=liftoff_fraction(tr),
-                sat=saturated_fraction(tr), err_mm=1e3 * foot_tracking_error(tr), progress=tr.displacement() / commanded)
+                sat=saturated_fraction(tr), err_mm=1e3 * foot_tracking_error(tr),
+                progress=tr.displacement() / commanded)
 
 
 def study(variant: Variant, measured_cycles: int | None = None, timing_repeats: int = 3) -> dict:
@@ -193,8 +195,8 @@ COLUMNS = ("variant", "rho", "final", "dE", "dR", "dT", "signs", "fE0", "sat", "
 def markdown(rows: list[dict]) -> str:
     head = "| " + " | ".join(COLUMNS) + " |\n|" + "---|" * len(COLUMNS) + "\n"
     fmt = {"rho": "{:+.2f}", "final": "{:.2f}", "dE": "{:+.1f}", "dR": "{:+.1f}", "dT": "{:+.1f}", "signs": "{}",
-           "fE0": "{:.0f}", "sat": "{:.3f}", "lift": "{:.3f}", "err": "{:.2f}", "slip_initial": "{:.2f}", "slip": "{:.2f}",
-           "slipc": "{:.2f}", "up40": "{:.2f}", "t3": "{:.2f}"}
+           "fE0": "{:.0f}", "sat": "{:.3f}", "lift": "{:.3f}", "err": "{:.2f}", "slip_initial": "{:.2f}",
+           "slip": "{:.2f}", "slipc": "{:.2f}", "up40": "{:.2f}", "t3": "{:.2f}"}
     lines = ["| " + " | ".join(str(r[c]) if c == "variant" else fmt[c].format(r[c]) for c in COLUMNS) + " |"
              for r in rows]
     return head + "\n".join(lines) + "\n"
@@ -212,9 +214,8 @@ def cr_stability(histories: list[Path], n_boot: int = 200, seed: int = 0, top_k:
     """
     import pandas as pd
 
-    from optimizers.convergence import convergence_rate
-
     from hexapod_gym.morphology import PARAMETERS
+    from optimizers.convergence import convergence_rate
     from optimizers.problem import ParameterSpace
 
     space = ParameterSpace(tuple(p.name for p in PARAMETERS), np.array([p.lower for p in PARAMETERS]),

@@ -152,7 +152,8 @@ def main(argv=None) -> dict:
     rng = {k: battery / e for k, e in flat.items()}
 
     lines = ["# The paper's results and ours", "",
-             f"Command: `python benchmarks/paper_reproduction.py{''.join(' ' + a for a in (sys.argv[1:] if argv is None else argv))}`; "
+             "Command: `python benchmarks/paper_reproduction.py"
+             f"{''.join(' ' + a for a in (sys.argv[1:] if argv is None else argv))}`; "
              f"{len(grid)} validation scenarios; measured cycles {settings.measured_cycles or 3}.",
              f"Our optimum: {ours_desc or 'none found (run optimizer_comparison.py first or pass --optimum)'}.", "",
              "## Table 8 analog (3-scenario average, normalised to the initial structure)", "",
@@ -161,7 +162,8 @@ def main(argv=None) -> dict:
              "dexterity 0 → 0; fitness 12 → 6.65 (two-step 80×30) / 6.68 (120×40).", "",
              "## Every objective per scenario", "",
              scen[["structure", "scenario", "energy", "cost_of_transport", "rotation", "torque", "dexterity",
-                   "translation", "vibration", "mass", "speed", "fitness"]].to_markdown(index=False, floatfmt=".4g"), "",
+                   "translation", "vibration", "mass", "speed", "fitness"]].to_markdown(index=False, floatfmt=".4g"),
+             "",
              "## Flat-ground energy and range on the 266.4 kJ battery", "",
              "| structure | f_E flat [J/m] | range [m] |", "|---|---|---|"]
     for k in structures:
@@ -172,7 +174,8 @@ def main(argv=None) -> dict:
     for label, v in validations.items():
         lines += [f"### {label}", "", v.tests.to_markdown(index=False, floatfmt=".4g"), "",
                   f"Fitted slope coefficient of the original's energy: {v.fitted_slope_coefficient:.1f} J/m per degree "
-                  f"(paper: {PAPER_SLOPE_COEFFICIENT:g}); scenarios excluded from the tests because either structure fell, diverged or made no progress: {v.excluded}.", ""]
+                  f"(paper: {PAPER_SLOPE_COEFFICIENT:g}); scenarios excluded from the tests because either "
+                  f"structure fell, diverged or made no progress: {v.excluded}.", ""]
     lines += ["![validation](validation.png)", ""]
     text = "\n".join(lines)
     (args.out / "report.md").write_text(text)

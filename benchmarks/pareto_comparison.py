@@ -41,10 +41,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hexapod_gym.fitness import Settings
-from hexapod_gym.app.pareto_run import REFERENCE_POINT, evaluate_designs, reference_designs
-from optimizers import minimize
 from hexapod_gym.app.mo_problem import HexapodMOProblem
+from hexapod_gym.app.pareto_run import REFERENCE_POINT, evaluate_designs, reference_designs
+from hexapod_gym.fitness import Settings
+from optimizers import minimize
 from optimizers.multiobjective import hypervolume, hypervolume_trace, non_dominated
 
 RESULTS = Path(__file__).parent / "results" / "pareto_comparison"
@@ -226,7 +226,8 @@ def main(argv=None):
 
         problem = HexapodMOProblem(scenario_set(args.scenario or []), Settings(measured_cycles=args.cycles))
         optimizers = args.optimizers or list(DEFAULT_OPTIMIZERS)
-        budget, seeds, popsize, workers, executor = args.budget, range(args.seeds), args.popsize, args.workers, args.executor
+        budget, seeds, popsize = args.budget, range(args.seeds), args.popsize
+        workers, executor = args.workers, args.executor
         desc = ("the paper's Eq. 13 set (2·flat + uphill30 + downhill30)" if not args.scenario else
                 "scenarios " + " + ".join(f"{w.weight:g}·{w.name}" for w in problem.scenarios))
         desc += f", {args.cycles or 3} measured cycle(s)"

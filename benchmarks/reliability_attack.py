@@ -130,7 +130,7 @@ def attack_env(t: Tally) -> None:
                             ("weights={'x': 1}", dict(weights={"x": 1}), ["'x'"]),
                             ("render_mode='video'", dict(render_mode="video"), ["render_mode"]),
                             ("slope_deg on a named id", dict(slope_deg=10), ["fixes"])]:
-        ok, msg = _raises_one_line(lambda: make(**kw), *words)
+        ok, msg = _raises_one_line(lambda kw=kw: make(**kw), *words)
         t.record("env input", ok, f"{what}: {msg}")
     env = make()
     env.reset(seed=0)
@@ -142,12 +142,12 @@ def attack_env(t: Tally) -> None:
                                 ("nan", np.r_[zeros[:23], np.nan], ["finite"]),
                                 ("out of range", np.full(24, 2.0, np.float32), ["outside the action space"]),
                                 ("inf", np.full(24, np.inf), ["finite"])]:
-        ok, msg = _raises_one_line(lambda: env.step(action), *words)
+        ok, msg = _raises_one_line(lambda action=action: env.step(action), *words)
         t.record("env input", ok and env.unwrapped.simulation.k == 0, f"{what}: {msg}")
     for what, opts, words in [("unknown option", {"seed": 1}, ["unknown reset option"]),
                               ("bad morphology", {"morphology": {"body_height": -1}}, ["body_height"]),
                               ("morphology string", {"morphology": "tall"}, ["string"])]:
-        ok, msg = _raises_one_line(lambda: env.reset(options=opts), *words)
+        ok, msg = _raises_one_line(lambda opts=opts: env.reset(options=opts), *words)
         t.record("env input", ok, f"reset {what}: {msg}")
 
 
@@ -264,7 +264,8 @@ def attack_fuzz(t: Tally, n: int, seed: int = 2024) -> None:
             flagged = bool(res.flags[ws.name]) if penalised else True
             flags[",".join(res.flags[ws.name]) or "walked"] += 1
             t.record("fuzzed rollouts", finite and flagged,
-                     f"#{i} {ws.name}: fitness {res.fitness[ws.name]!r}, flags {res.flags[ws.name]}, objectives {values}")
+                     f"#{i} {ws.name}: fitness {res.fitness[ws.name]!r}, flags {res.flags[ws.name]}, "
+                     f"objectives {values}")
     t.notes.append("fuzzed rollouts by flags: " + ", ".join(f"{k} {v}" for k, v in flags.most_common()))
 
 
@@ -351,8 +352,9 @@ def attack_env_abuse(t: Tally, n_resets: int) -> None:
     if len(rss) >= 4:
         half = len(rss) // 2
         growth = (rss[-1] - rss[half]) / rss[half]
-        t.notes.append(f"RSS over {len(rss)} resets with new bodies: {rss[0]:.0f} MB after the first, {rss[half]:.0f} MB "
-                       f"at the middle, {rss[-1]:.0f} MB at the end ({100 * growth:+.1f} % over the second half)")
+        t.notes.append(f"RSS over {len(rss)} resets with new bodies: {rss[0]:.0f} MB after the first, "
+                       f"{rss[half]:.0f} MB at the middle, {rss[-1]:.0f} MB at the end "
+                       f"({100 * growth:+.1f} % over the second half)")
         t.record("env abuse", growth < 0.10, f"RSS {rss[half]:.0f} → {rss[-1]:.0f} MB over the second half of "
                                              f"{len(rss)} resets ({100 * growth:+.1f} %)")
     env.close()

@@ -86,7 +86,8 @@ def _child(args) -> int:
 
 
 def _spawn(store, sleep_s, executor="serial", workers=1, resume=False):
-    cmd = [sys.executable, __file__, "--child", str(store), str(sleep_s), executor, str(workers), "1" if resume else "0"]
+    cmd = [sys.executable, __file__, "--child", str(store), str(sleep_s), executor, str(workers),
+           "1" if resume else "0"]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 

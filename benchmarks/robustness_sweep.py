@@ -1,9 +1,9 @@
 """Robustness sweep (issue 9): random morphologies from a box wider than the search limits, full protocol.
 
 Each morphology is drawn uniformly from the paper's search box widened by ``--widen`` × its width on
-each side and cut to physical validity (``hexapod_gym.morphology.widened_box``), and evaluated on one of the paper's three scenarios (chosen
-at random).  Counts how many walked, fell, failed IK, made no progress or diverged, and checks that none
-raised, every fitness is finite and every penalty is flagged.
+each side and cut to physical validity (``hexapod_gym.morphology.widened_box``), and evaluated on one of
+the paper's three scenarios (chosen at random).  Counts how many walked, fell, failed IK, made no
+progress or diverged, and checks that none raised, every fitness is finite and every penalty is flagged.
 
 Run ``python benchmarks/robustness_sweep.py [--n 500]``; ``--quick`` for 20.
 """

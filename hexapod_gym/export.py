@@ -58,8 +58,8 @@ _COMPILED = {"geom": ("geom", {"size": "size", "pos": "pos", "quat": "quat"}),
              "camera": ("cam", {"pos": "pos", "quat": "quat"})}
 
 _NOTE = (" Written by hexapod_gym.export from the model the library builds (hexapod_gym.model.build_spec). "
-         "Numbers are written in full (the shortest decimal of each double); each body's <inertial> is authoritative (inertiafromgeom=false), "
-         "the geoms' mass attributes only show how it is made up. ")
+         "Numbers are written in full (the shortest decimal of each double); each body's <inertial> is "
+         "authoritative (inertiafromgeom=false), the geoms' mass attributes only show how it is made up. ")
 
 
 def _numbers(text: str) -> list[float] | None:
@@ -104,7 +104,7 @@ def _restore_precision(root: ET.Element, spec: mujoco.MjSpec, model: mujoco.MjMo
                 if np.asarray(source).dtype == np.float32:
                     break  # colours: %g of a float32 reads back as the same float32
                 values = np.atleast_1d(np.asarray(source, dtype=float)).ravel()
-                if len(values) >= len(written) and all(float("%g" % v) == w for v, w in zip(values, written)):
+                if len(values) >= len(written) and all(float(f"{v:g}") == w for v, w in zip(values, written)):
                     el.set(attr, _full(values if attr == "size" else values[: len(written)]))
                     break
 
@@ -117,7 +117,7 @@ def _restore_wrap_coefficients(root: ET.Element, model: mujoco.MjModel) -> None:
         adr = int(model.tendon_adr[tendon.id])
         for k, child in enumerate(el.findall("joint")):
             coef = float(model.wrap_prm[adr + k])
-            if "coef" in child.attrib and float(child.attrib["coef"]) == float("%g" % coef):
+            if "coef" in child.attrib and float(child.attrib["coef"]) == float(f"{coef:g}"):
                 child.set("coef", _shortest(coef))
 
 

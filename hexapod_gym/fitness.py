@@ -34,15 +34,22 @@ from ._validate import is_whole
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .electromechanics import DRIVERS
 from .morphology import Morphology
-from .objectives import (MIN_DISPLACEMENT_M, MIN_PROGRESS, OBJECTIVE_NAMES, ROTATION_REFERENCES, Objectives,
-                         objectives_from_trace, qualified_flags)
+from .objectives import (
+    MIN_DISPLACEMENT_M,
+    MIN_PROGRESS,
+    OBJECTIVE_NAMES,
+    ROTATION_REFERENCES,
+    Objectives,
+    objectives_from_trace,
+    qualified_flags,
+)
 from .scenario import Scenario
 from .simulation import simulate
 from .trace import Trace
 
-__all__ = ["Settings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLES", "reference_objectives", "scenario_fitness", "normalised_terms",
-           "clear_reference_cache", "ScenarioResult", "RECORDED_OBJECTIVES", "trace_objectives", "scenario_objectives",
-           "score_trace", "score_scenario", "weighted_fitness"]
+__all__ = ["Settings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLES", "reference_objectives", "scenario_fitness",
+           "normalised_terms", "clear_reference_cache", "ScenarioResult", "RECORDED_OBJECTIVES", "trace_objectives",
+           "scenario_objectives", "score_trace", "score_scenario", "weighted_fitness"]
 
 #: The objective weights of the paper's Eq. 12.
 EQ12_WEIGHTS: dict[str, float] = {"energy": 1.0, "dexterity": 1.0, "rotation": 1.0, "torque": 1.0}
@@ -77,9 +84,9 @@ class Settings:
     ``measured_cycles`` and ``cycle_period_s`` default (``None``) to the constants' protocol.
     ``weights``: objective → weight (Eq. 11); default Eq. 12.  ``torque_units``: ``"differential"``
     (paper §5.2, 12 units) or ``"leg"`` (18).  ``rotation_reference``: f_r about the window's ``"mean"`` or
-    the ``"nominal"`` orientation (``objectives.rotational_motion``).  ``vibration_kind``: ``"peak"`` (Eq. 8) or ``"rms"`` (Eq. 9).
-    ``driver``: ``"linear"`` (I_sum = Σ|i|) or ``"pwm"``.  ``fall_penalty`` and ``min_progress``: see the
-    module docstring.
+    the ``"nominal"`` orientation (``objectives.rotational_motion``).  ``vibration_kind``: ``"peak"`` (Eq. 8)
+    or ``"rms"`` (Eq. 9).  ``driver``: ``"linear"`` (I_sum = Σ|i|) or ``"pwm"``.  ``fall_penalty`` and
+    ``min_progress``: see the module docstring.
     """
 
     measured_cycles: int | None = None

@@ -67,7 +67,8 @@ def leg_layout(m: Morphology, constants: PhysicalConstants) -> LegLayout:
     centre = np.zeros((6, 3))
     # Outer x offset +: front feet forward and rear feet backward ("away", SPEC §3), or both forward.
     outer_dir = _FORE_AFT if conv.outer_x_offset == "away" else np.ones(6)
-    centre[:, 0] = attach[:, 0] + np.where(_IS_OUTER, outer_dir * m.outer_trajectory_x_offset, m.inner_trajectory_x_offset)
+    centre[:, 0] = attach[:, 0] + np.where(_IS_OUTER, outer_dir * m.outer_trajectory_x_offset,
+                                           m.inner_trajectory_x_offset)
     y_offset = np.where(_IS_OUTER, m.outer_trajectory_y_offset, m.inner_trajectory_y_offset)
     centre[:, 1] = _SIDE * (y_offset + (np.abs(attach[:, 1]) if conv.y_offset_reference == "hip" else 0.0))
     centre[:, 2] = -m.body_height + g.foot_radius + (attach[:, 2] if conv.foot_height_reference == "hip" else 0.0)

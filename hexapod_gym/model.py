@@ -92,8 +92,8 @@ def dcmotor_gains(c: PhysicalConstants) -> tuple[float, float, float]:
 
     The drive applies ``v = Kp·e + Ki·∫e − Kd·ω`` (motor side), clamped to ±U_bat, to a motor with
     ``τ = K/R·(v − K·ω)`` (``τ``: the torque that reaches the gear train, ``η·Kt·i``; here ``K/R`` stands for
-    ``η·Kt/R`` and the back-EMF ``K·ω`` for ``Ke·ω``).  MuJoCo's dcmotor computes ``τ = kp·e + ki·∫e − kd·ω`` and clamps it to
-    ``K/R·(±Vmax − K·ω)`` — the same clamp.  So ``kp = Kp·K/R``, ``ki = Ki·K/R`` and
+    ``η·Kt/R`` and the back-EMF ``K·ω`` for ``Ke·ω``).  MuJoCo's dcmotor computes ``τ = kp·e + ki·∫e − kd·ω``
+    and clamps it to ``K/R·(±Vmax − K·ω)`` — the same clamp.  So ``kp = Kp·K/R``, ``ki = Ki·K/R`` and
     ``kd = (Kd + K)·K/R`` make the two identical (checked in ``tests/test_electromechanics.py``).
     """
     m, d = c.motor, c.drive
@@ -114,7 +114,8 @@ def _dcmotor(act: mujoco.MjsActuator, c: PhysicalConstants) -> None:
     act.gear = [m.gear_ratio, 0, 0, 0, 0, 0]
 
 
-def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalConstants) -> tuple[mujoco.MjSpec, LegLayout]:
+def build_spec(morphology: Morphology, scenario: Scenario,
+               constants: PhysicalConstants) -> tuple[mujoco.MjSpec, LegLayout]:
     c = constants
     g, ms, fr = c.geometry, c.masses, c.friction
     lay = leg_layout(morphology, c)
@@ -187,8 +188,9 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
         module = torso.add_body(name=f"{leg}_module", pos=attach)
         module.add_joint(name=f"{leg}_body_module", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0],
                          armature=armature, frictionloss=fr.coulomb, damping=fr.viscous)
-        module.add_geom(name=f"{leg}_differential", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[g.differential_radius, 0, 0],
-                        mass=ms.differential_unit, rgba=[0.3, 0.3, 0.3, 1], **visual)
+        module.add_geom(name=f"{leg}_differential", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                        size=[g.differential_radius, 0, 0], mass=ms.differential_unit, rgba=[0.3, 0.3, 0.3, 1],
+                        **visual)
 
         femur = module.add_body(name=f"{leg}_femur")
         femur.add_joint(name=f"{leg}_swing", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, -s])
@@ -201,7 +203,8 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
         tibia = femur.add_body(name=f"{leg}_tibia", pos=[0, s * lf, 0])
         tibia.add_joint(name=f"{leg}_knee", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[-s, 0, 0],
                         armature=armature, frictionloss=fr.coulomb, damping=fr.viscous)
-        tibia.add_geom(name=f"{leg}_tibia", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[g.segment_radius * g.tibia_radius_ratio, 0, 0],
+        tibia.add_geom(name=f"{leg}_tibia", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                       size=[g.segment_radius * g.tibia_radius_ratio, 0, 0],
                        fromto=[0, 0, 0, 0, s * max(lt - g.foot_radius - g.foot_travel, 1e-3), 0],
                        mass=ms.tibia_per_m * lt, rgba=[0.75, 0.75, 0.78, 1], **robot)
 
@@ -210,7 +213,8 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
                        stiffness=morphology.foot_spring_stiffness, damping=morphology.foot_damping,
                        range=[-g.foot_travel, g.foot_travel], limited=mujoco.mjtLimited.mjLIMITED_TRUE)
         foot.add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[g.foot_radius, 0, 0],
-                      mass=ms.foot, friction=[scenario.friction, fr.torsional, fr.rolling], rgba=[0.1, 0.1, 0.1, 1], **robot)
+                      mass=ms.foot, friction=[scenario.friction, fr.torsional, fr.rolling], rgba=[0.1, 0.1, 0.1, 1],
+                      **robot)
         foot.add_site(name=f"{leg}_foot_site", size=[g.foot_radius * 1.05, 0, 0])
 
         for unit, sign in (("diff_a", 1.0), ("diff_b", -1.0)):
@@ -221,7 +225,8 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
 
         for unit in UNIT_KINDS:
             if unit in ("diff_a", "diff_b"):
-                act = spec.add_actuator(name=f"{leg}_{unit}", target=f"{leg}_{unit}", trntype=mujoco.mjtTrn.mjTRN_TENDON)
+                act = spec.add_actuator(name=f"{leg}_{unit}", target=f"{leg}_{unit}",
+                                        trntype=mujoco.mjtTrn.mjTRN_TENDON)
             else:
                 act = spec.add_actuator(name=f"{leg}_{unit}", target=f"{leg}_{unit}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
             _dcmotor(act, c)
@@ -233,7 +238,8 @@ def build_spec(morphology: Morphology, scenario: Scenario, constants: PhysicalCo
                     objname="torso", reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="ground", intprm=[1, 0, 1])
     # Every actuator's force and velocity as sensors, in actuator order: one copy of sensordata per
     # physics step records all the simulation needs at 1 kHz.
-    for kind, stype in (("force", mujoco.mjtSensor.mjSENS_ACTUATORFRC), ("velocity", mujoco.mjtSensor.mjSENS_ACTUATORVEL)):
+    for kind, stype in (("force", mujoco.mjtSensor.mjSENS_ACTUATORFRC),
+                        ("velocity", mujoco.mjtSensor.mjSENS_ACTUATORVEL)):
         for leg in LEG_NAMES:
             for unit in UNIT_KINDS:
                 spec.add_sensor(name=f"{leg}_{unit}_{kind}", type=stype, objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,

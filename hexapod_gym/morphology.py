@@ -282,7 +282,8 @@ def _init(self, *args, **kwargs):
     unknown = [k for k in kwargs if k not in _SPEC]
     if unknown:
         raise ValueError(
-            f"unknown morphology parameter(s) {', '.join(map(repr, unknown))}; valid names: {', '.join(PARAMETER_NAMES)}"
+            f"unknown morphology parameter(s) {', '.join(map(repr, unknown))}; "
+            f"valid names: {', '.join(PARAMETER_NAMES)}"
         )
     if len(args) > len(PARAMETER_NAMES):
         raise ValueError(f"Morphology takes at most {len(PARAMETER_NAMES)} values, got {len(args)}")

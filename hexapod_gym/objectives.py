@@ -128,7 +128,8 @@ def rotational_motion(rpy_rad, reference: str = "mean") -> float:
     if reference == "mean":
         a = a - a.mean(axis=0)
     elif reference != "nominal":
-        raise ValueError(f"rotation reference {reference!r} is unknown; valid: {', '.join(map(repr, ROTATION_REFERENCES))}")
+        raise ValueError(f"rotation reference {reference!r} is unknown; "
+                         f"valid: {', '.join(map(repr, ROTATION_REFERENCES))}")
     return float(np.degrees(_rms(a).max()))
 
 

@@ -13,8 +13,8 @@ from .constants import DEFAULT_CONSTANTS
 from .morphology_io import parse_number
 from .scenario import Scenario
 
-__all__ = ["NamedScenario", "CATALOGUE", "GENERIC_ID", "PAPER_SET", "VALIDATION_GRID", "scenario_by_id", "scenario_by_name",
-           "WeightedScenario", "as_weighted_scenarios", "scenario_set"]
+__all__ = ["NamedScenario", "CATALOGUE", "GENERIC_ID", "PAPER_SET", "VALIDATION_GRID", "scenario_by_id",
+           "scenario_by_name", "WeightedScenario", "as_weighted_scenarios", "scenario_set"]
 
 GENERIC_ID = "Szabadka3-v0"
 
@@ -69,7 +69,8 @@ def scenario_by_id(env_id: str) -> NamedScenario:
     try:
         return _BY_ID[key]
     except KeyError:
-        raise ValueError(f"unknown scenario id {env_id!r}; valid: {', '.join(_BY_ID)} (and {GENERIC_ID} with kwargs)") from None
+        raise ValueError(f"unknown scenario id {env_id!r}; valid: {', '.join(_BY_ID)} "
+                         f"(and {GENERIC_ID} with kwargs)") from None
 
 
 def scenario_by_name(name: str) -> NamedScenario:
@@ -107,7 +108,8 @@ def as_weighted_scenarios(scenarios) -> tuple[WeightedScenario, ...]:
             named = scenario_by_id(item) if item.startswith(("Szabadka3", "hexapod_gym:")) else scenario_by_name(item)
             ws = WeightedScenario(named.name, named.scenario, float(weight))
         else:
-            raise ValueError(f"cannot read {item!r} as a scenario (give a Scenario, a name, an id or a pair with a weight)")
+            raise ValueError(f"cannot read {item!r} as a scenario "
+                             "(give a Scenario, a name, an id or a pair with a weight)")
         _check_weight(ws.name, ws.weight)
         out.append(ws)
     names = [w.name for w in out]
@@ -168,7 +170,8 @@ def scenario_set(specs) -> tuple[WeightedScenario, ...]:
 
 
 def _auto_name(s: Scenario) -> str:
-    parts = ["flat" if s.slope_deg == 0 else (f"uphill{s.slope_deg:g}" if s.slope_deg > 0 else f"downhill{-s.slope_deg:g}")]
+    parts = ["flat" if s.slope_deg == 0
+             else (f"uphill{s.slope_deg:g}" if s.slope_deg > 0 else f"downhill{-s.slope_deg:g}")]
     if s.payload_kg:
         parts.append(f"payload{s.payload_kg:g}kg")
     if s.friction != DEFAULT_CONSTANTS.friction.foot_ground:

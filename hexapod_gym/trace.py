@@ -8,7 +8,6 @@ the walking direction on the ground plane, z the ground normal, origin at the wo
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -37,7 +36,8 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def quat_to_rpy(q: np.ndarray) -> np.ndarray:
-    """Roll, pitch, yaw [rad] (intrinsic z-y'-x'', i.e. R = Rz(yaw)·Ry(pitch)·Rx(roll)) of unit quaternions (w, x, y, z)."""
+    """Roll, pitch, yaw [rad] (intrinsic z-y'-x'', i.e. R = Rz(yaw)·Ry(pitch)·Rx(roll)) of unit quaternions
+    (w, x, y, z)."""
     w, x, y, z = np.moveaxis(q, -1, 0)
     roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
@@ -82,7 +82,8 @@ class Trace:
     qpos_initial: np.ndarray  #: the state before the first sample (the nominal pose)
     qvel_initial: np.ndarray  #: velocities before the first sample (the robot starts at rest)
     drive_voltage_limit: np.ndarray  #: the battery voltage the drives were clamped to in each period [V], (n,)
-    #: Mean battery power ``U_bat·I_sum`` of each period, the 1 kHz product averaged [W], (n,) (Simulation.period_power).
+    #: Mean battery power ``U_bat·I_sum`` of each period, the 1 kHz product averaged [W], (n,)
+    #: (Simulation.period_power).
     period_power: np.ndarray
     desired_angles: np.ndarray  #: (n, 6, 4) [rad], JOINT_KINDS order
     ik_failed: np.ndarray  #: (n, 6) bool
@@ -259,7 +260,8 @@ class Trace:
         if self.measure_stop <= self.measure_start:
             return 0.0
         x = self.position_slope[:, 0]
-        x0 = x[self.measure_start - 1] if self.measure_start > 0 else float(self.qpos_initial[0:3] @ self.slope_rotation[:, 0])
+        x0 = (x[self.measure_start - 1] if self.measure_start > 0
+              else float(self.qpos_initial[0:3] @ self.slope_rotation[:, 0]))
         return float(x[self.measure_stop - 1] - x0)
 
     def speed(self) -> float:

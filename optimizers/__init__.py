@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import importlib
 
+from . import registry as _registry
 from .base import ConfiguredOptimizer, Optimizer, Option
 from .extras import MissingExtraError, missing_extra
 from .minimize import TIMING_COLUMNS, GenerationInfo, Result, minimize, resume
 from .problem import PENALTY_FITNESS, Evaluation, ParameterSpace, Problem, QuadraticProblem, SubspaceProblem
-from . import registry as _registry
 from .registry import ENTRY_POINT_GROUP, available, create, register
 from .store import RunStore
 

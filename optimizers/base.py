@@ -58,7 +58,8 @@ class Option:
     """One option of a plugin: its default, its type and valid range, and what it means (with units).
 
     ``kind`` is ``int``, ``float``, ``bool`` or ``str``; ``low``/``high`` are inclusive bounds for numbers,
-    ``choices`` the valid strings (empty: any string); ``allow_none`` admits ``None`` (meaning "the library's default" or "off").
+    ``choices`` the valid strings (empty: any string); ``allow_none`` admits ``None`` (meaning "the library's
+    default" or "off").
     """
 
     default: Any
@@ -178,7 +179,7 @@ class Optimizer(ABC):
         return {k: opt.check(cls.name, k, options.get(k, opt.default)) for k, opt in cls.options.items()}
 
     @classmethod
-    def configure(cls, **options) -> "ConfiguredOptimizer":
+    def configure(cls, **options) -> ConfiguredOptimizer:
         """A factory with these options preset, validated now (like nevergrad's ``ConfPSO(popsize=…)``)."""
         return ConfiguredOptimizer(cls, options)
 

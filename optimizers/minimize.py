@@ -100,7 +100,7 @@ class Result:
     best_fitness: float
     best_x: np.ndarray
     best_eval: int
-    history: "pd.DataFrame"
+    history: pd.DataFrame
     n_evaluations: int
     optimizer: str
     options: dict[str, Any]
@@ -206,7 +206,8 @@ def _open_store(path, meta: dict, resume: bool) -> tuple[RunStore, bool]:
     diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
     if diffs:
         store.close()
-        detail = "; ".join(f"{k}: stored {stored.get(k)!r}, now {normalise(meta[k])!r}" for k in diffs if k != "problem")
+        detail = "; ".join(f"{k}: stored {stored.get(k)!r}, now {normalise(meta[k])!r}"
+                           for k in diffs if k != "problem")
         raise ValueError(f"cannot resume {path}: it was written for a different {', '.join(diffs)}"
                          + (f" ({detail})" if detail else " (problem.describe() differs)"))
     return store, True
@@ -248,7 +249,7 @@ class _History:
     def best(self) -> _Row | None:
         return min(self.rows.values(), key=lambda r: (r.fitness, r.eval), default=None)
 
-    def frame(self) -> "pd.DataFrame":
+    def frame(self) -> pd.DataFrame:
         import pandas as pd
 
         ordered = [self.rows[i] for i in sorted(self.rows)]
@@ -381,11 +382,11 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                             raise ValueError(f"the problem returned {len(ev.values)} objective values for "
                                              f"{len(vector_names)} objective_names")
                         objectives.update(zip(vector_names, ev.values))
-                    record = EvaluationRecord(outcome.index, generation, outcome.x, problem.parameters(outcome.x),
-                                              objectives, ev.fitness, ev.flags, outcome.error,
-                                              outcome.attempts, outcome.eval_time_s,
-                                              offset_s + time.perf_counter() - start, time.time())
-                    for record in probation.admit(record):
+                    new_record = EvaluationRecord(outcome.index, generation, outcome.x,
+                                                  problem.parameters(outcome.x), objectives, ev.fitness, ev.flags,
+                                                  outcome.error, outcome.attempts, outcome.eval_time_s,
+                                                  offset_s + time.perf_counter() - start, time.time())
+                    for record in probation.admit(new_record):
                         if run_store is not None:
                             run_store.write_evaluation(record)
                         row = history.add(record)

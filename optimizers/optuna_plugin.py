@@ -167,7 +167,8 @@ class OptunaOptimizer(Optimizer):
         verbosity = optuna.logging.get_verbosity()  # no "A new study created" line per run
         optuna.logging.set_verbosity(max(verbosity, optuna.logging.WARNING))
         try:
-            study = optuna.create_study(storage=optuna.storages.InMemoryStorage(), sampler=sampler, direction="minimize")
+            study = optuna.create_study(storage=optuna.storages.InMemoryStorage(), sampler=sampler,
+                                        direction="minimize")
         finally:
             optuna.logging.set_verbosity(verbosity)
         self._distributions = {n: optuna.distributions.FloatDistribution(0.0, 1.0) for n in self.space.names}

@@ -1,8 +1,9 @@
 """What an optimiser minimises: a parameter space and a deterministic, picklable evaluation.
 
 ``Problem`` is the contract between the optimiser plugins and whatever they optimise.  The hexapod
-problem (``hexapod_gym.app.problem.HexapodProblem``, in the application above this package) evaluates morphologies through the Gymnasium
-environments; ``QuadraticProblem`` is a cheap stand-in with a known optimum, for tests and examples.
+problem (``hexapod_gym.app.problem.HexapodProblem``, in the application above this package) evaluates
+morphologies through the Gymnasium environments; ``QuadraticProblem`` is a cheap stand-in with a known
+optimum, for tests and examples.
 """
 
 from __future__ import annotations
@@ -161,7 +162,7 @@ class Problem(ABC):
         """All parameters of the design at ``x`` by name (the optimised ones and any fixed ones)."""
         return self.space.as_dict(x)
 
-    def warm_up(self) -> None:
+    def warm_up(self) -> None:  # noqa: B027 - an optional hook, deliberately a no-op by default
         """Optional: pay the one-time costs of evaluating in this process (build models, compile, compute
         references) so that they do not count as the first evaluation's time.  Each worker process runs it
         once before its first evaluation (see :mod:`optimizers.executors`); the default does nothing."""
@@ -214,7 +215,8 @@ class SubspaceProblem(Problem):
     rest at their initial values, step 2 the remaining ones starting from step 1's result.
     """
 
-    def __init__(self, base: Problem, names: Sequence[str], fixed: Mapping[str, float], x0: Mapping[str, float] | None = None):
+    def __init__(self, base: Problem, names: Sequence[str], fixed: Mapping[str, float],
+                 x0: Mapping[str, float] | None = None):
         names = tuple(names)
         unknown = [n for n in names if n not in base.space.names]
         if unknown:

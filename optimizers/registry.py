@@ -93,8 +93,8 @@ def factory(name: str) -> Factory:
                 register(name, loaded)
     if name not in _REGISTRY:
         raise ValueError(f"unknown optimiser {name!r}; valid: {', '.join(available())}, "
-                         f"or 'ng:<name>' for any nevergrad optimiser (e.g. 'ng:NGOpt'), 'optuna:<SamplerName>' for any "
-                         f"Optuna sampler (e.g. 'optuna:TPESampler')")
+                         f"or 'ng:<name>' for any nevergrad optimiser (e.g. 'ng:NGOpt'), 'optuna:<SamplerName>' for "
+                         f"any Optuna sampler (e.g. 'optuna:TPESampler')")
     return _REGISTRY[name]
 
 

@@ -226,7 +226,8 @@ class RunStore:
             fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
             if exclusive:
-                raise StoreError(path, f"run store {path}: cannot create its lock file {lock_path} ({exc.strerror})") from exc
+                raise StoreError(path, f"run store {path}: cannot create its lock file {lock_path} "
+                                       f"({exc.strerror})") from exc
             return None
         try:
             fcntl.flock(fd, (fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH) | fcntl.LOCK_NB)
@@ -244,7 +245,7 @@ class RunStore:
             os.close(fd)  # closing the descriptor releases the flock
 
     @classmethod
-    def create(cls, path: str | Path, meta: Mapping[str, Any]) -> "RunStore":
+    def create(cls, path: str | Path, meta: Mapping[str, Any]) -> RunStore:
         """A new store at ``path`` (which must not exist; its directory must) with the run's metadata."""
         path = Path(path)
         if not path.parent.is_dir():
@@ -269,7 +270,7 @@ class RunStore:
         return store
 
     @classmethod
-    def open(cls, path: str | Path, *, write: bool = False) -> "RunStore":
+    def open(cls, path: str | Path, *, write: bool = False) -> RunStore:
         """An existing store; ``write=True`` to continue writing it (one writer at a time).
 
         Raises ``FileNotFoundError`` if it is missing, :class:`StoreError` if it is not a run store or (with
@@ -288,7 +289,7 @@ class RunStore:
         return store
 
     @classmethod
-    def _open_locked(cls, path: Path, fd, write: bool) -> "RunStore":
+    def _open_locked(cls, path: Path, fd, write: bool) -> RunStore:
         probe = fd if write else cls._lock(path, exclusive=False)
         no_writer = probe != -1  # a live writer's log is in use: nothing to judge
         wal = inspect_wal(path) if no_writer else WalState(True)
@@ -463,7 +464,8 @@ class RunStore:
         if destination.exists():
             raise FileExistsError(f"cannot export run store {self.path}: {destination} already exists")
         if not destination.parent.is_dir():
-            raise FileNotFoundError(f"cannot export run store {self.path}: directory {destination.parent} does not exist")
+            raise FileNotFoundError(f"cannot export run store {self.path}: directory {destination.parent} "
+                                    "does not exist")
         out = sqlite3.connect(destination)
         try:
             self._db.backup(out)
@@ -490,7 +492,7 @@ class RunStore:
                 self._unlock(self._lock_fd)
                 self._lock_fd = None
 
-    def __enter__(self) -> "RunStore":
+    def __enter__(self) -> RunStore:
         return self
 
     def __exit__(self, *exc) -> None:

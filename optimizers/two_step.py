@@ -79,7 +79,8 @@ class TwoStep(Optimizer):
                                       "names separated by commas", str),
         "pilot_history": Option(None, "CSV/Parquet history of earlier runs over all parameters, used "
                                       "instead of a pilot", str, allow_none=True),
-        "cr_pool": Option("mean", "how several pilot runs (a 'run' column) are pooled", str, choices=("mean", "concat")),
+        "cr_pool": Option("mean", "how several pilot runs (a 'run' column) are pooled", str,
+                          choices=("mean", "concat")),
     }
     libraries = ("scipy",)
 
@@ -94,7 +95,8 @@ class TwoStep(Optimizer):
         if config["inner"] == cls.name:
             raise ValueError("two-step: option 'inner' cannot be 'two-step' itself")
         inner = registry.factory(config["inner"])  # unknown names raise the registry's error
-        validate = getattr(inner, "validate_options", None) or getattr(getattr(inner, "cls", None), "validate_options", None)
+        validate = (getattr(inner, "validate_options", None)
+                    or getattr(getattr(inner, "cls", None), "validate_options", None))
         if validate is not None:
             validate(dict(inner_options))
         config["inner_options"] = dict(inner_options)
@@ -110,7 +112,8 @@ class TwoStep(Optimizer):
                              f"got {c['top_k']}")
         unknown = [n for n in _carry_names(c["carry_over"]) if n not in self.space.names]
         if unknown:
-            raise ValueError(f"two-step: option 'carry_over' names unknown parameter(s) {', '.join(map(repr, unknown))}; "
+            raise ValueError(f"two-step: option 'carry_over' names unknown parameter(s) "
+                             f"{', '.join(map(repr, unknown))}; "
                              f"valid: 'paper', 'none' or names among {', '.join(self.space.names)}")
         self.phase_budget = self._split(self.budget)
         if min(self.phase_budget["step1"], self.phase_budget["step2"]) < 1:
@@ -145,7 +148,8 @@ class TwoStep(Optimizer):
         """A ``UserWarning`` for each phase with fewer than :data:`MIN_GENERATIONS` inner generations (then
         the inner optimiser has barely started, and the pilot's CR ranking rests on its first random points)."""
         d, k = self.space.dim, self.config["top_k"]
-        n_carry = {"paper": 2, "none": 0}.get(self.config["carry_over"].strip(), len(_carry_names(self.config["carry_over"])))
+        n_carry = {"paper": 2, "none": 0}.get(self.config["carry_over"].strip(),
+                                              len(_carry_names(self.config["carry_over"])))
         dims = {"pilot": d, "step1": k, "step2": min(d, d - k + n_carry)}
         batch = {}
         for phase, n in self.phase_budget.items():
@@ -163,7 +167,8 @@ class TwoStep(Optimizer):
         for ph in short:
             warnings.warn(f"two-step: phase {ph!r} gets {self.phase_budget[ph]} evaluations, "
                           f"{self.phase_budget[ph] / batch[ph]:.2g} generations of the inner {self.config['inner']!r} "
-                          f"(popsize {batch[ph]}); a budget of {enough} gives every phase {MIN_GENERATIONS} generations",
+                          f"(popsize {batch[ph]}); a budget of {enough} gives every phase {MIN_GENERATIONS} "
+                          "generations",
                           UserWarning, stacklevel=4)
 
     def _enter(self, phase: str, names: list[str], fixed: np.ndarray, start: np.ndarray) -> None:
@@ -275,7 +280,8 @@ class TwoStep(Optimizer):
         return None
 
     def __repr__(self) -> str:
-        return f"TwoStep(inner={self.config['inner']!r}, top_k={self.config['top_k']}, phase={getattr(self, 'phase', None)!r})"
+        return (f"TwoStep(inner={self.config['inner']!r}, top_k={self.config['top_k']}, "
+                f"phase={getattr(self, 'phase', None)!r})")
 
 
 def phase_of(evaluation_index: int, report: dict) -> str:

@@ -9,7 +9,8 @@ from hexapod_gym.constants import DEFAULT_CONSTANTS
 
 #: The render's episode: the settle, the warm-up cycle and one measured cycle [s].
 _ONE_CYCLE_EPISODE_S = round(DEFAULT_CONSTANTS.simulation.settle_s
-                             + (DEFAULT_CONSTANTS.simulation.warmup_cycles + 1) * DEFAULT_CONSTANTS.simulation.cycle_period_s, 2)
+                             + (DEFAULT_CONSTANTS.simulation.warmup_cycles + 1)
+                             * DEFAULT_CONSTANTS.simulation.cycle_period_s, 2)
 
 COMMANDS = ["optimize", "evaluate", "validate", "render", "scenarios"]
 
@@ -52,7 +53,8 @@ def test_evaluate_prints_a_table_and_json(capsys):
 def test_evaluate_reads_json_and_yaml_files(tmp_path, capsys):
     (tmp_path / "m.json").write_text(json.dumps({"body_height": 0.11}))
     (tmp_path / "m.yaml").write_text("body_height: 0.11\nfoot_damping: 200\n")
-    (tmp_path / "summary.json").write_text(json.dumps({"best_parameters": {"body_height": {"value": 0.11, "unit": "m"}}}))
+    (tmp_path / "summary.json").write_text(
+        json.dumps({"best_parameters": {"body_height": {"value": 0.11, "unit": "m"}}}))
     for f in ("m.json", "m.yaml", "summary.json"):
         assert main(["evaluate", "--file", str(tmp_path / f), "--scenario", "flat", "--cycles", "1", "--json"]) == 0
         assert json.loads(capsys.readouterr().out)["morphology"]["body_height"] == 0.11
@@ -74,7 +76,8 @@ def test_evaluate_reads_json_and_yaml_files(tmp_path, capsys):
     (["evaluate", "--scenario", "slope_deg=10,gait=gallop"], "scenario gait 'gallop' is unknown"),
     (["render", "--out", "x.mp4", "--fps", "30"], "fps must divide the 100 Hz control rate"),
     (["render", "--out", "x.mp4", "--seconds", "-1"], "seconds must be a positive number, got -1.0"),
-    (["render", "--out", "x.png", "--at", "99"], f"at_s = 99 s is past the end of the episode; valid: up to {_ONE_CYCLE_EPISODE_S:g} s"),
+    (["render", "--out", "x.png", "--at", "99"],
+     f"at_s = 99 s is past the end of the episode; valid: up to {_ONE_CYCLE_EPISODE_S:g} s"),
 ])
 def test_user_errors_are_one_line_with_nonzero_exit(argv, message, capsys):
     assert main(argv) == 2
@@ -173,6 +176,7 @@ def test_optimize_resume_finishes_a_killed_two_step_run_as_an_uninterrupted_one(
     import pandas as pd
 
     from optimizers import TIMING_COLUMNS
+
     from stop_points import child_code, wait_for_stop
 
     run, reference = tmp_path / "killed", tiny_run[0]

@@ -10,7 +10,7 @@ import pytest
 
 from hexapod_gym.constants import DEFAULT_CONSTANTS
 from hexapod_gym.diagnostics import foot_tracking_error, liftoff_fraction, saturated_fraction, stance_slip
-from hexapod_gym.morphology import Morphology, paper_optimum
+from hexapod_gym.morphology import paper_optimum
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.simulation import simulate
 

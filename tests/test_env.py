@@ -1,5 +1,3 @@
-import os
-
 import gymnasium as gym
 import numpy as np
 import pytest

@@ -13,7 +13,6 @@ from hexapod_gym.fitness import Settings
 from hexapod_gym.morphology import paper_optimum
 from hexapod_gym.scenario import Scenario
 
-
 #: walks flat ground with IK failures (f_d ≈ 3.3 with one measured cycle)
 UNREACHABLE = {"inner_trajectory_y_offset": 0.32, "body_height": 0.14}
 

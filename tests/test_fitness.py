@@ -1,10 +1,9 @@
 import numpy as np
 import pytest
 
-
 from hexapod_gym.evaluate import as_weighted_scenarios, evaluate
 from hexapod_gym.fitness import Settings, reference_objectives, scenario_fitness
-from hexapod_gym.morphology import Morphology, paper_optimum
+from hexapod_gym.morphology import Morphology
 from hexapod_gym.objectives import Objectives
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.scenarios import CATALOGUE, PAPER_SET, VALIDATION_GRID, scenario_by_id
@@ -132,5 +131,6 @@ def test_a_design_that_does_not_walk_scores_like_a_fall_never_better():
     # the penalty falls as the progress rises towards the threshold
     ref = reference_objectives(Scenario())
     base = ref.as_dict()
-    scores = [scenario_fitness(Objectives(**dict(base, no_progress=True, progress=p)), ref, s) for p in (-0.1, 0.0, 0.1, 0.2)]
+    scores = [scenario_fitness(Objectives(**dict(base, no_progress=True, progress=p)), ref, s)
+              for p in (-0.1, 0.0, 0.1, 0.2)]
     assert scores == sorted(scores, reverse=True) and scores[0] == pytest.approx(20.0)

@@ -37,7 +37,7 @@ def test_a_longer_protocol_than_the_registered_limit_is_warned_about():
 def test_unwrapped_model_and_data_are_the_current_simulation():
     env = gym.make("Szabadka3-Flat-v0", measured_cycles=1)
     with pytest.raises(gym.error.ResetNeeded):
-        env.unwrapped.model
+        _ = env.unwrapped.model
     env.reset(seed=0)
     u = env.unwrapped
     assert isinstance(u.model, mujoco.MjModel) and isinstance(u.data, mujoco.MjData)

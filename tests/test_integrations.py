@@ -39,8 +39,8 @@ class TwoObjectives(Problem):
 
 @pytest.fixture(scope="module")
 def hexapod():
-    from hexapod_gym.fitness import Settings
     from hexapod_gym.app.problem import HexapodProblem
+    from hexapod_gym.fitness import Settings
 
     return HexapodProblem(["flat"], Settings(measured_cycles=1))
 
@@ -99,7 +99,8 @@ def test_optuna_batch_size_and_options_pass_through():
     from hexapod_gym.app.runs import RunConfig, resolve_config
 
     args = build_parser().parse_args(["optimize", "--optimizer", "optuna:TPESampler", "--population", "6"])
-    assert resolve_config(RunConfig.from_args(args))["options"] == {"popsize": 6}  # the CLI's --population reaches the plugin
+    # the CLI's --population reaches the plugin
+    assert resolve_config(RunConfig.from_args(args))["options"] == {"popsize": 6}
 
 
 def test_optuna_bad_options_are_one_line_errors():
@@ -216,7 +217,8 @@ def test_read_analyzer_data_rejects_broken_files(tmp_path):
 
     index = {"version": "0.3.2", "function_id": 1, "function_name": "f", "maximization": False,
              "algorithm": {"name": "a", "info": ""}, "attributes": ["evaluations", "raw_y"],
-             "scenarios": [{"dimension": 2, "path": "f.dat", "runs": [{"instance": 1, "evals": 5, "best": {"y": 1.0}}]}]}
+             "scenarios": [{"dimension": 2, "path": "f.dat",
+                            "runs": [{"instance": 1, "evals": 5, "best": {"y": 1.0}}]}]}
     (tmp_path / "f.dat").write_text("evaluations raw_y\n1 2.0\n3 1.0\n")
     (tmp_path / "i.json").write_text(json.dumps(index))
     with pytest.raises(ValueError, match="version 0.3.2 < 0.3.3"):
@@ -243,7 +245,7 @@ def test_pymoo_algorithms_drive_our_problem(algorithm):
             res = pymoo_minimize(problem, {"GA": GA, "DE": DE}[algorithm](pop_size=10), ("n_eval", 40), seed=1)
         return problem, res
 
-    (p1, r1), (p2, r2) = run(), run()
+    (p1, r1), (_, r2) = run(), run()
     assert p1.evaluations == len(p1.history) == 40
     assert r1.F[0] == QUAD.evaluate(r1.X).fitness == min(ev.fitness for _, ev in p1.history)
     assert np.array_equal(r1.X, r2.X) and np.array_equal(r1.F, r2.F)

@@ -1,4 +1,5 @@
-"""The package layers import downward only: ``hexapod_gym`` (simulation) ← ``optimizers`` (generic) ← ``hexapod_gym.app``.
+"""The package layers import downward only: ``hexapod_gym`` (simulation) ← ``optimizers`` (generic)
+← ``hexapod_gym.app``.
 
 The simulation knows nothing of optimisers, the optimisers nothing of the robot, and the application (main job,
 Pareto run, command line, the problems binding the simulation to the optimiser protocol) sits on both.
@@ -83,7 +84,8 @@ def test_the_application_imports_the_optimizers_at_module_level():
      "optimizers.registry.factory('random')", ("hexapod_gym",)),
 ])
 def test_importing_a_lower_layer_loads_nothing_above_it(code, absent):
-    probe = f"{code}; import sys; print(sorted(m for m in sys.modules if m.split('.')[0] in {{'optimizers', 'hexapod_gym'}}))"
+    probe = (f"{code}; import sys; "
+             "print(sorted(m for m in sys.modules if m.split('.')[0] in {'optimizers', 'hexapod_gym'}))")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 0, out.stderr
     loaded = eval(out.stdout.strip().splitlines()[-1])
@@ -97,9 +99,7 @@ def test_the_old_import_paths_reach_the_application():
     import hexapod_gym.app.pareto_run as pareto_run
     import hexapod_gym.app.problem as problem
     import hexapod_gym.app.runs as runs
-    from hexapod_gym import cli as old_cli
-    from hexapod_gym import pareto_run as old_pareto_run
-    from hexapod_gym import runs as old_runs
+    from hexapod_gym import cli as old_cli, pareto_run as old_pareto_run, runs as old_runs
 
     with pytest.warns(DeprecationWarning, match="hexapod_gym.app.problem"):
         import importlib

@@ -6,7 +6,6 @@ from hypothesis import given, strategies as st
 
 from hexapod_gym.morphology import PARAMETER_NAMES, PARAMETERS, Morphology, paper_optimum
 
-
 #: The paper's Table 2 (Burkus et al. 2022), typed in from the paper, in mm / N/m / N·s/m: name, initial value,
 #: optimisation limits ("+/-40 mm" about the initial value written out).  An oracle independent of the
 #: shipped data/parameters.csv the package reads.

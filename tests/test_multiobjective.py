@@ -16,8 +16,17 @@ import pytest
 
 import optimizers
 from optimizers import TIMING_COLUMNS, Evaluation, QuadraticProblem, RunStore
-from optimizers.multiobjective import (DTLZ2Problem, MultiObjectiveOptimizer, dominates, hypervolume,
-                                       is_multi_objective, knee_point, non_dominated, non_dominated_sort)
+from optimizers.multiobjective import (
+    DTLZ2Problem,
+    MultiObjectiveOptimizer,
+    dominates,
+    hypervolume,
+    is_multi_objective,
+    knee_point,
+    non_dominated,
+    non_dominated_sort,
+)
+
 from stop_points import child_code, wait_for_stop
 
 TESTS = Path(__file__).resolve().parent

@@ -8,6 +8,7 @@ import pytest
 import optimizers
 from optimizers import TIMING_COLUMNS, Problem, QuadraticProblem
 from optimizers.executors import make_backend
+
 from test_optimizers_problems import KillingProblem
 
 RUN = {"optimizer": "random", "options": {"popsize": 6}, "seed": 2, "progress": False}
@@ -86,11 +87,11 @@ def test_a_problem_without_its_own_evaluate_batch_is_evaluated_point_by_point():
 def test_the_batched_hexapod_problem_gives_the_history_of_the_environments_path():
     """Batched on 2 threads, the hexapod problem's history equals the path it replaces (each scenario's
     zero-action env episode, fitness = −return), bit for bit, for the same seed."""
+    from hexapod_gym.app.problem import OBJECTIVE_KEYS, HexapodProblem
     from hexapod_gym.fitness import Settings
     from hexapod_gym.rollout import rollout
     from hexapod_gym.scenarios import GENERIC_ID
     from optimizers import Evaluation
-    from hexapod_gym.app.problem import OBJECTIVE_KEYS, HexapodProblem
 
     class EnvPath(HexapodProblem):
         def evaluate_batch(self, points, *, threads=1):

@@ -38,8 +38,8 @@ def _subspace():
 
 def _hexapod():
     """One tiny real-environment problem: four parameters, flat ground, one measured cycle."""
-    from hexapod_gym.fitness import Settings
     from hexapod_gym.app.problem import HexapodProblem
+    from hexapod_gym.fitness import Settings
 
     return HexapodProblem(["flat"], Settings(measured_cycles=1),
                           parameters=["body_height", "trajectory_height", "foot_damping", "inner_femur_length"])

@@ -14,12 +14,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from stop_points import wait_for_stop
-from test_optimizers_problems import FailingProblem, SlowQuadratic, WarmingProblem, calls
 
 import optimizers
 from optimizers import TIMING_COLUMNS, QuadraticProblem, RunStore
 from optimizers.executors import WorkersFailedError
+
+from stop_points import wait_for_stop
+from test_optimizers_problems import FailingProblem, SlowQuadratic, WarmingProblem, calls
 
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
@@ -167,7 +168,8 @@ def test_sigterm_ends_the_workers_marks_the_store_interrupted_and_the_run_resume
     reference = optimizers.minimize(SlowQuadratic(4, x0=np.ones(4)), budget, optimizer="pso", options={"popsize": 8},
                                     seed=3, progress=False)
     assert len(calls(log)) == budget - done
-    assert resumed.history.drop(columns=list(TIMING_COLUMNS)).equals(reference.history.drop(columns=list(TIMING_COLUMNS)))
+    timing = list(TIMING_COLUMNS)
+    assert resumed.history.drop(columns=timing).equals(reference.history.drop(columns=timing))
 
 
 @pytestmark_linux

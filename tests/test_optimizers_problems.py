@@ -174,9 +174,9 @@ def test_failing_problem_raises_above_threshold():
 
 
 def test_hexapod_problem_checks_bounds_and_scenarios_up_front():
+    from hexapod_gym.app.problem import HexapodProblem
     from hexapod_gym.fitness import Settings
     from hexapod_gym.scenario import Scenario
-    from hexapod_gym.app.problem import HexapodProblem
 
     one = (["flat"], Settings(measured_cycles=1))
     with pytest.raises(ValueError, match=r"bounds\['body_height'\] = \(0, 0.1\) reach outside .* \(0.025, inf\) m"):
@@ -192,8 +192,8 @@ def test_hexapod_problem_checks_bounds_and_scenarios_up_front():
 
 def test_a_real_fall_is_flagged_and_penalised_in_the_history_and_the_store(tmp_path):
     import optimizers
-    from hexapod_gym.fitness import Settings
     from hexapod_gym.app.problem import HexapodProblem
+    from hexapod_gym.fitness import Settings
     from optimizers.store import RunStore
 
     # electronics centred 5 cm below the body centre on a 7 cm high body: the body sits in the ground
@@ -211,14 +211,15 @@ def test_a_real_fall_is_flagged_and_penalised_in_the_history_and_the_store(tmp_p
 
 
 def test_the_hexapod_problem_refuses_vectors_of_the_wrong_length_or_type():
-    from hexapod_gym.fitness import Settings
     from hexapod_gym.app.problem import HexapodProblem
+    from hexapod_gym.fitness import Settings
 
     problem = HexapodProblem(["flat"], Settings(measured_cycles=1))  # all 19 parameters
     x0 = problem.space.x0
     for bad in (x0[:18], np.append(x0, 0.1), x0.reshape(1, 19)):
         for method in (problem.morphology, problem.parameters, problem.evaluate):
-            with pytest.raises(ValueError, match=r"^x must hold 19 values, one per optimised parameter \(outer_leg_y_distance, "):
+            with pytest.raises(ValueError,
+                               match=r"^x must hold 19 values, one per optimised parameter \(outer_leg_y_distance, "):
                 method(bad)
     with pytest.raises(ValueError, match="x must be a vector of numbers, got dtype <U"):
         problem.morphology([str(v) for v in x0])

@@ -13,11 +13,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from stop_points import child_code, wait_for_stop
-from test_optimizers_problems import CrashingProblem, SimulatedCrash, SlowQuadratic, calls
 
 import optimizers
 from optimizers import TIMING_COLUMNS, QuadraticProblem, RunStore
+
+from stop_points import child_code, wait_for_stop
+from test_optimizers_problems import CrashingProblem, SimulatedCrash, SlowQuadratic, calls
 
 TESTS = Path(__file__).resolve().parent
 
@@ -220,7 +221,7 @@ def test_store_contents(tmp_path):
                       "ORDER BY eval").fetchall()
     db.close()
     assert [r[0] for r in rows] == list(range(BUDGET)) and rows[-1][1] == 3
-    for (i, generation, x, params, objectives, fitness, flags) in rows:
+    for (i, _generation, x, _params, objectives, fitness, flags) in rows:
         assert np.array_equal(json.loads(x), result.history.loc[i, ["x0", "x1", "x2", "x3"]].to_numpy(float))
         assert json.loads(objectives) == {"quadratic_part": result.history.loc[i, "quadratic_part"]}
         assert fitness == result.history.loc[i, "fitness"] and json.loads(flags) == []

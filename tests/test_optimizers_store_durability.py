@@ -15,12 +15,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from stop_points import child_code, wait_for_stop
-from test_optimizers_problems import SlowQuadratic, calls
 
 import optimizers
 from optimizers import TIMING_COLUMNS, RunStore
 from optimizers.store import StoreBusyError, StoreError, StoreExistsError, StoreRecoveryWarning, inspect_wal
+
+from stop_points import child_code, wait_for_stop
+from test_optimizers_problems import SlowQuadratic, calls
 
 TESTS = Path(__file__).resolve().parent
 RUN = {"optimizer": "pso", "options": {"popsize": 6}, "seed": 3, "progress": False}

@@ -17,8 +17,13 @@ import pytest
 import hexapod_gym  # noqa: F401  (registers the ids)
 from hexapod_gym import Morphology, Scenario, Settings, evaluate, paper_optimum
 from hexapod_gym.app.problem import HexapodProblem
-from hexapod_gym.fitness import (ScenarioResult, reference_objectives, scenario_objectives, score_scenario,
-                                 weighted_fitness)
+from hexapod_gym.fitness import (
+    ScenarioResult,
+    reference_objectives,
+    scenario_objectives,
+    score_scenario,
+    weighted_fitness,
+)
 from hexapod_gym.objectives import FLAGS, flags_of, flags_text, qualified_flags
 from hexapod_gym.scenarios import WeightedScenario
 from hexapod_gym.validation import validate

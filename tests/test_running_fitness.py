@@ -18,11 +18,20 @@ import numpy as np
 import pytest
 from hypothesis import example, given, settings, strategies as st
 
+from hexapod_gym.envs.running_fitness import RunningFitness
 from hexapod_gym.fitness import Settings, normalised_terms
 from hexapod_gym.morphology import PARAMETERS, Morphology
-from hexapod_gym.objectives import (OBJECTIVE_NAMES, Objectives, dexterity, energy_per_metre, objectives_from_trace,
-                                    rotational_motion, selected_units, torque_differences, translational_motion)
-from hexapod_gym.envs.running_fitness import RunningFitness
+from hexapod_gym.objectives import (
+    OBJECTIVE_NAMES,
+    Objectives,
+    dexterity,
+    energy_per_metre,
+    objectives_from_trace,
+    rotational_motion,
+    selected_units,
+    torque_differences,
+    translational_motion,
+)
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.trace import quat_to_rpy
 
@@ -160,7 +169,8 @@ def _episode(scenario, s: Settings, morphology, control: str, noise: float):
 @given(scenario=st.sampled_from(SCENARIOS),
        s=st.builds(Settings, measured_cycles=st.just(1), cycle_period_s=st.sampled_from([None, 0.9]),
                    driver=st.sampled_from(["linear", "pwm"]), torque_units=st.sampled_from(["differential", "leg"]),
-                   vibration_kind=st.sampled_from(["peak", "rms"]), rotation_reference=st.sampled_from(["mean", "nominal"]),
+                   vibration_kind=st.sampled_from(["peak", "rms"]),
+                   rotation_reference=st.sampled_from(["mean", "nominal"]),
                    weights=st.dictionaries(st.sampled_from(OBJECTIVE_NAMES), st.sampled_from([0.5, 1.0, 2.0]),
                                            min_size=1)),
        u=st.none() | st.lists(st.floats(0.0, 1.0), min_size=19, max_size=19),

@@ -59,9 +59,11 @@ def test_same_inputs_same_trace_bit_for_bit():
 
 
 def test_same_trace_in_a_fresh_process():
-    code = ("import hashlib, json; from hexapod_gym.simulation import simulate; from hexapod_gym.scenario import Scenario;"
+    code = ("import hashlib, json; from hexapod_gym.simulation import simulate; "
+            "from hexapod_gym.scenario import Scenario;"
             "tr = simulate({'body_height': 0.1}, Scenario(slope_deg=15), measured_cycles=1);"
-            "print(json.dumps([hashlib.sha256(tr.qpos.tobytes()).hexdigest(), hashlib.sha256(tr.actuator_force.tobytes()).hexdigest()]))")
+            "print(json.dumps([hashlib.sha256(tr.qpos.tobytes()).hexdigest(), "
+            "hashlib.sha256(tr.actuator_force.tobytes()).hexdigest()]))")
     out = [json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
            for _ in range(2)]
     tr = simulate({"body_height": 0.1}, Scenario(slope_deg=15), measured_cycles=1)

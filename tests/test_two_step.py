@@ -43,7 +43,7 @@ def test_cr_pooling_and_edge_cases():
     q = _problem()
     rng = np.random.default_rng(2)
     runs = []
-    for run in range(3):
+    for _ in range(3):
         X = rng.uniform(0, 1, (100, 19))
         h = pd.DataFrame(X, columns=q.space.names)
         h["fitness"] = [q.evaluate(x).fitness for x in X]

@@ -14,8 +14,7 @@ from pathlib import Path
 
 from optimizers.store import RunStore
 
-from .config import DEFAULT_BUDGET, DEFAULT_POPULATION
-from .config import SEED_MAX as _SEED_MAX
+from .config import DEFAULT_BUDGET, DEFAULT_POPULATION, SEED_MAX as _SEED_MAX
 
 __all__ = ["main", "build_parser"]
 
@@ -41,7 +40,8 @@ def _int_in(lo: int, hi: int | None = None):
         except ValueError:
             value = None
         if value is None or "_" in text or value < lo or (hi is not None and value > hi):
-            raise argparse.ArgumentTypeError(f"must be an integer in [{lo}, {'inf' if hi is None else hi}], got {text!r}")
+            raise argparse.ArgumentTypeError(f"must be an integer in [{lo}, {'inf' if hi is None else hi}], "
+                                             f"got {text!r}")
         return value
 
     parse.__name__ = "integer"
@@ -68,7 +68,8 @@ def _add_morphology_args(p: argparse.ArgumentParser) -> None:
     g.add_argument("--initial", action="store_true", help="the paper's initial structure (Table 2)")
     g.add_argument("--paper-optimum", nargs="?", const="two_step_second_120x40", metavar="COLUMN",
                    help="a parameter set of the paper's Table 7 (default column: two_step_second_120x40)")
-    g.add_argument("--file", metavar="PATH", help="a JSON/YAML mapping of parameter names to values, or a run's summary.json")
+    g.add_argument("--file", metavar="PATH",
+                   help="a JSON/YAML mapping of parameter names to values, or a run's summary.json")
     g.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override one parameter, SI units (repeatable)")
 
@@ -134,8 +135,8 @@ def cmd_evaluate(args) -> int:
         print(f"*: moved less than {settings.min_displacement * 1000:g} mm; the energy is E over that floor "
               f"(f_E = E / {settings.min_displacement * 1000:g} mm), not a cost per metre walked")
     if any(penalised):
-        print(f"†: a penalty, not a sum of terms: the run fell or diverged (scored {settings.fall_penalty:g}·(2 − completed "
-              f"fraction of the window)) or made no progress (scored {settings.fall_penalty:g}·(2 − progress/"
+        print(f"†: a penalty, not a sum of terms: the run fell or diverged (scored {settings.fall_penalty:g}·(2 − "
+              f"completed fraction of the window)) or made no progress (scored {settings.fall_penalty:g}·(2 − progress/"
               f"{settings.min_progress:g}))")
     return 0
 
@@ -170,7 +171,8 @@ def cmd_validate(args) -> int:
         print(res.tests.to_string(index=False))
     print(_VALIDATE_ROWS)
     print(f"slope coefficient of the energy: fitted {res.fitted_slope_coefficient:.3g} J/m/deg "
-          f"(paper: {PAPER_SLOPE_COEFFICIENT:g}); scenarios excluded (a structure fell, diverged or made no progress): {res.excluded}")
+          f"(paper: {PAPER_SLOPE_COEFFICIENT:g}); scenarios excluded (a structure fell, diverged or made no progress): "
+          f"{res.excluded}")
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -215,7 +217,8 @@ def cmd_export(args) -> int:
     ws = _scenarios([args.scenario])[0]
     done = export_design(_morphology(args), args.out, scenario=ws.scenario, picture=not args.no_picture,
                          width=args.width, height=args.height)
-    written = [done.mjcf, done.sheet_csv, done.sheet_md, done.morphology_json] + ([done.picture] if done.picture else [])
+    written = [done.mjcf, done.sheet_csv, done.sheet_md, done.morphology_json]
+    written += [done.picture] if done.picture else []
     print("written: " + ", ".join(str(p) for p in written))
     print(f"open it: python -m mujoco.viewer --mjcf={done.mjcf}")
     return 0
@@ -258,7 +261,8 @@ def _add_pareto_parser(sub) -> None:
     m.add_argument("--workers", type=_int_in(1), help="parallel evaluations (default: 2; 1 with --executor serial)")
     m.add_argument("--executor", help="processes (default), serial, dask-local, or dask://HOST:PORT")
     m.add_argument("--seed", type=_int_in(0, _SEED_MAX), help="random seed (default 0)")
-    m.add_argument("--out", metavar="RUN_DIR", help="run directory (default: runs/<time>-pareto-<optimizer>-seed<seed>)")
+    m.add_argument("--out", metavar="RUN_DIR",
+                   help="run directory (default: runs/<time>-pareto-<optimizer>-seed<seed>)")
     m.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory")
     m.add_argument("--scenario", action="append", metavar="SCENARIO",
                    help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
@@ -320,9 +324,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "not change any result")
     o.add_argument("--seed", type=_int_in(0, _SEED_MAX), help="random seed (default 0)")
     o.add_argument("--out", metavar="RUN_DIR", help="run directory (default: runs/<time>-<optimizer>-seed<seed>)")
-    o.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory (its config.json "
-                   "and store.sqlite); only --executor and --workers may be given with it")
-    o.add_argument("--paper", action="store_true", help="the paper's settings: PSO 80 particles × 30 generations per step")
+    o.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory (its "
+                   "config.json and store.sqlite); only --executor and --workers may be given with it")
+    o.add_argument("--paper", action="store_true",
+                   help="the paper's settings: PSO 80 particles × 30 generations per step")
     o.add_argument("--scenario", action="append", metavar="SCENARIO",
                    help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
     o.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
@@ -335,8 +340,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "initial structure's value on the same set.")
     _add_morphology_args(e)
     e.add_argument("--scenario", action="append", default=[], metavar="SCENARIO",
-                   help="a name (flat, uphill30, payload1.0kg, ...), a Gymnasium id, or slope_deg=…,payload_kg=…[,weight=…] "
-                        "(repeatable; default: the paper's set)")
+                   help="a name (flat, uphill30, payload1.0kg, ...), a Gymnasium id, or "
+                        "slope_deg=…,payload_kg=…[,weight=…] (repeatable; default: the paper's set)")
     e.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
     e.add_argument("--json", action="store_true", help="print JSON instead of a table")
     e.set_defaults(func=cmd_evaluate)
@@ -362,7 +367,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", required=True, help="output file: .png/.jpg (a picture) or .mp4/.gif (a video)")
     r.add_argument("--width", type=_int_in(16, 1920), default=640)
     r.add_argument("--height", type=_int_in(16, 1080), default=480)
-    r.add_argument("--fps", type=int, default=25, help="video frame rate, a divisor of the 100 Hz control rate (default 25)")
+    r.add_argument("--fps", type=int, default=25,
+                   help="video frame rate, a divisor of the 100 Hz control rate (default 25)")
     r.add_argument("--seconds", type=float, help="video length [s] (default: settle, one warm-up and one measured "
                    "cycle)")
     r.add_argument("--at", type=float, default=1.0, help="time of the picture [s]")

@@ -20,8 +20,9 @@ The initial structure scores ``F_o = Σ_s W_s`` on every objective (4 on the pap
 The per-scenario ``g_{s,o}`` is ``hexapod_gym.envs.multi_objective.objective_vector`` (the multi-objective
 environments' episode sums to ``−g_s``).  Nothing is simulated here: each evaluation is
 :class:`~hexapod_gym.app.problem.HexapodProblem`'s (the zero-action episode of each scenario's environment), whose
-per-scenario objectives and flags are read back.  The scalar ``fitness`` is that problem's Eq. 13 fitness (12 for the initial structure), so the
-history, plots and the single-objective plugins see what they see on the scalar problem.
+per-scenario objectives and flags are read back.  The scalar ``fitness`` is that problem's Eq. 13 fitness (12 for
+the initial structure), so the history, plots and the single-objective plugins see what they see on the scalar
+problem.
 """
 
 from __future__ import annotations

@@ -94,7 +94,8 @@ def _config(args) -> dict:
     objectives = list(args.objective or EQ12_OBJECTIVES)
     bad = [o for o in objectives if o not in MO_OBJECTIVES]
     if bad or len(objectives) < 2 or len(set(objectives)) != len(objectives):
-        raise ValueError(f"--objective: give two or more distinct names of {', '.join(MO_OBJECTIVES)}; got {objectives}")
+        raise ValueError(f"--objective: give two or more distinct names of {', '.join(MO_OBJECTIVES)}; "
+                         f"got {objectives}")
     optimum = None
     if args.optimum:
         load_morphology_file(args.optimum)  # a bad file fails now, not after the run
@@ -125,7 +126,8 @@ def run_pareto(args) -> dict:
         run_dir.mkdir(parents=True, exist_ok=True)
         write_config(run_dir, config)
 
-    problem = HexapodMOProblem(scenario_set(config["scenarios"]), Settings(measured_cycles=config.get("measured_cycles")),
+    problem = HexapodMOProblem(scenario_set(config["scenarios"]),
+                               Settings(measured_cycles=config.get("measured_cycles")),
                                objectives=config["objectives"])
     t0 = time.perf_counter()
     result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
@@ -145,7 +147,8 @@ def reference_designs(optimum=None) -> dict[str, Morphology]:
     return designs
 
 
-def evaluate_designs(problem, designs: dict[str, Morphology], executor="serial", workers: int = 1) -> dict[str, np.ndarray]:
+def evaluate_designs(problem, designs: dict[str, Morphology], executor="serial",
+                     workers: int = 1) -> dict[str, np.ndarray]:
     """Each design's objective vector ``F_o`` under ``problem``, evaluated on a backend (in parallel)."""
     names = list(designs)
     items = [(i, problem.space.vector({n: designs[k].to_dict()[n] for n in problem.space.names}))
@@ -159,7 +162,8 @@ def evaluate_designs(problem, designs: dict[str, Morphology], executor="serial",
     return {k: out[k] for k in names}
 
 
-def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time_s: float, figures: bool = True) -> dict:
+def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time_s: float,
+                         figures: bool = True) -> dict:
     """Front, hypervolume, references, summary and figures of a finished multi-objective run."""
     run_dir = Path(run_dir)
     objectives = list(problem.objective_names)

@@ -83,7 +83,8 @@ def remove_failed_start(run_dir: Path, created: bool) -> None:
     store = Path(run_dir) / STORE_NAME
     if stored_evaluations(store) != 0:
         return
-    for f in (store, Path(f"{store}-wal"), Path(f"{store}-shm"), Path(f"{store}-journal"), Path(run_dir) / "config.json"):
+    for f in (store, Path(f"{store}-wal"), Path(f"{store}-shm"), Path(f"{store}-journal"),
+              Path(run_dir) / "config.json"):
         f.unlink(missing_ok=True)
     if created:
         try:

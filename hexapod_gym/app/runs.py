@@ -211,7 +211,8 @@ def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s:
     try:
         history.to_parquet(run_dir / "history.parquet")
     except ImportError:  # pyarrow is an optional extra; the CSV holds the same table
-        say("history.parquet not written (it needs pyarrow: pip install 'hexapod-gym[parquet]'); history.csv has it all")
+        say("history.parquet not written (it needs pyarrow: pip install 'hexapod-gym[parquet]'); "
+            "history.csv has it all")
 
     best = Morphology.from_mapping(result.best_parameters)
     say(f"evaluating the initial and the best structure on {len(problem.scenarios)} scenario(s) …")

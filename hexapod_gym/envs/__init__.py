@@ -52,8 +52,8 @@ def _warn_if_cut(env: SzabadkaEnv, env_id: str) -> SzabadkaEnv:
     limit = gym.spec(env_id).max_episode_steps if env_id in gym.registry else None
     if limit is not None and env.episode_steps > limit:
         gym.logger.warn(f"{env_id}: this env's episode has {env.episode_steps} steps, more than the id's "
-                        f"max_episode_steps={limit}; unless gym.make got max_episode_steps={env.episode_steps} (or -1), "
-                        f"Gymnasium's TimeLimit ends the episode before its fitness")
+                        f"max_episode_steps={limit}; unless gym.make got max_episode_steps={env.episode_steps} "
+                        f"(or -1), Gymnasium's TimeLimit ends the episode before its fitness")
     return env
 
 

@@ -31,7 +31,8 @@ EQ12_OBJECTIVES = ("energy", "rotation", "torque")
 RUNNING_OBJECTIVES = ("energy", "rotation", "torque", "mass", "translation")
 MO_GENERIC_ID = "Szabadka3MO-v0"
 #: Every multi-objective id: one per named scenario, and the generic one.
-MO_ENV_IDS: tuple[str, ...] = tuple(s.env_id.replace("Szabadka3-", "Szabadka3MO-") for s in CATALOGUE) + (MO_GENERIC_ID,)
+MO_ENV_IDS: tuple[str, ...] = (tuple(s.env_id.replace("Szabadka3-", "Szabadka3MO-") for s in CATALOGUE)
+                               + (MO_GENERIC_ID,))
 _FAILED = ("fell", "diverged", "no_progress")
 
 

@@ -1,12 +1,13 @@
 """Running estimate of a scenario's fitness over the measured window so far: the envs' per-step reward.
 
 After ``m`` of the window's ``N`` samples, ``F_m = (m/N)·e_m``, with ``e_m`` the fitness (Eq. 11/12) of the
-window so far computed from running sums: energy ``E_m/Δx_m`` (Δx floored as in f_E), the RMS of roll,
-pitch and yaw about their running means (or about the nominal orientation, ``Settings.rotation_reference``), the spread of the selected units' running RMS torques, the IK
-failures so far, the mass and, when weighted, the translational errors.  The reward of step ``m`` is
-``−(F_m − F_{m−1})``, so the rewards add up to ``−F_N``, the running terms of the exact fitness
-(``fitness.scenario_fitness`` on the trace).  The vibration term (an FFT of the whole window) and a failed
-run's penalty arrive with the last step; what is left between the return and −fitness is rounding.
+window so far computed from running sums: energy ``E_m/Δx_m`` (Δx floored as in f_E), the RMS of roll, pitch
+and yaw about their running means (or about the nominal orientation, ``Settings.rotation_reference``), the
+spread of the selected units' running RMS torques, the IK failures so far, the mass and, when weighted, the
+translational errors.  The reward of step ``m`` is ``−(F_m − F_{m−1})``, so the rewards add up to ``−F_N``,
+the running terms of the exact fitness (``fitness.scenario_fitness`` on the trace).  The vibration term (an
+FFT of the whole window) and a failed run's penalty arrive with the last step; what is left between the
+return and −fitness is rounding.
 
 These sums are a second, compiled form of the objective functions of ``hexapod_gym.objectives``, which stay
 the definition (the compiled form is what keeps an env step fast): ``tests/test_running_fitness.py``

@@ -119,7 +119,7 @@ class SzabadkaEnv(gym.Env):
     | ``morphology``       | initial       | the morphology before any ``reset`` option                   |
     | ``measured_cycles``  | 3             | measured gait cycles                                         |
     | ``cycle_period_s``   | 1.10          | gait cycle period [s]                                        |
-    | ``weights``          | Eq. 12        | objective → weight (Eq. 11): energy, mass, dexterity, translation, rotation, vibration, torque |
+    | ``weights``          | Eq. 12        | objective → weight (Eq. 11), keys: ``objectives.OBJECTIVE_NAMES`` |
     | ``settings``         | ``Settings()``| full evaluation settings (the three above override it)       |
     | ``control``          | ``"residual"``| ``residual`` or ``joint``                                    |
     | ``action_scale``     | 0.2           | residual radians per action unit                             |
@@ -176,8 +176,10 @@ class SzabadkaEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is unknown; valid: {self.metadata['render_modes']}")
         for name, v in (("width", width), ("height", height)):
-            if isinstance(v, bool) or not isinstance(v, int) or not (16 <= v <= 1920 if name == "width" else 16 <= v <= 1080):
-                raise ValueError(f"{name} must be an integer in [16, {1920 if name == 'width' else 1080}] px, got {v!r}")
+            if (isinstance(v, bool) or not isinstance(v, int)
+                    or not (16 <= v <= 1920 if name == "width" else 16 <= v <= 1080)):
+                raise ValueError(f"{name} must be an integer in [16, {1920 if name == 'width' else 1080}] px, "
+                                 f"got {v!r}")
         self.control = control
         self.action_scale = float(action_scale)
         self.reward_mode = reward
@@ -394,7 +396,8 @@ class SzabadkaEnv(gym.Env):
             if not np.all(np.isfinite(a)):
                 raise ValueError("action must be finite")
             if np.any(a < lo - 1e-6) or np.any(a > hi + 1e-6):
-                raise ValueError(f"action outside the action space [{lo.min():g}, {hi.max():g}] (control={self.control!r})")
+                raise ValueError(f"action outside the action space [{lo.min():g}, {hi.max():g}] "
+                                 f"(control={self.control!r})")
             targets = sim.desired[k] + self.action_scale * a.reshape(6, 4) if self.control == "residual" \
                 else a.reshape(6, 4)
             ctrl = joint_to_motor(targets, self.constants)

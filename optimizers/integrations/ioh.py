@@ -145,7 +145,7 @@ def _version(text: str) -> tuple[int, ...]:
     return tuple(int(p) for p in str(text).split(".") if p.isdigit())
 
 
-def read_analyzer_data(root) -> "pd.DataFrame":
+def read_analyzer_data(root) -> pd.DataFrame:
     """Read IOHanalyzer data (``.json`` indices and their ``.dat`` files) under ``root``, checking its rules.
 
     The rules are those of IOHanalyzer's reader (``read_index_file__json``, ``check_format`` and
@@ -156,7 +156,8 @@ def read_analyzer_data(root) -> "pd.DataFrame":
     starting with a header line (no digit in its first field) naming the attributes, followed by one
     line per logged evaluation.  Beyond IOHanalyzer's checks: the file holds as many runs as the index
     lists, evaluations rise within a run and end at most at the run's ``evals``, and the index's ``best.y``
-    is the best ``raw_y`` of the run (to the ``.dat`` file's 10 significant digits).  A broken rule raises ``ValueError`` naming the file.
+    is the best ``raw_y`` of the run (to the ``.dat`` file's 10 significant digits).  A broken rule raises
+    ``ValueError`` naming the file.
 
     Returns one row per logged evaluation: ``algorithm, function_id, function_name, dim, run, instance,
     evaluations, raw_y``.
@@ -207,7 +208,8 @@ def read_analyzer_data(root) -> "pd.DataFrame":
                     raise ValueError(f"{dat}: run {k + 1}: evaluations must rise and end at most at {run['evals']}")
                 best = max(ys) if meta["maximization"] else min(ys)
                 if not math.isclose(best, float(run["best"]["y"]), rel_tol=1e-9, abs_tol=1e-12):  # .dat: 10 digits
-                    raise ValueError(f"{dat}: run {k + 1}: best raw_y {best} is not the index's best.y {run['best']['y']}")
+                    raise ValueError(f"{dat}: run {k + 1}: best raw_y {best} is not the index's best.y "
+                                     f"{run['best']['y']}")
                 rows += [(meta["algorithm"]["name"], meta["function_id"], meta["function_name"], scenario["dimension"],
                           k + 1, run["instance"], int(e), y) for e, y in zip(evals, ys)]
     return pd.DataFrame(rows, columns=["algorithm", "function_id", "function_name", "dim", "run", "instance",
