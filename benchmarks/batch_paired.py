@@ -12,22 +12,27 @@ A ratio of two of its rates is measured at one load, seconds apart: on a shared 
 versions is medians of such ratios over repeats and over processes run alternately (before, after, after,
 before), not the rates of ``simulation_speed.py --batch``, whose probes run minutes apart.
 """
-import json, sys, time
+import json
+import sys
+import time
 from pathlib import Path
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import numpy as np
 import batch_probes as bp
+
 import hexapod_gym
-from optimizers.executors import make_backend
 from hexapod_gym.batch import BatchSimulation
 from hexapod_gym.simulation import Simulation
+from optimizers.executors import make_backend
+
 
 def main():
     points, repeats = int(sys.argv[1]), int(sys.argv[2])
     problem = bp._problem(False)
     xs = bp._points(problem, points)
     kwargs = problem.settings.simulation_kwargs()
-    backends = {(e, n): make_backend(e, n, problem) for e, n in (("serial", 1), ("batched", 1), ("batched", 2), ("processes", 2))}
+    kinds = (("serial", 1), ("batched", 1), ("batched", 2), ("processes", 2))
+    backends = {(e, n): make_backend(e, n, problem) for e, n in kinds}
     for (e, n), b in backends.items():  # warm-up (worker start-up, normalisation runs)
         b.__enter__()
         run = b.run if e == "serial" else b.run_batches
@@ -39,7 +44,7 @@ def main():
     del sims
     out = {"version": hexapod_gym.__file__, "points": points, "steps": steps, "reps": []}
     fitness = None
-    for rep in range(repeats):
+    for _ in range(repeats):
         rec = {}
         for (e, n), b in backends.items():
             run = b.run if e == "serial" else b.run_batches

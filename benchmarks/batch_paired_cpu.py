@@ -8,11 +8,15 @@ recorded controls, and of one zero-action episode of the native vector env N = 8
 rollout of its own models and controls.  Prints each repeat on stderr and one JSON line at the end.  (A
 two-thread ratio cannot be measured this way: CPU time does not see parallelism.)
 """
-import json, sys, time
+import json
+import sys
+import time
 from pathlib import Path
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import numpy as np
 import batch_probes as bp
+import numpy as np
+
 import hexapod_gym
 
 
@@ -25,16 +29,18 @@ def raw_cpu(models, controls, initial):
     state = np.zeros((nbatch, nstep, initial.shape[1]))
     with mj_rollout.Rollout(nthread=0) as pool:
         t = time.process_time()
-        pool.rollout(models, datas, initial, controls, nstep=nstep, skip_checks=True, sensordata=sensordata, state=state)
+        pool.rollout(models, datas, initial, controls, nstep=nstep, skip_checks=True, sensordata=sensordata,
+                     state=state)
         return time.process_time() - t
 
 
 def main():
-    from optimizers.executors import make_backend
-    from hexapod_gym.batch import BatchSimulation
-    from hexapod_gym.simulation import Simulation
     import gymnasium as gym
+
+    from hexapod_gym.batch import BatchSimulation
     from hexapod_gym.morphology import Morphology
+    from hexapod_gym.simulation import Simulation
+    from optimizers.executors import make_backend
     points, repeats = int(sys.argv[1]), int(sys.argv[2])
     problem = bp._problem(False)
     xs = bp._points(problem, points)
@@ -54,7 +60,7 @@ def main():
     bodies = [Morphology.from_vector(lo + rng.random(len(lo)) * (hi - lo)) for _ in range(8)]
     venv = gym.make_vec(bp.ENV_ID, num_envs=8, vectorization_mode="vector_entry_point", threads=1, trace_in_info=True)
     out = {"version": hexapod_gym.__file__, "reps": []}
-    for rep in range(repeats):
+    for _ in range(repeats):
         rec = {}
         for (e, n), b in backends.items():
             run = b.run if e == "serial" else b.run_batches

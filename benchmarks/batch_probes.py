@@ -56,8 +56,8 @@ def _peak_memory_mb() -> tuple[float, float]:
 
 
 def _problem(quick: bool):
-    from hexapod_gym.fitness import Settings
     from hexapod_gym.app.problem import HexapodProblem
+    from hexapod_gym.fitness import Settings
 
     return HexapodProblem(["flat"], Settings(measured_cycles=1)) if quick else HexapodProblem()
 

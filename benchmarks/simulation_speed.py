@@ -152,7 +152,8 @@ def _fresh_process_rss(code: str) -> float:
 def _throughput_module():
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("optimizer_throughput", Path(__file__).with_name("optimizer_throughput.py"))
+    spec = importlib.util.spec_from_file_location("optimizer_throughput",
+                                                  Path(__file__).with_name("optimizer_throughput.py"))
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -310,8 +311,8 @@ def main(argv=None) -> list[dict]:
         rows.append(dict(metric=f"peak_rss_mb[{what}]", median=_fresh_process_rss(code), min="", max="", repeats=1,
                          unit="MB"))
 
-    from hexapod_gym.fitness import Settings
     from hexapod_gym.app.problem import HexapodProblem
+    from hexapod_gym.fitness import Settings
 
     throughput = _throughput_module().throughput
     if args.quick:  # flat ground, one measured cycle: exercises the path, not the paper problem's cost

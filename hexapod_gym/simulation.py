@@ -2,11 +2,13 @@
 
 Per control period (10 ms): the drives move their set-points linearly to the period's new motor
 set-points over the period's physics steps (20 of 0.5 ms; the dcmotor PD runs inside each step, in C; they are one
-call of MuJoCo's ``rollout``), and the state is copied into pre-allocated buffers: the body and joint state once per period (100 Hz, paper §3), the motor
-torques and speeds after every physics step, so that the energy integrates the battery power at the
-physics rate and each period's peak drive voltage (the saturation flag) is exact.  (With the interpolated
+call of MuJoCo's ``rollout``), and the state is copied into pre-allocated buffers: the body and joint state once
+per period (100 Hz, paper §3), the motor torques and speeds after every physics step, so that the energy
+integrates the battery power at the physics rate and each period's peak drive voltage (the saturation flag) is
+exact.  (With the interpolated
 set-points the currents are smooth: a 100 Hz point sample of them gives the initial structure's flat-ground
-energy within 0.2 %; with set-points stepped each period, a sample at the period's end underestimates it by 23 %, measured.)
+energy within 0.2 %; with set-points stepped each period, a sample at the period's end underestimates it by
+23 %, measured.)
 Then the battery voltage of the next period is set from this period's battery current,
 ``U_bat = U₀ − R_int·I_sum``, as the clamp of every drive (a 10 ms zero-order hold of the battery sag; the
 drives react to it within one control period).
@@ -344,7 +346,8 @@ class Simulation:
         qw, qx, qy, qz = state[3:7].tolist()
         n = self._normal
         # Body z axis in world coordinates, dotted with the ground normal.
-        cos_tilt = (2 * (qx * qz + qw * qy)) * n[0] + (2 * (qy * qz - qw * qx)) * n[1] + (1 - 2 * (qx * qx + qy * qy)) * n[2]
+        cos_tilt = ((2 * (qx * qz + qw * qy)) * n[0] + (2 * (qy * qz - qw * qx)) * n[1]
+                    + (1 - 2 * (qx * qx + qy * qy)) * n[2])
         if cos_tilt < self._cos_fall:
             self.termination = "fall_tilt"
 

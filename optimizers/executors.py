@@ -154,7 +154,8 @@ def evaluate_point(problem: Problem, x) -> tuple[Evaluation | None, str | None, 
     try:
         evaluation = problem.evaluate(np.asarray(x, dtype=float))
         if not isinstance(evaluation, Evaluation):
-            raise TypeError(f"{type(problem).__name__}.evaluate returned {type(evaluation).__name__}, not an Evaluation")
+            raise TypeError(f"{type(problem).__name__}.evaluate returned {type(evaluation).__name__}, "
+                            "not an Evaluation")
         return evaluation, None, time.perf_counter() - start
     except Exception:
         return None, traceback.format_exc(), time.perf_counter() - start
@@ -228,7 +229,7 @@ class Backend(ABC):
         for (index, x), raw in zip(items, evaluate_points(self.problem, [x for _, x in items], self.threads)):
             yield _outcome(index, x, raw)
 
-    def close(self, cancel: bool = False) -> None:
+    def close(self, cancel: bool = False) -> None:  # noqa: B027 (optional hook: a backend without workers has nothing to release)
         """Release workers this backend started (``cancel``: do not wait for evaluations in flight)."""
 
     def __enter__(self):

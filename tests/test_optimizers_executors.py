@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
-import re
 import logging
+import re
 
 import numpy as np
 import pytest
@@ -12,6 +12,7 @@ import pytest
 import optimizers
 from optimizers import PENALTY_FITNESS, TIMING_COLUMNS, QuadraticProblem, RunStore
 from optimizers.executors import make_backend
+
 from test_optimizers_problems import CountingProblem, FailingProblem, KillingProblem
 
 PROBLEM = QuadraticProblem(4, x0=np.ones(4))
@@ -52,7 +53,8 @@ def test_dask_local_cluster_gives_the_serial_history(serial):
 def test_a_scheduler_address_a_user_client_and_a_user_executor_give_the_serial_history(serial, dask_client):
     address = "dask://" + dask_client.scheduler.address.removeprefix("tcp://")
     assert _reproducible(optimizers.minimize(PROBLEM, BUDGET, executor=address, **RUN)).equals(_reproducible(serial))
-    assert _reproducible(optimizers.minimize(PROBLEM, BUDGET, executor=dask_client, **RUN)).equals(_reproducible(serial))
+    on_client = optimizers.minimize(PROBLEM, BUDGET, executor=dask_client, **RUN)
+    assert _reproducible(on_client).equals(_reproducible(serial))
     with cf.ThreadPoolExecutor(3) as pool:
         assert _reproducible(optimizers.minimize(PROBLEM, BUDGET, executor=pool, **RUN)).equals(_reproducible(serial))
     assert dask_client.status == "running"  # a user's client is not closed
@@ -151,8 +153,8 @@ def test_a_worker_death_in_a_user_executor_is_a_clear_error():
 def test_the_real_simulation_gives_the_same_bits_on_every_executor():
     """Issue 9: same morphology and scenario, same fitness bit for bit, serially, on processes, on Dask and
     batched on two threads."""
-    from hexapod_gym.fitness import Settings
     from hexapod_gym.app.problem import HexapodProblem
+    from hexapod_gym.fitness import Settings
 
     problem = HexapodProblem(["uphill30"], Settings(measured_cycles=1),
                              parameters=["body_height", "foot_damping", "outer_femur_length"])

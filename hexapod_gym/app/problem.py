@@ -67,7 +67,8 @@ class HexapodProblem(Problem):
         names = tuple(parameters) if parameters is not None else PARAMETER_NAMES
         unknown = [n for n in names if n not in PARAMETER_NAMES]
         if unknown:
-            raise ValueError(f"unknown parameter(s) {', '.join(map(repr, unknown))}; valid: {', '.join(PARAMETER_NAMES)}")
+            raise ValueError(f"unknown parameter(s) {', '.join(map(repr, unknown))}; "
+                             f"valid: {', '.join(PARAMETER_NAMES)}")
         base = Morphology.from_mapping(dict(fixed or {}))  # validates the fixed values too
         self.fixed = {n: v for n, v in base.to_dict().items() if n not in names}
         bounds = dict(bounds or {})
@@ -165,7 +166,8 @@ class HexapodProblem(Problem):
         d = super().describe()
         d.update(
             scenarios=[dict(name=w.name, slope_deg=w.scenario.slope_deg, payload_kg=w.scenario.payload_kg,
-                            friction=w.scenario.friction, gait=w.scenario.gait, weight=w.weight) for w in self.scenarios],
+                            friction=w.scenario.friction, gait=w.scenario.gait, weight=w.weight)
+                       for w in self.scenarios],
             fixed=self.fixed,
             settings={k: v for k, v in vars(self.settings).items() if k != "constants"} | {
                 "weights": dict(self.settings.weights), "constants": self.settings.constants.fingerprint()},

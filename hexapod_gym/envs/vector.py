@@ -133,7 +133,7 @@ class SzabadkaVectorEnv(VectorEnv):
         if a.shape != (self.num_envs,) + self.single_action_space.shape:
             raise ValueError(f"actions must have shape {(self.num_envs,) + self.single_action_space.shape}, "
                              f"got {a.shape}")
-        envs, n = self.envs, self.num_envs
+        envs = self.envs
         reset_infos, begun = {}, {}
         stepping = []
         for i, env in enumerate(envs):
