@@ -19,7 +19,18 @@ from ..scenario import Scenario
 from ..simulation import Simulation, joint_to_motor
 from ..trace import rpy_of
 
-__all__ = ["SzabadkaEnv"]
+__all__ = ["SzabadkaEnv", "checked_action"]
+
+
+def checked_action(a: np.ndarray, space: spaces.Box, control: str) -> np.ndarray:
+    """``a`` (one action, or a stack of them) as floats, refused if not finite or outside ``space`` (1e-6 slack)."""
+    a = a.astype(float)
+    lo, hi = space.low, space.high
+    if not np.all(np.isfinite(a)):
+        raise ValueError("action must be finite")
+    if np.any(a < lo - 1e-6) or np.any(a > hi + 1e-6):
+        raise ValueError(f"action outside the action space [{lo.min():g}, {hi.max():g}] (control={control!r})")
+    return a
 
 _N_OBS = 67
 _N_LINEAR = 59  # observations 0–58: a linear map of (qpos, qvel)
@@ -391,13 +402,7 @@ class SzabadkaEnv(gym.Env):
         if self.control == "residual" and not np.count_nonzero(a):
             ctrl = None  # the built-in gait exactly
         else:
-            a = a.astype(float)
-            lo, hi = self.action_space.low, self.action_space.high
-            if not np.all(np.isfinite(a)):
-                raise ValueError("action must be finite")
-            if np.any(a < lo - 1e-6) or np.any(a > hi + 1e-6):
-                raise ValueError(f"action outside the action space [{lo.min():g}, {hi.max():g}] "
-                                 f"(control={self.control!r})")
+            a = checked_action(a, self.action_space, self.control)
             targets = sim.desired[k] + self.action_scale * a.reshape(6, 4) if self.control == "residual" \
                 else a.reshape(6, 4)
             ctrl = joint_to_motor(targets, self.constants)

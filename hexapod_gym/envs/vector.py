@@ -20,7 +20,7 @@ from gymnasium.vector.utils import batch_space
 
 from .._validate import is_whole
 from ..batch import BatchSimulation
-from .szabadka import SzabadkaEnv
+from .szabadka import SzabadkaEnv, checked_action
 
 __all__ = ["SzabadkaVectorEnv", "make_named_vector_env"]
 
@@ -186,13 +186,7 @@ class SzabadkaVectorEnv(VectorEnv):
         if first.control == "residual":
             rows = rows[np.count_nonzero(a[rows], axis=1) > 0]  # a zero action: the built-in gait exactly
         if len(rows):
-            act = a[rows].astype(float)
-            lo, hi = first.action_space.low, first.action_space.high
-            if not np.all(np.isfinite(act)):
-                raise ValueError("action must be finite")
-            if np.any(act < lo - 1e-6) or np.any(act > hi + 1e-6):
-                raise ValueError(f"action outside the action space [{lo.min():g}, {hi.max():g}] "
-                                 f"(control={first.control!r})")
+            act = checked_action(a[rows], first.action_space, first.control)
             act = act.reshape(len(rows), 6, 4)
             if first.control == "residual":
                 desired = np.stack([envs[i]._sim.desired[envs[i]._sim.k] for i in rows.tolist()])
