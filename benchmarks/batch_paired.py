@@ -26,12 +26,13 @@ from hexapod_gym.simulation import Simulation
 from optimizers.executors import make_backend
 
 
-def main():
-    points, repeats = int(sys.argv[1]), int(sys.argv[2])
+def setup(points: int, kinds) -> tuple:
+    """The paired tools' common start: ``points`` random points of the 3-scenario problem, the ``kinds``
+    backends (executor, workers) warmed up once, and the same points' physics steps and recorded rollout inputs
+    (``batch_probes._recorded``) for the raw-rollout rates."""
     problem = bp._problem(False)
     xs = bp._points(problem, points)
     kwargs = problem.settings.simulation_kwargs()
-    kinds = (("serial", 1), ("batched", 1), ("batched", 2), ("processes", 2))
     backends = {(e, n): make_backend(e, n, problem) for e, n in kinds}
     for (e, n), b in backends.items():  # warm-up (worker start-up, normalisation runs)
         b.__enter__()
@@ -40,8 +41,13 @@ def main():
     sims = [Simulation(problem.morphology(x), ws.scenario, **kwargs) for x in xs for ws in problem.scenarios]
     BatchSimulation(sims, threads=1).run()
     steps = sum(s.k for s in sims) * sims[0]._ns
-    models, controls, initial = bp._recorded(sims)
-    del sims
+    return xs, backends, steps, bp._recorded(sims)
+
+
+def main():
+    points, repeats = int(sys.argv[1]), int(sys.argv[2])
+    kinds = (("serial", 1), ("batched", 1), ("batched", 2), ("processes", 2))
+    xs, backends, steps, (models, controls, initial) = setup(points, kinds)
     out = {"version": hexapod_gym.__file__, "points": points, "steps": steps, "reps": []}
     fitness = None
     for _ in range(repeats):

@@ -16,6 +16,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import batch_probes as bp
 import numpy as np
+from batch_paired import setup
 
 import hexapod_gym
 
@@ -37,24 +38,9 @@ def raw_cpu(models, controls, initial):
 def main():
     import gymnasium as gym
 
-    from hexapod_gym.batch import BatchSimulation
     from hexapod_gym.morphology import Morphology
-    from hexapod_gym.simulation import Simulation
-    from optimizers.executors import make_backend
     points, repeats = int(sys.argv[1]), int(sys.argv[2])
-    problem = bp._problem(False)
-    xs = bp._points(problem, points)
-    kwargs = problem.settings.simulation_kwargs()
-    backends = {(e, n): make_backend(e, n, problem) for e, n in (("serial", 1), ("batched", 1))}
-    for (e, n), b in backends.items():
-        b.__enter__()
-        run = b.run if e == "serial" else b.run_batches
-        list(run(list(enumerate(bp._points(problem, n, seed=1)))))
-    sims = [Simulation(problem.morphology(x), ws.scenario, **kwargs) for x in xs for ws in problem.scenarios]
-    BatchSimulation(sims, threads=1).run()
-    steps = sum(s.k for s in sims) * sims[0]._ns
-    models, controls, initial = bp._recorded(sims)
-    del sims
+    xs, backends, steps, (models, controls, initial) = setup(points, (("serial", 1), ("batched", 1)))
     lo, hi = bp._box()
     rng = np.random.default_rng(0)
     bodies = [Morphology.from_vector(lo + rng.random(len(lo)) * (hi - lo)) for _ in range(8)]
