@@ -72,12 +72,10 @@ __all__ = ["run_pareto", "write_pareto_outputs", "reference_designs", "evaluate_
 
 #: Default optimiser of ``pareto``.
 DEFAULT_OPTIMIZER = "nsga2"
-#: Default budget, 35 generations of 40: about 10 minutes on 2 cores at the 2.40 evaluations/s that the README's
-#: performance table measured for the 3-scenario problem on 2 processes (an evaluation is the same three
-#: simulations as ``optimize``'s; the multi-objective bookkeeping costs milliseconds per generation).  Under
-#: the load of six agents on the 2 cores we measured 0.48 evaluations/s instead (README, "The design
-#: trade-off as a Pareto front").
-DEFAULT_BUDGET = 1400
+#: Default budget, 30 generations of 40: about 10 minutes on 2 cores — the main job's 1200 evaluations of the
+#: same three simulations took 10 min 42 s on 2 quiet cores (README, performance table; the multi-objective
+#: bookkeeping costs milliseconds per generation).
+DEFAULT_BUDGET = 1200
 #: Hypervolume reference point per objective, relative to the initial structure (module docstring).
 REFERENCE_POINT = 1.1
 #: The paper's Table 7 columns (``hexapod_gym.paper_optimum``).
