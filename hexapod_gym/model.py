@@ -116,25 +116,54 @@ def _dcmotor(act: mujoco.MjsActuator, c: PhysicalConstants) -> None:
 
 def build_spec(morphology: Morphology, scenario: Scenario,
                constants: PhysicalConstants) -> tuple[mujoco.MjSpec, LegLayout]:
-    c = constants
-    g, ms, fr = c.geometry, c.masses, c.friction
-    lay = leg_layout(morphology, c)
+    """The robot on its scenario's ground as an ``MjSpec`` (not compiled), and the legs' layout.
+
+    Built in named parts, in this order (the order fixes the compiled model's element indices): solver
+    options, visuals, the ground, the body, each leg with its drives, the sensors, the camera.
+    """
+    lay = leg_layout(morphology, constants)
     spec = mujoco.MjSpec()
     spec.modelname = "szabadka3"
-    spec.option.timestep = c.simulation.timestep
-    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{c.simulation.integrator.upper()}")
-    spec.option.iterations = c.simulation.solver_iterations
-    spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{c.simulation.friction_cone.upper()}")
-    spec.option.impratio = c.simulation.impratio
-    spec.option.noslip_iterations = c.simulation.noslip_iterations
-    spec.option.jacobian = getattr(mujoco.mjtJacobian, f"mjJAC_{c.simulation.jacobian.upper()}")
+    _solver_options(spec, constants)
+    _visuals(spec)
+    ground_q = _ground(spec, scenario, constants)
+    pos0 = _rotation(ground_q)[:, 2] * morphology.body_height  # the torso starts body_height above the ground
+    torso = _body(spec, morphology, scenario, lay, constants, pos0, ground_q)
+    for i, leg in enumerate(LEG_NAMES):
+        _leg(torso, i, leg, morphology, scenario, lay, constants)
+        _leg_drives(spec, leg, constants)
+    _sensors(spec)
+    # World-aligned camera following the robot's centre of mass (the world's subtree COM), so a slope
+    # shows as a slope.
+    spec.worldbody.add_camera(name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+                              pos=(pos0 + [0.6, -0.9, 0.45]).tolist(), xyaxes=[0.83, 0.55, 0, -0.2, 0.3, 0.93])
+    return spec, lay
+
+
+#: Contact filters of the robot's colliding geoms and of its drawn-only geoms (no mass, or mass without contact).
+_ROBOT = dict(contype=_ROBOT_TYPE, conaffinity=_ROBOT_AFFINITY)
+_VISUAL = dict(contype=0, conaffinity=0)
+
+
+def _solver_options(spec: mujoco.MjSpec, c: PhysicalConstants) -> None:
+    """Integrator, constraint solver and gravity (``SimulationConstants``, SPEC §2)."""
+    sim = c.simulation
+    spec.option.timestep = sim.timestep
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{sim.integrator.upper()}")
+    spec.option.iterations = sim.solver_iterations
+    spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{sim.friction_cone.upper()}")
+    spec.option.impratio = sim.impratio
+    spec.option.noslip_iterations = sim.noslip_iterations
+    spec.option.jacobian = getattr(mujoco.mjtJacobian, f"mjJAC_{sim.jacobian.upper()}")
     spec.option.gravity = [0.0, 0.0, -GRAVITY]
+    spec.compiler.degree = False
+
+
+def _visuals(spec: mujoco.MjSpec) -> None:
+    """Offscreen buffer, shadows and the textures (nothing here changes the physics)."""
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1080
     spec.visual.map.shadowclip = 0.3  # a tight shadow frustum: no shadow-map specks on the far ground
-    spec.compiler.degree = False
-
-    # ----------------------------------------------------------------- ground, tilted for the slope
     tex = spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D,
                            builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=64, height=64,
                            rgb1=[0.55, 0.57, 0.6], rgb2=[0.42, 0.44, 0.47])
@@ -143,112 +172,120 @@ def build_spec(morphology: Morphology, scenario: Scenario,
     mat = spec.add_material(name="ground")
     mat.textures[int(mujoco.mjtTextureRole.mjTEXROLE_RGB)] = tex.name
     mat.texrepeat = [20, 20]
+
+
+def _ground(spec: mujoco.MjSpec, scenario: Scenario, c: PhysicalConstants) -> np.ndarray:
+    """The light and the ground plane, pitched by the scenario's slope; returns the slope's quaternion."""
+    fr = c.friction
     world = spec.worldbody
     world.add_light(name="sun", pos=[0, 0, 3], dir=[0, 0, -1], type=int(mujoco.mjtLightType.mjLIGHT_DIRECTIONAL))
     ground_q = _pitch_quat(scenario.slope_rad)
     world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[10, 10, 0.1], quat=ground_q,
                    material="ground", friction=[scenario.friction, fr.torsional, fr.rolling], priority=1,
                    solref=list(fr.ground_solref), contype=_GROUND_TYPE, conaffinity=_GROUND_AFFINITY)
+    return ground_q
 
-    rot = _rotation(ground_q)
-    normal = rot[:, 2]
-    pos0 = normal * morphology.body_height
 
-    # ----------------------------------------------------------------- body
-    torso = world.add_body(name="torso", pos=pos0.tolist(), quat=ground_q.tolist())
+def _body(spec: mujoco.MjSpec, morphology: Morphology, scenario: Scenario, lay: LegLayout, c: PhysicalConstants,
+          pos0: np.ndarray, ground_q: np.ndarray) -> mujoco.MjsBody:
+    """The torso on its free joint: shell, electronics, payload and the IMU site; returns it."""
+    g, ms = c.geometry, c.masses
+    torso = spec.worldbody.add_body(name="torso", pos=pos0.tolist(), quat=ground_q.tolist())
     torso.add_freejoint(name="root")
     shell_mass = ms.body_shell * lay.body_width / ms.body_reference_width
-    robot = dict(contype=_ROBOT_TYPE, conaffinity=_ROBOT_AFFINITY)
-    visual = dict(contype=0, conaffinity=0)
     torso.add_geom(name="shell", type=mujoco.mjtGeom.mjGEOM_BOX, mass=shell_mass,
                    size=[g.body_length / 2, lay.body_width / 2, g.body_height_shell / 2],
-                   rgba=[0.85, 0.55, 0.15, 1], **robot)
+                   rgba=[0.85, 0.55, 0.15, 1], **_ROBOT)
     ex, ey, ez = g.electronics_size
     epos = [morphology.electronics_cog_x_offset, 0.0, morphology.electronics_cog_z_offset]
     torso.add_geom(name="electronics", type=mujoco.mjtGeom.mjGEOM_BOX, mass=ms.electronics,
-                   size=[ex / 2, ey / 2, ez / 2], pos=epos, group=3, rgba=[0.15, 0.3, 0.7, 1], **robot)
+                   size=[ex / 2, ey / 2, ez / 2], pos=epos, group=3, rgba=[0.15, 0.3, 0.7, 1], **_ROBOT)
     # what is drawn of it: 1 mm smaller, so faces flush with the shell's do not flicker (no mass, no contact)
     torso.add_geom(name="electronics_visual", type=mujoco.mjtGeom.mjGEOM_BOX, mass=0.0,
-                   size=[ex / 2 - 1e-3, ey / 2 - 1e-3, ez / 2 - 1e-3], pos=epos, rgba=[0.15, 0.3, 0.7, 1], **visual)
+                   size=[ex / 2 - 1e-3, ey / 2 - 1e-3, ez / 2 - 1e-3], pos=epos, rgba=[0.15, 0.3, 0.7, 1], **_VISUAL)
     px, py, pz = g.payload_size
     torso.add_geom(name="payload", type=mujoco.mjtGeom.mjGEOM_BOX, mass=scenario.payload_kg,
                    size=[px / 2, py / 2, pz / 2], pos=[0.0, 0.0, g.body_height_shell / 2 + pz / 2],
-                   rgba=[0.5, 0.5, 0.5, 1.0 if scenario.payload_kg > 0 else 0.0], **robot)
+                   rgba=[0.5, 0.5, 0.5, 1.0 if scenario.payload_kg > 0 else 0.0], **_ROBOT)
     torso.add_site(name="imu", pos=[0, 0, 0], size=[0.005, 0.005, 0.005])
+    return torso
 
+
+def _leg(torso: mujoco.MjsBody, i: int, leg: str, morphology: Morphology, scenario: Scenario, lay: LegLayout,
+         c: PhysicalConstants) -> None:
+    """Leg ``i``'s chain on the torso: body module (q4), femur on the differential's two hinges (ψ, α),
+    tibia on the knee (β), and the foot on its spring-damper slide."""
+    g, ms, fr = c.geometry, c.masses, c.friction
+    armature = c.motor.reflected_inertia
+    s = float(lay.side[i])
+    lf, lt = float(lay.femur_length[i]), float(lay.tibia_length[i])
+    attach = lay.attachment[i].tolist()
+    torso.add_geom(name=f"{leg}_body_module_unit", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                   mass=ms.body_module_unit, size=[*g.body_module_geom, 0], pos=attach,
+                   quat=[math.sqrt(0.5), math.sqrt(0.5), 0, 0], rgba=[0.2, 0.2, 0.2, 1], **_VISUAL)
+    module = torso.add_body(name=f"{leg}_module", pos=attach)
+    module.add_joint(name=f"{leg}_body_module", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0],
+                     armature=armature, frictionloss=fr.coulomb, damping=fr.viscous)
+    module.add_geom(name=f"{leg}_differential", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                    size=[g.differential_radius, 0, 0], mass=ms.differential_unit, rgba=[0.3, 0.3, 0.3, 1],
+                    **_VISUAL)
+
+    femur = module.add_body(name=f"{leg}_femur")
+    femur.add_joint(name=f"{leg}_swing", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, -s])
+    femur.add_joint(name=f"{leg}_lift", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[s, 0, 0])
+    femur.add_geom(name=f"{leg}_femur", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[g.segment_radius, 0, 0],
+                   fromto=[0, 0, 0, 0, s * lf, 0], mass=ms.femur_per_m * lf, rgba=[0.75, 0.75, 0.78, 1], **_ROBOT)
+    femur.add_geom(name=f"{leg}_knee_unit", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[g.knee_unit_radius, 0, 0],
+                   pos=[0, s * lf, 0], mass=ms.knee_unit, rgba=[0.3, 0.3, 0.3, 1], **_VISUAL)
+
+    tibia = femur.add_body(name=f"{leg}_tibia", pos=[0, s * lf, 0])
+    tibia.add_joint(name=f"{leg}_knee", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[-s, 0, 0],
+                    armature=armature, frictionloss=fr.coulomb, damping=fr.viscous)
+    tibia.add_geom(name=f"{leg}_tibia", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                   size=[g.segment_radius * g.tibia_radius_ratio, 0, 0],
+                   fromto=[0, 0, 0, 0, s * max(lt - g.foot_radius - g.foot_travel, 1e-3), 0],
+                   mass=ms.tibia_per_m * lt, rgba=[0.75, 0.75, 0.78, 1], **_ROBOT)
+
+    foot = tibia.add_body(name=f"{leg}_foot", pos=[0, s * lt, 0])
+    foot.add_joint(name=f"{leg}_foot_spring", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, s, 0],
+                   stiffness=morphology.foot_spring_stiffness, damping=morphology.foot_damping,
+                   range=[-g.foot_travel, g.foot_travel], limited=mujoco.mjtLimited.mjLIMITED_TRUE)
+    foot.add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[g.foot_radius, 0, 0],
+                  mass=ms.foot, friction=[scenario.friction, fr.torsional, fr.rolling], rgba=[0.1, 0.1, 0.1, 1],
+                  **_ROBOT)
+    foot.add_site(name=f"{leg}_foot_site", size=[g.foot_radius * 1.05, 0, 0])
+
+
+def _leg_drives(spec: mujoco.MjSpec, leg: str, c: PhysicalConstants) -> None:
+    """The leg's four drives: the differential's two motors act on tendons ``g·(ψ ± α)``, the body-module
+    and knee motors on their joints; each a DC motor with its reducer and PID (``_dcmotor``)."""
+    fr = c.friction
     gdiff = c.drive.differential_coefficient
     armature = c.motor.reflected_inertia
-    for i, leg in enumerate(LEG_NAMES):
-        s = float(lay.side[i])
-        lf, lt = float(lay.femur_length[i]), float(lay.tibia_length[i])
-        attach = lay.attachment[i].tolist()
-        torso.add_geom(name=f"{leg}_body_module_unit", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                       mass=ms.body_module_unit, size=[*g.body_module_geom, 0], pos=attach,
-                       quat=[math.sqrt(0.5), math.sqrt(0.5), 0, 0], rgba=[0.2, 0.2, 0.2, 1], **visual)
-        module = torso.add_body(name=f"{leg}_module", pos=attach)
-        module.add_joint(name=f"{leg}_body_module", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0],
-                         armature=armature, frictionloss=fr.coulomb, damping=fr.viscous)
-        module.add_geom(name=f"{leg}_differential", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                        size=[g.differential_radius, 0, 0], mass=ms.differential_unit, rgba=[0.3, 0.3, 0.3, 1],
-                        **visual)
+    for unit, sign in (("diff_a", 1.0), ("diff_b", -1.0)):
+        ten = spec.add_tendon(name=f"{leg}_{unit}", armature=armature, frictionloss=fr.coulomb,
+                              damping=[fr.viscous, 0.0, 0.0])
+        ten.wrap_joint(f"{leg}_swing", gdiff)
+        ten.wrap_joint(f"{leg}_lift", sign * gdiff)
+    for unit in UNIT_KINDS:
+        trn = mujoco.mjtTrn.mjTRN_TENDON if unit in ("diff_a", "diff_b") else mujoco.mjtTrn.mjTRN_JOINT
+        _dcmotor(spec.add_actuator(name=f"{leg}_{unit}", target=f"{leg}_{unit}", trntype=trn), c)
 
-        femur = module.add_body(name=f"{leg}_femur")
-        femur.add_joint(name=f"{leg}_swing", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, -s])
-        femur.add_joint(name=f"{leg}_lift", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[s, 0, 0])
-        femur.add_geom(name=f"{leg}_femur", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[g.segment_radius, 0, 0],
-                       fromto=[0, 0, 0, 0, s * lf, 0], mass=ms.femur_per_m * lf, rgba=[0.75, 0.75, 0.78, 1], **robot)
-        femur.add_geom(name=f"{leg}_knee_unit", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[g.knee_unit_radius, 0, 0],
-                       pos=[0, s * lf, 0], mass=ms.knee_unit, rgba=[0.3, 0.3, 0.3, 1], **visual)
 
-        tibia = femur.add_body(name=f"{leg}_tibia", pos=[0, s * lf, 0])
-        tibia.add_joint(name=f"{leg}_knee", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[-s, 0, 0],
-                        armature=armature, frictionloss=fr.coulomb, damping=fr.viscous)
-        tibia.add_geom(name=f"{leg}_tibia", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                       size=[g.segment_radius * g.tibia_radius_ratio, 0, 0],
-                       fromto=[0, 0, 0, 0, s * max(lt - g.foot_radius - g.foot_travel, 1e-3), 0],
-                       mass=ms.tibia_per_m * lt, rgba=[0.75, 0.75, 0.78, 1], **robot)
-
-        foot = tibia.add_body(name=f"{leg}_foot", pos=[0, s * lt, 0])
-        foot.add_joint(name=f"{leg}_foot_spring", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, s, 0],
-                       stiffness=morphology.foot_spring_stiffness, damping=morphology.foot_damping,
-                       range=[-g.foot_travel, g.foot_travel], limited=mujoco.mjtLimited.mjLIMITED_TRUE)
-        foot.add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[g.foot_radius, 0, 0],
-                      mass=ms.foot, friction=[scenario.friction, fr.torsional, fr.rolling], rgba=[0.1, 0.1, 0.1, 1],
-                      **robot)
-        foot.add_site(name=f"{leg}_foot_site", size=[g.foot_radius * 1.05, 0, 0])
-
-        for unit, sign in (("diff_a", 1.0), ("diff_b", -1.0)):
-            ten = spec.add_tendon(name=f"{leg}_{unit}", armature=armature, frictionloss=fr.coulomb,
-                                  damping=[fr.viscous, 0.0, 0.0])
-            ten.wrap_joint(f"{leg}_swing", gdiff)
-            ten.wrap_joint(f"{leg}_lift", sign * gdiff)
-
-        for unit in UNIT_KINDS:
-            if unit in ("diff_a", "diff_b"):
-                act = spec.add_actuator(name=f"{leg}_{unit}", target=f"{leg}_{unit}",
-                                        trntype=mujoco.mjtTrn.mjTRN_TENDON)
-            else:
-                act = spec.add_actuator(name=f"{leg}_{unit}", target=f"{leg}_{unit}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            _dcmotor(act, c)
-
+def _sensors(spec: mujoco.MjSpec) -> None:
+    """Foot touch, body-ground contact, and every actuator's force and velocity (in actuator order: one copy of
+    sensordata per physics step records all the simulation needs at the physics rate)."""
     for leg in LEG_NAMES:
         spec.add_sensor(name=f"{leg}_touch", type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE,
                         objname=f"{leg}_foot_site")
     spec.add_sensor(name="body_contact", type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_BODY,
                     objname="torso", reftype=mujoco.mjtObj.mjOBJ_GEOM, refname="ground", intprm=[1, 0, 1])
-    # Every actuator's force and velocity as sensors, in actuator order: one copy of sensordata per
-    # physics step records all the simulation needs at 1 kHz.
     for kind, stype in (("force", mujoco.mjtSensor.mjSENS_ACTUATORFRC),
                         ("velocity", mujoco.mjtSensor.mjSENS_ACTUATORVEL)):
         for leg in LEG_NAMES:
             for unit in UNIT_KINDS:
                 spec.add_sensor(name=f"{leg}_{unit}_{kind}", type=stype, objtype=mujoco.mjtObj.mjOBJ_ACTUATOR,
                                 objname=f"{leg}_{unit}")
-    # World-aligned camera following the robot's centre of mass (the world's subtree COM), so a slope
-    # shows as a slope.
-    world.add_camera(name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM, pos=(pos0 + [0.6, -0.9, 0.45]).tolist(),
-                     xyaxes=[0.83, 0.55, 0, -0.2, 0.3, 0.93])
-    return spec, lay
 
 
 def _rotation(quat: np.ndarray) -> np.ndarray:
