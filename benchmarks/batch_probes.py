@@ -132,11 +132,11 @@ def _recorded(sims) -> tuple[list, np.ndarray, np.ndarray]:
     import mujoco
 
     full = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    longest = max(s.k for s in sims)
+    longest = max(s.periods_run for s in sims)
     controls = np.zeros((len(sims), longest * sims[0]._ns, sims[0].model.nu))
     initial = np.zeros((len(sims), mujoco.mj_stateSize(sims[0].model, full)))
     for i, s in enumerate(sims):
-        ramp = s.ramp_plan[:s.k].reshape(-1, s.model.nu)
+        ramp = s.ramp_plan[:s.periods_run].reshape(-1, s.model.nu)
         controls[i, :len(ramp)] = ramp
         controls[i, len(ramp):] = ramp[-1]
         s.reset()
@@ -153,7 +153,7 @@ def limit(points: int, quick: bool) -> dict:
     sims = [Simulation(problem.morphology(x), ws.scenario, **kwargs) for x in _points(problem, points)
             for ws in problem.scenarios]
     BatchSimulation(sims, threads=1).run()
-    steps = sum(s.k for s in sims) * sims[0]._ns
+    steps = sum(s.periods_run for s in sims) * sims[0]._ns
     models, controls, initial = _recorded(sims)
     return {"raw_steps_per_s_1": _raw_rate(models, controls, initial, 0),
             "raw_steps_per_s_2": _raw_rate(models, controls, initial, 2), "steps": steps}

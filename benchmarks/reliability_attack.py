@@ -143,7 +143,7 @@ def attack_env(t: Tally) -> None:
                                 ("out of range", np.full(24, 2.0, np.float32), ["outside the action space"]),
                                 ("inf", np.full(24, np.inf), ["finite"])]:
         ok, msg = _raises_one_line(lambda action=action: env.step(action), *words)
-        t.record("env input", ok and env.unwrapped.simulation.k == 0, f"{what}: {msg}")
+        t.record("env input", ok and env.unwrapped.simulation.periods_run == 0, f"{what}: {msg}")
     for what, opts, words in [("unknown option", {"seed": 1}, ["unknown reset option"]),
                               ("bad morphology", {"morphology": {"body_height": -1}}, ["body_height"]),
                               ("morphology string", {"morphology": "tall"}, ["string"])]:

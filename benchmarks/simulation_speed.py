@@ -91,7 +91,7 @@ def simulate_rate(sim: Simulation) -> float:
     sim.reset()
     t = time.perf_counter()
     sim.run()
-    return sim.k * sim.constants.simulation.substeps / (time.perf_counter() - t)
+    return sim.periods_run * sim.constants.simulation.substeps / (time.perf_counter() - t)
 
 
 def make_env(scenario: Scenario):

@@ -26,9 +26,10 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
+from . import electromechanics as em
 from ._validate import is_whole
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
-from .simulation import _WARNINGS, Simulation
+from .simulation import _WARNINGS, Simulation, tilt_cosine
 from .trace import Trace
 
 __all__ = ["BatchSimulation", "simulate_batch"]
@@ -129,7 +130,7 @@ class BatchSimulation:
         self._plan = np.zeros((n, longest, m.nu))  # each member's per-period motor set-points (its ctrl_plan)
         for i, s in enumerate(sims):
             self._plan[i, :s._n] = s.ctrl_plan
-        self._w = sims[0]._ramp_w  # (substeps, 1): the same for every member (same substeps)
+        self._w = sims[0]._hold_weights  # (substeps, 1): the same for every member (same substeps)
         self._kt = np.array([s._kt for s in sims])
         self._u_open = np.array([s._u_open for s in sims])
         self._r_int = np.array([s._r_int for s in sims])
@@ -146,11 +147,11 @@ class BatchSimulation:
         self._force_cols = slice(r.sensor_actuator_force, r.sensor_actuator_force + m.nu)
         # each member's battery current after each step and last set-point live in rows of these; the
         # member's own attributes are views of its row (rebound each period: a reset gives it new arrays)
-        self._i_fine = np.zeros((n, self._ns))
+        self._step_current = np.zeros((n, self._ns))
         self._i_buf = np.zeros((n, self._ns))  # work buffers of the battery update
-        self._abs = np.zeros((n, self._ns, m.nu))
+        self._abs_torque = np.zeros((n, self._ns, m.nu))
         self._last = np.zeros((n, m.nu))
-        self._i_fine_rows = list(self._i_fine)
+        self._step_current_rows = list(self._step_current)
         self._last_rows = list(self._last)
 
     def advance(self, ctrls: Sequence[np.ndarray | None] | None = None,
@@ -196,23 +197,23 @@ class BatchSimulation:
             if not batched:
                 return live
         j = len(batched)
-        ks = np.array([sims[i].k for i in batched], dtype=np.intp)
+        ks = np.array([sims[i].periods_run for i in batched], dtype=np.intp)
         # the set-points: start + w·(target − start) for all members at once; on the plan the start is the
         # plan's previous set-point (as Simulation.ramp_plan), off it the last set-point applied
         start = self._plan[ids, np.maximum(ks - 1, 0)]
         target = self._plan[ids, ks]
         for row, i in enumerate(batched):
             s = sims[i]
-            k = s.k
+            k = s.periods_run
             if joint_targets is not None and joint_targets[i] is not None:
                 s._targets[k] = joint_targets[i]
             ctrl = None if ctrls is None else ctrls[i]
-            if ctrl is not None or not s._on_plan:
+            if ctrl is not None or not s._following_plan:
                 start[row] = s._last_ctrl
                 if ctrl is not None:
                     target[row] = ctrl
-                s._on_plan = ctrl is None
-            s._vlim[k] = s._vmax[0]
+                s._following_plan = ctrl is None
+            s._vmax_record[k] = s._vmax_live[0]
         control = self._control[:j]
         np.multiply(self._w, (target - start)[:, None, :], out=control)
         np.add(start[:, None, :], control, out=control)
@@ -226,20 +227,20 @@ class BatchSimulation:
             failed = {int(i): engine.error(int(i)) for i in exc.ids}
         # the battery: U₀ − R·(mean battery current of the period), clamped to [0, U₀] (Simulation._end_period)
         if self._linear:
-            i_fine = np.add.reduce(np.abs(fine[:, :, self._force_cols], out=self._abs[:j]), axis=2,
+            i_fine = np.add.reduce(np.abs(fine[:, :, self._force_cols], out=self._abs_torque[:j]), axis=2,
                                    out=self._i_buf[:j])
             i_fine /= self._kt[ids, None]
-        else:  # the PWM driver's current, per member from its record (Simulation._battery_current_fine)
+        else:  # the PWM driver's current, per member from its record (Simulation._step_battery_current)
             i_fine = np.zeros((j, self._ns))
             for row, i in enumerate(batched):
                 if i not in failed:
                     s = sims[i]
-                    s._fine[s.k] = fine[row]
-                    i_fine[row] = s._battery_current_fine(s.k, s.k + 1)[0]
+                    s._step_sensors[s.periods_run] = fine[row]
+                    i_fine[row] = s._step_battery_current(s.periods_run, s.periods_run + 1)[0]
         i_mean = np.add.reduce(i_fine, axis=1) / self._ns
         u_open = self._u_open[ids]
-        vmax = np.minimum(np.maximum(u_open - self._r_int[ids] * i_mean, 0.0), u_open)
-        self._i_fine[ids] = i_fine
+        vmax = em.drive_voltage_limit(i_mean, u_open, self._r_int[ids])
+        self._step_current[ids] = i_fine
         # the checks of Simulation._check, for all members at once
         q0, nq = self._q0, self._nq
         rows = state[ids, :q0 + nq + 6]  # time, qpos and the first 6 of qvel
@@ -250,33 +251,32 @@ class BatchSimulation:
         diverged = late | ~np.isfinite(probe)
         qw, qx, qy, qz = (rows[:, q0 + c] for c in range(3, 7))
         nrm = self._normal[ids]
-        cos_tilt = (2 * (qx * qz + qw * qy)) * nrm[:, 0] + (2 * (qy * qz - qw * qx)) * nrm[:, 1] + (
-            1 - 2 * (qx * qx + qy * qy)) * nrm[:, 2]
+        cos_tilt = tilt_cosine(qw, qx, qy, qz, nrm[:, 0], nrm[:, 1], nrm[:, 2])
         contact = (fine[:, -1, self._contact[0]] if self._one_contact else
                    fine[np.arange(j), -1, self._contact[ids]]) > 0
         tilted = cos_tilt < self._cos_fall[ids]
         flagged = (warned | diverged | (self._stop[ids] & (contact | tilted))).tolist()
         qv = slice(q0, q0 + self._nqv)
         i_means, vmaxes = i_mean.tolist(), vmax.tolist()
-        set_state, i_rows, last_rows = mujoco.mj_setState, self._i_fine_rows, self._last_rows
+        set_state, i_rows, last_rows = mujoco.mj_setState, self._step_current_rows, self._last_rows
         for row, i in enumerate(batched):
             s = sims[i]
             if i in failed:
-                s._i_fine, s._last_ctrl = i_rows[i], last_rows[i]
+                s._step_current, s._last_ctrl = i_rows[i], last_rows[i]
                 s._engine_error(failed[i])
                 continue
-            k = s.k
-            s._fine[k] = fine[row]
+            k = s.periods_run
+            s._step_sensors[k] = fine[row]
             s.state[k] = state[i, qv]
             set_state(s.model, s.data, state[i], _INTEGRATION)
-            s._i_fine, s._last_ctrl, s._i_mean = i_rows[i], last_rows[i], i_means[row]
-            s._vmax[:] = vmaxes[row]
-            s.k = k + 1
+            s._step_current, s._last_ctrl, s._i_mean = i_rows[i], last_rows[i], i_means[row]
+            s._vmax_live[:] = vmaxes[row]
+            s.periods_run = k + 1
             if flagged[row]:  # rare: the member's own check, for its messages
                 counts = self._warning_number[i, _WARNING_INDEX]
                 for w, c in zip(s._warn_stats, counts.tolist()):
                     w.number = c
-                s._check(s.data, s.state[k], s._fine[k, -1])
+                s._check(s.data, s.state[k], s._step_sensors[k, -1])
         return live
 
     def run(self) -> list[Trace]:

@@ -22,7 +22,8 @@ import numpy as np
 
 from .constants import PhysicalConstants
 
-__all__ = ["DRIVERS", "motor_current", "motor_voltage", "unit_torque", "battery_current", "battery_voltage"]
+__all__ = ["DRIVERS", "motor_current", "motor_voltage", "unit_torque", "battery_current", "battery_voltage",
+           "drive_voltage_limit"]
 
 DRIVERS = ("linear", "pwm")
 
@@ -55,3 +56,10 @@ def battery_current(current, voltage, c: PhysicalConstants, driver: str = "linea
 def battery_voltage(i_sum, c: PhysicalConstants) -> np.ndarray:
     """Terminal voltage ``U_bat = U₀ − R_int·I_sum`` [V] (paper Table 2: 12 V, 0.2 Ω)."""
     return c.battery.open_circuit_voltage - c.battery.internal_resistance_ohm * np.asarray(i_sum)
+
+
+def drive_voltage_limit(i_mean, u_open, r_int):
+    """The drives' voltage clamp for the next control period [V]: the battery's terminal voltage at the
+    period's mean current, ``U₀ − R_int·Ī``, within ``[0, U₀]`` (a battery cannot drive its terminals below
+    0 V, whatever the drives ask).  Floats or arrays (one per simulation of a batch), with the same bits."""
+    return np.minimum(np.maximum(u_open - r_int * i_mean, 0.0), u_open)

@@ -43,12 +43,19 @@ from .morphology import Morphology
 from .scenario import Scenario
 from .trace import Trace
 
-__all__ = ["Simulation", "simulate", "joint_to_motor"]
+__all__ = ["Simulation", "simulate", "joint_to_motor", "tilt_cosine"]
 
 #: MuJoCo's warnings while stepping (VGEOMFULL belongs to rendering).  Any of them ends a run as diverged; the
 #: first three come with MuJoCo's own reset of the data, the last two with a full contact/constraint arena.
 _WARNINGS = ("BADQACC", "BADQVEL", "BADQPOS", "BADCTRL", "INERTIA", "CONTACTFULL", "CNSTRFULL")
 _FULLPHYSICS = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+
+
+def tilt_cosine(qw, qx, qy, qz, n0, n1, n2):
+    """The cosine of the body's tilt: its z axis (from its orientation quaternion ``(qw, qx, qy, qz)``) dotted
+    with the ground normal ``(n0, n1, n2)``, world frame.  Floats, or arrays over a batch (same bits); the fall
+    rule compares it with ``cos(fall_tilt_rad)``."""
+    return (2 * (qx * qz + qw * qy)) * n0 + (2 * (qy * qz - qw * qx)) * n1 + (1 - 2 * (qx * qx + qy * qy)) * n2
 
 
 def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarray:
@@ -86,13 +93,15 @@ class Simulation:
         self.plan: GaitPlan = plan_gait(self.morphology, scenario, self.robot.layout, constants,
                                         period_s=cycle_period_s, measured_cycles=measured_cycles)
         p = self.plan
-        self.desired = np.stack([p.body_module, p.swing, p.lift, p.knee], axis=-1)  # (n, 6, 4)
-        self.ctrl_plan = joint_to_motor(self.desired, constants)  # (n, 24)
+        #: the built-in gait's joint angles of each period (n, 6 legs, (q4, ψ, α, β)) [rad]
+        self.planned_angles = np.stack([p.body_module, p.swing, p.lift, p.knee], axis=-1)
+        self.ctrl_plan = joint_to_motor(self.planned_angles, constants)  # (n, 24)
         ns = constants.simulation.substeps
-        self._ramp_w = (np.arange(1, ns + 1) / ns)[:, None]  # first-order hold: step j of ns reaches (j+1)/ns
+        self._hold_weights = (np.arange(1, ns + 1) / ns)[:, None]  # first-order hold: step j of ns reaches (j+1)/ns
         self._ramp_plan: np.ndarray | None = None  # made when first asked for (a batch never asks: it ramps itself)
         self.model = self.robot.model
-        self._vmax = self.model.actuator_gainprm[:, 7]
+        # the drives' live voltage clamp: a view of the dcmotor's Vmax in the model (actuator_gainprm[:, 7])
+        self._vmax_live = self.model.actuator_gainprm[:, 7]
         self._cos_fall = math.cos(constants.simulation.fall_tilt_rad)
         self.reset()
 
@@ -105,12 +114,12 @@ class Simulation:
         mujoco.mj_resetData(m, d)
         d.qpos[0:3] = r.torso_pos0
         d.qpos[3:7] = r.torso_quat0
-        first = self.desired[0]
+        first = self.planned_angles[0]
         d.qpos[r.qpos_body_module] = first[:, 0]
         d.qpos[r.qpos_swing] = first[:, 1]
         d.qpos[r.qpos_lift] = first[:, 2]
         d.qpos[r.qpos_knee] = first[:, 3]
-        self._vmax[:] = c.battery.open_circuit_voltage
+        self._vmax_live[:] = c.battery.open_circuit_voltage
         mujoco.mj_forward(m, d)
         self._qpos0 = d.qpos.copy()
         self._qvel0 = d.qvel.copy()
@@ -121,35 +130,38 @@ class Simulation:
         self._qvel = self.state[:, m.nq:]
         self._state_spec = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
         nq = m.nq
-        self._i_height, self._i_vel0, self._i_vel5 = 2, nq, nq + 5  # the finiteness probe of _check
+        # the finiteness probe of _check: body height, forward and yaw velocity (a NaN or inf anywhere in the
+        # state reaches these within a step)
+        self._probe_z, self._probe_vx, self._probe_wz = 2, nq, nq + 5
         ns = c.simulation.substeps
         # sensordata after every physics step (energy is integrated at the physics rate); the actuator forces and
         # velocities are views of it, and the 100 Hz sensor record is each period's last step
-        self._fine = np.zeros((n, ns, m.nsensordata))
+        self._step_sensors = np.zeros((n, ns, m.nsensordata))
         af, av = r.sensor_actuator_force, r.sensor_actuator_velocity
-        self._force = self._fine[:, :, af:af + m.nu]
-        self._vel = self._fine[:, :, av:av + m.nu]
-        self._sens = self._fine[:, -1, :]
+        self._force = self._step_sensors[:, :, af:af + m.nu]
+        self._vel = self._step_sensors[:, :, av:av + m.nu]
+        self._period_end_sensors = self._step_sensors[:, -1, :]
         # the public read API (``period_sensors``, ``drive_torques``): read-only views of the same buffers
-        self._sens_view, self._force_view = self._sens.view(), self._force.view()
+        self._sens_view, self._force_view = self._period_end_sensors.view(), self._force.view()
         self._sens_view.flags.writeable = self._force_view.flags.writeable = False
-        self._vlim = np.zeros(n)
-        self._targets = self.desired.copy()  # the joint targets actually commanded (an env may override)
+        self._vmax_record = np.zeros(n)  # each period's clamp, for the trace
+        self._targets = self.planned_angles.copy()  # the joint targets actually commanded (an env may override)
         self._power = np.zeros(0)  # period_power, computed when asked for
         self._i_mean = 0.0  # mean battery current of the last period [A]
-        self.k = 0
+        #: control periods run and recorded so far (the index of the next one)
+        self.periods_run = 0
         self.termination = ""
         self.error = ""
         self._ns = ns
         self._control_dt = c.simulation.control_dt
         self._half_step = c.simulation.timestep / 2
         self._last_ctrl = self.ctrl_plan[0].copy()
-        self._on_plan = True  # the last period followed the built-in plan (its precomputed ramp applies)
+        self._following_plan = True  # the last period followed the built-in plan (its precomputed ramp applies)
         self._kt = c.motor.output_torque_constant  # armature current = actuator force / (η·Kt)
         self._u_open = c.battery.open_circuit_voltage
         self._r_int = c.battery.internal_resistance_ohm
-        self._i_fine = np.zeros(ns)  # battery current of each physics step of the period [A]
-        self._abs = np.zeros((ns, m.nu))
+        self._step_current = np.zeros(ns)  # battery current of each physics step of the period [A]
+        self._abs_torque = np.zeros((ns, m.nu))
         self._n = n
         self._normal = r.ground_normal
         self._contact_adr = r.sensor_body_contact
@@ -162,18 +174,18 @@ class Simulation:
         if getattr(self, "_rollout", None) is None:
             self._rollout = mj_rollout.Rollout(nthread=0)  # runs on the calling thread
         # rollout writes into these only if they are C-contiguous float64 (else into a silent copy)
-        assert self._fine[0].flags.c_contiguous and self._fine.dtype == np.float64
+        assert self._step_sensors[0].flags.c_contiguous and self._step_sensors.dtype == np.float64
 
     @property
     def period_sensors(self) -> np.ndarray:
         """MuJoCo's sensordata at the end of each control period, (n_samples, nsensordata), read-only; rows
-        from ``k`` on are not yet simulated."""
+        from ``periods_run`` on are not yet simulated."""
         return self._sens_view
 
     @property
     def drive_torques(self) -> np.ndarray:
         """Motor-shaft torque of each of the 24 drives after every physics step [N·m], (n_samples, substeps, 24),
-        read-only (MuJoCo's actuator-force sensors); rows from ``k`` on are not yet simulated."""
+        read-only (MuJoCo's actuator-force sensors); rows from ``periods_run`` on are not yet simulated."""
         return self._force_view
 
     @property
@@ -188,7 +200,7 @@ class Simulation:
         on first use (≈ 1.8 MB on the default protocol; a ``BatchSimulation`` ramps its members itself)."""
         if self._ramp_plan is None:
             previous = np.vstack([self.ctrl_plan[:1], self.ctrl_plan[:-1]])
-            ramp = previous[:, None, :] + self._ramp_w * (self.ctrl_plan - previous)[:, None, :]
+            ramp = previous[:, None, :] + self._hold_weights * (self.ctrl_plan - previous)[:, None, :]
             # rollout reads its controls only if they are C-contiguous float64 (else it copies them)
             assert ramp[0].flags.c_contiguous and ramp.dtype == np.float64
             self._ramp_plan = ramp
@@ -200,7 +212,7 @@ class Simulation:
 
     @property
     def done(self) -> bool:
-        return self.k >= self._n or self.termination != ""
+        return self.periods_run >= self._n or self.termination != ""
 
     def advance(self, ctrl: np.ndarray | None = None, joint_targets: np.ndarray | None = None) -> None:
         """Run one control period towards the motor set-points ``ctrl`` (default: the built-in gait's).
@@ -212,7 +224,7 @@ class Simulation:
         """
         ramp = self._begin_period(ctrl, joint_targets)
         try:
-            self._physics(ramp, self._fine[self.k])
+            self._physics(ramp, self._step_sensors[self.periods_run])
         except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
             if isinstance(exc, ValueError) and "engine error" not in str(exc):
                 raise  # a wrong argument, not the engine: a bug to see, not a design to penalise
@@ -223,47 +235,46 @@ class Simulation:
     def _begin_period(self, ctrl: np.ndarray | None, joint_targets: np.ndarray | None) -> np.ndarray:
         """The first half of :meth:`advance`: record the commanded targets and the period's drive voltage
         limit, and return the period's set-points after each physics step (substeps × nu)."""
-        k = self.k
+        k = self.periods_run
         if joint_targets is not None:
             self._targets[k] = joint_targets
-        if ctrl is None and self._on_plan:
+        if ctrl is None and self._following_plan:
             ramp = self.ramp_plan[k]
         else:
             target = self.ctrl_plan[k] if ctrl is None else ctrl
             start = self._last_ctrl
-            ramp = start + self._ramp_w * (target - start)
-            self._on_plan = ctrl is None
+            ramp = start + self._hold_weights * (target - start)
+            self._following_plan = ctrl is None
         self._last_ctrl = ramp[-1]
-        self._vlim[k] = self._vmax[0]
+        self._vmax_record[k] = self._vmax_live[0]
         return ramp
 
     def _engine_error(self, message: str) -> None:
         """End the run as diverged after MuJoCo raised in the period's physics (the period is not recorded)."""
         self.error = message
         self.termination = "diverged"
-        self._i_fine[:] = 0.0
+        self._step_current[:] = 0.0
         self._i_mean = 0.0
 
     def _end_period(self) -> None:
         """The second half of :meth:`advance`, once the period's physics has run on ``data`` (its sensordata
         after each step in ``_fine[k]``): record the state, set the next period's battery voltage, check."""
-        k, m, d = self.k, self.model, self.data
+        k, m, d = self.periods_run, self.model, self.data
         state = self.state[k]
         mujoco.mj_getState(m, d, state, self._state_spec)
         fb = self._force[k]
         # Battery voltage of the next period: U₀ − R·(mean battery current of this one).  In place, with the
         # arithmetic of period_power (which recomputes the currents from the record, batched).
-        i_fine, add = self._i_fine, np.add.reduce  # add.reduce is ndarray.sum, minus a wrapper
+        i_fine, add = self._step_current, np.add.reduce  # add.reduce is ndarray.sum, minus a wrapper
         if self.driver == "linear":
-            add(np.abs(fb, out=self._abs), axis=1, out=i_fine)
+            add(np.abs(fb, out=self._abs_torque), axis=1, out=i_fine)
             i_fine /= self._kt
         else:
-            i_fine[:] = self._battery_current_fine(k, k + 1)[0]
+            i_fine[:] = self._step_battery_current(k, k + 1)[0]
         self._i_mean = i_mean = float(add(i_fine)) / self._ns
-        # a battery cannot drive its terminals below 0 V, whatever the drives ask
-        self._vmax[:] = min(max(self._u_open - self._r_int * i_mean, 0.0), self._u_open)
-        self.k = k + 1
-        self._check(d, state, self._fine[k, -1])
+        self._vmax_live[:] = em.drive_voltage_limit(i_mean, self._u_open, self._r_int)
+        self.periods_run = k + 1
+        self._check(d, state, self._step_sensors[k, -1])
 
     def _physics(self, ramp: np.ndarray, fine: np.ndarray) -> None:
         """The period's physics steps with the set-points ``ramp`` (substeps × nu), the sensordata after each
@@ -287,7 +298,7 @@ class Simulation:
         self._rollout.rollout(self._models, self._datas, self._state0, ramp, skip_checks=True, nstep=self._ns,
                               initial_warmstart=self._warm0, sensordata=fine)
 
-    def _battery_current_fine(self, k0: int, k1: int) -> np.ndarray:
+    def _step_battery_current(self, k0: int, k1: int) -> np.ndarray:
         """Battery current after each physics step of periods ``k0 … k1 − 1`` [A], (k1 − k0, substeps)."""
         f = self._force[k0:k1]
         if self.driver == "linear":
@@ -301,8 +312,8 @@ class Simulation:
         every physics step averaged over the period (computed from the record when asked for; the loop itself
         only needs each period's mean current, for the next period's battery voltage)."""
         done = len(self._power)  # never more than k: a dropped period is dropped before anyone asks
-        if done < self.k:
-            i = self._battery_current_fine(done, self.k)
+        if done < self.periods_run:
+            i = self._step_battery_current(done, self.periods_run)
             u = self._u_open - i * self._r_int
             new = np.array([np.dot(a, b) for a, b in zip(u, i)]) / self._ns
             self._power = np.concatenate([self._power, new])
@@ -312,7 +323,7 @@ class Simulation:
         """Mean battery power of the period just run [W], ``U₀·Ī − R·mean(i²)`` from its currents after each
         physics step: ``period_power[-1]`` up to rounding, without recomputing (the envs' per-step rewards;
         0 after a period that raised, the dropped period's power after one that diverged)."""
-        i = self._i_fine
+        i = self._step_current
         return self._u_open * self._i_mean - self._r_int * float(np.dot(i, i)) / self._ns
 
     def _check(self, d: mujoco.MjData, state: np.ndarray, sensors: np.ndarray) -> None:
@@ -330,25 +341,21 @@ class Simulation:
                 else:
                     self.error = f"MuJoCo warned {', '.join(seen)} while stepping"
                 self.termination = "diverged"
-                self.k -= 1  # not a sample of this robot
+                self.periods_run -= 1  # not a sample of this robot
                 return
-        if d.time < self.k * self._control_dt - self._half_step or not math.isfinite(
-                state[self._i_height] + state[self._i_vel0] + state[self._i_vel5]):
+        if d.time < self.periods_run * self._control_dt - self._half_step or not math.isfinite(
+                state[self._probe_z] + state[self._probe_vx] + state[self._probe_wz]):
             self.termination = "diverged"
             self.error = "the state stopped being finite or MuJoCo's clock fell behind the period"
-            self.k -= 1
+            self.periods_run -= 1
             return
         if not self.stop_on_fall:
             return
         if sensors[self._contact_adr] > 0:
             self.termination = "fall_contact"
             return
-        qw, qx, qy, qz = state[3:7].tolist()
         n = self._normal
-        # Body z axis in world coordinates, dotted with the ground normal.
-        cos_tilt = ((2 * (qx * qz + qw * qy)) * n[0] + (2 * (qy * qz - qw * qx)) * n[1]
-                    + (1 - 2 * (qx * qx + qy * qy)) * n[2])
-        if cos_tilt < self._cos_fall:
+        if tilt_cosine(*state[3:7].tolist(), n[0], n[1], n[2]) < self._cos_fall:
             self.termination = "fall_tilt"
 
     def run(self) -> Trace:
@@ -359,7 +366,7 @@ class Simulation:
         return self.trace()
 
     def trace(self) -> Trace:
-        r, p, k = self.robot, self.plan, self.k
+        r, p, k = self.robot, self.plan, self.periods_run
         warnings = {}
         for nm in _WARNINGS:
             cnt = self.data.warning[getattr(mujoco.mjtWarning, f"mjWARN_{nm}")].number
@@ -372,8 +379,8 @@ class Simulation:
             time=p.time[:k], measure_start=p.measure_start, measure_stop=min(p.measure_stop, k),
             planned_stop=p.measure_stop,
             qpos=self._qpos[:k], qvel=self._qvel[:k], actuator_force=self._force[:k],
-            actuator_velocity=self._vel[:k], sensordata=self._sens[:k], qpos_initial=self._qpos0,
-            qvel_initial=self._qvel0, drive_voltage_limit=self._vlim[:k], period_power=self.period_power,
+            actuator_velocity=self._vel[:k], sensordata=self._period_end_sensors[:k], qpos_initial=self._qpos0,
+            qvel_initial=self._qvel0, drive_voltage_limit=self._vmax_record[:k], period_power=self.period_power,
             desired_angles=self._targets[:k], ik_failed=p.ik_failed[:k], stance=p.stance[:k],
             total_mass=r.total_mass, commanded_speed=p.commanded_speed,
             slope_rotation=rot.reshape(3, 3), nominal_quat=r.torso_quat0.copy(),

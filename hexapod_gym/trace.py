@@ -185,7 +185,7 @@ class Trace:
         return em.motor_voltage(self.actuator_force, self.actuator_velocity, self.constants)
 
     @cached_property
-    def _battery_current_fine(self) -> np.ndarray:
+    def _step_battery_current(self) -> np.ndarray:
         volt = self._voltage_fine if self.driver == "pwm" else None  # linear drivers: Σ|i| only
         return em.battery_current(self._current_fine, volt, self.constants, self.driver)
 
@@ -222,7 +222,7 @@ class Trace:
     @cached_property
     def battery_current(self) -> np.ndarray:
         """``I_sum`` [A], (n,), mean over each control period."""
-        return self._battery_current_fine.mean(axis=1)
+        return self._step_battery_current.mean(axis=1)
 
     @cached_property
     def battery_voltage(self) -> np.ndarray:

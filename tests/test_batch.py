@@ -43,7 +43,7 @@ def _alone():
     for i, (m, sc) in enumerate(CASES):
         sim = Simulation(m, sc, measured_cycles=1)
         while not sim.done:
-            sim.advance(_nan_ctrl(sim) if i == NAN_MEMBER and sim.k == NAN_PERIOD else None)
+            sim.advance(_nan_ctrl(sim) if i == NAN_MEMBER and sim.periods_run == NAN_PERIOD else None)
         out.append(sim.trace())
     return out
 
@@ -59,11 +59,11 @@ def test_each_member_of_a_batch_gets_its_one_at_a_time_trace_bit_for_bit(alone, 
     batch = BatchSimulation(sims, threads=threads)
     ended_early = {}
     while not batch.done:
-        ctrls = [_nan_ctrl(s) if i == NAN_MEMBER and s.k == NAN_PERIOD else None for i, s in enumerate(sims)]
+        ctrls = [_nan_ctrl(s) if i == NAN_MEMBER and s.periods_run == NAN_PERIOD else None for i, s in enumerate(sims)]
         ran = batch.advance(ctrls)
         for i in ran:
             if sims[i].termination:
-                ended_early.setdefault(i, sims[i].k)
+                ended_early.setdefault(i, sims[i].periods_run)
     traces = [s.trace() for s in sims]
     assert [t.termination for t in traces] == ["", "", "fall_contact", "", "diverged", "diverged"]
     assert "BADCTRL" in sims[NAN_MEMBER].error and traces[NAN_MEMBER].n_samples == NAN_PERIOD
@@ -142,7 +142,7 @@ def test_the_batch_follows_each_members_own_path_through_the_period():
     OFF, PUSH, RESET = range(20, 30), 60, 50  # member 2 off the plan; member 3 pushed; member 5 reset
 
     def drive(sims, step):
-        k = {i: s.k for i, s in enumerate(sims)}
+        k = {i: s.periods_run for i, s in enumerate(sims)}
         ctrls = [None] * len(sims)
         if k[2] in OFF:
             ctrls[2] = sims[2].ctrl_plan[k[2]] * 1.01
@@ -151,7 +151,7 @@ def test_the_batch_follows_each_members_own_path_through_the_period():
         elif k[3] == PUSH + 1:
             sims[3].data.xfrc_applied[:] = 0.0
         step(ctrls)
-        if sims[5].k == RESET and not getattr(sims[5], "_was_reset", False):
+        if sims[5].periods_run == RESET and not getattr(sims[5], "_was_reset", False):
             sims[5].reset()
             sims[5]._was_reset = True
 

@@ -178,7 +178,7 @@ def test_joint_control_follows_direct_targets():
     env = gym.make("Szabadka3-Flat-v0", control="joint", measured_cycles=1)
     env.reset(seed=0)
     sim = env.unwrapped.simulation
-    stand = sim.desired[0].ravel().astype(np.float32)  # hold the first gait pose: the robot stands
+    stand = sim.planned_angles[0].ravel().astype(np.float32)  # hold the first gait pose: the robot stands
     total, info, obs = run_episode(env, action=stand, seed=0)
     assert np.isfinite(total)
     assert abs(info["objectives"]["displacement"]) < 0.01  # standing, not walking
@@ -200,7 +200,7 @@ def test_bad_actions_raise_clear_errors():
     with pytest.raises(ValueError, match="must be finite"):
         env.step(bad)
     obs, *_ = env.step([0] * 24)  # a list of ints is the zero action
-    assert obs.shape == (67,) and env.unwrapped.simulation.k == 1
+    assert obs.shape == (67,) and env.unwrapped.simulation.periods_run == 1
 
 
 def test_dense_reward_forward_terms_add_up_to_the_distance_walked_over_the_commanded_one():
@@ -229,7 +229,7 @@ def test_final_info_carries_objectives_fitness_and_trace():
     assert set(info["objectives"]) >= {"energy", "rotation", "torque", "dexterity"}
     assert info["fitness"] == pytest.approx(3.0, abs=1e-12) and total == pytest.approx(-3.0, rel=1e-9)
     tr = info["trace"]
-    assert isinstance(tr, Trace) and tr.n_samples == env.unwrapped.simulation.k
+    assert isinstance(tr, Trace) and tr.n_samples == env.unwrapped.simulation.periods_run
     snapshot = {name: getattr(tr, name).copy() for name in ("qpos", "actuator_force", "period_power", "sensordata")}
     run_episode(env, seed=1, options={"morphology": paper_optimum()})  # the next episode leaves it as it was
     for name, before in snapshot.items():
@@ -249,7 +249,7 @@ def test_residual_actions_are_what_the_trace_records_as_desired():
     for _ in range(30):
         env.step(act)
     tr = env.unwrapped.episode_trace()
-    np.testing.assert_allclose(tr.desired_angles[:30, 0, 2] - sim.desired[:30, 0, 2], 0.1, atol=1e-7)
+    np.testing.assert_allclose(tr.desired_angles[:30, 0, 2] - sim.planned_angles[:30, 0, 2], 0.1, atol=1e-7)
 
 
 def test_rollout_refuses_what_it_cannot_do():
@@ -286,5 +286,5 @@ def test_observation_is_the_documented_state():
     touch = d.sensordata[r.sensor_foot_touch] > 0
     np.testing.assert_array_equal(obs[59:65], touch)
     assert 0 < touch.sum() < 6
-    phase = sim.plan.time[sim.k - 1] / env.constants.simulation.cycle_period_s
+    phase = sim.plan.time[sim.periods_run - 1] / env.constants.simulation.cycle_period_s
     np.testing.assert_allclose(obs[65:67], [np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], atol=1e-12)

@@ -113,7 +113,7 @@ def test_bool_actions_are_refused():
     for action in (np.zeros(24, bool), [False] * 24):
         with pytest.raises(ValueError, match="booleans and strings are not converted"):
             env.step(action)
-    assert env.unwrapped.simulation.k == 0
+    assert env.unwrapped.simulation.periods_run == 0
 
 
 def test_help_documents_validate_rows_render_content_and_the_cycles_bound(capsys):

@@ -189,7 +189,7 @@ def test_a_mujoco_warning_ends_the_run_the_same_way_on_both_stepping_paths():
         bad = sim.ctrl_plan[30].copy()
         bad[5] = np.nan  # MuJoCo warns BADCTRL (it zeroes the controls)
         sim.advance(bad)
-        assert sim.termination == "diverged" and "BADCTRL" in sim.error and sim.k == 30
+        assert sim.termination == "diverged" and "BADCTRL" in sim.error and sim.periods_run == 30
         traces.append(sim.trace())
     a, b = traces
     assert set(a.warnings) == set(b.warnings) == {"BADCTRL"}

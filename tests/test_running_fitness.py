@@ -152,7 +152,7 @@ def _episode(scenario, s: Settings, morphology, control: str, noise: float):
     total, shares, done = 0.0, {}, False
     while not done:
         if control == "joint":  # the built-in gait's targets, a little off: a policy of its own
-            action = (sim.desired[sim.k].ravel() + 0.02).astype(np.float32)
+            action = (sim.planned_angles[sim.periods_run].ravel() + 0.02).astype(np.float32)
         else:
             action = np.zeros(24, np.float32)
         _, r, term, trunc, info = env.step(action)

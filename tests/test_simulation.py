@@ -125,7 +125,7 @@ def test_scalar_rpy_matches_the_trace_convention():
 
 def _run(sim: Simulation, push: np.ndarray | None = None, at: int = 0):
     while not sim.done:
-        if push is not None and sim.k == at:
+        if push is not None and sim.periods_run == at:
             sim.data.xfrc_applied[sim.robot.torso_body] = push
         sim.advance()
     return sim.trace()

@@ -79,7 +79,8 @@ def test_joint_control_and_the_action_checks_match_the_single_env():
     single = gym.make(ENV_ID, **kwargs).unwrapped
     single.reset(seed=1)
     for step in range(30):
-        desired = np.stack([e.unwrapped.simulation.desired[e.unwrapped.simulation.k] for e in sync.envs])
+        sims = [e.unwrapped.simulation for e in sync.envs]
+        desired = np.stack([sim.planned_angles[sim.periods_run] for sim in sims])
         actions = desired.reshape(2, 24).astype(np.float32)
         got, want = native.step(actions), sync.step(actions)
         for a, b in zip(got[:4], want[:4]):

@@ -328,10 +328,10 @@ class SzabadkaEnv(gym.Env):
         return self._ref
 
     def _observation(self) -> np.ndarray:
-        """The observation of the state after ``sim.k`` periods (a view of ``_buf``, which starts with the
+        """The observation of the state after ``sim.periods_run`` periods (a view of ``_buf``, which starts with the
         slope-frame body position the fitness reward uses)."""
         sim = self._sim
-        k = sim.k
+        k = sim.periods_run
         if k:  # the state and sensors the simulation recorded at the end of period k − 1
             state, sensors = sim.state[k - 1], sim.period_sensors[k - 1]
         else:  # the initial state (after any reset noise)
@@ -397,13 +397,13 @@ class SzabadkaEnv(gym.Env):
         if a.shape != (24,) or a.dtype.kind not in "fiu":
             raise ValueError(f"action must be 24 real numbers (shape (24,); booleans and strings are not converted), "
                              f"got shape {a.shape} of {a.dtype}")
-        k = sim.k
+        k = sim.periods_run
         targets = None
         if self.control == "residual" and not np.count_nonzero(a):
             ctrl = None  # the built-in gait exactly
         else:
             a = checked_action(a, self.action_space, self.control)
-            targets = sim.desired[k] + self.action_scale * a.reshape(6, 4) if self.control == "residual" \
+            targets = sim.planned_angles[k] + self.action_scale * a.reshape(6, 4) if self.control == "residual" \
                 else a.reshape(6, 4)
             ctrl = joint_to_motor(targets, self.constants)
         if k == self._measure_start and self.reward_mode == "fitness":
@@ -415,7 +415,7 @@ class SzabadkaEnv(gym.Env):
         sim = self._sim
         obs = self._observation()
         terminated = sim.termination != ""
-        truncated = (not terminated) and sim.k >= self._n_samples
+        truncated = (not terminated) and sim.periods_run >= self._n_samples
         info: dict[str, Any] = {}
         if self.reward_mode == "fitness":
             reward = self._fitness_step_reward(k, info)

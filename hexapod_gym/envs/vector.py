@@ -143,7 +143,7 @@ class SzabadkaVectorEnv(VectorEnv):
                 stepping.append(i)
         ctrls, targets = self._begin_steps(a, stepping)
         for i in stepping:
-            begun[i] = envs[i]._sim.k
+            begun[i] = envs[i]._sim.periods_run
         if reset_infos:
             self._sync()
         self._batch.advance(ctrls, targets, members=stepping)
@@ -189,7 +189,7 @@ class SzabadkaVectorEnv(VectorEnv):
             act = checked_action(a[rows], first.action_space, first.control)
             act = act.reshape(len(rows), 6, 4)
             if first.control == "residual":
-                desired = np.stack([envs[i]._sim.desired[envs[i]._sim.k] for i in rows.tolist()])
+                desired = np.stack([envs[i]._sim.planned_angles[envs[i]._sim.periods_run] for i in rows.tolist()])
                 joint = desired + first.action_scale * act
             else:
                 joint = act
@@ -198,7 +198,7 @@ class SzabadkaVectorEnv(VectorEnv):
                 targets[i], ctrls[i] = joint[r], motor[r]
         for i in stepping:
             env = envs[i]
-            if env._sim.k == env._measure_start and env.reward_mode == "fitness":
+            if env._sim.periods_run == env._measure_start and env.reward_mode == "fitness":
                 env._running.start(float(env._rot_t[0] @ env._sim.data.qpos[0:3]))
         return ctrls, targets
 
