@@ -35,6 +35,7 @@ import pandas as pd
 from hexapod_gym.app.problem import HexapodProblem
 from hexapod_gym.fitness import Settings
 from hexapod_gym.morphology import PARAMETERS
+from hexapod_gym.plots import pyplot
 from optimizers import minimize
 
 RESULTS = Path(__file__).parent / "results" / "optimizer_comparison"
@@ -142,17 +143,8 @@ def parameter_spread(out: Path, names=("pso", "two-step")) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_fixed_budget(runs: pd.DataFrame, path: Path, initial: float) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 5), dpi=110)
     for name, grp in runs.groupby("optimizer"):
         piv = grp.pivot(index="evaluation", columns="seed", values="best_so_far")
@@ -171,7 +163,7 @@ def plot_fixed_budget(runs: pd.DataFrame, path: Path, initial: float) -> None:
 
 
 def plot_ecdf(runs: pd.DataFrame, targets, budget: int, path: Path) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 5), dpi=110)
     evals = np.unique(np.geomspace(1, budget, 200).astype(int))
     for name, grp in runs.groupby("optimizer"):

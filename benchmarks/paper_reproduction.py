@@ -29,6 +29,7 @@ from hexapod_gym.evaluate import evaluate
 from hexapod_gym.fitness import Settings
 from hexapod_gym.morphology import Morphology, paper_optimum
 from hexapod_gym.morphology_io import load_morphology_file
+from hexapod_gym.plots import pyplot
 from hexapod_gym.scenarios import PAPER_SET, VALIDATION_GRID
 from hexapod_gym.validation import PAPER_SLOPE_COEFFICIENT, validate
 
@@ -79,10 +80,7 @@ def per_scenario(results: dict) -> pd.DataFrame:
 
 def plot_validation(validations: dict, path: Path) -> None:
     """Fig. 9-like histograms over the scenarios that both structures walk (the ones the t-tests use)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     cols = [("energy_norm_paper", f"f_E − {PAPER_SLOPE_COEFFICIENT:g}·slope [J/m] (paper's c)"),
             ("energy_norm_fitted", "f_E − c·slope [J/m] (our fitted c)"), ("energy", "f_E [J/m]"),

@@ -44,6 +44,7 @@ import pandas as pd
 from hexapod_gym.app.mo_problem import HexapodMOProblem
 from hexapod_gym.app.pareto_run import REFERENCE_POINT, evaluate_designs, reference_designs
 from hexapod_gym.fitness import Settings
+from hexapod_gym.plots import pyplot
 from optimizers import minimize
 from optimizers.multiobjective import hypervolume, hypervolume_trace, non_dominated
 
@@ -139,10 +140,7 @@ def attainment_table(fronts: pd.DataFrame, references: pd.DataFrame, names) -> p
 
 
 def plot_anytime(runs: pd.DataFrame, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=120)
     for name, grp in runs.groupby("optimizer"):

@@ -35,6 +35,7 @@ from hexapod_gym import Morphology, Scenario, Settings, evaluate
 from hexapod_gym.app.cli import main as cli
 from hexapod_gym.evaluate import as_weighted_scenarios, scenario_set
 from hexapod_gym.morphology import PARAMETER_NAMES, widened_box
+from hexapod_gym.objectives import flags_text
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -262,7 +263,7 @@ def attack_fuzz(t: Tally, n: int, seed: int = 2024) -> None:
             finite = math.isfinite(res.fitness[ws.name]) and (
                 all(math.isfinite(v) for v in values) or ((obj.fell or obj.diverged) and obj.completed_fraction < 1))
             flagged = bool(res.flags[ws.name]) if penalised else True
-            flags[",".join(res.flags[ws.name]) or "walked"] += 1
+            flags[flags_text(res.flags[ws.name]) or "walked"] += 1
             t.record("fuzzed rollouts", finite and flagged,
                      f"#{i} {ws.name}: fitness {res.fitness[ws.name]!r}, flags {res.flags[ws.name]}, "
                      f"objectives {values}")

@@ -63,10 +63,9 @@ def main(argv=None) -> dict:
     import pandas as pd
 
     pd.DataFrame({"env_steps": steps, "episode_return": returns}).to_csv(args.out / "learning_curve.csv", index=False)
-    import matplotlib
+    from hexapod_gym.plots import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
     ax.plot(steps, returns, ".-", alpha=0.6, label="PPO residual policy (episode return)")

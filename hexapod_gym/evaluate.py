@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 from .fitness import ScenarioResult, Settings, normalised_terms, score_scenario, weighted_fitness
 from .morphology import Morphology
-from .objectives import Objectives, flags_of, qualified_flags
+from .objectives import Objectives, flags_of, flags_text, qualified_flags
 from .scenarios import PAPER_SET, WeightedScenario, as_weighted_scenarios, scenario_set
 from .trace import Trace
 
@@ -55,7 +55,7 @@ class EvaluationResult:
             if not (obj.fell or obj.diverged):
                 row.update({f"{k}_term": v for k, v in self.terms(ws.name).items()})
             row["fitness"] = self.fitness[ws.name]
-            row["flags"] = ",".join(flags_of(obj))  # the table's (and evaluate --json's) form, kept as it was
+            row["flags"] = flags_text(flags_of(obj))  # the one text form of flags (history files, tables)
             rows.append(row)
         return pd.DataFrame(rows)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .morphology import PARAMETERS
+from .morphology import PARAMETERS, Morphology, paper_optimum
 
 __all__ = ["plot_convergence", "plot_objectives_before_after", "plot_parameters", "parameters_figure",
            "plot_before_after_images"]
@@ -19,7 +19,9 @@ _TITLES = {"energy": "Energy consumption f_E", "rotation": "Rotational motion f_
            "translation": "Translational motion f_t", "vibration": "Vibration f_v", "dexterity": "Dexterity f_d"}
 
 
-def _plt():
+def pyplot():
+    """``matplotlib.pyplot`` on the file-only Agg backend (no display needed), imported when a figure is first
+    made: matplotlib is a dependency of the figures, not of the simulation."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -30,7 +32,7 @@ def _plt():
 
 def plot_convergence(history, path, *, initial_fitness: float | None = None, title: str = "Convergence") -> Path:
     """Fitness of every evaluation and the best so far, against the evaluation count."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=120)
     f = history["fitness"].to_numpy(dtype=float)
     n = np.arange(1, len(f) + 1)
@@ -60,7 +62,7 @@ def plot_objectives_before_after(before, after, path, objectives=("energy", "rot
 
     ``before``/``after``: ``EvaluationResult.to_frame()`` tables (one row per scenario).
     """
-    plt = _plt()
+    plt = pyplot()
     scen = list(before["scenario"])
     fig, axes = plt.subplots(1, len(objectives) + 1, figsize=(4.2 * (len(objectives) + 1), 4.2), dpi=110)
     x = np.arange(len(scen))
@@ -94,8 +96,6 @@ def plot_objectives_before_after(before, after, path, objectives=("energy", "rot
 
 
 def _paper_columns() -> dict[str, dict[str, float]]:
-    from .morphology import paper_optimum
-
     text = resources.files("hexapod_gym").joinpath("data/paper_table7.csv").read_text()
     cols = [c for c in next(csv.reader(text.splitlines()))[1:]]
     return {c: paper_optimum(c).to_dict() for c in cols}
@@ -114,7 +114,7 @@ def plot_parameters(best: dict[str, float], path, *, title: str = "Parameters ag
     a value beyond ``PARAMETER_AXIS_LIMITS`` is marked at the edge with an arrow and its value.  The title says
     how many initial values lie outside the box.
     """
-    plt = _plt()
+    plt = pyplot()
     fig = parameters_figure(best, title=title, paper_column=paper_column)
     fig.savefig(path)
     plt.close(fig)
@@ -124,9 +124,7 @@ def plot_parameters(best: dict[str, float], path, *, title: str = "Parameters ag
 def parameters_figure(best: dict[str, float], *, title: str = "Parameters against their search limits",
                       paper_column: str = "two_step_second_120x40"):
     """The figure of :func:`plot_parameters` (a matplotlib ``Figure``, for inspection)."""
-    from .morphology import Morphology
-
-    plt = _plt()
+    plt = pyplot()
     paper = _paper_columns()[paper_column]
     names = [p.name for p in PARAMETERS]
     fig, ax = plt.subplots(figsize=(9, 7.5), dpi=110)
@@ -168,7 +166,7 @@ def parameters_figure(best: dict[str, float], *, title: str = "Parameters agains
 
 def plot_before_after_images(before_img, after_img, path, title: str = "Robot before and after optimisation") -> Path:
     """The rendered robot, initial and optimised, side by side (like the paper's Fig. 7)."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), dpi=110)
     for ax, img, lab in zip(axes, (before_img, after_img), ("initial structure", "optimised structure")):
         ax.imshow(img)

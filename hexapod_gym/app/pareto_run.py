@@ -53,7 +53,7 @@ from ..fitness import Settings
 from ..morphology import PARAMETER_NAMES, Morphology, paper_optimum
 from ..morphology_io import load_morphology_file
 from ..objectives import flags_text
-from ..plots import _plt
+from ..plots import pyplot
 from ..render import snapshot
 from ..scenarios import scenario_set
 from .mo_problem import EQ12_OBJECTIVES, MO_OBJECTIVES, HexapodMOProblem
@@ -232,7 +232,7 @@ def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time
     if figures:
         _plot_hypervolume(trace, run_dir / "hypervolume.png", config)
         _plot_front(rel, mask, objectives, references, {k: rel[v] for k, v in picks.items()}, run_dir / "front.png")
-        plt = _plt()
+        plt = pyplot()
         for pick in picks:
             m = Morphology.from_mapping(picked[pick]["parameters"])
             plt.imsave(run_dir / f"design_{pick}.png", snapshot(m, width=480, height=360))
@@ -248,7 +248,7 @@ def _has_pyarrow() -> bool:
 
 
 def _plot_hypervolume(trace, path, config) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4), dpi=120)
     ax.plot(np.arange(1, len(trace) + 1), trace, color="tab:blue", lw=2)
     ax.set_xlabel("evaluations")
@@ -265,7 +265,7 @@ _PICK_COLORS = ("tab:green", "tab:purple", "tab:orange")
 
 
 def _plot_front(rel, mask, objectives, references, picks, path) -> None:
-    plt = _plt()
+    plt = pyplot()
     pairs = [(i, j) for i in range(len(objectives)) for j in range(i + 1, len(objectives))]
     fig, axes = plt.subplots(1, len(pairs), figsize=(5.2 * len(pairs), 4.8), dpi=110, squeeze=False)
     shown = np.all(rel <= 2.0, axis=1)  # the cloud near the initial structure (falls score ≥ 2.5×)
