@@ -57,9 +57,9 @@ def _peak_memory_mb() -> tuple[float, float]:
 
 def _problem(quick: bool):
     from hexapod_gym.app.problem import HexapodProblem
-    from hexapod_gym.fitness import Settings
+    from hexapod_gym.fitness import EvaluationSettings
 
-    return HexapodProblem(["flat"], Settings(measured_cycles=1)) if quick else HexapodProblem()
+    return HexapodProblem(["flat"], EvaluationSettings(measured_cycles=1)) if quick else HexapodProblem()
 
 
 def _points(problem, n: int, seed: int = 0) -> list[np.ndarray]:

@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from hexapod_gym.app.problem import HexapodProblem
-from hexapod_gym.fitness import Settings
+from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.morphology import PARAMETERS
 from hexapod_gym.plots import pyplot
 from optimizers import minimize
@@ -270,7 +270,7 @@ def main(argv=None):
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
     if args.quick:
-        problem = HexapodProblem(["flat"], Settings(measured_cycles=1))
+        problem = HexapodProblem(["flat"], EvaluationSettings(measured_cycles=1))
         budget, seeds, popsize = 10, range(2), 4
         desc = "flat ground only, 1 measured cycle (quick mode)"
     else:

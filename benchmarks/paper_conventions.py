@@ -2,7 +2,7 @@
 
 Every modelling convention that the paper (Burkus et al., Machines 2022) does not fix is a named option
 (``constants.WalkingConstants``, ``MotorConstants.gearhead_efficiency``, ``SimulationConstants``, the
-scenario friction and ``Settings``).  For each *variant* — one reading, or a combination — this evaluates
+scenario friction and ``EvaluationSettings``).  For each *variant* — one reading, or a combination — this evaluates
 the initial structure and the six Table 7 structures on the paper's Eq. 13 set and reports, against the
 paper's own evidence:
 
@@ -39,7 +39,7 @@ from scipy.stats import spearmanr
 from hexapod_gym.constants import DEFAULT_CONSTANTS, PhysicalConstants
 from hexapod_gym.diagnostics import foot_tracking_error, liftoff_fraction, saturated_fraction, stance_slip
 from hexapod_gym.evaluate import evaluate
-from hexapod_gym.fitness import Settings
+from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.morphology import Morphology, paper_optimum
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.scenarios import PAPER_SET, WeightedScenario
@@ -65,8 +65,8 @@ class Variant:
     settings: dict = field(default_factory=dict)
     doc: str = ""
 
-    def evaluation_settings(self, measured_cycles: int | None = None) -> Settings:
-        return Settings(constants=self.constants, measured_cycles=measured_cycles, **self.settings)
+    def evaluation_settings(self, measured_cycles: int | None = None) -> EvaluationSettings:
+        return EvaluationSettings(constants=self.constants, measured_cycles=measured_cycles, **self.settings)
 
     def scenarios(self) -> tuple[WeightedScenario, ...]:
         if self.friction is None:

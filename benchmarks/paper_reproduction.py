@@ -26,7 +26,7 @@ import pandas as pd
 
 from hexapod_gym.constants import DEFAULT_CONSTANTS
 from hexapod_gym.evaluate import evaluate
-from hexapod_gym.fitness import Settings
+from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.morphology import Morphology, paper_optimum
 from hexapod_gym.morphology_io import load_morphology_file
 from hexapod_gym.plots import pyplot
@@ -117,7 +117,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args(argv)
-    settings = Settings(measured_cycles=1) if args.quick else Settings()
+    settings = EvaluationSettings(measured_cycles=1) if args.quick else EvaluationSettings()
     grid = VALIDATION_GRID[::9] if args.quick else VALIDATION_GRID
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()

@@ -43,7 +43,7 @@ import pandas as pd
 
 from hexapod_gym.app.mo_problem import HexapodMOProblem
 from hexapod_gym.app.pareto_run import REFERENCE_POINT, evaluate_designs, reference_designs
-from hexapod_gym.fitness import Settings
+from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.plots import pyplot
 from optimizers import minimize
 from optimizers.multiobjective import hypervolume, hypervolume_trace, non_dominated
@@ -215,14 +215,14 @@ def main(argv=None):
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args(argv)
     if args.quick:
-        problem = HexapodMOProblem(["flat"], Settings(measured_cycles=1))
+        problem = HexapodMOProblem(["flat"], EvaluationSettings(measured_cycles=1))
         optimizers = args.optimizers or list(QUICK_OPTIMIZERS)
         budget, seeds, popsize, workers, executor = 5, range(2), 4, 1, "serial"
         desc = "flat ground only, 1 measured cycle (quick mode)"
     else:
         from hexapod_gym.evaluate import scenario_set
 
-        problem = HexapodMOProblem(scenario_set(args.scenario or []), Settings(measured_cycles=args.cycles))
+        problem = HexapodMOProblem(scenario_set(args.scenario or []), EvaluationSettings(measured_cycles=args.cycles))
         optimizers = args.optimizers or list(DEFAULT_OPTIMIZERS)
         budget, seeds, popsize = args.budget, range(args.seeds), args.popsize
         workers, executor = args.workers, args.executor

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 import hexapod_gym  # noqa: F401  (registers the ids)
-from hexapod_gym import Morphology, Scenario, Settings, evaluate
+from hexapod_gym import EvaluationSettings, Morphology, Scenario, evaluate
 from hexapod_gym.app.cli import main as cli
 from hexapod_gym.evaluate import as_weighted_scenarios, scenario_set
 from hexapod_gym.morphology import PARAMETER_NAMES, widened_box
@@ -100,11 +100,15 @@ def api_cases():
         ("weight -1", lambda: as_weighted_scenarios([("flat", -1.0)]), ["weight"]),
         ("scenarios=5", lambda: as_weighted_scenarios(5), ["scenarios"]),
         ("custom scenario slope_deg=1_0", lambda: scenario_set(["slope_deg=1_0"]), ["slope_deg"]),
-        ("Settings(measured_cycles=100000)", lambda: Settings(measured_cycles=100000), ["measured_cycles"]),
-        ("Settings(measured_cycles=1.5)", lambda: Settings(measured_cycles=1.5), ["measured_cycles"]),
-        ("Settings(weights={'energy': '1'})", lambda: Settings(weights={"energy": "1"}), ["energy"]),
-        ("Settings(weights={'speed': 1})", lambda: Settings(weights={"speed": 1.0}), ["speed"]),
-        ("Settings(fall_penalty=10**400)", lambda: Settings(fall_penalty=10**400), ["fall_penalty"]),
+        ("EvaluationSettings(measured_cycles=100000)", lambda: EvaluationSettings(measured_cycles=100000),
+         ["measured_cycles"]),
+        ("EvaluationSettings(measured_cycles=1.5)", lambda: EvaluationSettings(measured_cycles=1.5),
+         ["measured_cycles"]),
+        ("EvaluationSettings(weights={'energy': '1'})", lambda: EvaluationSettings(weights={"energy": "1"}),
+         ["energy"]),
+        ("EvaluationSettings(weights={'speed': 1})", lambda: EvaluationSettings(weights={"speed": 1.0}), ["speed"]),
+        ("EvaluationSettings(fall_penalty=10**400)", lambda: EvaluationSettings(fall_penalty=10**400),
+         ["fall_penalty"]),
         ("evaluate(settings='x')", lambda: evaluate(settings="x"), ["settings"]),
         ("evaluate(morphology='x')", lambda: evaluate("x"), ["morphology"]),
     ]
@@ -243,7 +247,7 @@ def attack_fuzz(t: Tally, n: int, seed: int = 2024) -> None:
 
     lo, hi = widened_box(0.5)
     rng = np.random.default_rng(seed)
-    settings = Settings(measured_cycles=1)
+    settings = EvaluationSettings(measured_cycles=1)
     from collections import Counter
 
     flags = Counter()
@@ -273,9 +277,9 @@ def attack_fuzz(t: Tally, n: int, seed: int = 2024) -> None:
 # ---------------------------------------------------------------------------------------------- determinism
 _PROBE = """
 import gymnasium as gym, numpy as np, hexapod_gym
-from hexapod_gym import Morphology, Settings, evaluate
+from hexapod_gym import Morphology, EvaluationSettings, evaluate
 m = Morphology.from_vector(np.array({vector}))
-out = [evaluate(m, "flat", Settings(measured_cycles=1)).multi_fitness]
+out = [evaluate(m, "flat", EvaluationSettings(measured_cycles=1)).multi_fitness]
 env = gym.make("Szabadka3-Uphill30-v0", measured_cycles=1, reward="dense", reset_noise_scale=0.02)
 obs, _ = env.reset(seed=7)
 ret = 0.0

@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from hexapod_gym.evaluate import evaluate
-from hexapod_gym.fitness import Settings
+from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.morphology import Morphology, widened_box
 from hexapod_gym.scenarios import PAPER_SET
 
@@ -29,7 +29,7 @@ def sample(rng, widen: float) -> Morphology:
     return Morphology.from_vector(rng.uniform(lo, hi))
 
 
-def classify(trace, min_progress: float = Settings().min_progress) -> str:
+def classify(trace, min_progress: float = EvaluationSettings().min_progress) -> str:
     """The outcome read from the raw trace (termination, IK flags, positions), not from the objectives."""
     if trace.termination == "diverged":
         return "diverged"
@@ -59,7 +59,7 @@ def main(argv=None) -> dict:
     rng = np.random.default_rng(args.seed)
     counts = collections.Counter()
     problems = []
-    penalty = Settings().fall_penalty
+    penalty = EvaluationSettings().fall_penalty
     t0 = time.perf_counter()
     for i in range(n):
         m = sample(rng, args.widen)

@@ -312,11 +312,11 @@ def main(argv=None) -> list[dict]:
                          unit="MB"))
 
     from hexapod_gym.app.problem import HexapodProblem
-    from hexapod_gym.fitness import Settings
+    from hexapod_gym.fitness import EvaluationSettings
 
     throughput = _throughput_module().throughput
     if args.quick:  # flat ground, one measured cycle: exercises the path, not the paper problem's cost
-        problem = HexapodProblem(["flat"], Settings(measured_cycles=1))
+        problem = HexapodProblem(["flat"], EvaluationSettings(measured_cycles=1))
     else:
         problem = HexapodProblem()
     n_evals = 8 if args.quick else args.evaluations

@@ -30,7 +30,7 @@ import pandas as pd
 from hexapod_gym.constants import DEFAULT_CONSTANTS
 from hexapod_gym.diagnostics import stance_slip
 from hexapod_gym.evaluate import evaluate
-from hexapod_gym.fitness import Settings
+from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.morphology import PARAMETERS, Morphology, paper_optimum
 from hexapod_gym.scenario import Scenario
 
@@ -51,7 +51,7 @@ def _evaluate(job):
     m = Morphology.from_vector(vector)
     row = {"design": name}
     for dt in timesteps:
-        settings = Settings(constants=constants_at(dt), measured_cycles=cycles)
+        settings = EvaluationSettings(constants=constants_at(dt), measured_cycles=cycles)
         t = time.perf_counter()
         r = evaluate(m, scenarios, settings) if scenarios else evaluate(m, settings=settings)
         row[f"fitness_{dt * 1e3:g}ms"] = r.multi_fitness

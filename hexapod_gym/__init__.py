@@ -17,7 +17,7 @@ from .batch import BatchSimulation, simulate_batch  # noqa: E402
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants  # noqa: E402
 from .envs import ENV_IDS, SzabadkaEnv, register_envs
 from .evaluate import EvaluationResult, evaluate
-from .fitness import Settings
+from .fitness import EvaluationSettings, Settings
 from .morphology import PARAMETER_NAMES, PARAMETERS, Morphology, paper_optimum
 from .mujoco_warnings import MujocoWarning
 from .objectives import Objectives
@@ -30,7 +30,8 @@ from .trace import Trace
 __version__ = "0.1.0"
 
 __all__ = [
-    "DEFAULT_CONSTANTS", "PhysicalConstants", "ENV_IDS", "SzabadkaEnv", "EvaluationResult", "evaluate", "Settings",
+    "DEFAULT_CONSTANTS", "PhysicalConstants", "ENV_IDS", "SzabadkaEnv", "EvaluationResult", "evaluate",
+    "EvaluationSettings", "Settings",
     "PARAMETER_NAMES", "PARAMETERS", "Morphology", "paper_optimum", "Objectives", "rollout", "Scenario",
     "CATALOGUE", "PAPER_SET", "VALIDATION_GRID", "WeightedScenario", "Simulation", "simulate", "Trace",
     "BatchSimulation", "simulate_batch", "MujocoWarning", "__version__",

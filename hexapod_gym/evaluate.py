@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .fitness import ScenarioResult, Settings, normalised_terms, score_scenario, weighted_fitness
+from .fitness import EvaluationSettings, ScenarioResult, normalised_terms, score_scenario, weighted_fitness
 from .morphology import Morphology
 from .objectives import Objectives, flags_of, flags_text, qualified_flags
 from .scenarios import PAPER_SET, WeightedScenario, as_weighted_scenarios, scenario_set
@@ -20,7 +20,7 @@ class EvaluationResult:
     """Per-scenario objectives and fitness of one morphology, and the multi-scenario fitness (Eq. 13)."""
 
     morphology: Morphology
-    settings: Settings
+    settings: EvaluationSettings
     scenarios: tuple[WeightedScenario, ...]
     objectives: dict[str, Objectives]
     references: dict[str, Objectives]
@@ -72,14 +72,14 @@ class EvaluationResult:
                               self.traces.get(name))
 
 
-def evaluate(morphology=None, scenarios=PAPER_SET, settings: Settings = Settings(), *,
+def evaluate(morphology=None, scenarios=PAPER_SET, settings: EvaluationSettings = EvaluationSettings(), *,
              return_traces: bool = False) -> EvaluationResult:
     """Simulate ``morphology`` on each scenario and score it (paper Eq. 2–13).
 
     ``morphology``: a ``Morphology``, a mapping of parameter names (subset), a 19-vector or ``None`` (the
     initial structure).  ``scenarios``: default the paper's Eq. 13 set; see :func:`as_weighted_scenarios`.
     """
-    if not isinstance(settings, Settings):
+    if not isinstance(settings, EvaluationSettings):
         raise ValueError(f"settings must be a hexapod_gym.Settings, got {type(settings).__name__} {settings!r}")
     if not isinstance(return_traces, bool):
         raise ValueError(f"return_traces must be True or False, got {return_traces!r}")

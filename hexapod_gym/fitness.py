@@ -47,7 +47,8 @@ from .scenario import Scenario
 from .simulation import simulate
 from .trace import Trace
 
-__all__ = ["Settings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLES", "reference_objectives", "scenario_fitness",
+__all__ = ["EvaluationSettings", "Settings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLES", "reference_objectives",
+           "scenario_fitness",
            "normalised_terms", "clear_reference_cache", "ScenarioResult", "RECORDED_OBJECTIVES", "trace_objectives",
            "scenario_objectives", "score_trace", "score_scenario", "weighted_fitness"]
 
@@ -78,8 +79,10 @@ def _weights_tuple(weights) -> tuple[tuple[str, float], ...]:
 
 
 @dataclass(frozen=True)
-class Settings:
-    """Everything besides morphology and scenario that changes an evaluation (defaults: the paper's).
+class EvaluationSettings:
+    """Everything besides morphology and scenario that changes an evaluation (defaults: the paper's): the
+    simulation's protocol and driver (``simulation_kwargs``), the objectives' definitions
+    (``objective_kwargs``) and the fitness's weights and penalties.
 
     ``measured_cycles`` and ``cycle_period_s`` default (``None``) to the constants' protocol.
     ``weights``: objective → weight (Eq. 11); default Eq. 12.  ``torque_units``: ``"differential"``
@@ -132,7 +135,7 @@ class Settings:
     def weight_map(self) -> dict[str, float]:
         return dict(self.weights)
 
-    def with_weights(self, weights: Mapping[str, float]) -> Settings:
+    def with_weights(self, weights: Mapping[str, float]) -> EvaluationSettings:
         return replace(self, weights=_weights_tuple(weights))
 
     def simulation_kwargs(self) -> dict:
@@ -151,6 +154,10 @@ class Settings:
         return (scenario, tuple(sorted(keep.items())))
 
 
+#: The former name of :class:`EvaluationSettings`, kept so that existing code runs.
+Settings = EvaluationSettings
+
+
 def _finite(v) -> bool:
     """``math.isfinite`` that says False for an int too large for a float instead of raising OverflowError."""
     try:
@@ -166,7 +173,7 @@ def clear_reference_cache() -> None:
     _REFERENCE_CACHE.clear()
 
 
-def reference_objectives(scenario: Scenario, settings: Settings = Settings()) -> Objectives:
+def reference_objectives(scenario: Scenario, settings: EvaluationSettings = EvaluationSettings()) -> Objectives:
     """The initial structure's objectives in ``scenario`` with ``settings`` (the normalisation f⁰)."""
     key = settings.reference_key(scenario)
     ref = _REFERENCE_CACHE.get(key)
@@ -180,7 +187,7 @@ def reference_objectives(scenario: Scenario, settings: Settings = Settings()) ->
     return ref
 
 
-def normalised_terms(obj: Objectives, ref: Objectives, settings: Settings) -> dict[str, float]:
+def normalised_terms(obj: Objectives, ref: Objectives, settings: EvaluationSettings) -> dict[str, float]:
     """Each weighted term of Eq. 11/12 for a completed run: ``w_o·f_o/f_o⁰`` (dexterity: ``w_d·f_d``)."""
     terms = {}
     for name, w in settings.weights:
@@ -194,7 +201,7 @@ def normalised_terms(obj: Objectives, ref: Objectives, settings: Settings) -> di
     return terms
 
 
-def scenario_fitness(obj: Objectives, ref: Objectives, settings: Settings = Settings()) -> float:
+def scenario_fitness(obj: Objectives, ref: Objectives, settings: EvaluationSettings = EvaluationSettings()) -> float:
     """Fitness of one scenario (Eq. 12 / Eq. 11), with the fall penalty of this module's docstring."""
     if obj.fell or obj.diverged:
         return settings.fall_penalty * (2.0 - obj.completed_fraction)
@@ -244,21 +251,22 @@ class ScenarioResult:
         return qualified_flags(name, self.flags)
 
 
-def trace_objectives(trace: Trace, settings: Settings = Settings()) -> Objectives:
+def trace_objectives(trace: Trace, settings: EvaluationSettings = EvaluationSettings()) -> Objectives:
     """Every objective of ``trace``'s measured window, with the objective options of ``settings``."""
     return objectives_from_trace(trace, **settings.objective_kwargs())
 
 
-def _simulate(morphology, scenario: Scenario, settings: Settings) -> Trace:
+def _simulate(morphology, scenario: Scenario, settings: EvaluationSettings) -> Trace:
     return simulate(morphology, scenario, **settings.simulation_kwargs())
 
 
-def scenario_objectives(morphology, scenario: Scenario, settings: Settings = Settings()) -> Objectives:
+def scenario_objectives(morphology, scenario: Scenario,
+                        settings: EvaluationSettings = EvaluationSettings()) -> Objectives:
     """Simulate ``morphology`` in ``scenario`` with ``settings`` and return its raw (not normalised) objectives."""
     return trace_objectives(_simulate(morphology, scenario, settings), settings)
 
 
-def score_trace(trace: Trace, scenario: Scenario, settings: Settings = Settings(), *,
+def score_trace(trace: Trace, scenario: Scenario, settings: EvaluationSettings = EvaluationSettings(), *,
                 keep_trace: bool = False) -> ScenarioResult:
     """Score a simulation of ``scenario``: its objectives, normalised by the initial structure's, and the scenario
     fitness.  A scenario the initial structure cannot complete has no normalisation: ``ValueError``."""
@@ -267,7 +275,7 @@ def score_trace(trace: Trace, scenario: Scenario, settings: Settings = Settings(
     return ScenarioResult(obj, ref, scenario_fitness(obj, ref, settings), trace if keep_trace else None)
 
 
-def score_scenario(morphology, scenario: Scenario, settings: Settings = Settings(), *,
+def score_scenario(morphology, scenario: Scenario, settings: EvaluationSettings = EvaluationSettings(), *,
                    keep_trace: bool = False) -> ScenarioResult:
     """Simulate ``morphology`` in ``scenario`` with ``settings`` and score it (:func:`score_trace`).  The
     normalisation comes first: a scenario that cannot be normalised raises before anything is simulated."""

@@ -21,7 +21,7 @@ import pandas as pd
 from scipy import stats
 
 from ._validate import is_whole
-from .fitness import Settings, scenario_objectives
+from .fitness import EvaluationSettings, scenario_objectives
 from .morphology import Morphology
 from .scenarios import VALIDATION_GRID
 
@@ -53,7 +53,7 @@ class ValidationResult:
         return int((~self.compared).sum())
 
 
-def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Settings = Settings(),
+def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: EvaluationSettings = EvaluationSettings(),
              n_workers: int = 1, progress: bool = False) -> ValidationResult:
     """Run both structures on every scenario and test the paired differences.
 
@@ -61,7 +61,7 @@ def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Sett
     """
     if not is_whole(n_workers, minimum=1):
         raise ValueError(f"n_workers must be an integer in [1, inf), got {n_workers!r}")
-    if not isinstance(settings, Settings):
+    if not isinstance(settings, EvaluationSettings):
         raise ValueError(f"settings must be a hexapod_gym.Settings, got {type(settings).__name__} {settings!r}")
     cand = Morphology.coerce(candidate)
     orig = Morphology.coerce(original)

@@ -86,11 +86,11 @@ def test_simulate_batch_equals_simulate_and_checks_its_members():
 def test_hexapod_evaluate_batch_equals_evaluate_and_the_environments_fitness():
     """The batch path, the one-point path and the env's episode (``info["fitness"]``) score alike, bit for bit."""
     from hexapod_gym.app.problem import HexapodProblem
-    from hexapod_gym.fitness import Settings
+    from hexapod_gym.fitness import EvaluationSettings
     from hexapod_gym.rollout import rollout
     from hexapod_gym.scenarios import GENERIC_ID
 
-    settings = Settings(measured_cycles=1)
+    settings = EvaluationSettings(measured_cycles=1)
     problem = HexapodProblem(["flat", "uphill30"], settings, parameters=["body_height", "foot_damping"],
                              max_batch=3)  # 2 points × 2 scenarios: two chunks, the second point split
     points = [problem.space.x0, np.array([0.095, 310.0])]

@@ -100,7 +100,8 @@ def _motor_input_power(tr):
 
 
 def test_pwm_driver_end_to_end_the_battery_delivers_what_the_motors_take():
-    """``Settings(driver="pwm")`` through ``evaluate`` and the env.  Power balance of an ideal switching driver:
+    """``EvaluationSettings(driver="pwm")`` through ``evaluate`` and the env.  Power balance of an ideal switching
+    driver:
     at every physics step the battery's output ``U_bat·I_sum`` is the motors' electrical input Σ max(u·i, 0),
     so the recorded battery power is its mean over each period.  A linear driver draws Σ|i| at ``U_bat`` ≥ |u|,
     so it takes at least that (it burns the difference), and the same walk costs more energy per metre.  The env's
@@ -108,9 +109,9 @@ def test_pwm_driver_end_to_end_the_battery_delivers_what_the_motors_take():
     import gymnasium as gym
 
     from hexapod_gym.evaluate import evaluate
-    from hexapod_gym.fitness import Settings
+    from hexapod_gym.fitness import EvaluationSettings
 
-    pwm, linear = Settings(measured_cycles=1, driver="pwm"), Settings(measured_cycles=1)
+    pwm, linear = EvaluationSettings(measured_cycles=1, driver="pwm"), EvaluationSettings(measured_cycles=1)
     res = evaluate(Morphology(), ["flat"], pwm, return_traces=True)
     tr = res.traces["flat"]
     assert tr.driver == "pwm" and tr.completed

@@ -9,7 +9,7 @@ import pytest
 import hexapod_gym  # noqa: F401  (registers the ids)
 from hexapod_gym.envs.multi_objective import MO_ENV_IDS
 from hexapod_gym.evaluate import evaluate
-from hexapod_gym.fitness import Settings
+from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.morphology import paper_optimum
 from hexapod_gym.scenario import Scenario
 
@@ -45,7 +45,7 @@ def test_episode_sum_is_minus_the_objective_vector():
     for design, ik in ((paper_optimum("two_step_second_120x40"), False), (UNREACHABLE, True)):
         total, info = _episode(env, design)
         # worked out independently: the objectives of hexapod_gym.evaluate, normalised by the initial structure's
-        res = evaluate(design, [Scenario()], Settings(measured_cycles=1))
+        res = evaluate(design, [Scenario()], EvaluationSettings(measured_cycles=1))
         (name,) = res.objectives
         obj, ref = res.objectives[name], res.references[name]
         expected = [getattr(obj, o) / getattr(ref, o) + obj.dexterity for o in ("energy", "rotation", "torque")]

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from hexapod_gym.evaluate import as_weighted_scenarios, evaluate
-from hexapod_gym.fitness import Settings, reference_objectives, scenario_fitness
+from hexapod_gym.fitness import EvaluationSettings, reference_objectives, scenario_fitness
 from hexapod_gym.morphology import Morphology
 from hexapod_gym.objectives import Objectives
 from hexapod_gym.scenario import Scenario
@@ -38,13 +38,13 @@ def test_unreachable_design_gets_dexterity_penalty_and_still_simulates():
 
 
 def test_weights_and_objective_set_are_configurable(initial_result):
-    s = Settings(weights={"energy": 2.0, "mass": 1.0, "vibration": 0.5, "translation": 1.0})
+    s = EvaluationSettings(weights={"energy": 2.0, "mass": 1.0, "vibration": 0.5, "translation": 1.0})
     res = evaluate(None, [Scenario()], s)
     assert res.fitness["flat"] == pytest.approx(4.5, abs=1e-12)  # every normalised term is 1 × its weight
     with pytest.raises(ValueError, match="unknown objective 'speed'"):
-        Settings(weights={"speed": 1.0})
+        EvaluationSettings(weights={"speed": 1.0})
     with pytest.raises(ValueError, match="weight of 'energy' must be a finite number"):
-        Settings(weights={"energy": -1.0})
+        EvaluationSettings(weights={"energy": -1.0})
 
 
 def test_multi_scenario_weights():
@@ -53,12 +53,12 @@ def test_multi_scenario_weights():
 
 
 def test_normalisation_is_per_scenario_and_settings():
-    a = reference_objectives(Scenario(), Settings())
-    b = reference_objectives(Scenario(), Settings(measured_cycles=2))
-    c = reference_objectives(Scenario(), Settings(weights={"energy": 5.0}))  # weights do not change f⁰
+    a = reference_objectives(Scenario(), EvaluationSettings())
+    b = reference_objectives(Scenario(), EvaluationSettings(measured_cycles=2))
+    c = reference_objectives(Scenario(), EvaluationSettings(weights={"energy": 5.0}))  # weights do not change f⁰
     assert a == c
     assert a != b
-    assert Settings().reference_key(Scenario()) != Settings(driver="pwm").reference_key(Scenario())
+    assert EvaluationSettings().reference_key(Scenario()) != EvaluationSettings(driver="pwm").reference_key(Scenario())
 
 
 def _objectives(**values) -> Objectives:
@@ -74,7 +74,7 @@ def test_the_fitness_of_a_non_initial_design_by_hand():
     obj = _objectives(energy=300.0, rotation=0.2, torque=0.06, mass=4.0, vibration=3.0, translation=0.001,
                       dexterity=0.5)
     assert scenario_fitness(obj, ref) == pytest.approx(1.2 + 0.5 + 1.2 + 0.5, abs=1e-12)  # 3.4
-    s = Settings(weights={"energy": 2.0, "mass": 1.0, "vibration": 0.5, "translation": 3.0})
+    s = EvaluationSettings(weights={"energy": 2.0, "mass": 1.0, "vibration": 0.5, "translation": 3.0})
     assert scenario_fitness(obj, ref, s) == pytest.approx(2 * 1.2 + 0.8 + 0.5 * 1.5 + 3 * 0.5, abs=1e-12)  # 5.45
 
 
@@ -86,7 +86,7 @@ def test_fall_penalty_is_finite_and_grows_with_earlier_falls():
         d = dict(base, fell=True, completed_fraction=c)
         return Objectives(**d)
 
-    s = Settings(fall_penalty=10.0)
+    s = EvaluationSettings(fall_penalty=10.0)
     assert scenario_fitness(fallen(1.0), ref, s) == pytest.approx(10.0)
     assert scenario_fitness(fallen(0.0), ref, s) == pytest.approx(20.0)
     assert scenario_fitness(fallen(0.2), ref, s) > scenario_fitness(fallen(0.8), ref, s)
@@ -119,13 +119,13 @@ def test_catalogue_and_validation_grid():
 
 def test_a_design_that_does_not_walk_scores_like_a_fall_never_better():
     # a 3 mm stride on 30° uphill: the robot completes the window but covers 12 % of its commanded distance
-    res = evaluate(Morphology(trajectory_length=0.003), ["uphill30"], Settings(measured_cycles=1))
+    res = evaluate(Morphology(trajectory_length=0.003), ["uphill30"], EvaluationSettings(measured_cycles=1))
     (name,) = res.objectives
     obj = res.objectives[name]
     assert not obj.fell and obj.no_progress and obj.progress < 0.25 and "no_progress" in res.flags[name]
-    s = Settings()
+    s = EvaluationSettings()
     assert s.fall_penalty <= res.fitness[name] <= 2 * s.fall_penalty
-    standing = evaluate(Morphology(trajectory_length=0.0), [Scenario()], Settings(measured_cycles=1))
+    standing = evaluate(Morphology(trajectory_length=0.0), [Scenario()], EvaluationSettings(measured_cycles=1))
     assert standing.objectives["flat"].progress == 0.0
     assert standing.fitness["flat"] == pytest.approx(2 * s.fall_penalty)  # no stride at all: the worst
     # the penalty falls as the progress rises towards the threshold

@@ -6,11 +6,11 @@ import pytest
 
 from hexapod_gym.app.mo_problem import HexapodMOProblem
 from hexapod_gym.app.problem import HexapodProblem
-from hexapod_gym.fitness import Settings, reference_objectives
+from hexapod_gym.fitness import EvaluationSettings, reference_objectives
 from hexapod_gym.scenarios import scenario_by_name
 from optimizers import Evaluation
 
-SETTINGS = Settings(measured_cycles=1)
+SETTINGS = EvaluationSettings(measured_cycles=1)
 SCENARIOS = [("flat", 2.0), "uphill30"]
 
 

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from hexapod_gym import Morphology, Scenario, Settings, evaluate
+from hexapod_gym import EvaluationSettings, Morphology, Scenario, evaluate
 from hexapod_gym.app.cli import main
 from hexapod_gym.evaluate import as_weighted_scenarios
 from hexapod_gym.fitness import MAX_MEASURED_CYCLES
@@ -57,10 +57,10 @@ def test_scenario_weights_must_be_real_numbers(weight):
 def test_settings_bound_the_measured_cycles_and_refuse_non_numbers():
     for bad in (MAX_MEASURED_CYCLES + 1, 1.5, True, "3"):
         with pytest.raises(ValueError, match=rf"measured_cycles must be an integer in \[1, {MAX_MEASURED_CYCLES}\]"):
-            Settings(measured_cycles=bad)
+            EvaluationSettings(measured_cycles=bad)
     with pytest.raises(ValueError, match="weight of 'energy' must be a finite number"):
-        Settings(weights={"energy": "1"})
-    assert Settings(measured_cycles=MAX_MEASURED_CYCLES).measured_cycles == MAX_MEASURED_CYCLES
+        EvaluationSettings(weights={"energy": "1"})
+    assert EvaluationSettings(measured_cycles=MAX_MEASURED_CYCLES).measured_cycles == MAX_MEASURED_CYCLES
 
 
 @pytest.mark.parametrize("argv,message", [

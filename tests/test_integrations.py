@@ -40,9 +40,9 @@ class TwoObjectives(Problem):
 @pytest.fixture(scope="module")
 def hexapod():
     from hexapod_gym.app.problem import HexapodProblem
-    from hexapod_gym.fitness import Settings
+    from hexapod_gym.fitness import EvaluationSettings
 
-    return HexapodProblem(["flat"], Settings(measured_cycles=1))
+    return HexapodProblem(["flat"], EvaluationSettings(measured_cycles=1))
 
 
 def _same(a, b) -> bool:

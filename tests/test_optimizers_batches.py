@@ -88,7 +88,7 @@ def test_the_batched_hexapod_problem_gives_the_history_of_the_environments_path(
     """Batched on 2 threads, the hexapod problem's history equals the path it replaces (each scenario's
     zero-action env episode, fitness = −return), bit for bit, for the same seed."""
     from hexapod_gym.app.problem import OBJECTIVE_KEYS, HexapodProblem
-    from hexapod_gym.fitness import Settings
+    from hexapod_gym.fitness import EvaluationSettings
     from hexapod_gym.rollout import rollout
     from hexapod_gym.scenarios import GENERIC_ID
     from optimizers import Evaluation
@@ -109,7 +109,7 @@ def test_the_batched_hexapod_problem_gives_the_history_of_the_environments_path(
                 flags.extend(f"{ws.name}:{f}" for f in info["flags"])
             return Evaluation(total, objectives, tuple(flags))
 
-    args = (["uphill30"], Settings(measured_cycles=1))
+    args = (["uphill30"], EvaluationSettings(measured_cycles=1))
     run = {"optimizer": "cmaes", "options": {"popsize": 3}, "seed": 4, "progress": False}
     before = optimizers.minimize(EnvPath(*args), 6, **run).history
     batched = optimizers.minimize(HexapodProblem(*args), 6, executor="batched", n_workers=2, **run).history

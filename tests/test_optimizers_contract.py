@@ -39,9 +39,9 @@ def _subspace():
 def _hexapod():
     """One tiny real-environment problem: four parameters, flat ground, one measured cycle."""
     from hexapod_gym.app.problem import HexapodProblem
-    from hexapod_gym.fitness import Settings
+    from hexapod_gym.fitness import EvaluationSettings
 
-    return HexapodProblem(["flat"], Settings(measured_cycles=1),
+    return HexapodProblem(["flat"], EvaluationSettings(measured_cycles=1),
                           parameters=["body_height", "trajectory_height", "foot_damping", "inner_femur_length"])
 
 

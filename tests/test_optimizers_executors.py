@@ -154,9 +154,9 @@ def test_the_real_simulation_gives_the_same_bits_on_every_executor():
     """Issue 9: same morphology and scenario, same fitness bit for bit, serially, on processes, on Dask and
     batched on two threads."""
     from hexapod_gym.app.problem import HexapodProblem
-    from hexapod_gym.fitness import Settings
+    from hexapod_gym.fitness import EvaluationSettings
 
-    problem = HexapodProblem(["uphill30"], Settings(measured_cycles=1),
+    problem = HexapodProblem(["uphill30"], EvaluationSettings(measured_cycles=1),
                              parameters=["body_height", "foot_damping", "outer_femur_length"])
     run = {"optimizer": "random", "options": {"popsize": 4}, "seed": 3, "progress": False}
     histories = [optimizers.minimize(problem, 4, executor=ex, n_workers=n, **run).history

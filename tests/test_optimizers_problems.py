@@ -175,10 +175,10 @@ def test_failing_problem_raises_above_threshold():
 
 def test_hexapod_problem_checks_bounds_and_scenarios_up_front():
     from hexapod_gym.app.problem import HexapodProblem
-    from hexapod_gym.fitness import Settings
+    from hexapod_gym.fitness import EvaluationSettings
     from hexapod_gym.scenario import Scenario
 
-    one = (["flat"], Settings(measured_cycles=1))
+    one = (["flat"], EvaluationSettings(measured_cycles=1))
     with pytest.raises(ValueError, match=r"bounds\['body_height'\] = \(0, 0.1\) reach outside .* \(0.025, inf\) m"):
         HexapodProblem(*one, bounds={"body_height": (0.0, 0.1)})
     with pytest.raises(ValueError, match=r"bounds\['body_height'\] = \(-inf, 0.1\) must be finite"):
@@ -187,17 +187,17 @@ def test_hexapod_problem_checks_bounds_and_scenarios_up_front():
         HexapodProblem(*one, bounds={"foot_damping": 5.0})
     # the initial structure slides down a 30° slope of friction 0.3: no normalisation, so no problem
     with pytest.raises(ValueError, match="initial structure does not complete scenario"):
-        HexapodProblem([Scenario(slope_deg=30, friction=0.3)], Settings(measured_cycles=1))
+        HexapodProblem([Scenario(slope_deg=30, friction=0.3)], EvaluationSettings(measured_cycles=1))
 
 
 def test_a_real_fall_is_flagged_and_penalised_in_the_history_and_the_store(tmp_path):
     import optimizers
     from hexapod_gym.app.problem import HexapodProblem
-    from hexapod_gym.fitness import Settings
+    from hexapod_gym.fitness import EvaluationSettings
     from optimizers.store import RunStore
 
     # electronics centred 5 cm below the body centre on a 7 cm high body: the body sits in the ground
-    problem = HexapodProblem(["flat"], Settings(measured_cycles=1), parameters=["foot_damping"],
+    problem = HexapodProblem(["flat"], EvaluationSettings(measured_cycles=1), parameters=["foot_damping"],
                              fixed={"electronics_cog_z_offset": -0.05, "body_height": 0.07})
     path = tmp_path / "fall.sqlite"
     result = optimizers.minimize(problem, 3, optimizer="random", options={"popsize": 3}, store=path, progress=False)
@@ -212,9 +212,9 @@ def test_a_real_fall_is_flagged_and_penalised_in_the_history_and_the_store(tmp_p
 
 def test_the_hexapod_problem_refuses_vectors_of_the_wrong_length_or_type():
     from hexapod_gym.app.problem import HexapodProblem
-    from hexapod_gym.fitness import Settings
+    from hexapod_gym.fitness import EvaluationSettings
 
-    problem = HexapodProblem(["flat"], Settings(measured_cycles=1))  # all 19 parameters
+    problem = HexapodProblem(["flat"], EvaluationSettings(measured_cycles=1))  # all 19 parameters
     x0 = problem.space.x0
     for bad in (x0[:18], np.append(x0, 0.1), x0.reshape(1, 19)):
         for method in (problem.morphology, problem.parameters, problem.evaluate):

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import hexapod_gym  # noqa: F401  (registers the ids)
-from hexapod_gym import Morphology, Scenario, Settings, evaluate, paper_optimum
+from hexapod_gym import EvaluationSettings, Morphology, Scenario, evaluate, paper_optimum
 from hexapod_gym.app.problem import HexapodProblem
 from hexapod_gym.fitness import (
     ScenarioResult,
@@ -29,7 +29,7 @@ from hexapod_gym.scenarios import WeightedScenario
 from hexapod_gym.validation import validate
 
 ROOT = Path(__file__).resolve().parents[1]
-ONE_CYCLE = Settings(measured_cycles=1)
+ONE_CYCLE = EvaluationSettings(measured_cycles=1)
 #: The paper's optimum (walks everywhere) and a tall design whose feet miss their targets on the 30° slope
 #: (flagged ik_failure, penalised): both paths of the scoring.
 DESIGNS = {"paper": paper_optimum(), "tall": Morphology(body_height=0.2, foot_spring_stiffness=200)}

@@ -13,13 +13,13 @@ from mujoco import rollout as mj_rollout
 
 from hexapod_gym.constants import DEFAULT_CONSTANTS
 from hexapod_gym.evaluate import evaluate
-from hexapod_gym.fitness import Settings, reference_objectives
+from hexapod_gym.fitness import EvaluationSettings, reference_objectives
 from hexapod_gym.morphology import Morphology, widened_box
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.scenarios import PAPER_SET
 from hexapod_gym.simulation import Simulation
 
-ONE_CYCLE = Settings(measured_cycles=1)
+ONE_CYCLE = EvaluationSettings(measured_cycles=1)
 _WLO, _WHI = widened_box(0.5)
 
 
@@ -134,8 +134,9 @@ def test_python_stepping_fails_the_same_way(monkeypatch):
 
 
 def test_same_fitness_bit_for_bit_in_two_fresh_processes():
-    code = ("from hexapod_gym.evaluate import evaluate; from hexapod_gym.fitness import Settings;"
-            "r = evaluate({'body_height': 0.095, 'foot_damping': 310.0}, settings=Settings(measured_cycles=1));"
+    code = ("from hexapod_gym.evaluate import evaluate; from hexapod_gym.fitness import EvaluationSettings;"
+            "r = evaluate({'body_height': 0.095, 'foot_damping': 310.0},"
+            " settings=EvaluationSettings(measured_cycles=1));"
             "import json; "
             "print(json.dumps({k: v.hex() for k, v in r.fitness.items()} | {'multi': r.multi_fitness.hex()}))")
     runs = [json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)

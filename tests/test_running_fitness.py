@@ -19,7 +19,7 @@ import pytest
 from hypothesis import example, given, settings, strategies as st
 
 from hexapod_gym.envs.running_fitness import RunningFitness
-from hexapod_gym.fitness import Settings, normalised_terms
+from hexapod_gym.fitness import EvaluationSettings, normalised_terms
 from hexapod_gym.morphology import PARAMETERS, Morphology
 from hexapod_gym.objectives import (
     OBJECTIVE_NAMES,
@@ -60,7 +60,7 @@ def _window(seed: int, n: int, substeps: int, speed: float, noise: float):
     return dict(x0=x0, t=t, pos=pos, q=q, forces=forces, power=power, failed=failed)
 
 
-def _batch_terms(w, m: int, s: Settings, ref, robot_mass: float) -> dict:
+def _batch_terms(w, m: int, s: EvaluationSettings, ref, robot_mass: float) -> dict:
     """Eq. 11's terms of the first ``m`` samples, from the objective functions and ``normalised_terms``."""
     sl = slice(0, m)
     rms = GEAR * np.sqrt(np.mean(w["forces"][sl] ** 2, axis=(0, 1)))
@@ -75,7 +75,7 @@ def _batch_terms(w, m: int, s: Settings, ref, robot_mass: float) -> dict:
     return normalised_terms(obj, ref, s)
 
 
-def _run_kernel(w, s: Settings, ref, robot_mass: float, gains_scale=None):
+def _run_kernel(w, s: EvaluationSettings, ref, robot_mass: float, gains_scale=None):
     n = len(w["t"])
     rf = RunningFitness(s.weight_map, ref, n, DT, GEAR, s.dexterity_penalty, s.min_displacement, robot_mass,
                         selected_units(s.torque_units), s.rotation_reference)
@@ -94,7 +94,7 @@ def _run_kernel(w, s: Settings, ref, robot_mass: float, gains_scale=None):
 
 
 _weights = st.fixed_dictionaries({}, optional={o: st.sampled_from([0.5, 1.0, 2.5]) for o in RUNNING})
-_settings = st.builds(Settings, weights=_weights, torque_units=st.sampled_from(["differential", "leg"]),
+_settings = st.builds(EvaluationSettings, weights=_weights, torque_units=st.sampled_from(["differential", "leg"]),
                       rotation_reference=st.sampled_from(["mean", "nominal"]),
                       dexterity_penalty=st.sampled_from([10.0, 3.0]), min_displacement=st.sampled_from([1e-3, 0.05]))
 _REF = SimpleNamespace(energy=250.0, rotation=0.4, torque=0.05, mass=4.2, translation=0.002)  # any positive scale
@@ -126,7 +126,7 @@ def test_the_kernel_comparison_fails_when_one_form_drifts():
     """The comparison above is sharp: a kernel whose energy gain is off by one part in a million fails it."""
     from hexapod_gym.envs import _kernels as K
 
-    s = Settings(weights=dict(energy=1.0, rotation=1.0))
+    s = EvaluationSettings(weights=dict(energy=1.0, rotation=1.0))
     w = _window(0, 30, 2, 0.06, 1e-3)
     ref = replace(Objectives(**{f: 1.0 for f in Objectives.__dataclass_fields__}), **vars(_REF))
     rewards, _ = _run_kernel(w, s, ref, 4.5, gains_scale=(K.P_K_ENERGY, 1 + 1e-6))
@@ -143,7 +143,7 @@ SCENARIOS = (Scenario(), Scenario(slope_deg=30), Scenario(slope_deg=-30, payload
 _ALL_SIX = dict(energy=1.0, rotation=1.0, torque=1.0, dexterity=1.0, mass=1.0, translation=1.0)
 
 
-def _episode(scenario, s: Settings, morphology, control: str, noise: float):
+def _episode(scenario, s: EvaluationSettings, morphology, control: str, noise: float):
     env = gym.make("Szabadka3-v0", slope_deg=scenario.slope_deg, payload_kg=scenario.payload_kg,
                    friction=scenario.friction, gait=scenario.gait, settings=s, control=control,
                    reset_noise_scale=noise, trace_in_info=False, max_episode_steps=-1)
@@ -167,7 +167,7 @@ def _episode(scenario, s: Settings, morphology, control: str, noise: float):
 
 @settings(max_examples=6, derandomize=True)
 @given(scenario=st.sampled_from(SCENARIOS),
-       s=st.builds(Settings, measured_cycles=st.just(1), cycle_period_s=st.sampled_from([None, 0.9]),
+       s=st.builds(EvaluationSettings, measured_cycles=st.just(1), cycle_period_s=st.sampled_from([None, 0.9]),
                    driver=st.sampled_from(["linear", "pwm"]), torque_units=st.sampled_from(["differential", "leg"]),
                    vibration_kind=st.sampled_from(["peak", "rms"]),
                    rotation_reference=st.sampled_from(["mean", "nominal"]),
@@ -175,7 +175,7 @@ def _episode(scenario, s: Settings, morphology, control: str, noise: float):
                                            min_size=1)),
        u=st.none() | st.lists(st.floats(0.0, 1.0), min_size=19, max_size=19),
        control=st.sampled_from(["residual", "joint"]), noise=st.sampled_from([0.0, 0.03]))
-@example(scenario=Scenario(slope_deg=-30), s=Settings(measured_cycles=1, weights=_ALL_SIX), u="ik-failures",
+@example(scenario=Scenario(slope_deg=-30), s=EvaluationSettings(measured_cycles=1, weights=_ALL_SIX), u="ik-failures",
          control="residual", noise=0.0)
 def test_each_running_term_reaches_its_objective_and_the_last_correction_is_rounding(scenario, s, u, control, noise):
     """On an env episode with any settings (weights, vibration kind, torque units, rotation reference, driver,

@@ -106,10 +106,10 @@ def cmd_evaluate(args) -> int:
     import pandas as pd
 
     from ..evaluate import evaluate
-    from ..fitness import Settings, scenario_fitness, weighted_fitness
+    from ..fitness import EvaluationSettings, scenario_fitness, weighted_fitness
 
     m = _morphology(args)
-    settings = Settings(measured_cycles=args.cycles) if args.cycles is not None else Settings()
+    settings = EvaluationSettings(measured_cycles=args.cycles) if args.cycles is not None else EvaluationSettings()
     res = evaluate(m, _scenarios(args.scenario), settings)
     df = res.to_frame()
     cols = ["scenario", "weight", "energy", "cost_of_transport", "rotation", "torque", "dexterity", "translation",
@@ -156,7 +156,7 @@ QUICK_VALIDATION_EVERY = 9
 def cmd_validate(args) -> int:
     import pandas as pd
 
-    from ..fitness import Settings
+    from ..fitness import EvaluationSettings
     from ..scenarios import VALIDATION_GRID
     from ..validation import PAPER_SLOPE_COEFFICIENT, validate
 
@@ -165,8 +165,8 @@ def cmd_validate(args) -> int:
         raise ValueError("--quick sets --cycles 1; give one of them")
     cycles = 1 if args.quick else args.cycles
     grid = VALIDATION_GRID[::QUICK_VALIDATION_EVERY] if args.quick else VALIDATION_GRID
-    res = validate(m, scenarios=grid, settings=Settings(measured_cycles=cycles) if cycles is not None else Settings(),
-                   n_workers=args.workers, progress=not args.quiet)
+    settings = EvaluationSettings(measured_cycles=cycles) if cycles is not None else EvaluationSettings()
+    res = validate(m, scenarios=grid, settings=settings, n_workers=args.workers, progress=not args.quiet)
     with pd.option_context("display.width", 200, "display.float_format", "{:.4g}".format):
         print(res.tests.to_string(index=False))
     print(_VALIDATE_ROWS)

@@ -34,7 +34,7 @@ import numpy as np
 from optimizers.problem import Evaluation
 
 from ..envs.multi_objective import objective_vector
-from ..fitness import Settings, reference_objectives
+from ..fitness import EvaluationSettings, reference_objectives
 from ..scenarios import PAPER_SET
 from .problem import OBJECTIVE_KEYS, HexapodProblem
 
@@ -55,7 +55,7 @@ class HexapodMOProblem(HexapodProblem):
     ``"<scenario>.<o>_normalised"`` term ``g_{s,o}``.
     """
 
-    def __init__(self, scenarios=PAPER_SET, settings: Settings = Settings(), *,
+    def __init__(self, scenarios=PAPER_SET, settings: EvaluationSettings = EvaluationSettings(), *,
                  objectives: Sequence[str] = EQ12_OBJECTIVES, **kwargs):
         objectives = tuple(objectives)
         bad = [o for o in objectives if o not in MO_OBJECTIVES]

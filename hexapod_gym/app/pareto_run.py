@@ -49,7 +49,7 @@ from optimizers.multiobjective import (
     recorded_vector,
 )
 
-from ..fitness import Settings
+from ..fitness import EvaluationSettings
 from ..morphology import PARAMETER_NAMES, Morphology, paper_optimum
 from ..morphology_io import load_morphology_file
 from ..objectives import flags_text
@@ -125,7 +125,7 @@ def run_pareto(args) -> dict:
         write_config(run_dir, config)
 
     problem = HexapodMOProblem(scenario_set(config["scenarios"]),
-                               Settings(measured_cycles=config.get("measured_cycles")),
+                               EvaluationSettings(measured_cycles=config.get("measured_cycles")),
                                objectives=config["objectives"])
     t0 = time.perf_counter()
     result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],

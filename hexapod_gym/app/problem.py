@@ -24,7 +24,7 @@ from .._validate import is_whole
 from ..batch import BatchSimulation
 from ..fitness import (
     RECORDED_OBJECTIVES,
-    Settings,
+    EvaluationSettings,
     reference_objectives,
     score_trace,
     weighted_fitness,
@@ -56,7 +56,7 @@ class HexapodProblem(Problem):
     #: energy), and Eq. 13's weights are non-negative.  The bound cannot be reached.
     fitness_lower_bound = 0.0
 
-    def __init__(self, scenarios=PAPER_SET, settings: Settings = Settings(), *,
+    def __init__(self, scenarios=PAPER_SET, settings: EvaluationSettings = EvaluationSettings(), *,
                  parameters: Sequence[str] | None = None, fixed: Mapping[str, float] | None = None,
                  bounds: Mapping[str, tuple[float, float]] | None = None, max_batch: int = 24):
         if not is_whole(max_batch, minimum=1):

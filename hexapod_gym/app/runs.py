@@ -28,7 +28,7 @@ from optimizers.two_step import phase_of
 
 from .. import plots
 from ..evaluate import evaluate
-from ..fitness import Settings
+from ..fitness import EvaluationSettings
 from ..morphology import PARAMETERS, Morphology
 from ..objectives import flags_text
 from ..render import snapshot
@@ -116,7 +116,8 @@ def _say(args: RunConfig, text: str) -> None:
 
 
 def _problem(config: dict) -> HexapodProblem:
-    return HexapodProblem(scenario_set(config["scenarios"]), Settings(measured_cycles=config.get("measured_cycles")))
+    return HexapodProblem(scenario_set(config["scenarios"]),
+                          EvaluationSettings(measured_cycles=config.get("measured_cycles")))
 
 
 def run_optimization(args: RunConfig) -> dict:

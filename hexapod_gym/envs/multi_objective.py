@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..fitness import Settings
+from ..fitness import EvaluationSettings
 from ..scenarios import CATALOGUE, scenario_by_id
 from .szabadka import SzabadkaEnv
 
@@ -89,7 +89,7 @@ class SzabadkaMOEnv(SzabadkaEnv):
         names = tuple(objectives)
         if not names or len(set(names)) != len(names) or any(o not in RUNNING_OBJECTIVES for o in names):
             raise ValueError(f"objectives must be distinct names of {', '.join(RUNNING_OBJECTIVES)}, got {list(names)}")
-        settings = kwargs.pop("settings", None) or Settings()
+        settings = kwargs.pop("settings", None) or EvaluationSettings()
         kwargs["settings"] = settings.with_weights({**{o: 1.0 for o in names}, "dexterity": 1.0})
         super().__init__(*args, reward="fitness", **kwargs)
         self.objective_names = names

@@ -2,7 +2,7 @@
 
 After ``m`` of the window's ``N`` samples, ``F_m = (m/N)·e_m``, with ``e_m`` the fitness (Eq. 11/12) of the
 window so far computed from running sums: energy ``E_m/Δx_m`` (Δx floored as in f_E), the RMS of roll, pitch
-and yaw about their running means (or about the nominal orientation, ``Settings.rotation_reference``), the
+and yaw about their running means (or about the nominal orientation, ``EvaluationSettings.rotation_reference``), the
 spread of the selected units' running RMS torques, the IK failures so far, the mass and, when weighted, the
 translational errors.  The reward of step ``m`` is ``−(F_m − F_{m−1})``, so the rewards add up to ``−F_N``,
 the running terms of the exact fitness (``fitness.scenario_fitness`` on the trace).  The vibration term (an

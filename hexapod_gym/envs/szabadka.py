@@ -12,7 +12,14 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from ..fitness import ScenarioResult, Settings, normalised_terms, reference_objectives, score_trace, trace_objectives
+from ..fitness import (
+    EvaluationSettings,
+    ScenarioResult,
+    normalised_terms,
+    reference_objectives,
+    score_trace,
+    trace_objectives,
+)
 from ..morphology import Morphology
 from ..objectives import Objectives, selected_units
 from ..scenario import Scenario
@@ -131,7 +138,7 @@ class SzabadkaEnv(gym.Env):
     | ``measured_cycles``  | 3             | measured gait cycles                                         |
     | ``cycle_period_s``   | 1.10          | gait cycle period [s]                                        |
     | ``weights``          | Eq. 12        | objective → weight (Eq. 11), keys: ``objectives.OBJECTIVE_NAMES`` |
-    | ``settings``         | ``Settings()``| full evaluation settings (the three above override it)       |
+    | ``settings``         | ``EvaluationSettings()``| full evaluation settings (the three above override it)       |
     | ``control``          | ``"residual"``| ``residual`` or ``joint``                                    |
     | ``action_scale``     | 0.2           | residual radians per action unit                             |
     | ``reward``           | ``"fitness"`` | ``fitness`` or ``dense``                                     |
@@ -149,7 +156,7 @@ class SzabadkaEnv(gym.Env):
     def __init__(self, slope_deg: float = 0.0, payload_kg: float = 0.0, friction: float | None = None,
                  gait: str = "ripple", *, morphology=None, measured_cycles: int | None = None,
                  cycle_period_s: float | None = None, weights: Mapping[str, float] | None = None,
-                 settings: Settings | None = None, control: str = "residual", action_scale: float = 0.2,
+                 settings: EvaluationSettings | None = None, control: str = "residual", action_scale: float = 0.2,
                  reward: str = "fitness", dense_weights: Mapping[str, float] | None = None,
                  reset_noise_scale: float = 0.0, render_mode: str | None = None, width: int = 480,
                  height: int = 360, trace_in_info: bool = True, camera_id: int | None = None,
@@ -166,7 +173,7 @@ class SzabadkaEnv(gym.Env):
         if friction is not None:
             scen_kw["friction"] = friction
         self.scenario = Scenario(**scen_kw)
-        s = settings if settings is not None else Settings()
+        s = settings if settings is not None else EvaluationSettings()
         if measured_cycles is not None:
             s = replace(s, measured_cycles=measured_cycles)
         if cycle_period_s is not None:
