@@ -16,7 +16,7 @@ from . import mujoco_warnings as _mujoco_warnings  # noqa: E402
 from .batch import BatchSimulation, simulate_batch  # noqa: E402
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants  # noqa: E402
 from .envs import ENV_IDS, SzabadkaEnv, register_envs
-from .evaluate import EvaluationResult, evaluate
+from .evaluate import EvaluationResult, ScenarioSetResult, evaluate
 from .fitness import EvaluationSettings, Settings
 from .morphology import PARAMETER_NAMES, PARAMETERS, Morphology, paper_optimum
 from .mujoco_warnings import MujocoWarning
@@ -30,8 +30,8 @@ from .trace import Trace
 __version__ = "0.1.0"
 
 __all__ = [
-    "DEFAULT_CONSTANTS", "PhysicalConstants", "ENV_IDS", "SzabadkaEnv", "EvaluationResult", "evaluate",
-    "EvaluationSettings", "Settings",
+    "DEFAULT_CONSTANTS", "PhysicalConstants", "ENV_IDS", "SzabadkaEnv", "ScenarioSetResult", "EvaluationResult",
+    "evaluate", "EvaluationSettings", "Settings",
     "PARAMETER_NAMES", "PARAMETERS", "Morphology", "paper_optimum", "Objectives", "rollout", "Scenario",
     "CATALOGUE", "PAPER_SET", "VALIDATION_GRID", "WeightedScenario", "Simulation", "simulate", "Trace",
     "BatchSimulation", "simulate_batch", "MujocoWarning", "__version__",

@@ -12,11 +12,11 @@ from .trace import Trace
 
 #: ``as_weighted_scenarios``, ``scenario_set`` (scenario parsing) live in ``scenarios``, ``flags_of`` in
 #: ``objectives``; they are importable from here too.
-__all__ = ["evaluate", "EvaluationResult", "as_weighted_scenarios", "scenario_set", "flags_of"]
+__all__ = ["evaluate", "ScenarioSetResult", "EvaluationResult", "as_weighted_scenarios", "scenario_set", "flags_of"]
 
 
 @dataclass
-class EvaluationResult:
+class ScenarioSetResult:
     """Per-scenario objectives and fitness of one morphology, and the multi-scenario fitness (Eq. 13)."""
 
     morphology: Morphology
@@ -72,8 +72,12 @@ class EvaluationResult:
                               self.traces.get(name))
 
 
+#: The former name of :class:`ScenarioSetResult`.
+EvaluationResult = ScenarioSetResult
+
+
 def evaluate(morphology=None, scenarios=PAPER_SET, settings: EvaluationSettings = EvaluationSettings(), *,
-             return_traces: bool = False) -> EvaluationResult:
+             return_traces: bool = False) -> ScenarioSetResult:
     """Simulate ``morphology`` on each scenario and score it (paper Eq. 2–13).
 
     ``morphology``: a ``Morphology``, a mapping of parameter names (subset), a 19-vector or ``None`` (the
@@ -87,7 +91,7 @@ def evaluate(morphology=None, scenarios=PAPER_SET, settings: EvaluationSettings 
     weighted = as_weighted_scenarios(scenarios)
     results = {ws.name: score_scenario(m, ws.scenario, settings, keep_trace=return_traces) for ws in weighted}
     fitness = {name: r.fitness for name, r in results.items()}
-    return EvaluationResult(m, settings, weighted, {name: r.objectives for name, r in results.items()},
+    return ScenarioSetResult(m, settings, weighted, {name: r.objectives for name, r in results.items()},
                             {name: r.reference for name, r in results.items()}, fitness,
                             weighted_fitness(weighted, fitness),
                             {name: r.trace for name, r in results.items()} if return_traces else {})

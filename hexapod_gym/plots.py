@@ -60,7 +60,7 @@ def plot_objectives_before_after(before, after, path, objectives=("energy", "rot
                                  title: str = "Objectives before and after optimisation") -> Path:
     """Bars per scenario of each objective, initial vs optimised, and the change in % (like the paper's Fig. 8).
 
-    ``before``/``after``: ``EvaluationResult.to_frame()`` tables (one row per scenario).
+    ``before``/``after``: ``ScenarioSetResult.to_frame()`` tables (one row per scenario).
     """
     plt = pyplot()
     scen = list(before["scenario"])

@@ -86,7 +86,8 @@ from .extras import require
 from .problem import PENALTY_FITNESS, Evaluation, Problem
 
 __all__ = ["Outcome", "Backend", "SerialBackend", "BatchedBackend", "ProcessBackend", "ExecutorBackend",
-           "DaskBackend", "evaluate_point", "evaluate_points", "make_backend", "check_executor", "warm_up",
+           "DaskBackend", "attempt_evaluation", "attempt_evaluations", "evaluate_point", "make_backend",
+           "check_executor", "warm_up",
            "WorkersFailedError", "SPAWN_HINT"]
 
 #: The usual cause of worker processes that cannot start, said where they fail.
@@ -141,7 +142,7 @@ def warm_up(problem: Problem) -> str | None:
     return error
 
 
-def evaluate_point(problem: Problem, x) -> tuple[Evaluation | None, str | None, float]:
+def attempt_evaluation(problem: Problem, x) -> tuple[Evaluation | None, str | None, float]:
     """Run in the worker: ``(evaluation, None, seconds)`` or ``(None, traceback, seconds)``.
 
     ``seconds`` is the time of ``problem.evaluate`` alone; the problem's warm-up (first call in a process)
@@ -161,12 +162,16 @@ def evaluate_point(problem: Problem, x) -> tuple[Evaluation | None, str | None, 
         return None, traceback.format_exc(), time.perf_counter() - start
 
 
-def evaluate_points(problem: Problem, xs, threads: int = 1) -> list[tuple[Evaluation | None, str | None, float]]:
-    """Run in the worker: ``problem.evaluate_batch(xs, threads=threads)`` as one ``evaluate_point`` answer
+#: The former name of :func:`attempt_evaluation`.
+evaluate_point = attempt_evaluation
+
+
+def attempt_evaluations(problem: Problem, xs, threads: int = 1) -> list[tuple[Evaluation | None, str | None, float]]:
+    """Run in the worker: ``problem.evaluate_batch(xs, threads=threads)`` as one ``attempt_evaluation`` answer
     per point (its seconds: an equal share of the batch's); if the batch call raises, or does not return one
     ``Evaluation`` per point, each point is evaluated alone so that an error names its own point."""
     xs = [np.asarray(x, dtype=float) for x in xs]
-    failed_warm_up = warm_up(problem)  # before the clock, as in evaluate_point
+    failed_warm_up = warm_up(problem)  # before the clock, as in attempt_evaluation
     if failed_warm_up is not None:
         return [(None, "the problem's warm_up() failed in this worker:\n" + failed_warm_up, 0.0) for _ in xs]
     start = time.perf_counter()
@@ -175,7 +180,7 @@ def evaluate_points(problem: Problem, xs, threads: int = 1) -> list[tuple[Evalua
         if len(evaluations) != len(xs) or not all(isinstance(e, Evaluation) for e in evaluations):
             raise TypeError(f"{type(problem).__name__}.evaluate_batch did not return one Evaluation per point")
     except Exception:
-        return [evaluate_point(problem, x) for x in xs]
+        return [attempt_evaluation(problem, x) for x in xs]
     share = (time.perf_counter() - start) / max(len(xs), 1)
     return [(e, None, share) for e in evaluations]
 
@@ -226,7 +231,7 @@ class Backend(ABC):
         items = list(items)
         if not items:
             return
-        for (index, x), raw in zip(items, evaluate_points(self.problem, [x for _, x in items], self.threads)):
+        for (index, x), raw in zip(items, attempt_evaluations(self.problem, [x for _, x in items], self.threads)):
             yield _outcome(index, x, raw)
 
     def close(self, cancel: bool = False) -> None:  # noqa: B027 (optional hook: a backend without workers has nothing to release)
@@ -244,7 +249,7 @@ class SerialBackend(Backend):
 
     def run(self, items):
         for index, x in items:
-            yield _outcome(index, x, evaluate_point(self.problem, x))
+            yield _outcome(index, x, attempt_evaluation(self.problem, x))
 
 
 class BatchedBackend(SerialBackend):
@@ -390,13 +395,13 @@ def _install_problem(problem_bytes: bytes, started) -> None:
 def _evaluate_installed(x):
     if _WORKER_PROBLEM is None:
         return None, _WORKER_ERROR, 0.0
-    return evaluate_point(_WORKER_PROBLEM, x)
+    return attempt_evaluation(_WORKER_PROBLEM, x)
 
 
 def _evaluate_installed_batch(xs):
     if _WORKER_PROBLEM is None:
         return [(None, _WORKER_ERROR, 0.0) for _ in xs]
-    return evaluate_points(_WORKER_PROBLEM, xs)
+    return attempt_evaluations(_WORKER_PROBLEM, xs)
 
 
 class ProcessBackend(_FuturesBackend):
@@ -458,10 +463,10 @@ class ExecutorBackend(_FuturesBackend):
         self.n_workers = getattr(executor, "_max_workers", n_workers)
 
     def _submit(self, x):
-        return self.executor.submit(evaluate_point, self.problem, x)
+        return self.executor.submit(attempt_evaluation, self.problem, x)
 
     def _submit_batch(self, xs):
-        return self.executor.submit(evaluate_points, self.problem, xs)
+        return self.executor.submit(attempt_evaluations, self.problem, xs)
 
     def _replace(self):
         raise RuntimeError("a worker of the executor passed to minimize died and that executor cannot be "
@@ -488,13 +493,13 @@ class DaskBackend(_FuturesBackend):
         return 2 * max(1, sum(self.client.nthreads().values()))
 
     def _submit(self, x):
-        return self.client.submit(evaluate_point, self._problem_future, x, pure=False)
+        return self.client.submit(attempt_evaluation, self._problem_future, x, pure=False)
 
     def _n_shares(self):
         return max(1, sum(self.client.nthreads().values()))
 
     def _submit_batch(self, xs):
-        return self.client.submit(evaluate_points, self._problem_future, xs, pure=False)
+        return self.client.submit(attempt_evaluations, self._problem_future, xs, pure=False)
 
     def _wait_first(self, futures):
         from distributed import wait

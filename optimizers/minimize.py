@@ -53,7 +53,7 @@ from .base import MAX_SEED, Optimizer, as_integer
 from .executors import EVALUATION_ERROR, SPAWN_HINT, WORKER_FAILED, WorkersFailedError, make_backend
 from .multiobjective import is_multi_objective, recorded_vector
 from .problem import Problem
-from .store import EvaluationRecord, RunStore, normalise
+from .store import RunStore, StoredEvaluation, normalise
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -174,7 +174,7 @@ class _Probation:
         if self.size is None:
             self.size, self.n_workers = min(max(2, n_workers), batch), n_workers
 
-    def admit(self, record: EvaluationRecord) -> list[EvaluationRecord]:
+    def admit(self, record: StoredEvaluation) -> list[StoredEvaluation]:
         """The records to store now (``record`` and any held back): none while all have failed so far."""
         if not self.size:
             return [record]
@@ -220,7 +220,7 @@ class _Row:
     __slots__ = ("eval", "generation", "x", "fitness", "flags", "wall_time_s", "eval_time_s",
                  "parameter_names", "parameter_values", "objective_names", "objective_values")
 
-    def __init__(self, record: EvaluationRecord, names: dict[tuple, tuple]):
+    def __init__(self, record: StoredEvaluation, names: dict[tuple, tuple]):
         self.eval, self.generation, self.x = record.eval, record.generation, np.asarray(record.x, float)
         self.fitness, self.flags = float(record.fitness), tuple(record.flags)
         self.wall_time_s, self.eval_time_s = record.wall_time_s, record.eval_time_s
@@ -242,7 +242,7 @@ class _History:
         for record in records:
             self.add(record)
 
-    def add(self, record: EvaluationRecord) -> _Row:
+    def add(self, record: StoredEvaluation) -> _Row:
         row = self.rows[record.eval] = _Row(record, self._names)
         return row
 
@@ -382,7 +382,7 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                             raise ValueError(f"the problem returned {len(ev.values)} objective values for "
                                              f"{len(vector_names)} objective_names")
                         objectives.update(zip(vector_names, ev.values))
-                    new_record = EvaluationRecord(outcome.index, generation, outcome.x,
+                    new_record = StoredEvaluation(outcome.index, generation, outcome.x,
                                                   problem.parameters(outcome.x), objectives, ev.fitness, ev.flags,
                                                   outcome.error, outcome.attempts, outcome.eval_time_s,
                                                   offset_s + time.perf_counter() - start, time.time())

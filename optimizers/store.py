@@ -80,7 +80,8 @@ try:
 except ImportError:  # Windows: no writer lock
     fcntl = None
 
-__all__ = ["RunStore", "EvaluationRecord", "Checkpoint", "StoreError", "StoreBusyError", "StoreExistsError",
+__all__ = ["RunStore", "StoredEvaluation", "EvaluationRecord", "Checkpoint", "StoreError", "StoreBusyError",
+           "StoreExistsError",
            "StoreRecoveryWarning", "inspect_wal"]
 
 _SCHEMA = """
@@ -120,7 +121,7 @@ class StoreRecoveryWarning(UserWarning):
 
 
 @dataclass
-class EvaluationRecord:
+class StoredEvaluation:
     """One row of the history (see the module docstring for the fields and units)."""
 
     eval: int
@@ -135,6 +136,11 @@ class EvaluationRecord:
     eval_time_s: float
     wall_time_s: float
     completed_at: float
+
+
+
+#: The former name of :class:`StoredEvaluation`.
+EvaluationRecord = StoredEvaluation
 
 
 @dataclass(frozen=True)
@@ -403,7 +409,7 @@ class RunStore:
             db.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, _json(normalise(value))))
 
     # -- evaluations ---------------------------------------------------------------------------------
-    def write_evaluation(self, r: EvaluationRecord) -> None:
+    def write_evaluation(self, r: StoredEvaluation) -> None:
         row = (r.eval, r.generation, _json(np.asarray(r.x, float).tolist()), _json(normalise(r.parameters)),
                _json(normalise(r.objectives)), r.fitness, _json(list(r.flags)), r.error, r.attempts,
                r.eval_time_s, r.wall_time_s, r.completed_at)
@@ -412,10 +418,10 @@ class RunStore:
         self._committed += 1
         _write_counter(self._lock_fd, self._committed)
 
-    def evaluations(self) -> dict[int, EvaluationRecord]:
+    def evaluations(self) -> dict[int, StoredEvaluation]:
         """Every stored evaluation by index."""
         rows = self._db.execute("SELECT * FROM evaluations ORDER BY eval")
-        return {row[0]: EvaluationRecord(row[0], row[1], np.array(json.loads(row[2]), float), json.loads(row[3]),
+        return {row[0]: StoredEvaluation(row[0], row[1], np.array(json.loads(row[2]), float), json.loads(row[3]),
                                          json.loads(row[4]), row[5], tuple(json.loads(row[6])), row[7], row[8],
                                          row[9], row[10], row[11]) for row in rows}
 

@@ -248,7 +248,7 @@ def _ctrl_c_during_a_write(tmp_path, monkeypatch):
         return execute(sql, *args)
 
     monkeypatch.setattr(store, "_db", type("Db", (), {"execute": staticmethod(execute_with_ctrl_c)})())
-    record = optimizers.store.EvaluationRecord(0, 0, np.zeros(2), {"a": 0.0, "b": 0.0}, {}, 1.0, (), None, 1, 0.0,
+    record = optimizers.store.StoredEvaluation(0, 0, np.zeros(2), {"a": 0.0, "b": 0.0}, {}, 1.0, (), None, 1, 0.0,
                                                0.0, 0.0)
     with pytest.raises(KeyboardInterrupt):
         store.write_evaluation(record)
