@@ -1,4 +1,4 @@
-"""Robustness sweep (issue 9): random morphologies from a box wider than the search limits, full protocol.
+"""Robustness sweep: random morphologies from a box wider than the search limits, full protocol.
 
 Each morphology is drawn uniformly from the paper's search box widened by ``--widen`` × its width on
 each side and cut to physical validity (``hexapod_gym.morphology.widened_box``), and evaluated on one of

@@ -151,7 +151,7 @@ def test_a_worker_death_in_a_user_executor_is_a_clear_error():
 
 
 def test_the_real_simulation_gives_the_same_bits_on_every_executor():
-    """Issue 9: same morphology and scenario, same fitness bit for bit, serially, on processes, on Dask and
+    """Determinism: same morphology and scenario, same fitness bit for bit, serially, on processes, on Dask and
     batched on two threads."""
     from hexapod_gym.app.problem import HexapodProblem
     from hexapod_gym.fitness import EvaluationSettings

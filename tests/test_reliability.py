@@ -1,4 +1,4 @@
-"""Reliability of the simulation and evaluation (issue 9): bad designs end flagged and finite, never raise."""
+"""Reliability of the simulation and evaluation: bad designs end flagged and finite, never raise."""
 
 import json
 import math

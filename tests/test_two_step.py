@@ -1,4 +1,4 @@
-"""The two-step convergence-rate strategy (issue 6) and the convergence rate itself."""
+"""The two-step convergence-rate strategy and the convergence rate itself."""
 
 import numpy as np
 import pandas as pd
