@@ -57,8 +57,9 @@ def run_all(optimizers, seeds, budget, popsize, workers, executor, out: Path, pr
             positions: dict | None = None) -> pd.DataFrame:
     """The tidy table of all runs; ``positions[(optimizer, seed)]`` receives each run's evaluated points."""
     rows = []
-    for name in optimizers:
-        for seed in seeds:
+    # seed-major: an interrupted benchmark has every optimiser's first seeds (comparable), not some optimisers' all
+    for seed in seeds:
+        for name in optimizers:
             run_dir = out / "runs" / f"{name.replace(':', '_')}-seed{seed}"
             run_dir.mkdir(parents=True, exist_ok=True)
             t0 = time.perf_counter()
@@ -76,6 +77,8 @@ def run_all(optimizers, seeds, budget, popsize, workers, executor, out: Path, pr
             if not quiet:
                 print(f"{name} seed {seed}: best {res.best_fitness:.4f} in {time.perf_counter() - t0:.0f} s",
                       file=sys.stderr)
+    order = {name: i for i, name in enumerate(optimizers)}
+    rows.sort(key=lambda frame: (order[frame["optimizer"].iat[0]], frame["seed"].iat[0]))
     return pd.concat(rows, ignore_index=True)
 
 
