@@ -29,14 +29,13 @@ from mujoco import batch as mj_batch
 from . import electromechanics as em
 from ._validate import is_whole
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
-from .simulation import _WARNINGS, Simulation, tilt_cosine
+from .failures import WARNING_INDEX, BatchFailureRules
+from .simulation import Simulation
 from .trace import Trace
 
 __all__ = ["BatchSimulation", "simulate_batch"]
 
 _INTEGRATION = int(mujoco.mjtState.mjSTATE_INTEGRATION)
-#: index of each of Simulation's warnings in MuJoCo's warning table
-_WARNING_INDEX = np.array([int(getattr(mujoco.mjtWarning, f"mjWARN_{nm}")) for nm in _WARNINGS])
 
 
 class BatchSimulation:
@@ -131,18 +130,13 @@ class BatchSimulation:
         for i, s in enumerate(sims):
             self._plan[i, :s._n] = s.ctrl_plan
         self._w = sims[0]._hold_weights  # (substeps, 1): the same for every member (same substeps)
-        self._kt = np.array([s._kt for s in sims])
-        self._u_open = np.array([s._u_open for s in sims])
-        self._r_int = np.array([s._r_int for s in sims])
+        # the battery and drivers (each member's Supply, as arrays over the members)
+        self._kt = np.array([s.supply.kt for s in sims])
+        self._u_open = np.array([s.supply.u_open for s in sims])
+        self._r_int = np.array([s.supply.r_int for s in sims])
         self._linear = all(s.driver == "linear" for s in sims)
-        self._dt = np.array([s._control_dt for s in sims])
-        self._half = np.array([s._half_step for s in sims])
-        self._cos_fall = np.array([s._cos_fall for s in sims])
-        self._normal = np.array([s._normal for s in sims])
-        self._contact = np.array([s._contact_adr for s in sims])
-        self._one_contact = bool((self._contact == self._contact[0]).all())
+        self._rules = BatchFailureRules([s.rules for s in sims])
         self._nq = m.nq
-        self._stop = np.array([s.stop_on_fall for s in sims])
         r = sims[0].robot
         self._force_cols = slice(r.sensor_actuator_force, r.sensor_actuator_force + m.nu)
         # each member's battery current after each step and last set-point live in rows of these; the
@@ -206,14 +200,14 @@ class BatchSimulation:
             s = sims[i]
             k = s.periods_run
             if joint_targets is not None and joint_targets[i] is not None:
-                s._targets[k] = joint_targets[i]
+                s.record.targets[k] = joint_targets[i]
             ctrl = None if ctrls is None else ctrls[i]
             if ctrl is not None or not s._following_plan:
                 start[row] = s._last_ctrl
                 if ctrl is not None:
                     target[row] = ctrl
                 s._following_plan = ctrl is None
-            s._vmax_record[k] = s._vmax_live[0]
+            s.record.voltage_limit[k] = s._vmax_live[0]
         control = self._control[:j]
         np.multiply(self._w, (target - start)[:, None, :], out=control)
         np.add(start[:, None, :], control, out=control)
@@ -230,32 +224,22 @@ class BatchSimulation:
             i_fine = np.add.reduce(np.abs(fine[:, :, self._force_cols], out=self._abs_torque[:j]), axis=2,
                                    out=self._i_buf[:j])
             i_fine /= self._kt[ids, None]
-        else:  # the PWM driver's current, per member from its record (Simulation._step_battery_current)
+        else:  # the PWM driver's current, per member from its record (its Supply)
             i_fine = np.zeros((j, self._ns))
             for row, i in enumerate(batched):
                 if i not in failed:
-                    s = sims[i]
-                    s._step_sensors[s.periods_run] = fine[row]
-                    i_fine[row] = s._step_battery_current(s.periods_run, s.periods_run + 1)[0]
+                    rec, k = sims[i].record, sims[i].periods_run
+                    rec.step_sensors[k] = fine[row]
+                    sims[i].supply.step_current(rec.force[k], rec.velocity[k], out=i_fine[row])
         i_mean = np.add.reduce(i_fine, axis=1) / self._ns
         u_open = self._u_open[ids]
         vmax = em.drive_voltage_limit(i_mean, u_open, self._r_int[ids])
         self._step_current[ids] = i_fine
-        # the checks of Simulation._check, for all members at once
+        # the failure rules (Simulation._check), for all members at once
         q0, nq = self._q0, self._nq
         rows = state[ids, :q0 + nq + 6]  # time, qpos and the first 6 of qvel
-        warned = self._warning_number[ids][:, _WARNING_INDEX].any(axis=1)
-        late = rows[:, 0] < (ks + 1) * self._dt[ids] - self._half[ids]
-        probe = rows[:, q0 + 2] + rows[:, q0 + nq]
-        probe += rows[:, q0 + nq + 5]
-        diverged = late | ~np.isfinite(probe)
-        qw, qx, qy, qz = (rows[:, q0 + c] for c in range(3, 7))
-        nrm = self._normal[ids]
-        cos_tilt = tilt_cosine(qw, qx, qy, qz, nrm[:, 0], nrm[:, 1], nrm[:, 2])
-        contact = (fine[:, -1, self._contact[0]] if self._one_contact else
-                   fine[np.arange(j), -1, self._contact[ids]]) > 0
-        tilted = cos_tilt < self._cos_fall[ids]
-        flagged = (warned | diverged | (self._stop[ids] & (contact | tilted))).tolist()
+        flagged = self._rules.flagged(ids, ks + 1, rows[:, 0], rows[:, q0:q0 + nq], rows[:, q0 + nq:],
+                                      fine[:, -1], self._warning_number[ids])
         qv = slice(q0, q0 + self._nqv)
         i_means, vmaxes = i_mean.tolist(), vmax.tolist()
         set_state, i_rows, last_rows = mujoco.mj_setState, self._step_current_rows, self._last_rows
@@ -266,17 +250,17 @@ class BatchSimulation:
                 s._engine_error(failed[i])
                 continue
             k = s.periods_run
-            s._step_sensors[k] = fine[row]
-            s.state[k] = state[i, qv]
+            s.record.step_sensors[k] = fine[row]
+            s.record.state[k] = state[i, qv]
             set_state(s.model, s.data, state[i], _INTEGRATION)
             s._step_current, s._last_ctrl, s._i_mean = i_rows[i], last_rows[i], i_means[row]
             s._vmax_live[:] = vmaxes[row]
             s.periods_run = k + 1
             if flagged[row]:  # rare: the member's own check, for its messages
-                counts = self._warning_number[i, _WARNING_INDEX]
+                counts = self._warning_number[i, WARNING_INDEX]
                 for w, c in zip(s._warn_stats, counts.tolist()):
                     w.number = c
-                s._check(s.data, s.state[k], s._step_sensors[k, -1])
+                s._check(s.record.state[k], s.record.step_sensors[k, -1])
         return live
 
     def run(self) -> list[Trace]:

@@ -23,7 +23,7 @@ import numpy as np
 from .constants import PhysicalConstants
 
 __all__ = ["DRIVERS", "motor_current", "motor_voltage", "unit_torque", "battery_current", "battery_voltage",
-           "drive_voltage_limit"]
+           "drive_voltage_limit", "Supply"]
 
 DRIVERS = ("linear", "pwm")
 
@@ -63,3 +63,54 @@ def drive_voltage_limit(i_mean, u_open, r_int):
     period's mean current, ``U₀ − R_int·Ī``, within ``[0, U₀]`` (a battery cannot drive its terminals below
     0 V, whatever the drives ask).  Floats or arrays (one per simulation of a batch), with the same bits."""
     return np.minimum(np.maximum(u_open - r_int * i_mean, 0.0), u_open)
+
+
+class Supply:
+    """The battery and drivers of one running simulation: the battery current after each physics step, the
+    next period's drive voltage limit, and the mean battery power of each period — the equations above, in
+    the forms the simulation loop steps with.
+
+    The loop's linear-driver current is ``Σ|τ|/(η·Kt)`` (one division per step, in place), the same
+    quantity as ``battery_current(motor_current(τ), …)`` = ``Σ|τ/(η·Kt)|`` up to rounding; the loop keeps
+    its order (every recorded run depends on its bits), the objectives (``Trace``) theirs.
+    """
+
+    def __init__(self, constants: PhysicalConstants, driver: str = "linear"):
+        if driver not in DRIVERS:
+            raise ValueError(f"driver {driver!r} is unknown; valid: {', '.join(DRIVERS)}")
+        self.constants, self.driver = constants, driver
+        self.kt = constants.motor.output_torque_constant  # armature current = actuator force / (η·Kt)
+        self.u_open = constants.battery.open_circuit_voltage
+        self.r_int = constants.battery.internal_resistance_ohm
+
+    def step_current(self, force: np.ndarray, velocity: np.ndarray | None = None, *, out: np.ndarray | None = None,
+                     work: np.ndarray | None = None) -> np.ndarray:
+        """Battery current [A] after each physics step from the drives' motor-shaft torques ``force`` and
+        speeds ``velocity`` (last axis: the drives; ``velocity`` is read by the PWM driver only).  ``out``
+        (the result's shape) and ``work`` (``force``'s shape): buffers for the linear driver's in-place form."""
+        if self.driver == "linear":
+            if out is None:
+                return np.add.reduce(np.abs(force), axis=-1) / self.kt
+            np.add.reduce(np.abs(force, out=work), axis=-1, out=out)  # add.reduce is ndarray.sum, minus a wrapper
+            out /= self.kt
+            return out
+        i = battery_current(force / self.kt, motor_voltage(force, velocity, self.constants), self.constants, "pwm")
+        if out is None:
+            return i
+        out[...] = i
+        return out
+
+    def voltage_limit(self, i_mean):
+        """The next period's drive voltage clamp from this period's mean battery current (``drive_voltage_limit``)."""
+        return drive_voltage_limit(i_mean, self.u_open, self.r_int)
+
+    def period_power(self, step_current: np.ndarray) -> np.ndarray:
+        """Mean battery power ``U_bat·I_sum`` of each period [W] from its battery current after each physics
+        step, ``(periods, substeps)`` → ``(periods,)``."""
+        u = self.u_open - step_current * self.r_int
+        return np.array([np.dot(a, b) for a, b in zip(u, step_current)]) / step_current.shape[-1]
+
+    def last_power(self, step_current: np.ndarray, i_mean: float) -> float:
+        """Mean battery power of one period, ``U₀·Ī − R·mean(i²)``, from its currents after each step and their
+        mean: ``period_power`` up to rounding, without recomputing (the envs' per-step rewards)."""
+        return self.u_open * i_mean - self.r_int * float(np.dot(step_current, step_current)) / len(step_current)

@@ -37,25 +37,17 @@ from mujoco import rollout as mj_rollout
 from . import electromechanics as em
 from ._validate import is_whole
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
+from .failures import WARNINGS, FailureRules, tilt_cosine
 from .gait import GaitPlan, plan_gait
 from .model import RobotModel, build_model, differential_matrix
 from .morphology import Morphology
+from .recording import STATE_SPEC, Record
 from .scenario import Scenario
 from .trace import Trace
 
 __all__ = ["Simulation", "simulate", "joint_to_motor", "tilt_cosine"]
 
-#: MuJoCo's warnings while stepping (VGEOMFULL belongs to rendering).  Any of them ends a run as diverged; the
-#: first three come with MuJoCo's own reset of the data, the last two with a full contact/constraint arena.
-_WARNINGS = ("BADQACC", "BADQVEL", "BADQPOS", "BADCTRL", "INERTIA", "CONTACTFULL", "CNSTRFULL")
 _FULLPHYSICS = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
-
-
-def tilt_cosine(qw, qx, qy, qz, n0, n1, n2):
-    """The cosine of the body's tilt: its z axis (from its orientation quaternion ``(qw, qx, qy, qz)``) dotted
-    with the ground normal ``(n0, n1, n2)``, world frame.  Floats, or arrays over a batch (same bits); the fall
-    rule compares it with ``cos(fall_tilt_rad)``."""
-    return (2 * (qx * qz + qw * qy)) * n0 + (2 * (qy * qz - qw * qx)) * n1 + (1 - 2 * (qx * qx + qy * qy)) * n2
 
 
 def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarray:
@@ -71,7 +63,14 @@ def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarr
 
 
 class Simulation:
-    """One evaluation's physics, steppable one control period at a time (used by ``simulate`` and the envs)."""
+    """One evaluation's physics, steppable one control period at a time (used by ``simulate`` and the envs).
+
+    Its parts, each in its own module: the stepping (here: set-point ramps, MuJoCo's physics, the period's
+    bookkeeping), the battery and drivers (``electromechanics.Supply``), the record (``recording.Record``)
+    and the fall and divergence rules (``failures.FailureRules``).  Read it through ``state``,
+    ``period_sensors``, ``drive_torques``, ``period_power``, ``drive_voltage_limit``, ``periods_run``,
+    ``termination``/``error`` and ``trace()``.
+    """
 
     def __init__(self, morphology: Morphology, scenario: Scenario = Scenario(), *,
                  constants: PhysicalConstants = DEFAULT_CONSTANTS, cycle_period_s: float | None = None,
@@ -100,9 +99,13 @@ class Simulation:
         self._hold_weights = (np.arange(1, ns + 1) / ns)[:, None]  # first-order hold: step j of ns reaches (j+1)/ns
         self._ramp_plan: np.ndarray | None = None  # made when first asked for (a batch never asks: it ramps itself)
         self.model = self.robot.model
+        #: the battery and drivers
+        self.supply = em.Supply(constants, driver)
+        #: the fall and divergence rules
+        self.rules = FailureRules.of(self.model.nq, self.robot.ground_normal, self.robot.sensor_body_contact,
+                                     constants, stop_on_fall)
         # the drives' live voltage clamp: a view of the dcmotor's Vmax in the model (actuator_gainprm[:, 7])
         self._vmax_live = self.model.actuator_gainprm[:, 7]
-        self._cos_fall = math.cos(constants.simulation.fall_tilt_rad)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -123,29 +126,9 @@ class Simulation:
         mujoco.mj_forward(m, d)
         self._qpos0 = d.qpos.copy()
         self._qvel0 = d.qvel.copy()
-        n = self.plan.n_samples
-        #: (qpos, qvel) after each period (one ``mj_getState`` per period); ``_qpos``/``_qvel`` are views.
-        self.state = np.zeros((n, m.nq + m.nv))
-        self._qpos = self.state[:, :m.nq]
-        self._qvel = self.state[:, m.nq:]
-        self._state_spec = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
-        nq = m.nq
-        # the finiteness probe of _check: body height, forward and yaw velocity (a NaN or inf anywhere in the
-        # state reaches these within a step)
-        self._probe_z, self._probe_vx, self._probe_wz = 2, nq, nq + 5
-        ns = c.simulation.substeps
-        # sensordata after every physics step (energy is integrated at the physics rate); the actuator forces and
-        # velocities are views of it, and the 100 Hz sensor record is each period's last step
-        self._step_sensors = np.zeros((n, ns, m.nsensordata))
-        af, av = r.sensor_actuator_force, r.sensor_actuator_velocity
-        self._force = self._step_sensors[:, :, af:af + m.nu]
-        self._vel = self._step_sensors[:, :, av:av + m.nu]
-        self._period_end_sensors = self._step_sensors[:, -1, :]
-        # the public read API (``period_sensors``, ``drive_torques``): read-only views of the same buffers
-        self._sens_view, self._force_view = self._period_end_sensors.view(), self._force.view()
-        self._sens_view.flags.writeable = self._force_view.flags.writeable = False
-        self._vmax_record = np.zeros(n)  # each period's clamp, for the trace
-        self._targets = self.planned_angles.copy()  # the joint targets actually commanded (an env may override)
+        n, ns = self.plan.n_samples, c.simulation.substeps
+        #: the record of the run: one row per control period
+        self.record = Record(r, n, ns, self.planned_angles)
         self._power = np.zeros(0)  # period_power, computed when asked for
         self._i_mean = 0.0  # mean battery current of the last period [A]
         #: control periods run and recorded so far (the index of the next one)
@@ -153,19 +136,12 @@ class Simulation:
         self.termination = ""
         self.error = ""
         self._ns = ns
-        self._control_dt = c.simulation.control_dt
-        self._half_step = c.simulation.timestep / 2
+        self._n = n
         self._last_ctrl = self.ctrl_plan[0].copy()
         self._following_plan = True  # the last period followed the built-in plan (its precomputed ramp applies)
-        self._kt = c.motor.output_torque_constant  # armature current = actuator force / (η·Kt)
-        self._u_open = c.battery.open_circuit_voltage
-        self._r_int = c.battery.internal_resistance_ohm
         self._step_current = np.zeros(ns)  # battery current of each physics step of the period [A]
         self._abs_torque = np.zeros((ns, m.nu))
-        self._n = n
-        self._normal = r.ground_normal
-        self._contact_adr = r.sensor_body_contact
-        self._warn_stats = [d.warning[int(getattr(mujoco.mjtWarning, f"mjWARN_{nm}"))] for nm in _WARNINGS]
+        self._warn_stats = [d.warning[int(getattr(mujoco.mjtWarning, f"mjWARN_{nm}"))] for nm in WARNINGS]
         # MuJoCo's rollout of one period: its initial state and warm start, the model and data as it takes them
         self._state0 = np.zeros((1, mujoco.mj_stateSize(m, _FULLPHYSICS)))
         self._warm0 = np.zeros((1, m.nv))
@@ -173,25 +149,35 @@ class Simulation:
         self._qfrc_applied, self._xfrc_applied, self._warmstart = d.qfrc_applied, d.xfrc_applied, d.qacc_warmstart
         if getattr(self, "_rollout", None) is None:
             self._rollout = mj_rollout.Rollout(nthread=0)  # runs on the calling thread
-        # rollout writes into these only if they are C-contiguous float64 (else into a silent copy)
-        assert self._step_sensors[0].flags.c_contiguous and self._step_sensors.dtype == np.float64
+
+    @property
+    def state(self) -> np.ndarray:
+        """(qpos, qvel) at the end of each control period, (n_samples, nq + nv); rows from ``periods_run`` on
+        are not yet simulated."""
+        return self.record.state
 
     @property
     def period_sensors(self) -> np.ndarray:
         """MuJoCo's sensordata at the end of each control period, (n_samples, nsensordata), read-only; rows
         from ``periods_run`` on are not yet simulated."""
-        return self._sens_view
+        return self.record.period_end_sensors_view
 
     @property
     def drive_torques(self) -> np.ndarray:
         """Motor-shaft torque of each of the 24 drives after every physics step [N·m], (n_samples, substeps, 24),
         read-only (MuJoCo's actuator-force sensors); rows from ``periods_run`` on are not yet simulated."""
-        return self._force_view
+        return self.record.force_view
+
+    @property
+    def drive_voltage_limit(self) -> float:
+        """The drives' voltage clamp for the next control period [V] (the battery's terminal voltage at the last
+        period's mean current)."""
+        return float(self._vmax_live[0])
 
     @property
     def state_spec(self) -> int:
         """The ``mujoco.mjtState`` bits of a row of ``state`` (qpos and qvel), for ``mj_getState``/``mj_setState``."""
-        return self._state_spec
+        return STATE_SPEC
 
     @property
     def ramp_plan(self) -> np.ndarray:
@@ -214,6 +200,7 @@ class Simulation:
     def done(self) -> bool:
         return self.periods_run >= self._n or self.termination != ""
 
+    # ------------------------------------------------------------------ stepping
     def advance(self, ctrl: np.ndarray | None = None, joint_targets: np.ndarray | None = None) -> None:
         """Run one control period towards the motor set-points ``ctrl`` (default: the built-in gait's).
 
@@ -224,7 +211,7 @@ class Simulation:
         """
         ramp = self._begin_period(ctrl, joint_targets)
         try:
-            self._physics(ramp, self._step_sensors[self.periods_run])
+            self._physics(ramp, self.record.step_sensors[self.periods_run])
         except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
             if isinstance(exc, ValueError) and "engine error" not in str(exc):
                 raise  # a wrong argument, not the engine: a bug to see, not a design to penalise
@@ -235,9 +222,9 @@ class Simulation:
     def _begin_period(self, ctrl: np.ndarray | None, joint_targets: np.ndarray | None) -> np.ndarray:
         """The first half of :meth:`advance`: record the commanded targets and the period's drive voltage
         limit, and return the period's set-points after each physics step (substeps × nu)."""
-        k = self.periods_run
+        k, rec = self.periods_run, self.record
         if joint_targets is not None:
-            self._targets[k] = joint_targets
+            rec.targets[k] = joint_targets
         if ctrl is None and self._following_plan:
             ramp = self.ramp_plan[k]
         else:
@@ -246,7 +233,7 @@ class Simulation:
             ramp = start + self._hold_weights * (target - start)
             self._following_plan = ctrl is None
         self._last_ctrl = ramp[-1]
-        self._vmax_record[k] = self._vmax_live[0]
+        rec.voltage_limit[k] = self._vmax_live[0]
         return ramp
 
     def _engine_error(self, message: str) -> None:
@@ -258,23 +245,17 @@ class Simulation:
 
     def _end_period(self) -> None:
         """The second half of :meth:`advance`, once the period's physics has run on ``data`` (its sensordata
-        after each step in ``_fine[k]``): record the state, set the next period's battery voltage, check."""
-        k, m, d = self.periods_run, self.model, self.data
-        state = self.state[k]
-        mujoco.mj_getState(m, d, state, self._state_spec)
-        fb = self._force[k]
-        # Battery voltage of the next period: U₀ − R·(mean battery current of this one).  In place, with the
-        # arithmetic of period_power (which recomputes the currents from the record, batched).
-        i_fine, add = self._step_current, np.add.reduce  # add.reduce is ndarray.sum, minus a wrapper
-        if self.driver == "linear":
-            add(np.abs(fb, out=self._abs_torque), axis=1, out=i_fine)
-            i_fine /= self._kt
-        else:
-            i_fine[:] = self._step_battery_current(k, k + 1)[0]
-        self._i_mean = i_mean = float(add(i_fine)) / self._ns
-        self._vmax_live[:] = em.drive_voltage_limit(i_mean, self._u_open, self._r_int)
+        after each step in ``record.step_sensors[k]``): record the state, set the next period's battery
+        voltage, check."""
+        k, rec = self.periods_run, self.record
+        state = rec.save_state(self.model, self.data, k)
+        # Battery voltage of the next period: U₀ − R·(mean battery current of this one), in place
+        i_fine = self.supply.step_current(rec.force[k], rec.velocity[k], out=self._step_current,
+                                          work=self._abs_torque)
+        self._i_mean = i_mean = float(np.add.reduce(i_fine)) / self._ns
+        self._vmax_live[:] = self.supply.voltage_limit(i_mean)
         self.periods_run = k + 1
-        self._check(d, state, self._step_sensors[k, -1])
+        self._check(state, rec.step_sensors[k, -1])
 
     def _physics(self, ramp: np.ndarray, fine: np.ndarray) -> None:
         """The period's physics steps with the set-points ``ramp`` (substeps × nu), the sensordata after each
@@ -298,14 +279,17 @@ class Simulation:
         self._rollout.rollout(self._models, self._datas, self._state0, ramp, skip_checks=True, nstep=self._ns,
                               initial_warmstart=self._warm0, sensordata=fine)
 
-    def _step_battery_current(self, k0: int, k1: int) -> np.ndarray:
-        """Battery current after each physics step of periods ``k0 … k1 − 1`` [A], (k1 − k0, substeps)."""
-        f = self._force[k0:k1]
-        if self.driver == "linear":
-            return np.add.reduce(np.abs(f), axis=2) / self._kt
-        return em.battery_current(f / self._kt, em.motor_voltage(f, self._vel[k0:k1], self.constants),
-                                  self.constants, "pwm")
+    def _check(self, state: np.ndarray, sensors: np.ndarray) -> None:
+        """Apply the failure rules to the period just recorded (``state``: its (qpos, qvel), ``sensors``: its
+        last sensordata); a diverged period is dropped."""
+        termination, error, drop = self.rules.judge(self.data.time, self.periods_run, state, sensors,
+                                                    self._warn_stats)
+        if termination:
+            self.termination, self.error = termination, error
+            if drop:
+                self.periods_run -= 1  # not a sample of this robot
 
+    # ------------------------------------------------------------------ reading
     @property
     def period_power(self) -> np.ndarray:
         """Mean battery power ``U_bat·I_sum`` of each recorded control period [W], (k,): the product after
@@ -313,50 +297,16 @@ class Simulation:
         only needs each period's mean current, for the next period's battery voltage)."""
         done = len(self._power)  # never more than k: a dropped period is dropped before anyone asks
         if done < self.periods_run:
-            i = self._step_battery_current(done, self.periods_run)
-            u = self._u_open - i * self._r_int
-            new = np.array([np.dot(a, b) for a, b in zip(u, i)]) / self._ns
-            self._power = np.concatenate([self._power, new])
+            rec = self.record
+            i = self.supply.step_current(rec.force[done:self.periods_run], rec.velocity[done:self.periods_run])
+            self._power = np.concatenate([self._power, self.supply.period_power(i)])
         return self._power
 
     def last_period_power(self) -> float:
         """Mean battery power of the period just run [W], ``U₀·Ī − R·mean(i²)`` from its currents after each
         physics step: ``period_power[-1]`` up to rounding, without recomputing (the envs' per-step rewards;
         0 after a period that raised, the dropped period's power after one that diverged)."""
-        i = self._step_current
-        return self._u_open * self._i_mean - self._r_int * float(np.dot(i, i)) / self._ns
-
-    def _check(self, d: mujoco.MjData, state: np.ndarray, sensors: np.ndarray) -> None:
-        """Flag the period just recorded (``state``: its (qpos, qvel), ``sensors``: its last sensordata).
-
-        A MuJoCo warning in the period, a clock behind its end or a non-finite state: diverged, and the period
-        is dropped (MuJoCo answers a bad qpos/qvel/qacc by resetting the data, which restarts its clock)."""
-        for w in self._warn_stats:
-            if w.number:
-                seen = [nm for nm, v in zip(_WARNINGS, self._warn_stats) if v.number]
-                if set(seen) & {"BADQACC", "BADQVEL", "BADQPOS"}:
-                    self.error = "MuJoCo found the state unstable (bad qpos/qvel/qacc) and reset it"
-                elif set(seen) & {"CONTACTFULL", "CNSTRFULL"}:
-                    self.error = "MuJoCo dropped contacts or constraints (arena full)"
-                else:
-                    self.error = f"MuJoCo warned {', '.join(seen)} while stepping"
-                self.termination = "diverged"
-                self.periods_run -= 1  # not a sample of this robot
-                return
-        if d.time < self.periods_run * self._control_dt - self._half_step or not math.isfinite(
-                state[self._probe_z] + state[self._probe_vx] + state[self._probe_wz]):
-            self.termination = "diverged"
-            self.error = "the state stopped being finite or MuJoCo's clock fell behind the period"
-            self.periods_run -= 1
-            return
-        if not self.stop_on_fall:
-            return
-        if sensors[self._contact_adr] > 0:
-            self.termination = "fall_contact"
-            return
-        n = self._normal
-        if tilt_cosine(*state[3:7].tolist(), n[0], n[1], n[2]) < self._cos_fall:
-            self.termination = "fall_tilt"
+        return self.supply.last_power(self._step_current, self._i_mean)
 
     def run(self) -> Trace:
         """Run to the end of the protocol (or to a fall/divergence) and return the trace."""
@@ -366,9 +316,9 @@ class Simulation:
         return self.trace()
 
     def trace(self) -> Trace:
-        r, p, k = self.robot, self.plan, self.periods_run
+        r, p, k, rec = self.robot, self.plan, self.periods_run, self.record
         warnings = {}
-        for nm in _WARNINGS:
+        for nm in WARNINGS:
             cnt = self.data.warning[getattr(mujoco.mjtWarning, f"mjWARN_{nm}")].number
             if cnt:
                 warnings[nm] = int(cnt)
@@ -378,10 +328,10 @@ class Simulation:
             morphology=self.morphology, scenario=self.scenario, constants=self.constants, driver=self.driver,
             time=p.time[:k], measure_start=p.measure_start, measure_stop=min(p.measure_stop, k),
             planned_stop=p.measure_stop,
-            qpos=self._qpos[:k], qvel=self._qvel[:k], actuator_force=self._force[:k],
-            actuator_velocity=self._vel[:k], sensordata=self._period_end_sensors[:k], qpos_initial=self._qpos0,
-            qvel_initial=self._qvel0, drive_voltage_limit=self._vmax_record[:k], period_power=self.period_power,
-            desired_angles=self._targets[:k], ik_failed=p.ik_failed[:k], stance=p.stance[:k],
+            qpos=rec.qpos[:k], qvel=rec.qvel[:k], actuator_force=rec.force[:k],
+            actuator_velocity=rec.velocity[:k], sensordata=rec.period_end_sensors[:k], qpos_initial=self._qpos0,
+            qvel_initial=self._qvel0, drive_voltage_limit=rec.voltage_limit[:k], period_power=self.period_power,
+            desired_angles=rec.targets[:k], ik_failed=p.ik_failed[:k], stance=p.stance[:k],
             total_mass=r.total_mass, commanded_speed=p.commanded_speed,
             slope_rotation=rot.reshape(3, 3), nominal_quat=r.torso_quat0.copy(),
             qpos_joint_index=np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1),

@@ -80,6 +80,31 @@ def test_linear_driver_sums_absolute_currents_pwm_balances_power():
         em.battery_current(cur, volt, C, "mosfet")
 
 
+
+def test_the_running_supply_gives_the_battery_equations_in_the_loops_forms():
+    """``Supply`` (what the simulation loop steps with): its currents are the battery equations' (the linear
+    driver's Σ|τ|/(η·Kt) within rounding of Σ|τ/(η·Kt)|), its voltage clamp the sagged battery within [0, U₀],
+    its period power the mean of U·I over the steps, and the loop's in-place form the same bits."""
+    rng = np.random.default_rng(3)
+    tau = rng.normal(0, 0.02, (4, 20, 24))  # 4 periods × 20 physics steps × 24 drives [N·m]
+    omega = rng.normal(0, 50.0, tau.shape)  # [rad/s]
+    kt = C.motor.torque_constant * C.motor.gearhead_efficiency
+    for driver in em.DRIVERS:
+        sup = em.Supply(C, driver)
+        i = sup.step_current(tau, omega)
+        np.testing.assert_allclose(i, em.battery_current(tau / kt, em.motor_voltage(tau, omega, C), C, driver),
+                                   rtol=1e-14)
+        out = np.zeros(20)
+        assert np.array_equal(sup.step_current(tau[2], omega[2], out=out, work=np.zeros((20, 24))), i[2])
+        u = 12.0 - 0.2 * i
+        np.testing.assert_allclose(sup.period_power(i), (u * i).mean(axis=1), rtol=1e-14)
+        assert sup.last_power(i[1], float(i[1].mean())) == pytest.approx(sup.period_power(i)[1], rel=1e-13)
+    sup = em.Supply(C)
+    assert sup.voltage_limit(5.0) == pytest.approx(12.0 - 0.2 * 5.0)
+    assert sup.voltage_limit(100.0) == 0.0 and sup.voltage_limit(-1.0) == 12.0  # a battery cannot go below 0 V
+    with pytest.raises(ValueError, match="driver 'mosfet' is unknown; valid: linear, pwm"):
+        em.Supply(C, "mosfet")
+
 def test_trace_battery_voltage_and_energy_follow_the_battery_model(initial_traces):
     tr = initial_traces[0.0]
     np.testing.assert_allclose(tr.battery_voltage, 12.0 - 0.2 * tr.battery_current, rtol=0, atol=1e-12)
