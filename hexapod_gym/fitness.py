@@ -27,7 +27,7 @@ the physical constants (not the weights, which do not enter the objectives).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields, replace
 
 from ._validate import is_whole
@@ -48,8 +48,8 @@ from .simulation import simulate
 from .trace import Trace
 
 __all__ = ["EvaluationSettings", "Settings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLES", "reference_objectives",
-           "scenario_fitness",
-           "normalised_terms", "clear_reference_cache", "ScenarioResult", "RECORDED_OBJECTIVES", "trace_objectives",
+           "scenario_fitness", "normalised_terms", "weighted_terms", "clear_reference_cache", "ScenarioResult",
+           "RECORDED_OBJECTIVES", "trace_objectives",
            "scenario_objectives", "score_trace", "score_scenario", "weighted_fitness"]
 
 #: The objective weights of the paper's Eq. 12.
@@ -187,18 +187,29 @@ def reference_objectives(scenario: Scenario, settings: EvaluationSettings = Eval
     return ref
 
 
-def normalised_terms(obj: Objectives, ref: Objectives, settings: EvaluationSettings) -> dict[str, float]:
-    """Each weighted term of Eq. 11/12 for a completed run: ``w_o·f_o/f_o⁰`` (dexterity: ``w_d·f_d``)."""
+def weighted_terms(objectives, reference, weights: Iterable[tuple[str, float]]) -> dict[str, float]:
+    """The one normalisation of the objectives by the initial structure's: ``w_o·f_o/f⁰_o`` for each
+    ``(o, w_o)`` of ``weights`` (dexterity, which has no reference: ``w_d·f_d``).  ``objectives`` and
+    ``reference``: ``Objectives`` or mappings of objective names to values (``Objectives.as_dict()``).
+    Raises if the reference of a weighted objective is not a positive number."""
+    def value(source, name) -> float:
+        return float(source[name]) if isinstance(source, Mapping) else getattr(source, name)
+
     terms = {}
-    for name, w in settings.weights:
+    for name, w in weights:
         if name == "dexterity":
-            terms[name] = w * obj.dexterity
+            terms[name] = w * value(objectives, "dexterity")
             continue
-        ref_value = getattr(ref, name)
+        ref_value = value(reference, name)
         if not (math.isfinite(ref_value) and ref_value > 0):
             raise ValueError(f"the initial structure's {name} objective is {ref_value!r}; it cannot normalise")
-        terms[name] = w * getattr(obj, name) / ref_value
+        terms[name] = w * value(objectives, name) / ref_value
     return terms
+
+
+def normalised_terms(obj: Objectives, ref: Objectives, settings: EvaluationSettings) -> dict[str, float]:
+    """Each weighted term of Eq. 11/12 for a completed run: ``w_o·f_o/f_o⁰`` (dexterity: ``w_d·f_d``)."""
+    return weighted_terms(obj, ref, settings.weights)
 
 
 def scenario_fitness(obj: Objectives, ref: Objectives, settings: EvaluationSettings = EvaluationSettings()) -> float:

@@ -134,3 +134,28 @@ def test_a_design_that_does_not_walk_scores_like_a_fall_never_better():
     scores = [scenario_fitness(Objectives(**dict(base, no_progress=True, progress=p)), ref, s)
               for p in (-0.1, 0.0, 0.1, 0.2)]
     assert scores == sorted(scores, reverse=True) and scores[0] == pytest.approx(20.0)
+
+
+def test_one_normalisation_for_the_scalar_fitness_and_the_objective_vector():
+    """``weighted_terms`` by hand (w·f/f⁰; dexterity w_d·f_d, no reference), a reference that cannot
+    normalise named in the error, and the multi-objective vector built from the same terms: for a completed
+    run its components minus the repeated IK penalty add up to the Eq. 12 scenario fitness."""
+    from hexapod_gym.envs.multi_objective import objective_vector
+    from hexapod_gym.fitness import weighted_terms
+
+    obj = {"energy": 2.0, "rotation": 0.3, "torque": 6.0, "dexterity": 0.25}
+    ref = {"energy": 4.0, "rotation": 0.6, "torque": 3.0}
+    terms = weighted_terms(obj, ref, [("energy", 3.0), ("torque", 1.0), ("dexterity", 2.0)])
+    assert terms == {"energy": 1.5, "torque": 2.0, "dexterity": 0.5}
+    with pytest.raises(ValueError, match="initial structure's rotation objective is 0.0"):
+        weighted_terms(obj, {**ref, "rotation": 0.0}, [("rotation", 1.0)])
+    g = objective_vector(obj, ref, 99.0, ("energy", "rotation", "torque"), 2.0)
+    assert g.tolist() == [0.5 + 0.5, 0.5 + 0.5, 2.0 + 0.5]
+    assert objective_vector({**obj, "fell": True}, ref, 7.5, ("energy", "torque"), 2.0).tolist() == [7.5, 7.5]
+    r = _objectives(energy=250.0, rotation=0.4, torque=0.05)
+    o = _objectives(energy=300.0, rotation=0.2, torque=0.06, dexterity=0.1)
+    s = EvaluationSettings()
+    names = tuple(n for n, _ in s.weights if n != "dexterity")
+    vec = objective_vector(o.as_dict(), r.as_dict(), scenario_fitness(o, r, s), names, s.weight_map["dexterity"])
+    assert vec.sum() - (len(names) - 1) * s.weight_map["dexterity"] * 0.1 == pytest.approx(
+        scenario_fitness(o, r, s), rel=1e-14)

@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..fitness import EvaluationSettings
+from ..fitness import EvaluationSettings, weighted_terms
 from ..scenarios import CATALOGUE, scenario_by_id
 from .szabadka import SzabadkaEnv
 
@@ -48,8 +48,9 @@ def objective_vector(objectives: Mapping[str, float], reference: Mapping[str, fl
     """
     if any(bool(objectives.get(flag, False)) for flag in _FAILED):
         return np.full(len(names), float(scenario_fitness))
-    penalty = dexterity_weight * float(objectives["dexterity"])
-    return np.array([float(objectives[o]) / float(reference[o]) + penalty for o in names])
+    # the scalar fitness's normalisation with unit weights (1·f/f⁰ is f/f⁰ exactly), the IK penalty on each
+    terms = weighted_terms(objectives, reference, [(o, 1.0) for o in names] + [("dexterity", dexterity_weight)])
+    return np.array([terms[o] + terms["dexterity"] for o in names])
 
 
 class SzabadkaMOEnv(SzabadkaEnv):
