@@ -57,7 +57,7 @@ def test_pareto_writes_the_front_the_hypervolume_and_the_references(tmp_path, ca
     assert summary["picked"]["knee"]["eval"] in set(front.index)
 
 
-def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluation(tmp_path, monkeypatch):
+def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluation(tmp_path, monkeypatch, capsys):
     from hexapod_gym.app.mo_problem import HexapodMOProblem
 
     evaluate, calls = HexapodMOProblem.evaluate, []
@@ -76,9 +76,14 @@ def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluati
     with sqlite3.connect(run / "store.sqlite") as con:
         assert con.execute("select count(*) from evaluations").fetchone()[0] == 3
     assert main(["pareto", "--resume", str(run), "--budget", "20"]) == 2  # --resume takes the run's config
+    assert "--budget cannot be given with it (only --executor and --workers may" in capsys.readouterr().err
     calls.clear()
     monkeypatch.setattr(HexapodMOProblem, "evaluate", lambda self, x: (calls.append(1), evaluate(self, x))[1])
-    assert main(["pareto", "--resume", str(run), "--quiet", "--no-figures"]) == 0
+    # where the evaluations run may change on --resume (as for optimize), and the config records it
+    assert main(["pareto", "--resume", str(run), "--executor", "batched", "--workers", "2", "--quiet",
+                 "--no-figures"]) == 0
+    config = json.loads((run / "config.json").read_text())
+    assert (config["executor"], config["workers"]) == ("batched", 2)
     assert len(calls) == 6 - 3 + 7  # the 3 missing evaluations, then the 7 reference designs
     with sqlite3.connect(run / "store.sqlite") as con:
         assert con.execute("select count(distinct eval) from evaluations").fetchone()[0] == 6

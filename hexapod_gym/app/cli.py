@@ -248,6 +248,30 @@ def cmd_pareto(args) -> int:
     return 0
 
 
+def _add_run_args(p: argparse.ArgumentParser, *, budget: str, population: str, out: str) -> None:
+    """The options of a run (``optimize``, ``pareto``): budget, population, where it runs, seed, run
+    directory and resume, scenario set, protocol, output.  ``budget``, ``population``: their defaults, as
+    help text; ``out``: the default run directory's name between the time and the seed."""
+    p.add_argument("--budget", type=_int_in(1), help=f"number of evaluations (default {budget})")
+    p.add_argument("--population", type=_int_in(2), help=f"population / swarm size (default {population})")
+    p.add_argument("--workers", type=_int_in(1), help="parallel evaluations (default: 2; 1 with --executor serial); "
+                   "may be changed on --resume")
+    p.add_argument("--executor",
+                   help="processes (default), serial, batched (this process, each generation stepped together "
+                        "on --workers threads), dask-local, or dask://HOST:PORT of a running scheduler; may be "
+                        "changed on --resume (e.g. when the Dask scheduler is gone): where the evaluations run does "
+                        "not change any result")
+    p.add_argument("--seed", type=_int_in(0, _SEED_MAX), help="random seed (default 0)")
+    p.add_argument("--out", metavar="RUN_DIR", help=f"run directory (default: runs/<time>-{out}-seed<seed>)")
+    p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory (its "
+                   "config.json and store.sqlite); only --executor and --workers may be given with it")
+    p.add_argument("--scenario", action="append", metavar="SCENARIO",
+                   help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
+    p.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
+    p.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures and renders")
+
+
 def _add_pareto_parser(sub) -> None:
     """``hexapod-gym pareto``: the multi-objective run (``hexapod_gym.pareto_run``)."""
     m = sub.add_parser("pareto", help="the Pareto front of energy, rotation and torque differences",
@@ -256,24 +280,14 @@ def _add_pareto_parser(sub) -> None:
                                    "(front.csv), hypervolume over evaluations, figures and renders.")
     m.add_argument("--optimizer", help="nsga2 (default), nsga3, smsemoa, moead, mo-random, or any registered "
                    "optimiser (a single-objective one minimises Eq. 13)")
-    m.add_argument("--budget", type=_int_in(1), help="number of evaluations (default: about 10 minutes on 2 cores)")
-    m.add_argument("--population", type=_int_in(2), help="population size (default 40)")
-    m.add_argument("--workers", type=_int_in(1), help="parallel evaluations (default: 2; 1 with --executor serial)")
-    m.add_argument("--executor", help="processes (default), serial, dask-local, or dask://HOST:PORT")
-    m.add_argument("--seed", type=_int_in(0, _SEED_MAX), help="random seed (default 0)")
-    m.add_argument("--out", metavar="RUN_DIR",
-                   help="run directory (default: runs/<time>-pareto-<optimizer>-seed<seed>)")
-    m.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory")
-    m.add_argument("--scenario", action="append", metavar="SCENARIO",
-                   help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
+    _add_run_args(m, budget="about 10 minutes on 2 cores", population="40", out="pareto-<optimizer>")
     m.add_argument("--objective", action="append", metavar="NAME",
                    help="an objective (repeatable; default: energy, rotation, torque — Eq. 12's)")
     m.add_argument("--optimum", metavar="SUMMARY_JSON", help="mark this design (e.g. an optimize run's "
                    "summary.json: the scalar Eq. 12 optimum) on the front")
-    m.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
-    m.add_argument("--quiet", action="store_true", help="no progress bar")
-    m.add_argument("--no-figures", action="store_true", help="skip the figures and renders")
     m.set_defaults(func=cmd_pareto)
+
+
 # ---------------------------------------------------------------------------------------------- store-export
 def cmd_store_export(args) -> int:
     source = Path(args.run)
@@ -311,28 +325,11 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--optimizer", help="a registered optimiser: two-step (default), pso, cmaes, ga, "
                    "random, ng:<nevergrad name>, or a plugin")
     o.add_argument("--inner", help="the inner optimiser of two-step (default: pso)")
-    o.add_argument("--budget", type=_int_in(1), help=f"number of evaluations (default {DEFAULT_BUDGET}: about 10 "
-                   f"minutes on 2 cores)")
-    o.add_argument("--population", type=_int_in(2), help=f"population / swarm size (default {DEFAULT_POPULATION}, "
-                   f"--paper 80; cmaes: its own 4 + 3 ln d unless given)")
-    o.add_argument("--workers", type=_int_in(1), help="parallel evaluations (default: 2; 1 with --executor serial); "
-                   "may be changed on --resume")
-    o.add_argument("--executor",
-                   help="processes (default), serial, batched (this process, each generation stepped together "
-                        "on --workers threads), dask-local, or dask://HOST:PORT of a running scheduler; may be "
-                        "changed on --resume (e.g. when the Dask scheduler is gone): where the evaluations run does "
-                        "not change any result")
-    o.add_argument("--seed", type=_int_in(0, _SEED_MAX), help="random seed (default 0)")
-    o.add_argument("--out", metavar="RUN_DIR", help="run directory (default: runs/<time>-<optimizer>-seed<seed>)")
-    o.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory (its "
-                   "config.json and store.sqlite); only --executor and --workers may be given with it")
+    _add_run_args(o, budget=f"{DEFAULT_BUDGET}: about 10 minutes on 2 cores",
+                  population=f"{DEFAULT_POPULATION}, --paper 80; cmaes: its own 4 + 3 ln d unless given",
+                  out="<optimizer>")
     o.add_argument("--paper", action="store_true",
                    help="the paper's settings: PSO 80 particles × 30 generations per step")
-    o.add_argument("--scenario", action="append", metavar="SCENARIO",
-                   help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
-    o.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
-    o.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
-    o.add_argument("--no-figures", action="store_true", help="skip the figures and renders")
     o.set_defaults(func=cmd_optimize)
 
     e = sub.add_parser("evaluate", help="evaluate a morphology on scenarios",

@@ -61,7 +61,7 @@ from .rundir import (
     STORE_NAME,
     default_run_dir,
     json_default,
-    read_config,
+    resume_config,
     versions,
     write_config,
 )
@@ -106,16 +106,12 @@ def run_pareto(args) -> dict:
     """Run (or resume) the multi-objective optimisation ``args`` describes; write the run directory."""
     if args.resume:
         given = [flag for flag, value in (("--optimizer", args.optimizer), ("--budget", args.budget),
-                                          ("--population", args.population), ("--workers", args.workers),
-                                          ("--executor", args.executor), ("--seed", args.seed),
+                                          ("--population", args.population), ("--seed", args.seed),
                                           ("--scenario", args.scenario or None), ("--cycles", args.cycles),
                                           ("--objective", args.objective or None), ("--optimum", args.optimum),
                                           ("--out", args.out)) if value is not None]
-        if given:
-            raise ValueError(f"--resume continues the run exactly as configured in its config.json; "
-                             f"{', '.join(given)} cannot be given with it")
         run_dir = Path(args.resume)
-        config = read_config(run_dir)
+        config = resume_config(run_dir, given, args.executor, args.workers)
     else:
         config = _config(args)
         run_dir = Path(args.out) if args.out else default_run_dir(f"pareto-{config['optimizer']}", config["seed"])

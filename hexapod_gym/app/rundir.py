@@ -16,8 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from optimizers.executors import check_executor
+
 __all__ = ["CONFIG_KEYS", "STORE_NAME", "read_config", "write_config", "default_run_dir", "stored_evaluations",
-           "remove_failed_start", "versions", "json_default"]
+           "remove_failed_start", "versions", "json_default", "RESUME_MAY_CHANGE", "resume_config"]
 
 #: config.json's keys common to every run and their JSON types (``--resume`` reads them back).
 CONFIG_KEYS = {"optimizer": str, "options": dict, "budget": int, "seed": int, "workers": int, "executor": str,
@@ -50,6 +52,36 @@ def read_config(run_dir: Path) -> dict:
         raise ValueError(f"{cfg_path}: 'measured_cycles' must be an integer or null, got {cycles!r}")
     if not all(isinstance(s, str) for s in config["scenarios"]):
         raise ValueError(f"{cfg_path}: 'scenarios' must be a list of scenario words, got {config['scenarios']!r}")
+    return config
+
+
+#: What may change on ``--resume``: where the evaluations run, which does not change any result (the same seed
+#: gives the same history on every executor); e.g. a run whose Dask scheduler is gone, continued on processes.
+RESUME_MAY_CHANGE = ("--executor", "--workers")
+
+
+def resume_config(run_dir: Path, given: list[str], executor: str | None, workers: int | None) -> dict:
+    """The config of the run in ``run_dir`` that ``--resume`` continues, with ``executor``/``workers`` changed
+    if given (and written back).  ``given``: the other options the command was given, which it refuses (a
+    resumed run continues exactly as configured).  Refuses a directory without a store: a resume that would
+    silently restart."""
+    if given:
+        raise ValueError(f"--resume continues the run exactly as configured in its config.json; "
+                         f"{', '.join(given)} cannot be given with it (only {' and '.join(RESUME_MAY_CHANGE)} "
+                         f"may, as they do not change results)")
+    run_dir = Path(run_dir)
+    config = read_config(run_dir)
+    if not (run_dir / STORE_NAME).exists():
+        raise FileNotFoundError(f"{run_dir / STORE_NAME} is missing: --resume continues a run from its store "
+                                f"(copy the store back, or start a new run with --out)")
+    if executor is not None or workers is not None:
+        executor = config["executor"] if executor is None else executor
+        workers = (1 if executor == "serial" else config["workers"]) if workers is None else workers
+        if workers < 1:
+            raise ValueError(f"--workers must be at least 1, got {workers}")
+        check_executor(executor, workers)
+        config.update(executor=executor, workers=int(workers))
+        write_config(run_dir, config)
     return config
 
 

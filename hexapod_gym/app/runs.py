@@ -42,11 +42,13 @@ from .config import (
 )
 from .problem import HexapodProblem
 from .rundir import (
+    RESUME_MAY_CHANGE,
     STORE_NAME,
     default_run_dir,
     json_default,
     read_config,
     remove_failed_start,
+    resume_config,
     versions,
     write_config,
 )
@@ -104,11 +106,6 @@ def resolve_config(args: RunConfig) -> dict:
                 measured_cycles=args.measured_cycles, paper=bool(args.paper))
 
 
-#: What may change on ``--resume``: where the evaluations run, which does not change any result (the same seed
-#: gives the same history on every executor); e.g. a run whose Dask scheduler is gone, continued on processes.
-RESUME_MAY_CHANGE = ("--executor", "--workers")
-
-
 def _say(args: RunConfig, text: str) -> None:
     """Progress of the command, on stderr (stdout keeps the results)."""
     if not args.quiet:
@@ -139,30 +136,9 @@ def run_optimization(args: RunConfig) -> dict:
                                           ("--seed", args.seed), ("--scenario", args.scenarios or None),
                                           ("--cycles", args.measured_cycles), ("--out", args.out),
                                           ("--paper", args.paper or None)) if value is not None]
-        if given:
-            raise ValueError(f"--resume continues the run exactly as configured in its config.json; "
-                             f"{', '.join(given)} cannot be given with it (only {' and '.join(RESUME_MAY_CHANGE)} "
-                             f"may, as they do not change results)")
         run_dir = Path(args.resume)
-        config = read_config(run_dir)
-        if not (run_dir / STORE_NAME).exists():
-            raise FileNotFoundError(f"{run_dir / STORE_NAME} is missing: --resume continues a run from its store "
-                                    f"(copy the store back, or start a new run with --out)")
-        changed = {}
-        if args.executor is not None:
-            changed["executor"] = args.executor
-        if args.workers is not None:
-            changed["workers"] = args.workers
-        if changed:
-            executor = changed.get("executor", config["executor"])
-            workers = changed.get("workers", 1 if executor == "serial" else config["workers"])
-            if workers < 1:
-                raise ValueError(f"--workers must be at least 1, got {workers}")
-            check_executor(executor, workers)
-            config.update(executor=executor, workers=int(workers))
+        config = resume_config(run_dir, given, args.executor, args.workers)
         problem = _problem(config)
-        if changed:
-            write_config(run_dir, config)
         created = False
     else:
         config = resolve_config(args)
