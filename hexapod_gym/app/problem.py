@@ -119,9 +119,9 @@ class HexapodProblem(Problem):
 
     def evaluate_batch(self, points, *, threads: int = 1) -> list[Evaluation]:
         """Every point in every scenario as batches of simulations: chunks of at most ``max_batch`` one after
-        another, or on ``threads`` threads chunks of ``max_batch // threads``, each thread building, stepping
-        and scoring one chunk at a time.  (A subclass that redefines only ``evaluate`` gets its ``evaluate`` per
-        point.)"""
+        another, or on ``threads`` threads rounds of ``threads`` equal chunks of at most
+        ``max_batch // threads``, each thread building, stepping and scoring one chunk at a time.  (A subclass
+        that redefines only ``evaluate`` gets its ``evaluate`` per point.)"""
         if type(self).evaluate is not HexapodProblem.evaluate:
             return [self.evaluate(x) for x in points]
         return self._evaluate_points(points, threads)
@@ -147,8 +147,12 @@ class HexapodProblem(Problem):
             # max_batch simulations are alive at once, as with one chunk
             for ws in self.scenarios:  # the normalisation runs, once, before the threads need them
                 reference_objectives(ws.scenario, self.settings)
-            size = max(1, self.max_batch // threads)
-            chunks = [cases[start:start + size] for start in range(0, len(cases), size)]
+            # rounds of one chunk per thread, the chunks as equal as can be: no thread is left with a last
+            # chunk while the others idle (60 cases on 2 threads: 6 chunks of 10, not 5 of 12)
+            cap = max(1, self.max_batch // threads)
+            n_chunks = threads * -(-len(cases) // (threads * cap))
+            bounds = [len(cases) * c // n_chunks for c in range(n_chunks + 1)]
+            chunks = [cases[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
             with ThreadPoolExecutor(threads, thread_name_prefix="hexapod-evaluate") as pool:
                 scored = [sc for part in pool.map(chunk_scores, chunks) for sc in part]
         out, per_point = [], len(self.scenarios)
