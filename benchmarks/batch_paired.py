@@ -1,6 +1,6 @@
 """Paired speed ratios of the batch paths, for comparing two versions of the code under a shared load.
 
-``python benchmarks/batch_paired.py POINTS REPEATS`` (run it from outside the repository, with the version to
+``python benchmarks/batch_paired.py POINTS REPEATS [KINDS]`` (run it from outside the repository, with the version to
 measure first on ``PYTHONPATH``, e.g. a ``git archive`` of an older commit; the worktree's own code otherwise)
 times, in one process and back to back on the same ``POINTS`` random points of the 3-scenario problem
 (``batch_probes._points``, seed 0), each repeat: ``serial``, ``batched x1``, ``batched x2`` and ``processes x2``
@@ -10,7 +10,8 @@ vector env N = 8 on 2 threads with the raw rollout of its own models (``batch_pr
 every backend gives the same fitnesses bit for bit, prints each repeat on stderr and one JSON line at the end.
 A ratio of two of its rates is measured at one load, seconds apart: on a shared machine, the way to compare
 versions is medians of such ratios over repeats and over processes run alternately (before, after, after,
-before), not the rates of ``simulation_speed.py --batch``, whose probes run minutes apart.
+before), not the rates of ``simulation_speed.py --batch``, whose probes run minutes apart.  ``KINDS``
+(e.g. ``batched:2,processes:2``): only these backends, with the 2-thread raw rollout and no vector env.
 """
 import json
 import sys
@@ -47,6 +48,10 @@ def setup(points: int, kinds) -> tuple:
 def main():
     points, repeats = int(sys.argv[1]), int(sys.argv[2])
     kinds = (("serial", 1), ("batched", 1), ("batched", 2), ("processes", 2))
+    with_vector = True
+    if len(sys.argv) > 3:  # e.g. "batched:2,processes:2": only these backends, and no vector env
+        kinds = tuple((e, int(n)) for e, n in (k.split(":") for k in sys.argv[3].split(",")))
+        with_vector = False
     xs, backends, steps, (models, controls, initial) = setup(points, kinds)
     out = {"version": hexapod_gym.__file__, "points": points, "steps": steps, "reps": []}
     fitness = None
@@ -60,10 +65,12 @@ def main():
             f = [o.evaluation.fitness.hex() for o in sorted(got, key=lambda o: o.index)]
             assert fitness is None or f == fitness, (e, n)
             fitness = f
-        rec["raw1"] = bp._raw_rate(models, controls, initial, 0) * points / steps
+        if with_vector:
+            rec["raw1"] = bp._raw_rate(models, controls, initial, 0) * points / steps
         rec["raw2"] = bp._raw_rate(models, controls, initial, 2) * points / steps
-        v = bp.vector("native", 8, 2, None)
-        rec["vec8"], rec["vec8_raw2"] = v["steps_per_s"], v["raw_steps_per_s_2"]
+        if with_vector:
+            v = bp.vector("native", 8, 2, None)
+            rec["vec8"], rec["vec8_raw2"] = v["steps_per_s"], v["raw_steps_per_s_2"]
         out["reps"].append(rec)
         print(time.strftime("%H:%M:%S"), rec, file=sys.stderr, flush=True)
     for b in backends.values():
