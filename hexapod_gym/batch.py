@@ -221,9 +221,8 @@ class BatchSimulation:
             failed = {int(i): engine.error(int(i)) for i in exc.ids}
         # the battery: U₀ − R·(mean battery current of the period), clamped to [0, U₀] (Simulation._end_period)
         if self._linear:
-            i_fine = np.add.reduce(np.abs(fine[:, :, self._force_cols], out=self._abs_torque[:j]), axis=2,
-                                   out=self._i_buf[:j])
-            i_fine /= self._kt[ids, None]
+            i_fine = em.linear_step_current(fine[:, :, self._force_cols], self._kt[ids, None], out=self._i_buf[:j],
+                                            work=self._abs_torque[:j])
         else:  # the PWM driver's current, per member from its record (its Supply)
             i_fine = np.zeros((j, self._ns))
             for row, i in enumerate(batched):

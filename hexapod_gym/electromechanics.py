@@ -23,7 +23,7 @@ import numpy as np
 from .constants import PhysicalConstants
 
 __all__ = ["DRIVERS", "motor_current", "motor_voltage", "unit_torque", "battery_current", "battery_voltage",
-           "drive_voltage_limit", "Supply"]
+           "drive_voltage_limit", "linear_step_current", "Supply"]
 
 DRIVERS = ("linear", "pwm")
 
@@ -65,6 +65,18 @@ def drive_voltage_limit(i_mean, u_open, r_int):
     return np.minimum(np.maximum(u_open - r_int * i_mean, 0.0), u_open)
 
 
+def linear_step_current(force, kt, *, out: np.ndarray | None = None, work: np.ndarray | None = None) -> np.ndarray:
+    """The linear drivers' battery current ``Σ|τ|/(η·Kt)`` [A] over the last axis (the drives) of the motor-shaft
+    torques ``force``, in the simulation loop's order (one division per step).  ``kt``: ``η·Kt``, a float or an
+    array broadcasting against the result (one per simulation of a batch).  ``out`` (the result's shape) and
+    ``work`` (``force``'s shape): buffers for the in-place form, with the same bits."""
+    if out is None:
+        return np.add.reduce(np.abs(force), axis=-1) / kt
+    np.add.reduce(np.abs(force, out=work), axis=-1, out=out)  # add.reduce is ndarray.sum, minus a wrapper
+    out /= kt
+    return out
+
+
 class Supply:
     """The battery and drivers of one running simulation: the battery current after each physics step, the
     next period's drive voltage limit, and the mean battery power of each period — the equations above, in
@@ -89,11 +101,7 @@ class Supply:
         speeds ``velocity`` (last axis: the drives; ``velocity`` is read by the PWM driver only).  ``out``
         (the result's shape) and ``work`` (``force``'s shape): buffers for the linear driver's in-place form."""
         if self.driver == "linear":
-            if out is None:
-                return np.add.reduce(np.abs(force), axis=-1) / self.kt
-            np.add.reduce(np.abs(force, out=work), axis=-1, out=out)  # add.reduce is ndarray.sum, minus a wrapper
-            out /= self.kt
-            return out
+            return linear_step_current(force, self.kt, out=out, work=work)
         i = battery_current(force / self.kt, motor_voltage(force, velocity, self.constants), self.constants, "pwm")
         if out is None:
             return i
