@@ -181,13 +181,16 @@ class BatchSimulation:
         if not batched:
             return live
         ids = np.array(batched, dtype=np.intp)
-        pushed = np.flatnonzero(state[ids, self._applied].any(axis=1))
+        # every member at once (the common case): basic slices, views, instead of gathers by ids
+        sel = slice(None) if len(batched) == n else ids
+        pushed = np.flatnonzero(state[sel, self._applied].any(axis=1))
         if len(pushed):  # applied forces: these members' physics from Python, alone (as Simulation does)
             for i in ids[pushed].tolist():
                 sims[i].advance(None if ctrls is None else ctrls[i],
                                 None if joint_targets is None else joint_targets[i])
             ids = np.delete(ids, pushed)
             batched = ids.tolist()
+            sel = ids
             if not batched:
                 return live
         j = len(batched)
@@ -211,17 +214,18 @@ class BatchSimulation:
         control = self._control[:j]
         np.multiply(self._w, (target - start)[:, None, :], out=control)
         np.add(start[:, None, :], control, out=control)
-        self._last[ids] = control[:, -1]
-        self._warning_number[ids] = 0  # each period's warnings, as rollout counts them
+        self._last[sel] = control[:, -1]
+        self._warning_number[sel] = 0  # each period's warnings, as rollout counts them
         failed: dict[int, str] = {}
         fine = self._sensordata[:j]
         try:
-            engine.rollout(self._ns, control, record=("sensordata",), ids=ids, out={"sensordata": fine})
+            engine.rollout(self._ns, control, record=("sensordata",), ids=ids if sel is ids else None,
+                           out={"sensordata": fine})
         except mj_batch.SimulationError as exc:  # those members kept their state; the others ran to the end
             failed = {int(i): engine.error(int(i)) for i in exc.ids}
         # the battery: U₀ − R·(mean battery current of the period), clamped to [0, U₀] (Simulation._end_period)
         if self._linear:
-            i_fine = em.linear_step_current(fine[:, :, self._force_cols], self._kt[ids, None], out=self._i_buf[:j],
+            i_fine = em.linear_step_current(fine[:, :, self._force_cols], self._kt[sel, None], out=self._i_buf[:j],
                                             work=self._abs_torque[:j])
         else:  # the PWM driver's current, per member from its record (its Supply)
             i_fine = np.zeros((j, self._ns))
@@ -231,14 +235,13 @@ class BatchSimulation:
                     rec.step_sensors[k] = fine[row]
                     sims[i].supply.step_current(rec.force[k], rec.velocity[k], out=i_fine[row])
         i_mean = np.add.reduce(i_fine, axis=1) / self._ns
-        u_open = self._u_open[ids]
-        vmax = em.drive_voltage_limit(i_mean, u_open, self._r_int[ids])
-        self._step_current[ids] = i_fine
+        vmax = em.drive_voltage_limit(i_mean, self._u_open[sel], self._r_int[sel])
+        self._step_current[sel] = i_fine
         # the failure rules (Simulation._check), for all members at once
         q0, nq = self._q0, self._nq
-        rows = state[ids, :q0 + nq + 6]  # time, qpos and the first 6 of qvel
-        flagged = self._rules.flagged(ids, ks + 1, rows[:, 0], rows[:, q0:q0 + nq], rows[:, q0 + nq:],
-                                      fine[:, -1], self._warning_number[ids])
+        rows = state[sel, :q0 + nq + 6]  # time, qpos and the first 6 of qvel
+        flagged = self._rules.flagged(sel, ks + 1, rows[:, 0], rows[:, q0:q0 + nq], rows[:, q0 + nq:],
+                                      fine[:, -1], self._warning_number[sel])
         qv = slice(q0, q0 + self._nqv)
         i_means, vmaxes = i_mean.tolist(), vmax.tolist()
         set_state, i_rows, last_rows = mujoco.mj_setState, self._step_current_rows, self._last_rows

@@ -121,8 +121,9 @@ class BatchFailureRules:
 
     def flagged(self, ids: np.ndarray, periods: np.ndarray, time: np.ndarray, qpos: np.ndarray,
                 qvel_head: np.ndarray, last_sensors: np.ndarray, warning_numbers: np.ndarray) -> list[bool]:
-        """Whether :meth:`FailureRules.judge` would end the period of each member ``ids`` (a diverged or a
-        fallen member; its messages come from its own ``judge``).  Per member row: its ``periods`` after the
+        """Whether :meth:`FailureRules.judge` would end the period of each member ``ids`` (an index array, or
+        a slice such as ``slice(None)`` for all; a diverged or a fallen member; its messages come from its own
+        ``judge``).  Per member row: its ``periods`` after the
         period, MuJoCo ``time``, ``qpos``, the first 6 of ``qvel``, its last sensordata and the ``number`` of
         each MuJoCo warning (``MjData.warning`` order)."""
         warned = warning_numbers[:, WARNING_INDEX].any(axis=1)
@@ -134,6 +135,6 @@ class BatchFailureRules:
         nrm = self.ground_normal[ids]
         cos_tilt = tilt_cosine(qw, qx, qy, qz, nrm[:, 0], nrm[:, 1], nrm[:, 2])
         contact = (last_sensors[:, self.body_contact_sensor[0]] if self._one_contact else
-                   last_sensors[np.arange(len(ids)), self.body_contact_sensor[ids]]) > 0
+                   last_sensors[np.arange(len(last_sensors)), self.body_contact_sensor[ids]]) > 0
         tilted = cos_tilt < self.cos_fall[ids]
         return (warned | diverged | (self.stop_on_fall[ids] & (contact | tilted))).tolist()
