@@ -41,6 +41,17 @@ def test_simulation_speed_quick(tmp_path):
     assert table.loc["identical_fitness[generation4:all executors]", "median"] == 1.0
 
 
+def test_batch_paired_gives_each_backend_s_rate_and_checks_they_agree(tmp_path):
+    """``batch_paired.py POINTS REPEATS KINDS`` (the README's tool for comparing two versions): one JSON line
+    with a rate per backend and repeat, the 2-thread raw rollout, and the fitnesses every backend agreed on."""
+    import json
+
+    out = json.loads(_run("batch_paired.py", "1", "1", "serial:1,batched:2", cwd=tmp_path).strip().splitlines()[-1])
+    (rep,) = out["reps"]
+    assert set(rep) == {"serialx1", "batchedx2", "raw2"} and min(rep.values()) > 0
+    assert out["points"] == 1 and len(out["fitness"]) == 1 and out["steps"] > 0
+
+
 def test_optimizer_comparison_and_paper_reproduction_quick(tmp_path):
     cmp = tmp_path / "cmp"
     text = _run("optimizer_comparison.py", "--quick", "--quiet", "--out", str(cmp), cwd=tmp_path)
