@@ -15,11 +15,12 @@ Probes:
 * ``limit``: the same points × scenarios simulated once as a batch (their controls recorded: the built-in
   gait, up to each simulation's end), then MuJoCo's raw rollout of those models with those controls on 1
   and 2 threads (``mujoco.rollout.Rollout``; no Python between control periods): physics steps per second;
-* ``vector``: physics steps per second of one zero-action episode of ``Szabadka3-Uphill30-v0`` through a
+* ``vector``: physics steps per second of a zero-action episode of ``Szabadka3-Uphill30-v0`` through a
   vector env of ``n`` sub-envs, each its own random morphology: ``sync`` (Gymnasium's ``SyncVectorEnv``),
   ``async`` (``AsyncVectorEnv``: one process per sub-env) or ``native`` (``SzabadkaVectorEnv`` on
   ``threads`` threads); for ``native`` also MuJoCo's raw threaded rollout (2 threads) of the same models
-  with the episode's controls.
+  with the episode's controls, right after it.  ``repeats`` episodes: the median rate, and for ``native``
+  the median of the per-episode ratios to the raw rollout.
 """
 
 from __future__ import annotations
@@ -159,7 +160,7 @@ def limit(points: int, quick: bool) -> dict:
             "raw_steps_per_s_2": _raw_rate(models, controls, initial, 2), "steps": steps}
 
 
-def vector(impl: str, n: int, threads: int, steps: int | None) -> dict:
+def vector(impl: str, n: int, threads: int, steps: int | None, repeats: int = 1) -> dict:
     import gymnasium as gym
 
     import hexapod_gym  # noqa: F401  (registers the ids)
@@ -177,23 +178,28 @@ def vector(impl: str, n: int, threads: int, steps: int | None) -> dict:
         fns = [lambda m=m: gym.make(ENV_ID, morphology=m) for m in bodies]
         env = gym.vector.SyncVectorEnv(fns) if impl == "sync" else gym.vector.AsyncVectorEnv(fns)
         options = None
-    env.reset(seed=0, options=options)
     zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
-    count = 0
-    start = time.perf_counter()
-    while True:
-        _, _, term, trunc, _ = env.step(zero)
-        count += 1
-        if (steps is not None and count >= steps) or (term | trunc).all():
-            break
-    elapsed = time.perf_counter() - start
+    rates, raws = [], []
+    for _ in range(repeats):  # the same episode again (a short one: its rate alone is noisy)
+        env.reset(seed=0, options=options)
+        substeps = env.envs[0].simulation._ns if impl == "native" else DEFAULT_CONSTANTS.simulation.substeps
+        count = 0
+        start = time.perf_counter()
+        while True:
+            _, _, term, trunc, _ = env.step(zero)
+            count += 1
+            if (steps is not None and count >= steps) or (term | trunc).all():
+                break
+        rates.append(n * count * substeps / (time.perf_counter() - start))
+        if impl == "native":  # MuJoCo's raw threaded rollout of the same models and controls, right after
+            sims = [e.simulation for e in env.envs]
+            models, controls, initial = _recorded(sims)
+            raws.append(_raw_rate(models, controls, initial, 2))
     own, total = _peak_memory_mb()
-    substeps = env.envs[0].simulation._ns if impl == "native" else DEFAULT_CONSTANTS.simulation.substeps
-    out = {"steps_per_s": n * count * substeps / elapsed, "rss_mb": own, "rss_total_mb": total}
+    out = {"steps_per_s": float(np.median(rates)), "rss_mb": own, "rss_total_mb": total, "repeats": repeats}
     if impl == "native":
-        sims = [e.simulation for e in env.envs]
-        models, controls, initial = _recorded(sims)
-        out["raw_steps_per_s_2"] = _raw_rate(models, controls, initial, 2)
+        out["raw_steps_per_s_2"] = float(np.median(raws))
+        out["ratio_to_raw_2"] = float(np.median(np.array(rates) / np.array(raws)))
     env.close()
     return out
 

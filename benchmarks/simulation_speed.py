@@ -31,10 +31,11 @@ its worker processes):
   threads: every point × scenario stepped together), and whether all gave the same fitnesses bit for bit;
 * the limit: MuJoCo's raw threaded rollout of the same models with the recorded controls on 1 and 2 threads
   (no Python between control periods), as physics steps per second and as evaluations per second;
-* vector env physics steps per second over one zero-action episode of ``Szabadka3-Uphill30-v0`` with N = 8
-  and 40 random morphologies: ``SyncVectorEnv``, ``AsyncVectorEnv`` (one process per sub-env, N = 8 only:
-  40 processes would hold ≈ 10 GB) and the native ``SzabadkaVectorEnv`` on 1 and 2 threads, with the raw
-  rollout of the native env's models and controls;
+* vector env physics steps per second over a zero-action episode of ``Szabadka3-Uphill30-v0`` with N = 8
+  and 40 random morphologies, the median of ``VECTOR_EPISODES`` episodes: ``SyncVectorEnv``,
+  ``AsyncVectorEnv`` (one process per sub-env, N = 8 only: 40 processes would hold ≈ 10 GB) and the native
+  ``SzabadkaVectorEnv`` on 1 and 2 threads, with the raw rollout of the native env's models and controls
+  after each of its episodes (its ratio: the median of the episodes' ratios);
 * the ratios the targets name (batched/limit, batched x1/serial, batched x2/processes x2, memory).
 
 Run ``python benchmarks/simulation_speed.py`` (``--quick`` for a smoke run, ``--batch`` for the batch
@@ -170,14 +171,19 @@ def _probe(**spec) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+#: episodes per vector-env probe (one is ≈ 1.5 s at N = 8: alone, its rate varies by ± 10 % on a quiet machine)
+VECTOR_EPISODES = 5
+
+
 def batch_rows(quick: bool) -> list[dict]:
     """The ``--batch`` rows (see the module docstring); ``quick``: a smoke run of each probe kind, with only
     the serial, 2-process and 2-thread rows (each probe is a fresh process: a few seconds each)."""
     points, sizes, steps = (4, (2,), 30) if quick else (40, (8, 40), None)
+    episodes = 1 if quick else VECTOR_EPISODES
     rows = []
 
-    def row(metric, value, unit):
-        rows.append(dict(metric=metric, median=value, min="", max="", repeats=1, unit=unit))
+    def row(metric, value, unit, repeats=1):
+        rows.append(dict(metric=metric, median=value, min="", max="", repeats=repeats, unit=unit))
 
     tag = f"generation{points}"
     gen = {}
@@ -211,13 +217,15 @@ def batch_rows(quick: bool) -> list[dict]:
         for impl, threads in (("sync", 1), ("async", 1), ("native", 1), ("native", 2)):
             if impl == "async" and n > 8 or quick and (impl, threads) != ("native", 2):
                 continue
-            vec[(impl, threads)] = r = _probe(probe="vector", impl=impl, n=n, threads=threads, steps=steps)
+            vec[(impl, threads)] = r = _probe(probe="vector", impl=impl, n=n, threads=threads, steps=steps,
+                                              repeats=episodes)
             name = f"{impl}x{threads}" if impl == "native" else impl
-            row(f"vector_steps_per_s[N{n}:{name}]", r["steps_per_s"], "1/s")
+            row(f"vector_steps_per_s[N{n}:{name}]", r["steps_per_s"], "1/s", episodes)
             row(f"peak_rss_mb[vector N{n}:{name}]", r["rss_total_mb"], "MB")
         native = vec[("native", 2)]
-        row(f"raw_rollout_steps_per_s[vector N{n}:threads2]", native["raw_steps_per_s_2"], "1/s")
-        row(f"ratio[vector N{n}:nativex2/raw threads2]", native["steps_per_s"] / native["raw_steps_per_s_2"], "ratio")
+        row(f"raw_rollout_steps_per_s[vector N{n}:threads2]", native["raw_steps_per_s_2"], "1/s", episodes)
+        # the median of each episode's ratio to the raw rollout run right after it
+        row(f"ratio[vector N{n}:nativex2/raw threads2]", native["ratio_to_raw_2"], "ratio", episodes)
         if ("sync", 1) in vec:
             row(f"ratio[vector N{n}:nativex2/sync]", native["steps_per_s"] / vec[("sync", 1)]["steps_per_s"], "ratio")
         if ("async", 1) in vec:
