@@ -20,7 +20,8 @@ Probes:
   ``async`` (``AsyncVectorEnv``: one process per sub-env) or ``native`` (``SzabadkaVectorEnv`` on
   ``threads`` threads); for ``native`` also MuJoCo's raw threaded rollout (2 threads) of the same models
   with the episode's controls, right after it.  ``repeats`` episodes: the median rate, and for ``native``
-  the median of the per-episode ratios to the raw rollout.
+  the median of the per-episode ratios to the raw rollout; the peak memory is the process's after the first
+  episode (before any raw rollout's buffers).
 """
 
 from __future__ import annotations
@@ -191,11 +192,12 @@ def vector(impl: str, n: int, threads: int, steps: int | None, repeats: int = 1)
             if (steps is not None and count >= steps) or (term | trunc).all():
                 break
         rates.append(n * count * substeps / (time.perf_counter() - start))
+        if len(rates) == 1:  # the env's own peak memory: before any raw rollout's buffers
+            own, total = _peak_memory_mb()
         if impl == "native":  # MuJoCo's raw threaded rollout of the same models and controls, right after
             sims = [e.simulation for e in env.envs]
             models, controls, initial = _recorded(sims)
             raws.append(_raw_rate(models, controls, initial, 2))
-    own, total = _peak_memory_mb()
     out = {"steps_per_s": float(np.median(rates)), "rss_mb": own, "rss_total_mb": total, "repeats": repeats}
     if impl == "native":
         out["raw_steps_per_s_2"] = float(np.median(raws))
