@@ -13,7 +13,10 @@ import numpy as np
 
 from .model import RobotModel
 
-__all__ = ["Record"]
+__all__ = ["Record", "STATE_SPEC"]
+
+#: the ``mujoco.mjtState`` bits of a row of ``Record.state`` (qpos and qvel)
+STATE_SPEC = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
 
 
 class Record:
@@ -49,6 +52,3 @@ class Record:
         mujoco.mj_getState(model, data, row, STATE_SPEC)
         return row
 
-
-#: the ``mujoco.mjtState`` bits of a row of ``Record.state`` (qpos and qvel)
-STATE_SPEC = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)

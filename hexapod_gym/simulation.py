@@ -75,8 +75,8 @@ class Simulation:
     def __init__(self, morphology: Morphology, scenario: Scenario = Scenario(), *,
                  constants: PhysicalConstants = DEFAULT_CONSTANTS, cycle_period_s: float | None = None,
                  measured_cycles: int | None = None, driver: str = "linear", stop_on_fall: bool = True):
-        if driver not in em.DRIVERS:
-            raise ValueError(f"driver {driver!r} is unknown; valid: {', '.join(em.DRIVERS)}")
+        #: the battery and drivers (it checks ``driver``, before the model is built)
+        self.supply = em.Supply(constants, driver)
         if measured_cycles is not None and not is_whole(measured_cycles, minimum=1):
             raise ValueError(f"measured_cycles must be a positive integer, got {measured_cycles!r}")
         if cycle_period_s is not None and not (math.isfinite(cycle_period_s) and cycle_period_s > 0):
@@ -99,8 +99,6 @@ class Simulation:
         self._hold_weights = (np.arange(1, ns + 1) / ns)[:, None]  # first-order hold: step j of ns reaches (j+1)/ns
         self._ramp_plan: np.ndarray | None = None  # made when first asked for (a batch never asks: it ramps itself)
         self.model = self.robot.model
-        #: the battery and drivers
-        self.supply = em.Supply(constants, driver)
         #: the fall and divergence rules
         self.rules = FailureRules.of(self.model.nq, self.robot.ground_normal, self.robot.sensor_body_contact,
                                      constants, stop_on_fall)

@@ -165,8 +165,8 @@ def test_each_gait_walks_flat_ground_at_least_90_percent_of_its_kinematic_advanc
 
 
 def test_the_public_read_api_shows_the_record_and_cannot_change_it():
-    """``period_sensors``, ``drive_torques`` and ``state_spec``: what an env reads of a running simulation, the
-    same numbers as the finished trace, and read-only (a writer would corrupt the trace)."""
+    """``period_sensors``, ``drive_torques``, ``state_spec`` and ``drive_voltage_limit``: what an env reads of a
+    running simulation, the same numbers as the finished trace, and read-only (a writer would corrupt the trace)."""
     sim = Simulation(None, Scenario(), measured_cycles=1)
     for _ in range(5):
         sim.advance()
@@ -181,3 +181,9 @@ def test_the_public_read_api_shows_the_record_and_cannot_change_it():
     state = np.zeros(sim.state.shape[1])
     mujoco.mj_getState(sim.model, sim.data, state, sim.state_spec)
     assert np.array_equal(state, sim.state[4])
+    # the drives' clamp for the next period: the battery's terminal voltage, U₀ − R·Ī of the last period
+    i_last = np.abs(sim.drive_torques[4]).sum(axis=1) / DEFAULT_CONSTANTS.motor.output_torque_constant
+    assert sim.drive_voltage_limit == pytest.approx(12.0 - 0.2 * i_last.mean(), rel=1e-12)
+    clamp = sim.drive_voltage_limit
+    sim.advance()
+    assert sim.trace().drive_voltage_limit[5] == clamp  # and the trace records it as period 5's clamp
