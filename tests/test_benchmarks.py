@@ -128,3 +128,21 @@ def test_timestep_convergence_quick(tmp_path):
     assert summary.loc[1.0, "final_flat_unloaded_stance_fraction"] > 0.05
     assert summary.loc[DEFAULT_CONSTANTS.simulation.timestep * 1e3, "final_flat_unloaded_stance_fraction"] == 0.0
     assert len(pd.read_csv(tmp_path / "ts" / "designs.csv")) == 2
+
+
+def test_the_shipped_optimizer_comparison_is_one_consistent_run():
+    """The README's comparison table comes from ``benchmarks/reference/optimizer_comparison/``: its IOHprofiler
+    export reads by IOHanalyzer's rules and holds each of the 45 runs' best, which is the run's final in
+    ``final.csv``, whose per-optimiser median is ``final_table.csv``'s."""
+    from optimizers.integrations.ioh import read_analyzer_data
+
+    ref = BENCH / "reference" / "optimizer_comparison"
+    final = pd.read_csv(ref / "final.csv")
+    assert len(final) == 45 and all(sorted(s) == [0, 1, 2, 3, 4] for _, s in final.groupby("optimizer").seed)
+    ioh_data = read_analyzer_data(ref / "iohprofiler")
+    assert set(ioh_data.dim) == {19} and (ioh_data.groupby(["algorithm", "run"]).evaluations.max() == 600).all()
+    logged = ioh_data.groupby(["algorithm", "run"]).raw_y.min().sort_index()
+    want = final.assign(algorithm=final.optimizer).sort_values(["algorithm", "seed"]).best_so_far
+    assert np.allclose(logged.to_numpy(), want.to_numpy(), rtol=1e-9)
+    table = pd.read_csv(ref / "final_table.csv", index_col=0)
+    assert np.allclose(table["median"].sort_index(), final.groupby("optimizer").best_so_far.median().sort_index())
