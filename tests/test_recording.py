@@ -41,7 +41,9 @@ def test_a_saved_row_is_the_data_s_qpos_and_qvel_and_targets_start_from_the_plan
     rec = Record(robot, periods=2, substeps=4, planned_angles=plan)
     row = rec.save_state(m, d, 1)
     assert np.array_equal(rec.qpos[1], d.qpos) and np.array_equal(rec.qvel[1], d.qvel) and row is not None
-    assert STATE_SPEC == int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
+    state = np.zeros(m.nq + m.nv)
+    mujoco.mj_getState(m, d, state, STATE_SPEC)  # the spec the record saves with, read back by MuJoCo
+    assert np.array_equal(rec.state[1], state)
     assert np.array_equal(rec.targets, plan)
     rec.targets[0, 0, 0] = 99.0  # the record's own copy: an env's override does not touch the plan
     assert plan[0, 0, 0] != 99.0

@@ -183,7 +183,9 @@ def test_the_public_read_api_shows_the_record_and_cannot_change_it():
     assert np.array_equal(state, sim.state[4])
     # the drives' clamp for the next period: the battery's terminal voltage, U₀ − R·Ī of the last period
     i_last = np.abs(sim.drive_torques[4]).sum(axis=1) / DEFAULT_CONSTANTS.motor.output_torque_constant
-    assert sim.drive_voltage_limit == pytest.approx(12.0 - 0.2 * i_last.mean(), rel=1e-12)
+    battery = DEFAULT_CONSTANTS.battery
+    u_limit = battery.open_circuit_voltage - battery.internal_resistance_ohm * i_last.mean()
+    assert sim.drive_voltage_limit == pytest.approx(u_limit, rel=1e-12)
     clamp = sim.drive_voltage_limit
     sim.advance()
     assert sim.trace().drive_voltage_limit[5] == clamp  # and the trace records it as period 5's clamp
