@@ -16,10 +16,19 @@ Why ``mujoco.batch`` rather than ``mujoco.rollout``: ``rollout`` steps the membe
 next member's; the one-at-a-time path carries it into the next period (``Simulation._physics``), and the
 constraint solver's result depends on it in the last bits.  ``mujoco.batch`` keeps each member's
 ``mjSTATE_INTEGRATION`` row (state, controls *and* warm start) and steps it with the same ``mj_step``.
+
+Memory: a batch's models, data and records are freed when it ends, but glibc's ``malloc`` keeps freed memory
+in the arena of the thread that freed it, and the threads of a batched optimisation free into several arenas
+that the next generation does not reuse: a 1200-evaluation main job on 2 threads grew from 0.53 to 0.90 GB
+resident (peak 0.92 GB).  :meth:`BatchSimulation.run` therefore ends with :func:`release_freed_memory` (glibc's
+``malloc_trim(0)``); the same run then stayed at a median 0.39 GB (peak 0.46 GB), with the same history
+(README, "The main job, batched").
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 from collections.abc import Sequence
 
 import mujoco
@@ -33,7 +42,28 @@ from .failures import WARNING_INDEX, BatchFailureRules
 from .simulation import Simulation
 from .trace import Trace
 
-__all__ = ["BatchSimulation", "simulate_batch"]
+__all__ = ["BatchSimulation", "simulate_batch", "release_freed_memory"]
+
+
+def _malloc_trim():
+    """glibc's ``malloc_trim``, or ``None`` where the C library has none (macOS, musl, Windows)."""
+    try:
+        return getattr(ctypes.CDLL(ctypes.util.find_library("c") or None), "malloc_trim", None)
+    except OSError:
+        return None
+
+
+_MALLOC_TRIM = _malloc_trim()
+
+
+def release_freed_memory() -> bool:
+    """Give the C heap's freed pages back to the operating system (``malloc_trim(0)``: every arena, not only
+    the top of the main heap); whether the C library could.  Only what is already free is released: nothing
+    that is in use changes, so no result does."""
+    if _MALLOC_TRIM is None:
+        return False
+    _MALLOC_TRIM(0)
+    return True
 
 _INTEGRATION = int(mujoco.mjtState.mjSTATE_INTEGRATION)
 
@@ -265,6 +295,10 @@ class BatchSimulation:
                 s._check(s.record.state[k], s.record.step_sensors[k, -1])
         return live
 
+    def _step_to_end(self) -> None:
+        while not self.done:
+            self.advance()
+
     def run(self) -> list[Trace]:
         """Run every member to the end of its protocol (or to its fall/divergence); their traces, in order.
 
@@ -275,8 +309,7 @@ class BatchSimulation:
         """
         n = len(self.members)
         if self.threads == 1 or n == 1:
-            while not self.done:
-                self.advance()
+            self._step_to_end()
         else:
             from concurrent.futures import ThreadPoolExecutor
 
@@ -284,9 +317,11 @@ class BatchSimulation:
             bounds = [n * t // k for t in range(k + 1)]
             shares = [BatchSimulation(self.members[a:b], threads=1) for a, b in zip(bounds[:-1], bounds[1:])]
             with ThreadPoolExecutor(k, thread_name_prefix="hexapod-batch") as pool:
-                for future in [pool.submit(share.run) for share in shares]:
+                for future in [pool.submit(share._step_to_end) for share in shares]:
                     future.result()
-        return [s.trace() for s in self.members]
+        traces = [s.trace() for s in self.members]
+        release_freed_memory()  # the batch's MuJoCo data, freed as it went, back to the OS (module docstring)
+        return traces
 
 
 def simulate_batch(cases: Sequence[tuple], *, threads: int = 1, constants: PhysicalConstants = DEFAULT_CONSTANTS,

@@ -169,3 +169,41 @@ def test_the_batch_follows_each_members_own_path_through_the_period():
         drive(sims, batch.advance)
     assert [_digest(s.trace()) for s in sims] == [_digest(s.trace()) for s in alone]
     assert [s.last_period_power() for s in sims] == [s.last_period_power() for s in alone]
+
+
+def test_freed_memory_goes_back_to_the_system_after_a_batch(monkeypatch):
+    """Memory a thread freed stays in its malloc arena until ``release_freed_memory`` (glibc's
+    ``malloc_trim``) hands it back; a batch's ``run`` ends with it (a batched main job otherwise grew by
+    0.4 GB over 1200 evaluations)."""
+    import threading
+    from pathlib import Path
+
+    from hexapod_gym import batch
+
+    calls = []
+    monkeypatch.setattr(batch, "release_freed_memory", lambda: calls.append(1) or True)
+    BatchSimulation([Simulation(m, sc, measured_cycles=1) for m, sc in CASES[:2]], threads=2).run()
+    assert calls == [1]
+    monkeypatch.undo()
+    status = Path("/proc/self/status")
+    if not batch.release_freed_memory() or not status.exists():
+        pytest.skip("this C library has no malloc_trim, or this system no /proc")
+    kept = []
+
+    def allocate_and_free():  # 200 MB in 100 kB blocks (below the mmap threshold), each followed by a kept one
+        blocks = []
+        for _ in range(2000):
+            blocks.append(np.ones(12_500))
+            kept.append(np.ones(100))
+        del blocks
+
+    def resident() -> float:  # bytes
+        line = next(x for x in status.read_text().splitlines() if x.startswith("VmRSS:"))
+        return float(line.split()[1]) * 1024
+
+    thread = threading.Thread(target=allocate_and_free)
+    thread.start()
+    thread.join()
+    before = resident()
+    assert batch.release_freed_memory()
+    assert before - resident() > 100e6
