@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hexapod_gym.app.config import DEFAULT_EXECUTOR
 from hexapod_gym.app.problem import HexapodProblem
 from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.morphology import PARAMETERS
@@ -267,7 +268,9 @@ def main(argv=None):
     ap.add_argument("--budget", type=int, default=600)
     ap.add_argument("--popsize", type=int, default=20)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--executor", default="processes")
+    ap.add_argument("--executor", default=DEFAULT_EXECUTOR,
+                    help=f"where the evaluations run (default {DEFAULT_EXECUTOR}: this process, --workers threads; "
+                         "any executor gives the same results)")
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--quick", action="store_true", help="tiny: budget 10, 2 seeds, flat only, 1 measured cycle")
     ap.add_argument("--quiet", action="store_true")

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hexapod_gym.app.config import DEFAULT_EXECUTOR
 from hexapod_gym.app.mo_problem import HexapodMOProblem
 from hexapod_gym.app.pareto_run import REFERENCE_POINT, evaluate_designs, reference_designs
 from hexapod_gym.fitness import EvaluationSettings
@@ -206,7 +207,9 @@ def main(argv=None):
     ap.add_argument("--budget", type=int, default=400)
     ap.add_argument("--popsize", type=int, default=20)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--executor", default="processes")
+    ap.add_argument("--executor", default=DEFAULT_EXECUTOR,
+                    help=f"where the evaluations run (default {DEFAULT_EXECUTOR}: this process, --workers threads; "
+                         "any executor gives the same results)")
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--scenario", action="append", metavar="SCENARIO",
                     help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")

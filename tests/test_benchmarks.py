@@ -52,6 +52,28 @@ def test_batch_paired_gives_each_backend_s_rate_and_checks_they_agree(tmp_path):
     assert out["points"] == 1 and len(out["fitness"]) == 1 and out["steps"] > 0
 
 
+def test_main_job_memory_quick_measures_each_executor_and_compares_their_histories(tmp_path):
+    """``main_job_memory.py --quick``: a tiny main job on batched and on processes, the summed memory of each
+    run's process tree (processes: its workers' too), and one history for both."""
+    text = _run("main_job_memory.py", "--quick", "--out", str(tmp_path / "m"), cwd=tmp_path)
+    runs = pd.read_csv(tmp_path / "m" / "runs.csv")
+    assert list(runs.executor) == ["batched", "processes"] and (runs.budget == 12).all()
+    assert (runs.peak_mb > 50).all() and (runs.wall_s > 0).all()
+    assert runs.history_sha256.nunique() == 1 and "same history (without its time columns): yes" in text
+    samples = pd.read_csv(tmp_path / "m" / "samples.csv")
+    assert list(samples.columns) == ["run", "executor", "t_s", "rss_mb"] and set(samples.run) == {0, 1}
+    # paired: a generation of a history evaluated again on both executors, b, p, p, b, each the history's fitness
+    from hexapod_gym.app.runs import RunConfig, run_optimization
+
+    run_optimization(RunConfig(budget=12, population=4, scenarios=("flat",), measured_cycles=1, executor="serial",
+                               quiet=True, figures=False, out=tmp_path / "run"))
+    text = _run("main_job_memory.py", "--quick", "--paired", str(tmp_path / "run" / "history.csv"),
+                "--generations", "1", "--out", str(tmp_path / "p"), cwd=tmp_path)
+    table = pd.read_csv(tmp_path / "p" / "paired.csv")
+    assert list(table.executor) == ["batched", "processes", "processes", "batched"]
+    assert table.same_fitness_as_history.all() and (table.seconds > 0).all() and "median batched/processes" in text
+
+
 def test_optimizer_comparison_and_paper_reproduction_quick(tmp_path):
     cmp = tmp_path / "cmp"
     text = _run("optimizer_comparison.py", "--quick", "--quiet", "--out", str(cmp), cwd=tmp_path)

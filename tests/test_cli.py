@@ -133,7 +133,7 @@ TINY = ["--budget", "12", "--population", "3", "--scenario", "flat", "--cycles",
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    """The default main job (two-step) on TINY, two workers: its run directory and its stdout."""
+    """The default main job (two-step, batched on two threads) on TINY: its run directory and its stdout."""
     import contextlib
     import io
 
@@ -168,7 +168,7 @@ def test_optimize_writes_the_run_directory(tiny_run, capsys):
 def test_optimize_resume_finishes_a_killed_two_step_run_as_an_uninterrupted_one(tmp_path, tiny_run):
     """The main job's default optimiser (two-step) SIGKILLed inside step 1 (6 of 12 evaluations stored: pilot 4,
     step 1 4, step 2 4): ``optimize --resume`` completes it, evaluating only the missing 6, and its history is
-    the uninterrupted run's (``tiny_run``, on two workers: the history does not depend on the executor)."""
+    the uninterrupted run's (``tiny_run``, batched on two threads: the history does not depend on the executor)."""
     import signal
     import sqlite3
     from pathlib import Path

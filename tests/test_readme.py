@@ -52,6 +52,9 @@ QUICK_FORMS: list[tuple[str, tuple]] = [
     (r"^python benchmarks/optimizer_comparison\.py$",
      ("delegated", "tests/test_benchmarks.py::test_optimizer_comparison_and_paper_reproduction_quick",
       "7 optimisers × 2 seeds even in quick mode")),
+    (r"^python benchmarks/main_job_memory\.py\b",
+     ("delegated", "tests/test_benchmarks.py::test_main_job_memory_quick_measures_each_executor_and_compares_their_"
+      "histories", "two full main jobs (≈ 26 min); its quick mode runs both modes")),
     (r"^python benchmarks/paper_conventions\.py$",
      ("delegated", "tests/test_benchmarks.py::test_paper_conventions_quick", "a study of every convention variant")),
     (r"^python benchmarks/timestep_convergence\.py$",

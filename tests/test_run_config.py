@@ -30,6 +30,17 @@ def test_the_command_line_parses_into_the_run_config_code_builds():
     assert resolve_config(RunConfig.from_args(args)) == resolve_config(RunConfig(**TINY))
 
 
+def test_the_main_job_runs_batched_on_two_threads_by_default(capsys):
+    """Unset, the executor is the batched one (one process, each generation stepped together on 2 threads);
+    the history it gives is the other executors' (tests/test_optimizers_batches.py)."""
+    config = resolve_config(RunConfig())
+    assert (config["executor"], config["workers"]) == ("batched", 2)
+    assert resolve_config(RunConfig(executor="processes"))["executor"] == "processes"
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["optimize", "--help"])
+    assert "batched (default" in " ".join(capsys.readouterr().out.split())
+
+
 @pytest.mark.parametrize("field, value", [
     ("budget", 0), ("budget", 2.5), ("budget", True), ("population", 1), ("workers", 0), ("seed", -1),
     ("seed", 2**32), ("measured_cycles", 101), ("scenarios", "flat"), ("scenarios", ("flat", 3)),

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from optimizers.store import RunStore
 
-from .config import DEFAULT_BUDGET, DEFAULT_POPULATION, SEED_MAX as _SEED_MAX
+from .config import DEFAULT_BUDGET, DEFAULT_EXECUTOR, DEFAULT_POPULATION, SEED_MAX as _SEED_MAX
 
 __all__ = ["main", "build_parser"]
 
@@ -257,8 +257,9 @@ def _add_run_args(p: argparse.ArgumentParser, *, budget: str, population: str, o
     p.add_argument("--workers", type=_int_in(1), help="parallel evaluations (default: 2; 1 with --executor serial); "
                    "may be changed on --resume")
     p.add_argument("--executor",
-                   help="processes (default), serial, batched (this process, each generation stepped together "
-                        "on --workers threads), dask-local, or dask://HOST:PORT of a running scheduler; may be "
+                   help=f"{DEFAULT_EXECUTOR} (default: this process, each generation stepped together on --workers "
+                        "threads), serial, processes (--workers local processes), dask-local, or dask://HOST:PORT "
+                        "of a running scheduler; may be "
                         "changed on --resume (e.g. when the Dask scheduler is gone): where the evaluations run does "
                         "not change any result")
     p.add_argument("--seed", type=_int_in(0, _SEED_MAX), help="random seed (default 0)")

@@ -10,11 +10,16 @@ from pathlib import Path
 
 from ..fitness import MAX_MEASURED_CYCLES
 
-__all__ = ["RunConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "PAPER_POPULATION", "PAPER_GENERATIONS", "SEED_MAX"]
+__all__ = ["RunConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_EXECUTOR", "PAPER_POPULATION",
+           "PAPER_GENERATIONS", "SEED_MAX"]
 
 #: Default budget of ``optimize``: about 10 minutes on a 2-core machine (2 workers, ≈ 0.4 s per
 #: evaluation each including overheads; measured, see the README's performance table).
 DEFAULT_BUDGET = 1200
+#: Default executor of ``optimize`` and ``pareto``: this process, each generation one ``evaluate_batch`` stepped
+#: on ``workers`` threads (measured on the main job: the same history as ``"processes"``, bit for bit, as fast —
+#: paired, 0.95 of its time — at 0.63 of its peak memory; README, "The main job, batched").
+DEFAULT_EXECUTOR = "batched"
 #: Default population of the inner PSO (and of population-based plugins).
 DEFAULT_POPULATION = 40
 #: The paper's PSO settings for ``--paper`` (§5.4: 80 × 30 per step).
@@ -40,7 +45,8 @@ class RunConfig:
     ``budget``              evaluations (default :data:`DEFAULT_BUDGET`; ``paper``: 80 × 30 per step)
     ``population``          population / swarm size (default :data:`DEFAULT_POPULATION`; ``paper``: 80)
     ``workers``             parallel evaluations (default 2; 1 on the ``serial`` executor)
-    ``executor``            ``processes`` (default), ``serial``, ``batched``, ``dask-local``, ``dask://HOST:PORT``
+    ``executor``            ``batched`` (default: :data:`DEFAULT_EXECUTOR`), ``serial``, ``processes``, ``dask-local``,
+                            ``dask://HOST:PORT``
     ``seed``                random seed, 0 … 2³² − 1 (default 0)
     ``scenarios``           scenario words (names, ids, ``slope_deg=…,payload_kg=…[,weight=…]``); default
                             ``()``: the paper's Eq. 13 set

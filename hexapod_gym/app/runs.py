@@ -35,6 +35,7 @@ from ..render import snapshot
 from ..scenarios import scenario_set
 from .config import (
     DEFAULT_BUDGET,
+    DEFAULT_EXECUTOR,
     DEFAULT_POPULATION,
     PAPER_GENERATIONS,
     PAPER_POPULATION,
@@ -54,7 +55,7 @@ from .rundir import (
 )
 
 __all__ = ["RunConfig", "run_optimization", "write_run_outputs", "resolve_config", "read_config", "RESUME_MAY_CHANGE",
-           "DEFAULT_BUDGET", "DEFAULT_POPULATION", "PAPER_POPULATION", "PAPER_GENERATIONS"]
+           "DEFAULT_BUDGET", "DEFAULT_EXECUTOR", "DEFAULT_POPULATION", "PAPER_POPULATION", "PAPER_GENERATIONS"]
 
 def resolve_config(args: RunConfig) -> dict:
     """The run's config.json from the options asked (``None``: the default), every option checked: an unknown
@@ -63,7 +64,7 @@ def resolve_config(args: RunConfig) -> dict:
     if not isinstance(args, RunConfig):
         raise ValueError(f"resolve_config takes a RunConfig, got {type(args).__name__} {args!r:.80}")
     optimizer = args.optimizer if args.optimizer is not None else "two-step"
-    executor = args.executor if args.executor is not None else "processes"
+    executor = args.executor if args.executor is not None else DEFAULT_EXECUTOR
     seed = args.seed if args.seed is not None else 0
     two_step = optimizer == "two-step"
     factory = registry.factory(optimizer)  # unknown names fail here, before a run directory is made
