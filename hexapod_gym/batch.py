@@ -28,7 +28,6 @@ resident (peak 0.92 GB).  :meth:`BatchSimulation.run` therefore ends with :func:
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 from collections.abc import Sequence
 
 import mujoco
@@ -47,9 +46,9 @@ __all__ = ["BatchSimulation", "simulate_batch", "release_freed_memory"]
 
 def _malloc_trim():
     """glibc's ``malloc_trim``, or ``None`` where the C library has none (macOS, musl, Windows)."""
-    try:
-        return getattr(ctypes.CDLL(ctypes.util.find_library("c") or None), "malloc_trim", None)
-    except OSError:
+    try:  # the symbols the process already has (the C library's among them): no library search
+        return getattr(ctypes.CDLL(None), "malloc_trim", None)
+    except (OSError, TypeError):  # Windows takes no None
         return None
 
 
