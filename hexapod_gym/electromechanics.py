@@ -22,8 +22,8 @@ import numpy as np
 
 from .constants import PhysicalConstants
 
-__all__ = ["DRIVERS", "motor_current", "motor_voltage", "unit_torque", "battery_current", "battery_voltage",
-           "drive_voltage_limit", "linear_step_current", "Supply"]
+__all__ = ["DRIVERS", "motor_current", "motor_voltage", "unit_torque", "joint_torque", "saturated", "battery_current",
+           "battery_voltage", "drive_voltage_limit", "linear_step_current", "Supply"]
 
 DRIVERS = ("linear", "pwm")
 
@@ -38,6 +38,32 @@ def motor_voltage(force, velocity, c: PhysicalConstants) -> np.ndarray:
 
 def unit_torque(force, c: PhysicalConstants) -> np.ndarray:
     return c.motor.gear_ratio * np.asarray(force)
+
+
+def joint_torque(unit_torques, c: PhysicalConstants) -> np.ndarray:
+    """The torques the drives apply at the joints, from the 24 units' torques (last axis, LEG_NAMES × UNIT_KINDS).
+
+    Same layout, per leg (body module, swing, lift, knee): the body-module and knee joints have a unit of their
+    own; the differential's two units A and B drive swing and lift together, ``[τ_swing, τ_lift] = Gᵀ·[τ_A, τ_B]``
+    (virtual work: the units' output angles are ``G·[swing, lift]``, ``G = g·[[1, 1], [1, −1]]``), so
+    ``τ_swing = g·(τ_A + τ_B)`` and ``τ_lift = g·(τ_A − τ_B)``.  Linear: motor-side torques give motor-side
+    joint torques (times the gear ratio, the output side).
+    """
+    u = np.asarray(unit_torques, dtype=float)
+    g = c.drive.differential_coefficient
+    legs = u.reshape(*u.shape[:-1], 6, 4)
+    out = legs.copy()
+    out[..., 1] = g * (legs[..., 1] + legs[..., 2])
+    out[..., 2] = g * (legs[..., 1] - legs[..., 2])
+    return out.reshape(u.shape)
+
+
+def saturated(force, velocity, voltage_limit, c: PhysicalConstants) -> np.ndarray:
+    """Which drives reached their voltage limit in a control period: ``(..., substeps, 24)`` torques and speeds
+    and the period's clamp ``(...)`` [V] in, ``(..., 24)`` bool out — the largest |terminal voltage| of the
+    period's physics steps at the clamp (to 1e-9 relative: the clamp itself, not a tolerance)."""
+    peak = np.abs(motor_voltage(force, velocity, c)).max(axis=-2)
+    return peak >= np.asarray(voltage_limit)[..., None] * (1 - 1e-9)
 
 
 def battery_current(current, voltage, c: PhysicalConstants, driver: str = "linear") -> np.ndarray:

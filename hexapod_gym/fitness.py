@@ -7,8 +7,9 @@ Per scenario (Eq. 12, generalised to Eq. 11)::
 over the objectives ``o`` with a weight (default Eq. 12: energy, rotation, torque, each 1), where ``f_o⁰``
 is the value of the initial structure (``parameters.csv`` "initial") in the *same scenario with the same
 settings*; the dexterity penalty ``f_d`` is not normalised (paper §5.2).  So the initial structure scores
-exactly 3 per scenario.  Multi-scenario (Eq. 13): ``Σ_s W_s·f_s``; for the paper's set 2·flat + Uphill30 +
-Downhill30, 12 for the initial structure.
+exactly 3 per scenario where it reaches and follows every commanded foot position (``f_d = 0``, as on the
+paper's three optimisation scenarios).  Multi-scenario (Eq. 13): ``Σ_s W_s·f_s``; for the paper's set
+2·flat + Uphill30 + Downhill30, 12 for the initial structure.
 
 A run that fails scores ``fall_penalty·(2 − c)`` in that scenario, at least ``fall_penalty`` (default 10, the
 magnitude of the dexterity penalty) and at most twice that: a fall or a divergence with ``c`` the completed
@@ -35,11 +36,14 @@ from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .electromechanics import DRIVERS
 from .morphology import Morphology
 from .objectives import (
+    DEFAULT_TORQUE_UNITS,
+    DEXTERITY_COUNTS,
     MIN_DISPLACEMENT_M,
     MIN_PROGRESS,
     OBJECTIVE_NAMES,
     ROTATION_REFERENCES,
     Objectives,
+    check_torque_units,
     objectives_from_trace,
     qualified_flags,
 )
@@ -85,17 +89,20 @@ class EvaluationSettings:
     (``objective_kwargs``) and the fitness's weights and penalties.
 
     ``measured_cycles`` and ``cycle_period_s`` default (``None``) to the constants' protocol.
-    ``weights``: objective → weight (Eq. 11); default Eq. 12.  ``torque_units``: ``"differential"``
-    (paper §5.2, 12 units) or ``"leg"`` (18).  ``rotation_reference``: f_r about the window's ``"mean"`` or
-    the ``"nominal"`` orientation (``objectives.rotational_motion``).  ``vibration_kind``: ``"peak"`` (Eq. 8)
-    or ``"rms"`` (Eq. 9).  ``driver``: ``"linear"`` (I_sum = Σ|i|) or ``"pwm"``.  ``fall_penalty`` and
-    ``min_progress``: see the module docstring.
+    ``weights``: objective → weight (Eq. 11); default Eq. 12.  ``torque_units``: which torques f_τ spreads over
+    (``objectives.TORQUE_READINGS``: ``"joints"``, the 12 swing and lift joint torques, by default;
+    ``"leg_joints"``, ``"differential"``, ``"leg"``).  ``dexterity_counts``: what f_d counts as failed
+    (``objectives.DEXTERITY_COUNTS``: ``"ik+saturation"`` by default, ``"ik"``).  ``rotation_reference``: f_r
+    about the window's ``"mean"`` or the ``"nominal"`` orientation (``objectives.rotational_motion``).
+    ``vibration_kind``: ``"peak"`` (Eq. 8) or ``"rms"`` (Eq. 9).  ``driver``: ``"linear"`` (I_sum = Σ|i|) or
+    ``"pwm"``.  ``fall_penalty`` and ``min_progress``: see the module docstring.
     """
 
     measured_cycles: int | None = None
     cycle_period_s: float | None = None
     driver: str = "linear"
-    torque_units: str = "differential"
+    torque_units: str = DEFAULT_TORQUE_UNITS
+    dexterity_counts: str = "ik+saturation"
     vibration_kind: str = "peak"
     rotation_reference: str = "mean"
     dexterity_penalty: float = 10.0
@@ -109,8 +116,10 @@ class EvaluationSettings:
         object.__setattr__(self, "weights", _weights_tuple(self.weights))
         if self.driver not in DRIVERS:
             raise ValueError(f"driver {self.driver!r} is unknown; valid: {', '.join(DRIVERS)}")
-        if self.torque_units not in ("differential", "leg"):
-            raise ValueError(f"torque_units {self.torque_units!r} is unknown; valid: 'differential', 'leg'")
+        check_torque_units(self.torque_units)
+        if self.dexterity_counts not in DEXTERITY_COUNTS:
+            raise ValueError(f"dexterity_counts {self.dexterity_counts!r} is unknown; valid: "
+                             f"{', '.join(map(repr, DEXTERITY_COUNTS))}")
         if self.rotation_reference not in ROTATION_REFERENCES:
             raise ValueError(f"rotation_reference {self.rotation_reference!r} is unknown; valid: "
                              f"{', '.join(map(repr, ROTATION_REFERENCES))}")
@@ -145,7 +154,8 @@ class EvaluationSettings:
     def objective_kwargs(self) -> dict:
         return dict(dexterity_penalty=self.dexterity_penalty, vibration_kind=self.vibration_kind,
                     torque_units=self.torque_units, min_displacement=self.min_displacement,
-                    min_progress=self.min_progress, rotation_reference=self.rotation_reference)
+                    min_progress=self.min_progress, rotation_reference=self.rotation_reference,
+                    dexterity_counts=self.dexterity_counts)
 
     def reference_key(self, scenario: Scenario) -> tuple:
         """Everything that changes the initial structure's objectives in ``scenario``."""

@@ -39,6 +39,12 @@ __all__ = [
     "Objectives",
     "objectives_from_trace",
     "selected_units",
+    "TORQUE_READINGS",
+    "JOINT_READINGS",
+    "DEFAULT_TORQUE_UNITS",
+    "check_torque_units",
+    "DEXTERITY_COUNTS",
+    "dexterity_failures",
     "FLAGS",
     "FLAG_SEPARATOR",
     "flags_of",
@@ -77,10 +83,10 @@ def cost_of_transport(power, dt: float, displacement: float, mass: float,
 
 
 def dexterity(ik_failed, penalty: float = 10.0) -> float:
-    """f_d = penalty × fraction of IK evaluations that failed [-] (paper Eq. 5, graded as in SPEC §5).
+    """f_d = penalty × fraction of the (sample, leg) evaluations that failed [-] (paper Eq. 5, graded).
 
-    0 when every commanded foot position of the window was reached; ``penalty`` when none was.  Not
-    normalised in the fitness.
+    ``ik_failed``: (n, 6) bool, what counts as a failure is :func:`dexterity_failures`'s.  0 when every commanded
+    foot position of the window was reached and followed; ``penalty`` when none was.  Not normalised in the fitness.
     """
     f = np.asarray(ik_failed, dtype=bool)
     return float(penalty * f.mean()) if f.size else 0.0
@@ -175,18 +181,54 @@ def torque_differences(rms_torques) -> float:
     return float(np.sqrt(np.mean((r - r.mean()) ** 2))) if r.size else math.nan
 
 
-def selected_units(torque_units: str) -> np.ndarray:
-    """Actuator indices whose RMS torques enter f_τ.
+#: The readings of f_τ (Eq. 10): which torques the spread is taken over, and the paper's words for each.  The
+#: paper's text is split: Eq. 10 reads "M_k is the torque measured at joint k" and Table 1 rates torques per
+#: joint ("Joint 1, 2 … 1.5 N·m, 2.25 N·m; Joint 3 … 1.0, 1.5"), while §5.2 speaks of "the two motors of the
+#: differential gear drive".  The default is chosen by the conventions study (see the documentation).
+TORQUE_READINGS: dict[str, str] = {
+    "joints": "the 12 torques of joints 1 and 2 (swing and lift) of the six legs, Gᵀ·[τ_A, τ_B] of each differential "
+              "(Eq. 10: 'the torque measured at joint k'; Table 1 rates joints 1 and 2 together)",
+    "leg_joints": "the 18 torques of joints 1–3 (swing, lift and knee) of the six legs (Eq. 10 with K = 18 joints)",
+    "differential": "the output torques of the 12 motor units of the six differential drives (§5.2: 'the two motors "
+                    "of the differential gear drive')",
+    "leg": "the output torques of all 18 leg motor units (differential and knee)",
+}
+#: The readings taken at the joints (``electromechanics.joint_torque``) rather than at the motor units.
+JOINT_READINGS = frozenset({"joints", "leg_joints"})
+#: The default reading.
+DEFAULT_TORQUE_UNITS = "joints"
 
-    ``"differential"`` (default, paper §5.2): the 12 units of the differential drives; ``"leg"``: all 18 leg
-    units (differential and knee), the K = 18 of Eq. 10.  The 4th-DOF body-module units are never included.
-    """
+
+def check_torque_units(torque_units: str) -> str:
+    if torque_units not in TORQUE_READINGS:
+        raise ValueError(f"torque_units {torque_units!r} is unknown; valid: {', '.join(map(repr, TORQUE_READINGS))}")
+    return torque_units
+
+
+def selected_units(torque_units: str) -> np.ndarray:
+    """Indices (per leg: body module, swing or unit A, lift or unit B, knee; 4 per leg) of the torques that
+    enter f_τ under ``torque_units`` (:data:`TORQUE_READINGS`).  The body-module torques are never included."""
     leg = np.arange(6)[:, None] * 4
-    if torque_units == "differential":
+    if check_torque_units(torque_units) in ("differential", "joints"):
         return (leg + np.array([1, 2])).ravel()
-    if torque_units == "leg":
-        return (leg + np.array([1, 2, 3])).ravel()
-    raise ValueError(f"torque_units {torque_units!r} is unknown; valid: 'differential', 'leg'")
+    return (leg + np.array([1, 2, 3])).ravel()
+
+
+#: What the dexterity objective counts as a failed (sample, leg): ``"ik"``, a commanded foot position out of reach
+#: (paper Eq. 5); ``"ik+saturation"`` (default), also a leg one of whose drives is at its voltage limit in that
+#: control period, so its foot cannot follow the commanded trajectory (§4.4: the robot walks "at the highest speed
+#: at which [it] can follow the trajectory of the foot without any error"; §5.2: positions it cannot follow are
+#: penalised).  The clamp itself marks a failure; no tolerance is added.
+DEXTERITY_COUNTS = ("ik+saturation", "ik")
+
+
+def dexterity_failures(trace, counts: str = "ik+saturation") -> np.ndarray:
+    """(n, 6) bool: the (sample, leg) pairs the dexterity objective counts as failed (:data:`DEXTERITY_COUNTS`)."""
+    if counts == "ik":
+        return np.asarray(trace.ik_failed, dtype=bool)
+    if counts == "ik+saturation":
+        return np.asarray(trace.ik_failed, dtype=bool) | trace.leg_saturated
+    raise ValueError(f"dexterity_counts {counts!r} is unknown; valid: {', '.join(map(repr, DEXTERITY_COUNTS))}")
 
 
 @dataclass(frozen=True)
@@ -254,8 +296,9 @@ def flags_text(flags) -> str:
 
 
 def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_kind: str = "peak",
-                          torque_units: str = "differential", min_displacement: float = MIN_DISPLACEMENT_M,
-                          min_progress: float = MIN_PROGRESS, rotation_reference: str = "mean") -> Objectives:
+                          torque_units: str = DEFAULT_TORQUE_UNITS, min_displacement: float = MIN_DISPLACEMENT_M,
+                          min_progress: float = MIN_PROGRESS, rotation_reference: str = "mean",
+                          dexterity_counts: str = "ik+saturation") -> Objectives:
     """Evaluate every objective on the trace's measured window."""
     w = trace.window
     n_rec = max(trace.measure_stop - trace.measure_start, 0)
@@ -265,12 +308,13 @@ def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_k
     commanded = trace.commanded_speed * n_plan * dt
     progress = disp / commanded if commanded > 0 else 0.0
     power = trace.battery_power[w]
-    rms = np.sqrt(trace.unit_torque_mean_square[w].mean(axis=0)) if n_rec else np.full(24, np.nan)
+    torque_ms = trace.joint_torque_mean_square if torque_units in JOINT_READINGS else trace.unit_torque_mean_square
+    rms = np.sqrt(torque_ms[w].mean(axis=0)) if n_rec else np.full(24, np.nan)
     return Objectives(
         energy=energy_per_metre(power, dt, disp, min_displacement),
         cost_of_transport=cost_of_transport(power, dt, disp, trace.total_mass, min_displacement),
         mass=trace.total_mass - trace.scenario.payload_kg,
-        dexterity=dexterity(trace.ik_failed[w], dexterity_penalty),
+        dexterity=dexterity(dexterity_failures(trace, dexterity_counts)[w], dexterity_penalty),
         translation=translational_motion(trace.time[w], trace.position_slope[w]),
         rotation=rotational_motion(trace.rpy[w], rotation_reference),
         attitude_offset=attitude_offset(trace.rpy[w]),

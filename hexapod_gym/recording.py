@@ -44,7 +44,9 @@ class Record:
         assert self.step_sensors[0].flags.c_contiguous and self.step_sensors.dtype == np.float64
         # read-only views for the simulation's public read API
         self.period_end_sensors_view, self.force_view = self.period_end_sensors.view(), self.force.view()
-        self.period_end_sensors_view.flags.writeable = self.force_view.flags.writeable = False
+        self.velocity_view, self.voltage_limit_view = self.velocity.view(), self.voltage_limit.view()
+        for view in (self.period_end_sensors_view, self.force_view, self.velocity_view, self.voltage_limit_view):
+            view.flags.writeable = False
 
     def save_state(self, model: mujoco.MjModel, data: mujoco.MjData, k: int) -> np.ndarray:
         """Copy ``data``'s (qpos, qvel) into row ``k``; returns the row."""

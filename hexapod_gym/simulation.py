@@ -167,6 +167,18 @@ class Simulation:
         return self.record.force_view
 
     @property
+    def drive_speeds(self) -> np.ndarray:
+        """Motor-shaft speed of each of the 24 drives after every physics step [rad/s], (n_samples, substeps, 24),
+        read-only (MuJoCo's actuator-velocity sensors); rows from ``periods_run`` on are not yet simulated."""
+        return self.record.velocity_view
+
+    @property
+    def period_voltage_limits(self) -> np.ndarray:
+        """The drives' voltage clamp in each control period [V], (n_samples,), read-only; rows from
+        ``periods_run`` on are not yet simulated."""
+        return self.record.voltage_limit_view
+
+    @property
     def drive_voltage_limit(self) -> float:
         """The drives' voltage clamp for the next control period [V] (the battery's terminal voltage at the last
         period's mean current)."""

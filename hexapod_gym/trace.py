@@ -207,7 +207,12 @@ class Trace:
     @cached_property
     def saturated(self) -> np.ndarray:
         """True where a drive hit its voltage limit (the battery voltage) in the period, (n, 24)."""
-        return self.motor_voltage_peak >= self.drive_voltage_limit[:, None] * (1 - 1e-9)
+        return em.saturated(self.actuator_force, self.actuator_velocity, self.drive_voltage_limit, self.constants)
+
+    @cached_property
+    def leg_saturated(self) -> np.ndarray:
+        """True where one of a leg's four drives hit its voltage limit in the period, (n, 6)."""
+        return self.saturated.reshape(-1, 6, 4).any(axis=2)
 
     @cached_property
     def unit_torque(self) -> np.ndarray:
@@ -218,6 +223,12 @@ class Trace:
     def unit_torque_mean_square(self) -> np.ndarray:
         """Mean of the squared unit output torque over each control period [N²·m²], (n, 24)."""
         return (em.unit_torque(self.actuator_force, self.constants) ** 2).mean(axis=1)
+
+    @cached_property
+    def joint_torque_mean_square(self) -> np.ndarray:
+        """Mean of the squared joint torque over each control period [N²·m²], (n, 24), per leg (body module,
+        swing, lift, knee) (``electromechanics.joint_torque``)."""
+        return (em.joint_torque(em.unit_torque(self.actuator_force, self.constants), self.constants) ** 2).mean(axis=1)
 
     @cached_property
     def battery_current(self) -> np.ndarray:

@@ -22,7 +22,9 @@ from hexapod_gym.envs.running_fitness import RunningFitness
 from hexapod_gym.fitness import EvaluationSettings, normalised_terms
 from hexapod_gym.morphology import PARAMETERS, Morphology
 from hexapod_gym.objectives import (
+    DEXTERITY_COUNTS,
     OBJECTIVE_NAMES,
+    TORQUE_READINGS,
     Objectives,
     dexterity,
     energy_per_metre,
@@ -94,6 +96,8 @@ def _run_kernel(w, s: EvaluationSettings, ref, robot_mass: float, gains_scale=No
 
 
 _weights = st.fixed_dictionaries({}, optional={o: st.sampled_from([0.5, 1.0, 2.5]) for o in RUNNING})
+# the kernel sees the torques it is handed; which torques those are (units or joints) is the env's part, checked on
+# env episodes below
 _settings = st.builds(EvaluationSettings, weights=_weights, torque_units=st.sampled_from(["differential", "leg"]),
                       rotation_reference=st.sampled_from(["mean", "nominal"]),
                       dexterity_penalty=st.sampled_from([10.0, 3.0]), min_displacement=st.sampled_from([1e-3, 0.05]))
@@ -168,7 +172,8 @@ def _episode(scenario, s: EvaluationSettings, morphology, control: str, noise: f
 @settings(max_examples=6, derandomize=True)
 @given(scenario=st.sampled_from(SCENARIOS),
        s=st.builds(EvaluationSettings, measured_cycles=st.just(1), cycle_period_s=st.sampled_from([None, 0.9]),
-                   driver=st.sampled_from(["linear", "pwm"]), torque_units=st.sampled_from(["differential", "leg"]),
+                   driver=st.sampled_from(["linear", "pwm"]), torque_units=st.sampled_from(sorted(TORQUE_READINGS)),
+                   dexterity_counts=st.sampled_from(DEXTERITY_COUNTS),
                    vibration_kind=st.sampled_from(["peak", "rms"]),
                    rotation_reference=st.sampled_from(["mean", "nominal"]),
                    weights=st.dictionaries(st.sampled_from(OBJECTIVE_NAMES), st.sampled_from([0.5, 1.0, 2.0]),
@@ -177,6 +182,8 @@ def _episode(scenario, s: EvaluationSettings, morphology, control: str, noise: f
        control=st.sampled_from(["residual", "joint"]), noise=st.sampled_from([0.0, 0.03]))
 @example(scenario=Scenario(slope_deg=-30), s=EvaluationSettings(measured_cycles=1, weights=_ALL_SIX), u="ik-failures",
          control="residual", noise=0.0)
+@example(scenario=Scenario(slope_deg=30), s=EvaluationSettings(measured_cycles=1, weights=_ALL_SIX), u="saturation",
+         control="residual", noise=0.0)
 def test_each_running_term_reaches_its_objective_and_the_last_correction_is_rounding(scenario, s, u, control, noise):
     """On an env episode with any settings (weights, vibration kind, torque units, rotation reference, driver,
     cycle period), scenario, morphology and control: the sum of each ``reward_<objective>`` is minus that
@@ -184,6 +191,8 @@ def test_each_running_term_reaches_its_objective_and_the_last_correction_is_roun
     ``|reward_correction| ≤ 1e-9·fitness``."""
     if u == "ik-failures":  # outer feet out of reach over part of the stride: the dexterity term is not 0
         morphology = Morphology(outer_trajectory_y_offset=0.255)
+    elif u == "saturation":  # a 90 mm step uphill: the drives reach their voltage limit, the dexterity term is not 0
+        morphology = Morphology(trajectory_height=0.09)
     else:
         morphology = Morphology() if u is None else Morphology.from_vector(_LO + np.array(u) * (_HI - _LO))
     total, shares, info = _episode(scenario, s, morphology, control, noise)
@@ -198,7 +207,7 @@ def test_each_running_term_reaches_its_objective_and_the_last_correction_is_roun
     for name, term in terms.items():
         assert -shares[f"reward_{name}"] == pytest.approx(term, rel=1e-9, abs=1e-12), name
     assert set(k[len("reward_"):] for k in shares) - {"correction"} == set(terms)
-    if u == "ik-failures":
+    if u in ("ik-failures", "saturation"):
         assert terms["dexterity"] > 0
 
 

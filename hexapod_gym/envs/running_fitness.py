@@ -64,7 +64,8 @@ class RunningFitness:
 
         ``buf``: the env's observe buffer (slope-frame body position [m], then the observation, whose
         1–4 are the orientation relative to the nominal one); ``forces``: the period's motor torques
-        (substeps × 24) [N·m]; ``power``: its mean battery power [W]; ``n_failed``: IK failures.
+        (substeps × 24) [N·m] (the joint torques under a joint reading); ``power``: its mean battery power [W];
+        ``n_failed``: the legs whose commanded foot position failed in this sample (``objectives.dexterity_failures``).
         """
         reward = K.fitness_update(self.state, self.params, self.sq, self.unit_mask, self.now, self.delta, buf,
                                   forces, power, n_failed)

@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from ..electromechanics import joint_torque, saturated
 from ..fitness import (
     EvaluationSettings,
     ScenarioResult,
@@ -21,7 +22,7 @@ from ..fitness import (
     trace_objectives,
 )
 from ..morphology import Morphology
-from ..objectives import Objectives, selected_units
+from ..objectives import JOINT_READINGS, Objectives, selected_units
 from ..scenario import Scenario
 from ..simulation import Simulation, joint_to_motor
 from ..trace import rpy_of
@@ -302,6 +303,7 @@ class SzabadkaEnv(gym.Env):
         self._vidx = r.qvel_joints.ravel()
         self._touch = np.ascontiguousarray(r.sensor_foot_touch, dtype=np.int64)
         self._units = selected_units(self.settings.torque_units)
+        self._joint_torques = self.settings.torque_units in JOINT_READINGS
         # The slope-frame body position (the fitness reward's) and observations 0–58 are linear in
         # (qpos, qvel): one matrix, applied each step to the state the simulation recorded.
         nq, o = m.nq, _N_POS
@@ -384,7 +386,9 @@ class SzabadkaEnv(gym.Env):
                                            self.settings.min_displacement,
                                            sim.robot.total_mass - self.scenario.payload_kg, self._units,
                                            self.settings.rotation_reference)
-            self._fails_per_sample = p.ik_failed.sum(axis=1).tolist()
+            # the commanded foot positions out of reach, per sample and leg (none under joint control)
+            self._ik_failed = p.ik_failed.astype(bool) if self.control == "residual" else np.zeros_like(p.ik_failed,
+                                                                                                          bool)
         return self._observation(), {"morphology": self.morphology.to_dict()}
 
     def step(self, action):
@@ -445,8 +449,14 @@ class SzabadkaEnv(gym.Env):
         if k < self._measure_start:
             return 0.0
         sim = self._sim
-        failed = self._fails_per_sample[k] if self.control == "residual" else 0
-        return self._running.update(self._buf, sim.drive_torques[k], sim.last_period_power(), failed, info)
+        failed = self._ik_failed[k]
+        forces = sim.drive_torques[k]
+        if self.settings.dexterity_counts == "ik+saturation":  # objectives.dexterity_failures, one period
+            sat = saturated(forces, sim.drive_speeds[k], sim.period_voltage_limits[k], self.constants)
+            failed = failed | sat.reshape(6, 4).any(axis=1)
+        if self._joint_torques:
+            forces = joint_torque(forces, self.constants)
+        return self._running.update(self._buf, forces, sim.last_period_power(), int(np.count_nonzero(failed)), info)
 
     def _whole_window_reward(self, return_so_far: float, info: dict) -> float:
         """What only the whole window decides, added to the last reward of the fitness reward: for a run that
