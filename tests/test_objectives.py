@@ -2,12 +2,14 @@
 
 import dataclasses
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from hexapod_gym import objectives as ob
-from hexapod_gym.constants import GRAVITY
+from hexapod_gym import electromechanics as em, objectives as ob
+from hexapod_gym.constants import DEFAULT_CONSTANTS as C, GRAVITY
+from hexapod_gym.model import differential_matrix
 
 
 def test_energy_per_metre_by_hand():
@@ -85,6 +87,7 @@ def test_constant_signals_score_zero():
 
 def test_unit_selection():
     assert len(ob.selected_units("differential")) == 12 and len(ob.selected_units("leg")) == 18
+    assert len(ob.selected_units("joints")) == 12 and len(ob.selected_units("leg_joints")) == 18
     # body-module units (index 0 of each leg) are never selected; knee (3) only for "leg"
     assert not set(ob.selected_units("leg")) & {0, 4, 8, 12, 16, 20}
     assert not set(ob.selected_units("differential")) & {3, 7, 11, 15, 19, 23}
@@ -107,8 +110,56 @@ def test_objectives_from_trace_use_the_measured_window(initial_traces):
     assert hand.displacement == obj.displacement == pytest.approx(0.180, rel=0.05)
     assert obj.mass == pytest.approx(5.748)
     assert obj.dexterity == 0.0 and obj.completed_fraction == 1.0 and not obj.fell
-    leg = ob.objectives_from_trace(tr, torque_units="leg")
-    assert leg.torque != obj.torque  # the knee units change the spread
+
+
+def test_the_joint_reading_spreads_the_joint_torques_not_the_unit_torques(initial_traces):
+    """f_τ under "joints" is the spread of the RMS of g·(τA ± τB) over the window's physics steps, worked out here
+    from the trace's motor torques; under "differential" the spread of the RMS of τA and τB themselves."""
+    tr = initial_traces[0.0]
+    w, g, n = tr.window, C.drive.differential_coefficient, C.motor.gear_ratio
+    units = n * tr.actuator_force[w].reshape(-1, 6, 4)  # every physics step of the window, per leg
+    a, b = units[..., 1], units[..., 2]
+
+    def rms(x):
+        return np.sqrt(np.mean(x**2, axis=0))
+
+    joints = np.r_[rms(g * (a + b)), rms(g * (a - b))]
+    motors = np.r_[rms(a), rms(b)]
+    assert ob.objectives_from_trace(tr, torque_units="joints").torque == pytest.approx(np.std(joints), rel=1e-9)
+    assert ob.objectives_from_trace(tr, torque_units="differential").torque == pytest.approx(np.std(motors), rel=1e-9)
+    knees = rms(units[..., 3])
+    assert (ob.objectives_from_trace(tr, torque_units="leg_joints").torque
+            == pytest.approx(np.std(np.r_[joints, knees]), rel=1e-9))
+
+
+def test_joint_torque_is_the_transpose_of_the_differential_by_virtual_work():
+    """τ_joint·δq = τ_unit·δm with δm = G·δq, for any torques and displacements."""
+    rng = np.random.default_rng(3)
+    tau = rng.normal(size=24)
+    dq = rng.normal(size=(6, 4))
+    dm = dq.copy()
+    dm[:, 1:3] = dq[:, 1:3] @ differential_matrix(C.drive.differential_coefficient).T
+    assert np.dot(em.joint_torque(tau, C), dq.ravel()) == pytest.approx(np.dot(tau, dm.ravel()), rel=1e-12)
+
+
+def test_a_leg_at_its_voltage_limit_counts_as_a_failed_position():
+    """A drive at the period's clamp fails its leg for that sample; below it (by more than rounding) it does not."""
+    nsub = 3
+    force, speed = np.zeros((2, nsub, 24)), np.zeros((2, nsub, 24))
+    limit = np.array([11.0, 11.0])
+    # sample 0: leg 2's knee (actuator 11) reaches exactly 11 V at one step; sample 1: 10.99 V
+    for k, volt in ((0, 11.0), (1, 10.99)):
+        force[k, 1, 11] = volt / C.motor.resistance_ohm * C.motor.output_torque_constant
+    sat = em.saturated(force, speed, limit, C)
+    assert sat.shape == (2, 24) and sat[0, 11] and sat.sum() == 1
+    tr = SimpleNamespace(ik_failed=np.zeros((2, 6), bool), leg_saturated=sat.reshape(2, 6, 4).any(axis=2))
+    tr.ik_failed[1, 0] = True
+    failed = ob.dexterity_failures(tr, "ik+saturation")
+    assert failed.tolist() == [[False, False, True, False, False, False], [True] + [False] * 5]
+    assert ob.dexterity(failed, 10.0) == pytest.approx(10.0 * 2 / 12)
+    assert ob.dexterity_failures(tr, "ik").sum() == 1
+    with pytest.raises(ValueError, match="dexterity_counts 'none' is unknown"):
+        ob.dexterity_failures(tr, "none")
 
 
 def test_nyquist_bin_is_not_doubled():
