@@ -9,6 +9,8 @@ paper's own evidence:
 * ``rho``: Spearman rank correlation between our Eq. 13 fitness and the paper's for the six Table 7
   structures (the paper: 7.34, 7.04, 7.18, 7.23, 6.65, 6.68);
 * ``final``: our Eq. 13 fitness of the paper's final structure (two-step second step, 120 × 40; paper 6.68);
+* ``steps``: the mean of the two second-step structures minus the mean of the two first-step ones (paper −0.54:
+  the second step improves on the first);
 * ``dE``, ``dR``, ``dT``: its 3-scenario average change of energy, rotation and torque differences against the
   initial structure (paper Table 8: −22.16 %, −61.83 %, −49.13 %) and ``signs`` (how many of the three
   have the paper's sign);
@@ -16,10 +18,12 @@ paper's own evidence:
 * the physical checks of the paper's premises for the initial structure on flat and ±30°: ``sat`` the
   largest fraction of the window with a drive at its voltage limit, ``lift`` the smallest fraction of the
   planned swing samples with the foot off the ground, ``slip`` the largest median mid-stance foot slip
-  [mm] (initial and final structure), ``up40`` the initial structure's progress on 40° uphill;
-* ``t3``: the wall time of one 3-scenario evaluation [s] (median of 3; a longer cycle costs time).
+  [mm] (initial and final structure), ``up40`` the initial structure's progress on 40° uphill; ``sat_final``
+  and ``lift_final`` the same two checks for the final structure;
+* ``t3``: the wall time of one 3-scenario evaluation [s] (median of 3; a longer cycle costs time; compare it with
+  the report's raw ``mj_step`` rate, not across hosts).
 
-``python benchmarks/paper_conventions.py`` runs every variant (≈ 2 minutes on one core per 10 variants);
+``python benchmarks/paper_conventions.py`` runs every variant, one after the other on one core;
 ``--quick`` runs the defaults with one measured cycle (the smoke test); ``--variants a,b`` picks some.
 Results: ``benchmarks/results/paper_conventions/study.csv`` and a Markdown table printed and written beside it.
 """
@@ -43,6 +47,8 @@ from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.morphology import Morphology, paper_optimum
 from hexapod_gym.scenario import Scenario
 from hexapod_gym.scenarios import PAPER_SET, WeightedScenario
+
+from provenance import header
 
 OUT = Path(__file__).resolve().parent / "results" / "paper_conventions"
 
@@ -107,10 +113,18 @@ MODIFIERS: dict[str, tuple[dict, dict, str]] = {
     "pid": (_pd(3.0, 3.0), {}, "PID drive, Ki = 3 V/(rad·s)"),
     "rot_nominal": ({}, dict(rotation_reference="nominal"), "f_r about the nominal orientation"),
     "torque_leg": ({}, dict(torque_units="leg"), "f_τ over all 18 leg units"),
+    "torque_differential": ({}, dict(torque_units="differential"), "f_τ over the 12 differential motor units"),
+    "torque_joints": ({}, dict(torque_units="joints"), "f_τ over the 12 swing and lift joint torques"),
+    "torque_leg_joints": ({}, dict(torque_units="leg_joints"), "f_τ over the 18 swing, lift and knee joint torques"),
+    "dexterity_ik": ({}, dict(dexterity_counts="ik"), "f_d counts IK failures only (drive saturation free)"),
     "step1ms": (dict(simulation=dict(timestep=0.001, cycle_period_s=1.05)), {},
-                "SPEC's 1 ms physics step with the 1.05 s cycle chosen on it (not converged: timestep_convergence.py)"),
+                "a 1 ms physics step with the 1.05 s cycle chosen on it (not converged: timestep_convergence.py)"),
 }
-BASES = {"previous": (PREVIOUS, "the model before this study"), "defaults": (DEFAULT_CONSTANTS, "the chosen defaults")}
+#: The bases: constants, settings and what they are.  The model before the study read f_τ over the 12 differential
+#: motor units and counted IK failures only in f_d.
+BASES = {"previous": (PREVIOUS, dict(torque_units="differential", dexterity_counts="ik"),
+                      "the model before the conventions study"),
+         "defaults": (DEFAULT_CONSTANTS, {}, "the chosen defaults")}
 
 
 def variant(name: str) -> Variant:
@@ -119,8 +133,8 @@ def variant(name: str) -> Variant:
     if base not in BASES or any(m not in MODIFIERS for m in mods):
         raise ValueError(f"variant {name!r}: write base[+modifier…] with base in {', '.join(BASES)} and modifiers "
                          f"in {', '.join(MODIFIERS)}")
-    c, doc = BASES[base]
-    settings, docs = {}, [doc]
+    c, base_settings, doc = BASES[base]
+    settings, docs = dict(base_settings), [doc]
     for m in mods:
         groups, st, text = MODIFIERS[m]
         for g, kv in groups.items():
@@ -136,7 +150,11 @@ STUDY = ("previous", "previous+sine", "previous+hip_y", "previous+mu2", "previou
          "previous+period1.2", "previous+eta0.62", "previous+kp10", "previous+pid", "previous+rot_nominal",
          "previous+torque_leg", "defaults", "defaults+cosine", "defaults+centre_y", "defaults+mu1", "defaults+hip_z",
          "defaults+x_forward", "defaults+period1.2", "defaults+eta0.62", "defaults+kp10", "defaults+pid",
-         "defaults+rot_nominal", "defaults+torque_leg", "defaults+step1ms")
+         "defaults+rot_nominal", "defaults+torque_leg", "defaults+step1ms",
+         # the torque reading and what the dexterity objective counts: each alternative alone on the defaults
+         # (joint torques, IK and drive saturation), and the earlier reading (the 12 motor units, IK only)
+         "defaults+torque_differential", "defaults+torque_leg_joints", "defaults+dexterity_ik",
+         "defaults+torque_differential+dexterity_ik", "previous+torque_joints")
 
 
 def _premises(m: Morphology, scenario: Scenario, constants: PhysicalConstants, measured_cycles: int | None) -> dict:
@@ -176,6 +194,9 @@ def study(variant: Variant, measured_cycles: int | None = None, timing_repeats: 
         evaluate(paper_optimum(FINAL), scen, settings)
         times.append(time.perf_counter() - t0)
     initial_phys = [phys[("initial", s)] for s in (0.0, 30.0, -30.0)]
+    final_phys = [phys[("final", s)] for s in (0.0, 30.0, -30.0)]
+    first = [res[c].multi_fitness for c in TABLE7 if "first" in c]
+    second = [res[c].multi_fitness for c in TABLE7 if "second" in c]
     return dict(
         variant=variant.name, doc=variant.doc, rho=float(rho), final=final.multi_fitness,
         **{f"fit_{c}": f for c, f in zip(TABLE7, ours)},
@@ -183,18 +204,21 @@ def study(variant: Variant, measured_cycles: int | None = None, timing_repeats: 
         fE0=init.objectives["flat"].energy,
         sat=max(p["sat"] for p in initial_phys), lift=min(p["lift"] for p in initial_phys),
         err=max(p["err_mm"] for p in initial_phys),
+        steps=float(np.mean(second) - np.mean(first)),
+        sat_final=max(p["sat"] for p in final_phys), lift_final=min(p["lift"] for p in final_phys),
         slip=max(p["slip_mm"] for p in phys.values()), slipc=max(p["slipc_mm"] for p in phys.values()),
         slip_initial=max(p["slip_mm"] for p in initial_phys), up40=up40, t3=statistics.median(times),
     )
 
 
-COLUMNS = ("variant", "rho", "final", "dE", "dR", "dT", "signs", "fE0", "sat", "lift", "err", "slip_initial", "slip",
-           "slipc", "up40", "t3")
+COLUMNS = ("variant", "rho", "final", "steps", "dE", "dR", "dT", "signs", "fE0", "sat", "lift", "err", "sat_final",
+           "lift_final", "slip_initial", "slip", "slipc", "up40", "t3")
 
 
 def markdown(rows: list[dict]) -> str:
     head = "| " + " | ".join(COLUMNS) + " |\n|" + "---|" * len(COLUMNS) + "\n"
-    fmt = {"rho": "{:+.2f}", "final": "{:.2f}", "dE": "{:+.1f}", "dR": "{:+.1f}", "dT": "{:+.1f}", "signs": "{}",
+    fmt = {"rho": "{:+.2f}", "final": "{:.2f}", "steps": "{:+.2f}", "sat_final": "{:.3f}",
+           "lift_final": "{:.3f}", "dE": "{:+.1f}", "dR": "{:+.1f}", "dT": "{:+.1f}", "signs": "{}",
            "fE0": "{:.0f}", "sat": "{:.3f}", "lift": "{:.3f}", "err": "{:.2f}", "slip_initial": "{:.2f}",
            "slip": "{:.2f}", "slipc": "{:.2f}", "up40": "{:.2f}", "t3": "{:.2f}"}
     lines = ["| " + " | ".join(str(r[c]) if c == "variant" else fmt[c].format(r[c]) for c in COLUMNS) + " |"
@@ -271,7 +295,7 @@ def main(argv=None) -> list[dict]:
     args.out.mkdir(parents=True, exist_ok=True)
     pd.DataFrame(rows).to_csv(args.out / "study.csv", index=False)
     text = markdown(rows)
-    (args.out / "study.md").write_text(text)
+    (args.out / "study.md").write_text("# The conventions study\n\n" + header() + "\n" + text)
     print(text)
     return rows
 
