@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from . import objectives
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .kinematics import leg_fk
 from .layout import LEG_NAMES, leg_layout
@@ -33,13 +34,13 @@ __all__ = ["saturated_fraction", "liftoff_fraction", "foot_tracking_error", "Sta
 
 def saturated_fraction(trace: Trace) -> float:
     """Fraction of the measured window's samples in which at least one drive reached its voltage limit."""
-    return float(trace.saturated[trace.window].any(axis=1).mean())
+    return objectives.saturated_fraction(trace.saturated[trace.window])
 
 
 def liftoff_fraction(trace: Trace) -> float:
     """Fraction of the window's planned swing samples (all legs) with the foot off the ground (touch = 0)."""
     w = trace.window
-    return float((trace.foot_force[w] <= 0)[~trace.stance[w]].mean())
+    return objectives.liftoff_fraction(trace.foot_force[w], trace.stance[w])
 
 
 def foot_tracking_error(trace: Trace) -> float:

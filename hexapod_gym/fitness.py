@@ -239,7 +239,8 @@ def scenario_fitness(obj: Objectives, ref: Objectives, settings: EvaluationSetti
 
 #: The objectives recorded per scenario in optimiser histories and flat records (``"<scenario>.<key>"``).
 RECORDED_OBJECTIVES: tuple[str, ...] = ("energy", "cost_of_transport", "mass", "dexterity", "translation",
-                                        "rotation", "vibration", "torque", "displacement", "speed")
+                                        "rotation", "vibration", "torque", "displacement", "speed", "saturated",
+                                        "liftoff")
 
 
 @dataclass(frozen=True)

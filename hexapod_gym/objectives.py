@@ -36,6 +36,8 @@ __all__ = [
     "amplitude_spectrum",
     "vibration",
     "torque_differences",
+    "saturated_fraction",
+    "liftoff_fraction",
     "Objectives",
     "objectives_from_trace",
     "selected_units",
@@ -175,6 +177,20 @@ def vibration(acceleration, dt: float, kind: str = "peak") -> float:
     raise ValueError(f"vibration kind {kind!r} is unknown; valid: 'peak', 'rms'")
 
 
+def saturated_fraction(saturated) -> float:
+    """Fraction of the samples in which at least one drive reached its voltage limit [-]; ``saturated``: (n, 24)
+    bool (``Trace.saturated``).  The premise of the paper's §4.4: a drive at its limit deforms the trajectory."""
+    s = np.asarray(saturated, dtype=bool)
+    return float(s.any(axis=1).mean()) if len(s) else math.nan
+
+
+def liftoff_fraction(foot_force, stance) -> float:
+    """Fraction of the planned swing samples (all legs) with the foot off the ground (touch force 0) [-];
+    ``foot_force``, ``stance``: (n, 6).  A foot that drags through its swing does not follow its trajectory."""
+    swing = ~np.asarray(stance, dtype=bool)
+    return float((np.asarray(foot_force) <= 0)[swing].mean()) if swing.any() else math.nan
+
+
 def torque_differences(rms_torques) -> float:
     """f_τ = population standard deviation of the units' RMS torques [N·m] (paper Eq. 10)."""
     r = np.asarray(rms_torques, dtype=float)
@@ -249,6 +265,8 @@ class Objectives:
     progress: float  #: Δx / commanded Δx [-]
     speed: float  #: mean speed along the walking direction [m/s]
     energy_j: float  #: E over the window [J]
+    saturated: float  #: fraction of the window with a drive at its voltage limit [-] (a premise, not an objective)
+    liftoff: float  #: fraction of the planned swing with the foot off the ground [-] (a premise, not an objective)
     completed_fraction: float  #: recorded part of the planned measured window, 1 unless it fell
     fell: bool
     diverged: bool
@@ -325,6 +343,8 @@ def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_k
         progress=progress,
         speed=trace.speed(),
         energy_j=float(np.sum(power) * dt),
+        saturated=saturated_fraction(trace.saturated[w]),
+        liftoff=liftoff_fraction(trace.foot_force[w], trace.stance[w]),
         completed_fraction=n_rec / n_plan if n_plan > 0 else 0.0,
         fell=trace.fell,
         diverged=trace.diverged,
