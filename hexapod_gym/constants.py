@@ -114,6 +114,7 @@ class FrictionConstants:
     #: Torsional and rolling friction of the contact [m] (MuJoCo's defaults, 0.005 and 0.0001; assumed: the
     #: small rubber contact patch of a spherical foot).
     torsional: float = 0.005
+    #: Rolling friction of the contact [m] (MuJoCo's default 0.0001; assumed, as the torsional one).
     rolling: float = 0.0001
     #: Ground contact (time constant [s], damping ratio) (assumed: concrete is far stiffer than the foot
     #: spring; MuJoCo asks for a time constant of at least two time steps for stable contacts).
@@ -216,14 +217,14 @@ class JointLimits:
     them is clamped and counted as an IK failure (the dexterity objective, Eq. 5).
     """
 
-    #: Swing about the leg's vertical axis; + moves the foot forward.
-    swing: tuple[float, float] = (-1.0472, 1.0472)  # ±60°
-    #: Lift of the femur about the leg's horizontal axis; + raises the femur.
-    lift: tuple[float, float] = (-0.7854, 1.5708)  # −45° … +90°
-    #: Knee (femur–tibia) angle; 0 = tibia in line with the femur, + bends the tibia down.
-    knee: tuple[float, float] = (0.1745, 2.7925)  # 10° … 160°
-    #: The 4th DOF (body-module joint) about the body's lateral axis.
-    body_module: tuple[float, float] = (-0.7854, 0.7854)  # ±45°
+    #: Swing about the leg's vertical axis [rad], ±60°; + moves the foot forward.
+    swing: tuple[float, float] = (-1.0472, 1.0472)
+    #: Lift of the femur about the leg's horizontal axis [rad], −45° … +90°; + raises the femur.
+    lift: tuple[float, float] = (-0.7854, 1.5708)
+    #: Knee (femur–tibia) angle [rad], 10° … 160°; 0 = tibia in line with the femur, + bends the tibia down.
+    knee: tuple[float, float] = (0.1745, 2.7925)
+    #: The 4th DOF (body-module joint) about the body's lateral axis [rad], ±45°.
+    body_module: tuple[float, float] = (-0.7854, 0.7854)
 
 
 @dataclass(frozen=True)

@@ -92,21 +92,39 @@ class EvaluationSettings:
     ``min_progress``: see the module docstring.
     """
 
+    #: Measured gait cycles per evaluation (None: the constants' protocol, SimulationConstants.measured_cycles).
     measured_cycles: int | None = None
+    #: Gait cycle period [s] (None: the constants' SimulationConstants.cycle_period_s).
     cycle_period_s: float | None = None
+    #: Battery current model: "linear" (I_sum = Σ|i|, the paper's Eq. 4 reading) or "pwm".
     driver: str = "linear"
+    #: Units whose torques enter f_τ (paper §5.2): "differential" (the 12 units of the differential joints) or
+    #: "leg" (all 18 leg units).
     torque_units: str = "differential"
+    #: Vibration objective: "peak" (paper Eq. 8) or "rms" (Eq. 9).
     vibration_kind: str = "peak"
+    #: f_r about the measured window's "mean" orientation or the slope-aligned "nominal" one (objectives).
     rotation_reference: str = "mean"
+    #: Dexterity penalty per IK failure (paper Eq. 5: 10).
     dexterity_penalty: float = 10.0
+    #: Score of a failed run per scenario, at least this and at most twice it (this module's docstring).
     fall_penalty: float = 10.0
+    #: Displacement floor of the energy objective [m] (objectives.MIN_DISPLACEMENT_M).
     min_displacement: float = MIN_DISPLACEMENT_M
+    #: Least progress, a fraction of the commanded distance, that counts as walking (objectives.MIN_PROGRESS).
     min_progress: float = MIN_PROGRESS
+    #: Objective weights w_o (paper Eq. 11; default Eq. 12: energy, dexterity, rotation, torque, each 1).
     weights: tuple[tuple[str, float], ...] = field(default_factory=lambda: _weights_tuple(EQ12_WEIGHTS))
+    #: The robot's constants (hexapod_gym.constants).
     constants: PhysicalConstants = DEFAULT_CONSTANTS
+    #: The design whose objectives normalise the fitness (f_o⁰); None: the paper's initial structure.
+    reference_design: Morphology | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "weights", _weights_tuple(self.weights))
+        if self.reference_design is not None and not isinstance(self.reference_design, Morphology):
+            raise ValueError(f"reference_design must be a Morphology or None, got "
+                             f"{type(self.reference_design).__name__} {self.reference_design!r:.80}")
         if self.driver not in DRIVERS:
             raise ValueError(f"driver {self.driver!r} is unknown; valid: {', '.join(DRIVERS)}")
         if self.torque_units not in ("differential", "leg"):
@@ -174,11 +192,12 @@ def clear_reference_cache() -> None:
 
 
 def reference_objectives(scenario: Scenario, settings: EvaluationSettings = EvaluationSettings()) -> Objectives:
-    """The initial structure's objectives in ``scenario`` with ``settings`` (the normalisation f⁰)."""
+    """The initial structure's objectives in ``scenario`` with ``settings`` (the normalisation f⁰); the design
+    ``settings.reference_design`` instead, where one is given (a design study's own starting design)."""
     key = settings.reference_key(scenario)
     ref = _REFERENCE_CACHE.get(key)
     if ref is None:
-        ref = scenario_objectives(Morphology(), scenario, settings)
+        ref = scenario_objectives(settings.reference_design or Morphology(), scenario, settings)
         _REFERENCE_CACHE[key] = ref
     if ref.fell or ref.diverged or ref.no_progress:
         raise ValueError(

@@ -128,12 +128,17 @@ class Optimizer(ABC):
 
     Class metadata: :attr:`name` (registry name), :attr:`options` (name → :class:`Option`),
     :attr:`deterministic` (same seed and same tells → same asks, bit for bit; ``minimize``'s resume relies on
-    it), :attr:`libraries` (distributions whose versions are recorded with a run).
+    it), :attr:`libraries` (distributions whose versions are recorded with a run), :attr:`budget_dependence`
+    (why the asks depend on the budget; empty: they do not, and a finished run can be extended).
     """
 
     name: ClassVar[str] = ""
     options: ClassVar[Mapping[str, Option]] = {}
     deterministic: ClassVar[bool] = True
+    #: Why this plugin's asks depend on the run's budget; ``""``: they do not (same seed and tells, same asks
+    #: whatever the budget), so ``minimize(..., resume=True, extend=True)`` can extend a run to a larger budget
+    #: and continue exactly as a run started with it.  A plugin that does not say otherwise is assumed to.
+    budget_dependence: ClassVar[str] = "it does not declare its asks independent of the budget (budget_dependence)"
     libraries: ClassVar[tuple[str, ...]] = ()
 
     #: Instance attributes that are configuration, not state (not part of :meth:`state_dict`).

@@ -38,6 +38,7 @@ class CMAES(Optimizer):
     """``cma.CMAEvolutionStrategy`` behind ask / tell; options in :attr:`options`."""
 
     name = "cmaes"
+    budget_dependence = ""  # the budget only truncates the last generation
     libraries = ("cma",)
     options = {
         "popsize": Option(None, "λ, points per generation (None: cma's default 4 + ⌊3 ln d⌋)", int, 2, allow_none=True),

@@ -32,6 +32,7 @@ class GA(Optimizer):
     """pymoo's real-coded GA (SBX + PM) behind ask / tell; options in :attr:`options`."""
 
     name = "ga"
+    budget_dependence = ""  # the budget only truncates the last generation
     libraries = ("pymoo",)
     options = {
         "popsize": Option(50, "individuals per generation", int, 2),

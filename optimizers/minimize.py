@@ -13,6 +13,15 @@ stored for that generation (bit for bit: a mismatch means a non-deterministic pl
 stored results are reused and only the missing points are evaluated.  So no completed evaluation is lost
 or run twice, and a resumed run ends with the same history as an uninterrupted one.
 
+Extension (``resume=True, extend=True`` with a budget larger than the stored one): a finished (or interrupted)
+run continues to the larger budget.  A fresh optimiser built for the new budget replays the stored run —
+each generation asked, checked against the store bit for bit and told the stored fitnesses, nothing evaluated
+again — and then goes on; so the stored history is unchanged and the continuation is that of a run started
+with the larger budget.  Only plugins whose asks do not depend on the budget allow it (their
+``budget_dependence`` is empty: ``pso``, ``cmaes``, ``random``, ``ga``, ``optuna:*``, the multi-objective
+pymoo plugins and ``mo-random``); the others (``ng:*``, ``two-step``) are refused with the reason, and so is a
+run whose budget ended inside a generation (its optimiser was told a part of that generation only).
+
 Multi-objective problems (``problem.objective_names``, see :mod:`optimizers.multiobjective`): each
 evaluation's objective vector is recorded among its objectives under those names (history columns, the
 store's objectives JSON); a multi-objective plugin is built with the problem's ``n_objectives`` and told
@@ -197,20 +206,34 @@ class _Probation:
             f"worker(s): {', '.join(flags)}): {cause}; nothing was stored for them{hint}")
 
 
-def _open_store(path, meta: dict, resume: bool) -> tuple[RunStore, bool]:
+def _open_store(path, meta: dict, resume: bool, extend: str | None = None) -> tuple[RunStore, bool, bool]:
+    """The run store, whether it is resumed, and whether the resume extends its budget.  ``extend``: the
+    plugin's ``budget_dependence`` when an extension is asked (``None``: not asked)."""
     path = Path(path)
     if not (resume and path.exists()):  # resume=True on a missing file starts the run (documented)
-        return RunStore.create(path, meta), False
+        return RunStore.create(path, meta), False, False
     store = RunStore.open(path, write=True)
     stored = store.meta
     diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
+    extending = extend is not None and diffs == ["budget"]
+    if extending:
+        old, new = stored.get("budget"), meta["budget"]
+        problem = None
+        if not (isinstance(old, int) and old < new):
+            problem = f"its budget is {old!r}; an extension needs a larger budget than that, got {new}"
+        elif extend:
+            problem = f"optimizer {meta['optimizer']!r} cannot extend a run: {extend}"
+        if problem:
+            store.close()
+            raise ValueError(f"cannot extend {path} to a budget of {new}: {problem}")
+        return store, True, True
     if diffs:
         store.close()
         detail = "; ".join(f"{k}: stored {stored.get(k)!r}, now {normalise(meta[k])!r}"
                            for k in diffs if k != "problem")
         raise ValueError(f"cannot resume {path}: it was written for a different {', '.join(diffs)}"
                          + (f" ({detail})" if detail else " (problem.describe() differs)"))
-    return store, True
+    return store, True, False
 
 
 class _Row:
@@ -269,18 +292,20 @@ class _History:
         return pd.DataFrame(data, index=pd.Index([r.eval for r in ordered], name="eval"))
 
 
-def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: int, name: str) -> None:
+def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: int, name: str,
+                  replaying: bool = False) -> None:
     for i, x in zip(indices, xs):
         if i in records and not (np.array_equal(records[i].x, x) and records[i].generation == generation):
             raise RuntimeError(f"cannot resume: evaluation {i} in the store is not what {name} asks now "
                                f"(is the plugin deterministic given its seed?)")
-    if any(i >= indices.stop for i in records):
+    if not replaying and any(i >= indices.stop for i in records):
         raise RuntimeError("cannot resume: the store holds evaluations beyond the generation in flight")
 
 
 def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", options: Mapping[str, Any] | None = None,
              executor=None, n_workers: int = 1, callback: Callable[[GenerationInfo], bool | None] | None = None,
-             seed: int = 0, store: str | Path | None = None, resume: bool = False, progress: bool = True) -> Result:
+             seed: int = 0, store: str | Path | None = None, resume: bool = False, extend: bool = False,
+             progress: bool = True) -> Result:
     """Minimise ``problem.evaluate(x).fitness`` with the optimiser plugin ``optimizer``.
 
     Parameters
@@ -308,6 +333,9 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         Path of the SQLite run store (see :mod:`optimizers.store`; its directory must exist);
         ``resume=True`` continues the run stored there, or starts it if the file does not exist yet (so
         the same call starts and continues a run).  Without ``resume`` the file must not exist.
+    extend:
+        With ``resume``: a ``budget`` larger than the stored run's extends it (module docstring, *Extension*);
+        without ``extend`` a different budget is refused.
     progress:
         Show a tqdm bar (evaluations done / budget, best fitness, ETA).
     """
@@ -340,16 +368,25 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
     meta = {"problem": problem.describe(), "optimizer": name, "options": opt.config, "seed": int(seed),
             "budget": budget, "versions": _versions(opt), "created_at": time.time(), "status": "running"}
 
-    run_store, resumed = _open_store(store, meta, resume) if store is not None else (None, False)
+    if not isinstance(extend, bool):
+        raise ValueError(f"extend must be True or False, got {extend!r}")
+    if extend and not (resume and store is not None):
+        raise ValueError("extend=True extends a stored run: give store= and resume=True")
+    dependence = getattr(opt, "budget_dependence", "it has no budget_dependence attribute") if extend else None
+    run_store, resumed, extending = (_open_store(store, meta, resume, dependence) if store is not None
+                                     else (None, False, False))
     history = _History()
-    generation, n_told, offset_s = 0, 0, 0.0
+    generation, n_told, offset_s, told_end = 0, 0, 0.0, 0
     # What the store's status becomes at the end; None: leave it (a resume that fails before it evaluates)
     status = None if resumed else "failed"
     try:
         if resumed:
             history = _History(run_store.evaluations().values())
             offset_s = run_store.elapsed_s()
+            # an extension replays the whole run with the fresh optimiser; a resume restores the checkpoint
             checkpoint = run_store.latest_checkpoint()
+            if extending:
+                told_end, checkpoint = (checkpoint.n_told if checkpoint is not None else 0), None
             if checkpoint is not None:
                 opt.load_state_dict(checkpoint.state)
                 generation, n_told = checkpoint.generation + 1, checkpoint.n_told
@@ -358,6 +395,8 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         records = history.rows
         bar = tqdm(total=budget, initial=len(records), unit="eval", desc=name, disable=not progress)
         stopped, verify = False, resumed
+        # an extension: generations wholly in the store are replayed (asked, checked, told), not evaluated
+        replay_end = max(records) + 1 if extending and records else 0
         probation = _Probation(parallel=executor not in ("serial", None) or n_workers != 1)
         with _sigterm_as_interrupt(), make_backend(executor, n_workers, problem) as backend, bar:
             if best is not None:
@@ -365,13 +404,21 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
             while n_told < budget and not stopped:
                 xs = opt.ask()[: budget - n_told]
                 indices = range(n_told, n_told + len(xs))
+                replaying = indices.stop < replay_end
                 if verify:  # the first generation after a resume: reuse what the store already has
-                    _check_stored(records, indices, xs, generation, name)
-                    verify = False
+                    _check_stored(records, indices, xs, generation, name, replaying)
+                    verify = replaying
                 missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
+                if extending and missing and len(missing) < len(xs) and indices.start < told_end:
+                    raise ValueError(f"cannot extend {store}: its budget ended inside generation {generation} "
+                                     f"({len(xs) - len(missing)} of its {len(xs)} points), so its optimiser was told "
+                                     f"a part of that generation only; a run can be extended when its budget ends "
+                                     f"at a generation boundary")
                 if missing:
                     probation.begin(backend.n_workers, len(missing))
                 if missing and status is None:  # a resume that gets this far is running again
+                    if extending:
+                        run_store.set_meta("budget", budget)
                     run_store.set_meta("status", "running")
                     status = "failed"
                 for outcome in backend.run_batches(missing):
@@ -400,8 +447,8 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                 else:
                     opt.tell(xs, fitnesses)
                 n_told += len(xs)
-                if run_store is not None:
-                    run_store.write_checkpoint(generation, n_told, opt.state_dict())
+                if run_store is not None and not (extending and not missing):  # a replayed generation has its
+                    run_store.write_checkpoint(generation, n_told, opt.state_dict())  # checkpoint already
                 if callback is not None:
                     info = GenerationInfo(generation, n_told, budget, fitnesses, best.fitness, best.x.copy(),
                                           offset_s + time.perf_counter() - start, opt)

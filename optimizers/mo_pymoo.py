@@ -58,6 +58,7 @@ class _PymooMultiObjective(MultiObjectiveOptimizer):
 
     libraries = ("pymoo",)
     options = _COMMON
+    budget_dependence = ""  # pymoo runs without a termination; the budget only truncates the last generation
 
     def _operators(self) -> dict:
         c = self.config

@@ -19,6 +19,7 @@ class MultiObjectiveRandomSearch(MultiObjectiveOptimizer):
     """Independent uniform samples of the box, ``popsize`` per batch; keeps the non-dominated set."""
 
     name = "mo-random"
+    budget_dependence = ""  # the budget only truncates the last generation
     options = {"popsize": Option(16, "points per batch (evaluated in parallel)", int, 1)}
 
     def _setup(self) -> None:

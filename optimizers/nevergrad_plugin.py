@@ -49,6 +49,7 @@ class NevergradOptimizer(Optimizer):
     """A nevergrad optimiser (``optimizer`` = its name in ``nevergrad.optimizers.registry``)."""
 
     name = "ng"
+    budget_dependence = "nevergrad builds its optimiser for the budget (NGOpt chooses its algorithm by it)"
     libraries = ("nevergrad",)
     options = {
         "optimizer": Option("NGOpt", "name in nevergrad.optimizers.registry", str),

@@ -107,6 +107,7 @@ class OptunaOptimizer(Optimizer):
     """An Optuna sampler (``sampler`` = its class name in ``optuna.samplers``) behind ask / tell."""
 
     name = "optuna"
+    budget_dependence = ""  # the budget only truncates the last generation
     libraries = ("optuna", "cmaes")
     options = {
         "sampler": Option("TPESampler", "class name in optuna.samplers", str),

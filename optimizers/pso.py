@@ -34,6 +34,7 @@ class PSO(Optimizer):
     """Global-best particle swarm optimisation (paper §5.1); options in :attr:`options`."""
 
     name = "pso"
+    budget_dependence = ""  # the budget only truncates the last generation
     options = {
         "popsize": Option(80, "particles, evaluated together as one generation (paper: 80 or 120); at least 2, "
                               "the CLI's --population rule too (one particle has no swarm to learn from)", int, 2),

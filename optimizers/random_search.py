@@ -17,6 +17,7 @@ class RandomSearch(Optimizer):
     """Independent uniform samples of the box, ``popsize`` per batch."""
 
     name = "random"
+    budget_dependence = ""  # the budget only truncates the last generation
     options = {"popsize": Option(16, "points per batch (evaluated in parallel)", int, 1)}
 
     def _setup(self) -> None:
