@@ -224,8 +224,9 @@ def _markdown(sheet, morphology: Morphology, scenario: Scenario) -> str:
 
 
 def export_design(morphology, out, *, scenario: Scenario = Scenario(), constants: PhysicalConstants = DEFAULT_CONSTANTS,
-                  picture: bool = True, width: int = 640, height: int = 480) -> ExportedDesign:
-    """Write the design's files into the directory ``out`` (created if needed); see the module docstring."""
+                  picture: bool = True, width: int = 640, height: int = 480, settings=None) -> ExportedDesign:
+    """Write the design's files into the directory ``out`` (created if needed); see the module docstring.
+    ``settings``: the ``EvaluationSettings`` the picture is rendered with (default: ``constants``')."""
     m = Morphology.coerce(morphology)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -241,5 +242,9 @@ def export_design(morphology, out, *, scenario: Scenario = Scenario(), constants
     if picture:
         from .render import save_picture, snapshot
 
-        png = save_picture(out / "robot.png", snapshot(m, scenario, width=width, height=height))
+        if settings is None and constants != DEFAULT_CONSTANTS:
+            from .fitness import EvaluationSettings
+
+            settings = EvaluationSettings(constants=constants)
+        png = save_picture(out / "robot.png", snapshot(m, scenario, width=width, height=height, settings=settings))
     return ExportedDesign(mjcf, csv, md, js, png)

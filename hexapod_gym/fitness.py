@@ -107,7 +107,7 @@ class EvaluationSettings:
     rotation_reference: str = "mean"
     #: Dexterity penalty per IK failure (paper Eq. 5: 10).
     dexterity_penalty: float = 10.0
-    #: Score of a failed run per scenario, at least this and at most twice it (this module's docstring).
+    #: Score of a failed run per scenario, at least this and at most twice it (hexapod_gym.fitness's docstring).
     fall_penalty: float = 10.0
     #: Displacement floor of the energy objective [m] (objectives.MIN_DISPLACEMENT_M).
     min_displacement: float = MIN_DISPLACEMENT_M

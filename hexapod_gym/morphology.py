@@ -60,6 +60,22 @@ class ParameterSpec:
         below = value <= hi if hi_inc else value < hi
         return above and below
 
+    def check_bounds(self, low, high, what: str | None = None) -> tuple[float, float]:
+        """Search limits ``(low, high)`` as floats: finite, ``low < high``, both physically valid; else a
+        one-line ``ValueError`` (``what``: how the message names them, default ``bounds[name]``)."""
+        what = what or f"bounds[{self.name!r}]"
+        try:
+            b_lo, b_hi = float(low), float(high)
+        except (TypeError, ValueError, OverflowError):
+            raise ValueError(f"{what} must be a pair of numbers (low, high), got ({low!r}, {high!r})") from None
+        if isinstance(low, bool) or isinstance(high, bool) or not (
+                math.isfinite(b_lo) and math.isfinite(b_hi) and b_lo < b_hi):
+            raise ValueError(f"{what} = ({b_lo:g}, {b_hi:g}) must be finite with low < high")
+        if not (self.is_valid(b_lo) and self.is_valid(b_hi)):
+            raise ValueError(f"{what} = ({b_lo:g}, {b_hi:g}) reach outside the physically valid range of "
+                             f"{self.name}, {self.valid_range_text()}")
+        return b_lo, b_hi
+
 
 # Physical validity per parameter: (low, high, low_inclusive, high_inclusive), reason.
 _POSITIVE = (0.0, _INF, False, False)

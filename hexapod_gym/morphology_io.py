@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import math
 import re
 from pathlib import Path
 
 from .morphology import Morphology, paper_optimum
+from .units import UNITS, load_json, load_yaml, read_quantity
 
 __all__ = ["load_morphology_file", "parse_assignments", "parse_number", "resolve_morphology", "search_box_notes"]
 
@@ -34,7 +34,9 @@ def load_morphology_file(path) -> Morphology:
     """A morphology from a JSON or YAML file.
 
     Accepted contents: a mapping ``name → value`` (any subset; the rest initial), or a run's
-    ``summary.json`` (its ``best_parameters``, where each entry is a value or ``{"value": v, "unit": u}``).
+    ``summary.json`` (its ``best_parameters``).  Each value is a number in the parameter's SI unit, or carries
+    its unit (``"95 mm"``, ``{"value": 95, "unit": "mm"}``: :func:`hexapod_gym.units.read_quantity`); an unknown
+    name, an unknown or wrong unit and a duplicate key are one-line errors.
     """
     p = Path(path)
     fmt = _FORMATS.get(p.suffix.lower())
@@ -50,25 +52,29 @@ def load_morphology_file(path) -> Morphology:
     except UnicodeDecodeError:
         raise ValueError(f"morphology file {str(p)!r} is not a text file (JSON or YAML, UTF-8)") from None
     try:
-        if fmt == "YAML":
-            import yaml
-
-            data = yaml.safe_load(text)
-        else:
-            data = json.loads(text)
-    except Exception as exc:  # a malformed file, whatever the parser's exception
+        data = load_yaml(text) if fmt == "YAML" else load_json(text)
+    except Exception as exc:  # a malformed file or a duplicate key, whatever the parser's exception
         raise ValueError(f"morphology file {str(p)!r} is not valid {fmt}: "
                          f"{str(exc).splitlines()[0]}") from None
     if isinstance(data, dict) and "best_parameters" in data:
         data = data["best_parameters"]
     if not isinstance(data, dict):
         raise ValueError(f"morphology file {str(p)!r} must hold a mapping of parameter names to values")
+    where = f"morphology file {str(p)!r}"
     values = {}
     for k, v in data.items():
-        if isinstance(v, dict) and "value" in v:
-            v = v["value"]
-        values[k] = v
+        try:
+            unit = parameter_unit(k)  # an unknown name: the morphology's error, naming the valid ones
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+        values[k] = read_quantity(v, unit, f"{where}: {k}")
     return Morphology.from_mapping(values)
+
+
+def parameter_unit(name: str) -> str:
+    """The SI unit of a morphology parameter as :data:`hexapod_gym.units.UNITS` spells it (``N*s/m`` → ``N·s/m``)."""
+    unit = Morphology.spec(name).unit
+    return next(si for si in UNITS if si.replace("·", "*") == unit or si == unit)
 
 
 def parse_assignments(items) -> dict[str, float]:
@@ -95,12 +101,14 @@ def search_box_notes(morphology: Morphology, names) -> list[str]:
     return notes
 
 
-def resolve_morphology(*, initial: bool = False, paper: str | None = None, file=None, assignments=()) -> Morphology:
-    """The base (initial, a Table 7 column, or a file), then ``--set`` overrides."""
+def resolve_morphology(*, initial: bool = False, paper: str | None = None, file=None, assignments=(),
+                       base: Morphology | None = None) -> Morphology:
+    """The base (initial, a Table 7 column, or a file; none of them: ``base``, default the initial structure),
+    then ``--set`` overrides."""
     chosen = sum((bool(initial), paper is not None, file is not None))
     if chosen > 1:
         raise ValueError("choose one of --initial, --paper-optimum and --file")
     # an empty column or path is a mistake to report, never a silent fall-back to the initial structure
     base = paper_optimum(paper) if paper is not None else (
-        load_morphology_file(file) if file is not None else Morphology())
+        load_morphology_file(file) if file is not None else (Morphology() if initial or base is None else base))
     return Morphology.from_mapping(parse_assignments(assignments), base=base)

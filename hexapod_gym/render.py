@@ -20,9 +20,10 @@ CONTROL_RATE_HZ = int(round(DEFAULT_CONSTANTS.simulation.control_rate_hz))
 VIDEO_FPS = tuple(f for f in range(1, CONTROL_RATE_HZ + 1) if CONTROL_RATE_HZ % f == 0)
 
 
-def _env(morphology, scenario, width, height, measured_cycles):
+def _env(morphology, scenario, width, height, measured_cycles, settings=None):
     return SzabadkaEnv(slope_deg=scenario.slope_deg, payload_kg=scenario.payload_kg, friction=scenario.friction,
                        gait=scenario.gait, morphology=Morphology.coerce(morphology), measured_cycles=measured_cycles,
+                       settings=settings,
                        render_mode="rgb_array", width=width, height=height, trace_in_info=False, reward="dense")
 
 
@@ -35,18 +36,19 @@ def _check_time(name: str, value, env) -> None:
 
 def walk_frames(morphology=None, scenario: Scenario = Scenario(), *, width: int = 640, height: int = 480,
                 fps: int = 25, measured_cycles: int = 1, seconds: float | None = None,
-                progress: bool = False) -> list[np.ndarray]:
+                progress: bool = False, settings=None) -> list[np.ndarray]:
     """RGB frames of the built-in gait, every ``100/fps`` control steps, from the tracking camera.
 
     One evaluation's episode (settle, one warm-up cycle, ``measured_cycles`` measured cycles) unless
-    ``seconds`` cuts it short.  ``progress``: a tqdm bar on stderr over the frames.
+    ``seconds`` cuts it short.  ``progress``: a tqdm bar on stderr over the frames.  ``settings``: the
+    ``EvaluationSettings`` whose constants build the robot (default: the library's).
     """
     if isinstance(fps, bool) or not isinstance(fps, int) or fps < 1 or CONTROL_RATE_HZ % fps:
         raise ValueError(f"fps must divide the {CONTROL_RATE_HZ} Hz control rate (frames are control steps), "
                          f"one of {', '.join(map(str, VIDEO_FPS))}; got {fps!r}")
     if seconds is not None and not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
         raise ValueError(f"seconds must be a positive number, got {seconds!r}")
-    env = _env(morphology, scenario, width, height, measured_cycles)
+    env = _env(morphology, scenario, width, height, measured_cycles, settings)
     try:
         env.reset(seed=0)
         _check_time("seconds", seconds, env)
@@ -117,15 +119,15 @@ def framing_camera(model, data, width: int, height: int, *, azimuth_deg: float =
 
 
 def snapshot(morphology=None, scenario: Scenario = Scenario(), *, width: int = 640, height: int = 480,
-             at_s: float = 1.0, fit: bool = True) -> np.ndarray:
+             at_s: float = 1.0, fit: bool = True, settings=None) -> np.ndarray:
     """One frame ``at_s`` seconds into the episode (settled, mid-stride).
 
     ``fit``: framed to the robot (:func:`framing_camera`: the robot fills the picture whatever its size);
-    otherwise the env's tracking camera, at its fixed offset.
+    otherwise the env's tracking camera, at its fixed offset.  ``settings``: as :func:`walk_frames`.
     """
     if not (isinstance(at_s, (int, float)) and math.isfinite(at_s) and at_s >= 0):
         raise ValueError(f"at_s must be a time ≥ 0 s, got {at_s!r}")
-    env = _env(morphology, scenario, width, height, 1)
+    env = _env(morphology, scenario, width, height, 1, settings)
     try:
         env.reset(seed=0)
         _check_time("at_s", at_s, env)

@@ -69,7 +69,8 @@ class TwoStep(Optimizer):
     """Pilot → CR ranking → step 1 (top-k) → step 2 (rest + carry-overs); options in :attr:`options`."""
 
     name = "two-step"
-    budget_dependence = "it splits the budget between its pilot, step 1 and step 2, so a larger budget changes every phase"
+    budget_dependence = ("it splits the budget between its pilot, step 1 and step 2, so a larger budget changes "
+                         "every phase")
     options = {
         "inner": Option("pso", "registered plugin that runs each phase", str),
         "top_k": Option(10, "parameters optimised in step 1 (the highest-CR ones)", int, 1),

@@ -72,12 +72,36 @@ def _add_morphology_args(p: argparse.ArgumentParser) -> None:
                    help="a JSON/YAML mapping of parameter names to values, or a run's summary.json")
     g.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override one parameter, SI units (repeatable)")
+    p.add_argument("--study", metavar="FILE", help=_STUDY_HELP + "; the morphology defaults to its starting design")
 
 
-def _morphology(args):
+_STUDY_HELP = ("a design study file (YAML; `hexapod-gym study init` writes the paper's): the robot's constants, search "
+               "space, scenario set and evaluation settings")
+
+
+def _study(args):
+    """The study file of ``--study``, loaded (``None`` without one)."""
+    from ..study import load_study
+
+    return load_study(args.study) if getattr(args, "study", None) else None
+
+
+def _settings(args, study):
+    """The evaluation settings: the study's (or the defaults), with ``--cycles`` if given."""
+    from ..fitness import EvaluationSettings
+    from .study import study_settings
+
+    cycles = getattr(args, "cycles", None)
+    if study is not None:
+        return study_settings(study, cycles)
+    return EvaluationSettings(measured_cycles=cycles) if cycles is not None else EvaluationSettings()
+
+
+def _morphology(args, study=None):
     from ..morphology_io import parse_assignments, resolve_morphology, search_box_notes
 
-    m = resolve_morphology(initial=args.initial, paper=args.paper_optimum, file=args.file, assignments=args.set)
+    m = resolve_morphology(initial=args.initial, paper=args.paper_optimum, file=args.file, assignments=args.set,
+                           base=None if study is None else study.start)
     for note in search_box_notes(m, parse_assignments(args.set)):
         print(note, file=sys.stderr)
     return m
@@ -106,11 +130,14 @@ def cmd_evaluate(args) -> int:
     import pandas as pd
 
     from ..evaluate import evaluate
-    from ..fitness import EvaluationSettings, scenario_fitness, weighted_fitness
+    from ..fitness import scenario_fitness, weighted_fitness
 
-    m = _morphology(args)
-    settings = EvaluationSettings(measured_cycles=args.cycles) if args.cycles is not None else EvaluationSettings()
-    res = evaluate(m, _scenarios(args.scenario), settings)
+    study = _study(args)
+    m = _morphology(args, study)
+    settings = _settings(args, study)
+    scenarios = _scenarios(args.scenario) if study is None else (
+        study.on_ground(_scenarios(args.scenario)) if args.scenario else study.scenarios)
+    res = evaluate(m, scenarios, settings)
     df = res.to_frame()
     cols = ["scenario", "weight", "energy", "cost_of_transport", "rotation", "torque", "dexterity", "translation",
             "vibration", "mass", "speed", "fitness", "flags"]
@@ -129,7 +156,8 @@ def cmd_evaluate(args) -> int:
     table["fitness"] = [f"{v:.5g}" + ("†" if p else "") for v, p in zip(df["fitness"], penalised)]
     with pd.option_context("display.width", 200, "display.max_columns", 30, "display.float_format", "{:.5g}".format):
         print(table.to_string(index=False))
-    print(f"multi-scenario fitness: {res.multi_fitness:.6g}  (initial structure on this set: {initial:.6g})")
+    start = "initial structure" if study is None else f"study {study.name!r}'s starting design"
+    print(f"multi-scenario fitness: {res.multi_fitness:.6g}  ({start} on this set: {initial:.6g})")
     print("units: energy J/m, rotation deg, torque N·m, translation m, vibration m/s², mass kg, speed m/s")
     if any(floored):
         print(f"*: moved less than {settings.min_displacement * 1000:g} mm; the energy is E over that floor "
@@ -156,17 +184,20 @@ QUICK_VALIDATION_EVERY = 9
 def cmd_validate(args) -> int:
     import pandas as pd
 
-    from ..fitness import EvaluationSettings
     from ..scenarios import VALIDATION_GRID
     from ..validation import PAPER_SLOPE_COEFFICIENT, validate
 
-    m = _morphology(args)
+    study = _study(args)
+    m = _morphology(args, study)
     if args.quick and args.cycles is not None:
         raise ValueError("--quick sets --cycles 1; give one of them")
-    cycles = 1 if args.quick else args.cycles
+    if args.quick:
+        args.cycles = 1
     grid = VALIDATION_GRID[::QUICK_VALIDATION_EVERY] if args.quick else VALIDATION_GRID
-    settings = EvaluationSettings(measured_cycles=cycles) if cycles is not None else EvaluationSettings()
-    res = validate(m, scenarios=grid, settings=settings, n_workers=args.workers, progress=not args.quiet)
+    if study is not None:  # the grid on the study's own foot-ground friction
+        grid = tuple(ws.scenario for ws in study.on_ground(grid))
+    res = validate(m, None if study is None else study.start, scenarios=grid, settings=_settings(args, study),
+                   n_workers=args.workers, progress=not args.quiet)
     with pd.option_context("display.width", 200, "display.float_format", "{:.4g}".format):
         print(res.tests.to_string(index=False))
     print(_VALIDATE_ROWS)
@@ -185,15 +216,18 @@ def cmd_validate(args) -> int:
 def cmd_render(args) -> int:
     from ..render import save_picture, save_video, snapshot, walk_frames
 
-    m = _morphology(args)
-    ws = _scenarios([args.scenario])[0]
+    study = _study(args)
+    m = _morphology(args, study)
+    ws = _scenarios([args.scenario])[0] if study is None else study.on_ground([args.scenario])[0]
+    settings = None if study is None else study.settings
     out = Path(args.out)
     suffix = out.suffix.lower()
     if suffix in (".png", ".jpg", ".jpeg"):
-        save_picture(out, snapshot(m, ws.scenario, width=args.width, height=args.height, at_s=args.at))
+        save_picture(out, snapshot(m, ws.scenario, width=args.width, height=args.height, at_s=args.at,
+                                   settings=settings))
     elif suffix in (".mp4", ".gif"):
         frames = walk_frames(m, ws.scenario, width=args.width, height=args.height, fps=args.fps,
-                             seconds=args.seconds, progress=not args.quiet)
+                             seconds=args.seconds, progress=not args.quiet, settings=settings)
         save_video(out, frames, fps=args.fps)
     else:
         raise ValueError(f"--out must end in .png, .jpg, .mp4 or .gif, got {out.name!r}")
@@ -212,12 +246,23 @@ def cmd_optimize(args) -> int:
 
 # ---------------------------------------------------------------------------------------------- export
 def cmd_export(args) -> int:
+    from ..constants import DEFAULT_CONSTANTS
     from ..export import export_design
 
-    ws = _scenarios([args.scenario])[0]
-    done = export_design(_morphology(args), args.out, scenario=ws.scenario, picture=not args.no_picture,
-                         width=args.width, height=args.height)
+    study = _study(args)
+    ws = _scenarios([args.scenario])[0] if study is None else study.on_ground([args.scenario])[0]
+    done = export_design(_morphology(args, study), args.out, scenario=ws.scenario, picture=not args.no_picture,
+                         width=args.width, height=args.height,
+                         constants=DEFAULT_CONSTANTS if study is None else study.constants,
+                         settings=None if study is None else study.settings)
     written = [done.mjcf, done.sheet_csv, done.sheet_md, done.morphology_json]
+    if study is not None:
+        from .study import STUDY_COPY
+
+        record = Path(args.out) / "study.json"
+        record.write_text(json.dumps(study.record(), indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+        (Path(args.out) / STUDY_COPY).write_bytes(study.text.encode("utf-8"))
+        written += [record, Path(args.out) / STUDY_COPY]
     written += [done.picture] if done.picture else []
     print("written: " + ", ".join(str(p) for p in written))
     print(f"open it: python -m mujoco.viewer --mjcf={done.mjcf}")
@@ -265,12 +310,34 @@ def _add_run_args(p: argparse.ArgumentParser, *, budget: str, population: str, o
     p.add_argument("--seed", type=_int_in(0, _SEED_MAX), help="random seed (default 0)")
     p.add_argument("--out", metavar="RUN_DIR", help=f"run directory (default: runs/<time>-{out}-seed<seed>)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory (its "
-                   "config.json and store.sqlite); only --executor and --workers may be given with it")
+                   "config.json and store.sqlite); only --executor and --workers may be given with it, and --budget "
+                   "with a larger budget to extend a finished run (optimize; for optimisers whose schedule does not "
+                   "depend on the budget: pso, cmaes, random, ga, optuna:*)")
+    p.add_argument("--study", metavar="FILE", help=_STUDY_HELP + " (with --resume: must be the run's own)")
     p.add_argument("--scenario", action="append", metavar="SCENARIO",
                    help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
     p.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
     p.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
     p.add_argument("--no-figures", action="store_true", help="skip the figures and renders")
+
+
+def cmd_study_init(args) -> int:
+    from ..study import study_init_text
+
+    sys.stdout.write(study_init_text())
+    return 0
+
+
+def _add_study_parser(sub) -> None:
+    """``hexapod-gym study init``: the paper's study as a study file (``hexapod_gym.study``)."""
+    s = sub.add_parser("study", help="design study files (the robot's constants, search space, scenarios, evaluation)",
+                       description="Write or check design study files; give one to optimize, pareto, evaluate, "
+                                   "validate, render and export with --study FILE.")
+    actions = s.add_subparsers(dest="action", metavar="ACTION", required=True)
+    init = actions.add_parser("init", help="print the paper's study, every value commented with its source",
+                              description="Print the paper's study as a study file on stdout "
+                                          "(hexapod-gym study init > study.yaml).")
+    init.set_defaults(func=cmd_study_init)
 
 
 def _add_pareto_parser(sub) -> None:
@@ -374,6 +441,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_render)
 
     _add_pareto_parser(sub)
+    _add_study_parser(sub)
 
     s = sub.add_parser("scenarios", help="the registered scenario ids", description="List the Gymnasium ids.")
     s.set_defaults(func=cmd_scenarios)

@@ -54,6 +54,9 @@ class RunConfig:
     ``paper``               the paper's PSO settings (80 particles × 30 generations per step)
     ``quiet``               no progress bar or progress lines
     ``figures``             write the figures and renders
+    ``study``               a design study file (:mod:`hexapod_gym.study`): the robot's constants, search space,
+                            scenarios and evaluation settings (then ``scenarios`` cannot be given;
+                            ``measured_cycles`` overrides the study's)
     ======================  ==============================================================================
     """
 
@@ -71,6 +74,7 @@ class RunConfig:
     resume: str | Path | None = None
     quiet: bool = False
     figures: bool = True
+    study: str | Path | None = None
 
     def __post_init__(self) -> None:
         for name in ("optimizer", "inner", "executor"):
@@ -96,10 +100,10 @@ class RunConfig:
         for name in ("paper", "quiet", "figures"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"RunConfig.{name} must be True or False, got {getattr(self, name)!r}")
-        for name in ("out", "resume"):
+        for name in ("out", "resume", "study"):
             value = getattr(self, name)
             if value is not None and not (isinstance(value, (str, Path)) and str(value)):
-                raise ValueError(f"RunConfig.{name} must be a directory path or None, got {value!r}")
+                raise ValueError(f"RunConfig.{name} must be a path or None, got {value!r}")
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> RunConfig:
@@ -107,4 +111,5 @@ class RunConfig:
         return cls(optimizer=args.optimizer, inner=args.inner, budget=args.budget, population=args.population,
                    workers=args.workers, executor=args.executor, seed=args.seed,
                    scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles, paper=bool(args.paper),
-                   out=args.out, resume=args.resume, quiet=bool(args.quiet), figures=not args.no_figures)
+                   out=args.out, resume=args.resume, quiet=bool(args.quiet), figures=not args.no_figures,
+                   study=getattr(args, "study", None))

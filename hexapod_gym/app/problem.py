@@ -76,16 +76,11 @@ class HexapodProblem(Problem):
         if bad:
             raise ValueError(f"bounds given for parameter(s) not optimised: {', '.join(bad)}")
         for n, bound in bounds.items():
-            spec = Morphology.spec(n)
             try:
-                b_lo, b_hi = (float(v) for v in bound)
+                b_lo, b_hi = bound
             except (TypeError, ValueError):
                 raise ValueError(f"bounds[{n!r}] must be a pair of numbers (low, high), got {bound!r}") from None
-            if not (np.isfinite(b_lo) and np.isfinite(b_hi) and b_lo < b_hi):
-                raise ValueError(f"bounds[{n!r}] = ({b_lo:g}, {b_hi:g}) must be finite with low < high")
-            if not (spec.is_valid(b_lo) and spec.is_valid(b_hi)):
-                raise ValueError(f"bounds[{n!r}] = ({b_lo:g}, {b_hi:g}) reach outside the physically valid range of "
-                                 f"{n}, {spec.valid_range_text()}")
+            bounds[n] = Morphology.spec(n).check_bounds(b_lo, b_hi)
         lo = np.array([bounds.get(n, (Morphology.spec(n).lower, None))[0] for n in names], dtype=float)
         hi = np.array([bounds.get(n, (None, Morphology.spec(n).upper))[1] for n in names], dtype=float)
         x0 = np.array([base.to_dict()[n] for n in names])
@@ -173,8 +168,10 @@ class HexapodProblem(Problem):
                             friction=w.scenario.friction, gait=w.scenario.gait, weight=w.weight)
                        for w in self.scenarios],
             fixed=self.fixed,
-            settings={k: v for k, v in vars(self.settings).items() if k != "constants"} | {
-                "weights": dict(self.settings.weights), "constants": self.settings.constants.fingerprint()},
+            settings={k: v for k, v in vars(self.settings).items() if k not in ("constants", "reference_design")} | {
+                "weights": dict(self.settings.weights), "constants": self.settings.constants.fingerprint()} | (
+                {} if self.settings.reference_design is None else
+                {"reference_design": self.settings.reference_design.to_dict()}),
             version=__version__,
         )
         return d

@@ -18,6 +18,8 @@ import numpy as np
 
 from optimizers.executors import check_executor
 
+from ..units import load_json
+
 __all__ = ["CONFIG_KEYS", "STORE_NAME", "read_config", "write_config", "default_run_dir", "stored_evaluations",
            "remove_failed_start", "versions", "json_default", "RESUME_MAY_CHANGE", "resume_config"]
 
@@ -36,7 +38,7 @@ def read_config(run_dir: Path) -> dict:
     if not cfg_path.exists():
         raise FileNotFoundError(f"{str(run_dir)!r} is not a run directory (no config.json)")
     try:
-        config = json.loads(cfg_path.read_text(encoding="utf-8"))
+        config = load_json(cfg_path.read_text(encoding="utf-8"))
     except (ValueError, UnicodeDecodeError) as exc:
         raise ValueError(f"{cfg_path}: not valid JSON ({str(exc).splitlines()[0]})") from None
     if not isinstance(config, dict):
@@ -116,7 +118,7 @@ def remove_failed_start(run_dir: Path, created: bool) -> None:
     if stored_evaluations(store) != 0:
         return
     for f in (store, Path(f"{store}-wal"), Path(f"{store}-shm"), Path(f"{store}-journal"),
-              Path(run_dir) / "config.json"):
+              Path(run_dir) / "config.json", Path(run_dir) / "study.yaml"):
         f.unlink(missing_ok=True)
     if created:
         try:

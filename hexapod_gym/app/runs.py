@@ -2,7 +2,9 @@
 
 A run directory holds::
 
-    config.json              what was asked (optimiser, options, budget, seed, scenarios) — read by --resume
+    config.json              what was asked (optimiser, options, budget, seed, scenarios, the study file's
+                             path, sha256 and values that differ from the paper's) — read by --resume
+    study.yaml               a copy of the study file (--study), read by --resume
     store.sqlite             every evaluation as it completed, and the optimiser's checkpoints
     history.csv, history.parquet
     summary.json             best parameters by name with units, objectives before/after, budget, seed,
@@ -33,6 +35,7 @@ from ..morphology import PARAMETERS, Morphology
 from ..objectives import flags_text
 from ..render import snapshot
 from ..scenarios import scenario_set
+from ..study import load_study
 from .config import (
     DEFAULT_BUDGET,
     DEFAULT_EXECUTOR,
@@ -53,16 +56,21 @@ from .rundir import (
     versions,
     write_config,
 )
+from .study import keep_study, run_study, study_problem
 
 __all__ = ["RunConfig", "run_optimization", "write_run_outputs", "resolve_config", "read_config", "RESUME_MAY_CHANGE",
            "DEFAULT_BUDGET", "DEFAULT_EXECUTOR", "DEFAULT_POPULATION", "PAPER_POPULATION", "PAPER_GENERATIONS"]
 
-def resolve_config(args: RunConfig) -> dict:
+def resolve_config(args: RunConfig, study=None) -> dict:
     """The run's config.json from the options asked (``None``: the default), every option checked: an unknown
-    optimiser or executor, an option the optimiser does not take, or a bad scenario fail here, before a run
-    directory is made."""
+    optimiser or executor, an option the optimiser does not take, a bad scenario or study file fail here, before
+    a run directory is made.  ``study``: ``args.study`` already loaded (``load_study``)."""
     if not isinstance(args, RunConfig):
         raise ValueError(f"resolve_config takes a RunConfig, got {type(args).__name__} {args!r:.80}")
+    if args.study is not None and args.scenarios:
+        raise ValueError("--scenario cannot be given with --study: the study file's scenarios section is the set")
+    if args.study is not None and study is None:
+        study = load_study(args.study)
     optimizer = args.optimizer if args.optimizer is not None else "two-step"
     executor = args.executor if args.executor is not None else DEFAULT_EXECUTOR
     seed = args.seed if args.seed is not None else 0
@@ -102,9 +110,12 @@ def resolve_config(args: RunConfig) -> dict:
         options = {"popsize": population}  # cmaes keeps its own default λ unless --population is given
     if args.measured_cycles is not None and args.measured_cycles < 1:
         raise ValueError(f"--cycles must be a positive integer, got {args.measured_cycles}")
-    return dict(optimizer=optimizer, options=options, budget=int(budget), seed=int(seed),
-                workers=int(workers), executor=executor, scenarios=scenarios,
-                measured_cycles=args.measured_cycles, paper=bool(args.paper))
+    config = dict(optimizer=optimizer, options=options, budget=int(budget), seed=int(seed),
+                  workers=int(workers), executor=executor, scenarios=scenarios,
+                  measured_cycles=args.measured_cycles, paper=bool(args.paper))
+    if study is not None:
+        config["study"] = {**study.record(), "source": str(Path(args.study).resolve())}
+    return config
 
 
 def _say(args: RunConfig, text: str) -> None:
@@ -113,7 +124,9 @@ def _say(args: RunConfig, text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
-def _problem(config: dict) -> HexapodProblem:
+def _problem(config: dict, study=None) -> HexapodProblem:
+    if study is not None:
+        return study_problem(study, config.get("measured_cycles"))
     return HexapodProblem(scenario_set(config["scenarios"]),
                           EvaluationSettings(measured_cycles=config.get("measured_cycles")))
 
@@ -131,19 +144,25 @@ def run_optimization(args: RunConfig) -> dict:
         args = RunConfig.from_args(args)
     if not isinstance(args, RunConfig):
         raise ValueError(f"run_optimization takes a RunConfig, got {type(args).__name__} {args!r:.80}")
+    extend, callback = False, None
     if args.resume:
         given = [flag for flag, value in (("--optimizer", args.optimizer), ("--inner", args.inner),
-                                          ("--budget", args.budget), ("--population", args.population),
+                                          ("--population", args.population),
                                           ("--seed", args.seed), ("--scenario", args.scenarios or None),
                                           ("--cycles", args.measured_cycles), ("--out", args.out),
                                           ("--paper", args.paper or None)) if value is not None]
         run_dir = Path(args.resume)
         config = resume_config(run_dir, given, args.executor, args.workers)
-        problem = _problem(config)
+        study = run_study(run_dir, config, args.study)
+        if args.budget is not None and args.budget != config["budget"]:
+            config, callback = extended_config(run_dir, config, args.budget)
+            extend = True
+        problem = _problem(config, study)
         created = False
     else:
-        config = resolve_config(args)
-        problem = _problem(config)
+        study = load_study(args.study) if args.study is not None else None
+        config = resolve_config(args, study)
+        problem = _problem(config, study)
         _check_optimizer_options(config, problem)
         run_dir = Path(args.out) if args.out else default_run_dir(config["optimizer"], config["seed"])
         if (run_dir / STORE_NAME).exists():
@@ -151,13 +170,16 @@ def run_optimization(args: RunConfig) -> dict:
         created = not run_dir.exists()
         run_dir.mkdir(parents=True, exist_ok=True)
         write_config(run_dir, config)
+        if study is not None:
+            keep_study(run_dir, study)
         # first, before the work: the directory is what --resume needs if the run is interrupted
         print(f"run directory: {run_dir}  (continue an interrupted run with --resume {run_dir})", file=sys.stderr,
               flush=True)
     try:
         result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
                           executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
-                          store=run_dir / STORE_NAME, resume=bool(args.resume), progress=not args.quiet)
+                          store=run_dir / STORE_NAME, resume=bool(args.resume), extend=extend, callback=callback,
+                          progress=not args.quiet)
     except FileExistsError as exc:  # the store's own wording is the API's (resume=True)
         raise ValueError(f"{run_dir} already holds a run store; continue it with --resume {run_dir}") from exc
     except Exception:
@@ -167,6 +189,29 @@ def run_optimization(args: RunConfig) -> dict:
     summary = write_run_outputs(run_dir, problem, result, config, result.wall_time_s,
                                 figures=args.figures, say=lambda t: _say(args, t))
     return summary
+
+
+def extended_config(run_dir: Path, config: dict, budget: int):
+    """``--resume RUN --budget N``: the run's config with the larger budget, once the optimiser allows it (its
+    ``budget_dependence`` is empty), and the ``minimize`` callback that writes it into config.json after the
+    store has been opened and the first generation replayed (a refused extension changes nothing)."""
+    if budget <= config["budget"]:
+        raise ValueError(f"--budget {budget} with --resume extends a run to a larger budget; {run_dir} has a budget "
+                         f"of {config['budget']} already")
+    factory = registry.factory(config["optimizer"])
+    reason = getattr(getattr(factory, "cls", factory), "budget_dependence", "it does not say whether it can")
+    if reason:
+        raise ValueError(f"--budget cannot extend {run_dir}: optimizer {config['optimizer']!r} cannot continue a run "
+                         f"to a larger budget: {reason}")
+    config = {**config, "budget": int(budget)}
+    written = []
+
+    def write_once(info) -> None:
+        if not written:
+            write_config(run_dir, config)
+            written.append(True)
+
+    return config, write_once
 
 
 def _check_optimizer_options(config: dict, problem) -> None:
@@ -194,7 +239,8 @@ def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s:
 
     best = Morphology.from_mapping(result.best_parameters)
     say(f"evaluating the initial and the best structure on {len(problem.scenarios)} scenario(s) …")
-    before = evaluate(Morphology(), problem.scenarios, problem.settings)
+    start = problem.morphology(problem.space.x0)  # the initial structure, or a study's starting design
+    before = evaluate(start, problem.scenarios, problem.settings)
     after = evaluate(best, problem.scenarios, problem.settings)
     units = {p.name: p.unit for p in PARAMETERS}
     summary = {
@@ -212,6 +258,7 @@ def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s:
         "objectives_before": before.to_frame().drop(columns=["flags"]).to_dict(orient="records"),
         "objectives_after": after.to_frame().drop(columns=["flags"]).to_dict(orient="records"),
         "flags_after": after.flags,
+        **({"study": config["study"]} if "study" in config else {}),
         "wall_time_s": wall_time_s,
         "versions": versions(),
         "finished": _dt.datetime.now().isoformat(timespec="seconds"),
@@ -225,5 +272,5 @@ def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s:
                                title=f"Convergence of {config['optimizer']} (seed {config['seed']})")
         plots.plot_objectives_before_after(before.to_frame(), after.to_frame(), run_dir / "objectives.png")
         plots.plot_parameters(best.to_dict(), run_dir / "parameters.png")
-        plots.plot_before_after_images(snapshot(Morphology()), snapshot(best), run_dir / "robot.png")
+        plots.plot_before_after_images(snapshot(start), snapshot(best), run_dir / "robot.png")
     return summary
