@@ -117,6 +117,9 @@ def as_weighted_scenarios(scenarios) -> tuple[WeightedScenario, ...]:
         raise ValueError(f"scenario names must be unique, got {names}")
     if not out:
         raise ValueError("at least one scenario is needed")
+    if not any(ws.weight > 0 for ws in out):
+        raise ValueError(f"every scenario weight is 0 ({', '.join(w.name for w in out)}); the fitness would be 0 for "
+                         f"every design: give at least one scenario a weight > 0")
     return tuple(out)
 
 
@@ -147,9 +150,13 @@ def scenario_set(specs) -> tuple[WeightedScenario, ...]:
             items.append(spec)
             continue
         try:
-            kv = dict(part.split("=", 1) for part in spec.split(","))
+            pairs = [part.split("=", 1) for part in spec.split(",")]
+            kv = dict(pairs)
         except ValueError:
             raise ValueError(f"custom scenario {spec!r}: write key=value pairs separated by commas") from None
+        if len(kv) != len(pairs):
+            twice = next(k for i, (k, _) in enumerate(pairs) if k in dict(pairs[:i]))
+            raise ValueError(f"custom scenario {spec!r}: {twice!r} is given twice (each key may appear once)")
         keys = ("slope_deg", "payload_kg", "friction", "gait", "weight")
         unknown = [k for k in kv if k not in keys]
         if unknown:

@@ -1,0 +1,240 @@
+"""Design study files: the schema and its checks, ``study init``'s round trip, and ``--study`` through the
+commands (run directory copy, summary, resume, the default study reproducing the default run)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from hexapod_gym.app.cli import main
+from hexapod_gym.constants import DEFAULT_CONSTANTS
+from hexapod_gym.fitness import EvaluationSettings
+from hexapod_gym.morphology import PARAMETER_NAMES, PARAMETERS, Morphology
+from hexapod_gym.scenarios import PAPER_SET
+from hexapod_gym.study import default_study, load_study, parse_study, study_init_text
+
+TIMING = ["wall_time_s", "eval_time_s"]
+
+
+def _write(tmp_path, text: str, name: str = "study.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _history(run_dir: Path) -> pd.DataFrame:
+    return pd.read_csv(run_dir / "history.csv").drop(columns=TIMING)
+
+
+# ---------------------------------------------------------------------------------------------- study init
+def test_study_init_loads_back_to_exactly_the_defaults(tmp_path):
+    study = load_study(_write(tmp_path, study_init_text()))
+    assert study.constants == DEFAULT_CONSTANTS
+    assert study.settings == EvaluationSettings()
+    assert study.scenarios == PAPER_SET
+    assert study.free == PARAMETER_NAMES
+    assert study.bounds_map == {p.name: (p.lower, p.upper) for p in PARAMETERS}
+    assert study.start == Morphology()
+    assert study.differences() == {}
+
+
+def test_study_init_comments_every_value_with_its_source(capsys):
+    assert main(["study", "init"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    text = "\n".join(lines)
+    # the sources come from the constants' own comments and parameters.csv
+    assert "# Terminal resistance R [Ω] (assumed, typical of the series" in text
+    assert "resistance_ohm: 4.1 Ω" in text
+    assert "# Feet spring constant (spring_damper; paper Table 2" in text
+    for i, line in enumerate(lines):  # every value line is preceded by a comment line
+        stripped = line.strip()
+        if ":" in stripped and not stripped.startswith(("#", "-")) and not stripped.endswith(":") \
+                and not stripped.startswith(("name:", "description:")):
+            assert lines[i - 1].strip().startswith("#"), f"no source comment above {line!r}"
+
+
+def test_an_absent_section_or_key_is_the_papers_value():
+    study = parse_study({"constants": {"motor": {"gear_ratio": 100}}})
+    assert study.constants.motor.gear_ratio == 100.0
+    assert study.constants.motor.resistance_ohm == DEFAULT_CONSTANTS.motor.resistance_ohm
+    assert study.settings.constants is study.constants
+    assert study.differences() == {"constants.motor.gear_ratio": {"value": 100.0, "default": 134.0}}
+
+
+def test_values_with_units_are_converted_to_si():
+    study = parse_study({
+        "constants": {"battery": {"stored_energy_j": "74 Wh"}, "masses": {"electronics": "1500 g"},
+                      "joint_limits": {"swing": ["-50 deg", "50 deg"]}, "friction": {"ground_solref": ["4 ms", 1]}},
+        "search": {"body_height": {"start": "95 mm", "lower": {"value": 7, "unit": "cm"}, "upper": "0.12 m"},
+                   "foot_damping": {"fixed": "0.2 kN*s/m"}},
+        "scenarios": [{"slope_deg": "0.1 rad", "payload_kg": "500 g", "weight": 2}],
+    })
+    assert study.constants.battery.stored_energy_j == 74 * 3600.0
+    assert study.constants.masses.electronics == 1.5
+    assert study.constants.joint_limits.swing == pytest.approx((-math.radians(50), math.radians(50)))
+    assert study.constants.friction.ground_solref == (0.004, 1.0)
+    assert study.start.body_height == 0.095 and study.bounds_map["body_height"] == (0.07, 0.12)
+    assert "foot_damping" not in study.free and study.start.foot_damping == 200.0
+    (ws,) = study.scenarios
+    assert ws.scenario.slope_deg == pytest.approx(math.degrees(0.1)) and ws.scenario.payload_kg == 0.5
+    assert ws.weight == 2.0
+
+
+def test_a_changed_start_normalises_the_fitness_and_a_changed_ground_moves_the_scenarios():
+    study = parse_study({"search": {"body_height": {"start": 0.11}},
+                         "constants": {"friction": {"foot_ground": 1.5}}})
+    assert study.settings.reference_design == Morphology(body_height=0.11)
+    assert [ws.scenario.friction for ws in study.scenarios] == [1.5, 1.5, 1.5]
+    assert parse_study({}).settings.reference_design is None  # the initial structure: the default settings
+
+
+# ---------------------------------------------------------------------------------------------- bad files
+BAD_STUDIES = [
+    ("unknown key", "constants:\n  motor:\n    gear_ration: 100\n", "constants.motor.gear_ration: unknown key"),
+    ("unknown section", "robot: {}\n", "robot: unknown key"),
+    ("unknown search key", "search:\n  body_height: {begin: 0.1}\n", "search.body_height.begin: unknown key"),
+    ("duplicate key", "constants:\n  motor:\n    gear_ratio: 100\n    gear_ratio: 120\n", "duplicate key 'gear_ratio'"),
+    ("duplicate section", "search: {}\nsearch: {}\n", "duplicate key 'search'"),
+    ("wrong unit", "search:\n  body_height: {start: 95 kg}\n", "search.body_height.start: 'kg' is not a unit"),
+    ("unknown unit", "constants:\n  motor:\n    resistance_ohm: 4 furlong\n",
+     "constants.motor.resistance_ohm: 'furlong' is not a known unit"),
+    ("unit on a ratio", "constants:\n  motor:\n    gear_ratio: 100 mm\n", "constants.motor.gear_ratio: 'mm'"),
+    ("out of range (morphology)", "search:\n  body_height: {start: 0.01 m}\n", "search.body_height"),
+    ("out of range (limits)", "search:\n  body_height: {lower: 0.2, upper: 0.1}\n", "search.body_height"),
+    ("out of range (constants)", "constants:\n  simulation:\n    measured_cycles: 0\n", "constants.simulation"),
+    ("out of range (scenario)", "scenarios:\n  - {slope_deg: 60, weight: 1}\n", "scenarios[0]"),
+    ("out of range (evaluation)", "evaluation:\n  measured_cycles: 1000\n", "evaluation"),
+    ("all weights zero", "evaluation:\n  weights: {energy: 0}\n", "evaluation.weights"),
+    ("all scenario weights zero", "scenarios:\n  - {name: flat, weight: 0}\n", "scenarios"),
+    ("wrong type (string)", "constants:\n  walking:\n    swing_profile: 3\n", "constants.walking.swing_profile"),
+    ("wrong type (integer)", "constants:\n  simulation:\n    warmup_cycles: 1.5\n", "constants.simulation.warmup_cycles"),
+    ("wrong type (number)", "constants:\n  motor:\n    gear_ratio: [1, 2]\n", "constants.motor.gear_ratio"),
+    ("wrong type (bool)", "constants:\n  motor:\n    gear_ratio: true\n", "constants.motor.gear_ratio"),
+    ("wrong type (section)", "constants: [1, 2]\n", "constants: must be a mapping"),
+    ("fixed and free", "search:\n  body_height: {fixed: 0.1, lower: 0.08}\n", "search.body_height: give either"),
+    ("nothing free", "search:\n" + "".join(f"  {n}: {{fixed: {p.initial}}}\n" for n, p in
+                                           zip(PARAMETER_NAMES, PARAMETERS)), "search: every parameter is fixed"),
+    ("unknown scenario", "scenarios:\n  - {name: moon}\n", "scenarios"),
+    ("empty file", "", "the file is empty"),
+    ("not a mapping", "- 1\n- 2\n", "a study is a mapping"),
+    ("malformed", "constants: {motor: [\n", "not valid YAML"),
+]
+
+
+@pytest.mark.parametrize("text, expected", [case[1:] for case in BAD_STUDIES], ids=[c[0] for c in BAD_STUDIES])
+def test_a_bad_study_file_is_a_one_line_error_exit_2_and_writes_nothing(tmp_path, capsys, text, expected):
+    study = _write(tmp_path, text)
+    out = tmp_path / "run"
+    before = sorted(tmp_path.iterdir())
+    assert main(["optimize", "--study", str(study), "--out", str(out), "--budget", "2", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err, err
+    assert str(study) in err  # the file is named, and the key
+    assert not out.exists() and sorted(tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("command", [["evaluate"], ["validate", "--quick"], ["render", "--out", "x.png"],
+                                     ["export", "--out", "exported"]])
+def test_every_command_refuses_a_bad_study_file_the_same_way(tmp_path, capsys, monkeypatch, command):
+    monkeypatch.chdir(tmp_path)
+    study = _write(tmp_path, "constants:\n  motor:\n    gear_ration: 100\n")
+    assert main([command[0], "--study", str(study), *command[1:]]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "constants.motor.gear_ration: unknown key" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["study.yaml"]
+
+
+def test_scenario_with_study_is_refused_for_a_run(tmp_path, capsys):
+    study = _write(tmp_path, study_init_text())
+    assert main(["optimize", "--study", str(study), "--scenario", "flat", "--out", str(tmp_path / "r")]) == 2
+    assert "--scenario cannot be given with --study" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+# ---------------------------------------------------------------------------------------------- through the runs
+QUICK = ["--budget", "8", "--cycles", "1", "--quiet", "--no-figures"]
+
+
+@pytest.fixture(scope="module")
+def default_runs(tmp_path_factory):
+    """The default main job at a small budget, with the paper's study file and without one."""
+    root = tmp_path_factory.mktemp("study-runs")
+    study = root / "s.yaml"
+    study.write_text(study_init_text(), encoding="utf-8")
+    assert main(["optimize", "--out", str(root / "plain"), *QUICK]) == 0
+    assert main(["optimize", "--study", str(study), "--out", str(root / "study"), *QUICK]) == 0
+    return root
+
+
+def test_the_papers_study_file_reproduces_the_default_main_job_bit_for_bit(default_runs):
+    plain, study = _history(default_runs / "plain"), _history(default_runs / "study")
+    assert len(plain) == 8 and "phase" in plain.columns  # the default optimiser: two-step
+    pd.testing.assert_frame_equal(plain, study, check_exact=True)
+
+
+def test_the_run_directory_keeps_the_study_and_records_it(default_runs):
+    run = default_runs / "study"
+    assert (run / "study.yaml").read_text(encoding="utf-8") == study_init_text()
+    config = json.loads((run / "config.json").read_text())
+    summary = json.loads((run / "summary.json").read_text())
+    assert config["study"]["source"] == str((default_runs / "s.yaml").resolve())
+    assert config["study"]["differs"] == {} and summary["study"] == config["study"]
+    assert len(config["study"]["sha256"]) == 64
+    assert "study" not in json.loads((default_runs / "plain" / "config.json").read_text())
+
+
+def test_changing_one_constant_changes_the_result_and_the_run_says_which(default_runs, tmp_path):
+    text = study_init_text().replace("gear_ratio: 134.0", "gear_ratio: 100.0")
+    assert text != study_init_text()
+    study = _write(tmp_path, text)
+    assert main(["optimize", "--study", str(study), "--out", str(tmp_path / "geared"), *QUICK]) == 0
+    changed, plain = _history(tmp_path / "geared"), _history(default_runs / "plain")
+    assert not changed["fitness"].equals(plain["fitness"])
+    summary = json.loads((tmp_path / "geared" / "summary.json").read_text())
+    assert summary["study"]["differs"] == {"constants.motor.gear_ratio": {"value": 100.0, "default": 134.0}}
+    assert summary["study"]["source"] == str(study.resolve())
+
+
+def test_resume_refuses_a_run_whose_study_file_changed(default_runs, capsys):
+    run = default_runs / "study"
+    copy = run / "study.yaml"
+    original = copy.read_bytes()
+    config = (run / "config.json").read_bytes()
+    try:
+        copy.write_bytes(original.replace(b"gear_ratio: 134.0", b"gear_ratio: 120.0"))
+        assert main(["optimize", "--resume", str(run), "--quiet", "--no-figures"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "study.yaml has changed since the run started" in err
+        assert (run / "config.json").read_bytes() == config
+    finally:
+        copy.write_bytes(original)
+
+
+def test_resume_refuses_another_study_file(default_runs, tmp_path, capsys):
+    other = _write(tmp_path, study_init_text().replace("gear_ratio: 134.0", "gear_ratio: 120.0"))
+    assert main(["optimize", "--resume", str(default_runs / "study"), "--study", str(other), "--quiet"]) == 2
+    assert "is not the study file" in capsys.readouterr().err
+
+
+def test_budget_extension_is_refused_for_two_step_with_the_reason(default_runs, capsys):
+    run = default_runs / "plain"
+    config = (run / "config.json").read_bytes()
+    assert main(["optimize", "--resume", str(run), "--budget", "16", "--quiet", "--no-figures"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "splits the budget between its pilot" in err
+    assert (run / "config.json").read_bytes() == config
+
+
+def test_export_with_a_study_records_it(tmp_path):
+    study = _write(tmp_path, "constants:\n  geometry:\n    foot_radius: 18 mm\n")
+    out = tmp_path / "exported"
+    assert main(["export", "--study", str(study), "--out", str(out), "--no-picture"]) == 0
+    record = json.loads((out / "study.json").read_text(encoding="utf-8"))
+    assert record["differs"] == {"constants.geometry.foot_radius": {"value": 0.018, "default": 0.015}}
+    assert (out / "study.yaml").read_bytes() == study.read_bytes()
+    # the model is built with the study's constants
+    assert '<geom name="L1_foot" size="0.018 0 0"' in (out / "robot.xml").read_text()
