@@ -67,7 +67,8 @@ def load_morphology_file(path) -> Morphology:
             unit = parameter_unit(k)  # an unknown name: the morphology's error, naming the valid ones
         except ValueError as exc:
             raise ValueError(f"{where}: {exc}") from None
-        values[k] = read_quantity(v, unit, f"{where}: {k}")
+        # a value with a unit is converted; a bare number goes to the morphology's own checks as it is
+        values[k] = read_quantity(v, unit, f"{where}: {k}") if isinstance(v, (str, dict)) else v
     return Morphology.from_mapping(values)
 
 

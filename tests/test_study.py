@@ -15,7 +15,7 @@ from hexapod_gym.constants import DEFAULT_CONSTANTS
 from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.morphology import PARAMETER_NAMES, PARAMETERS, Morphology
 from hexapod_gym.scenarios import PAPER_SET
-from hexapod_gym.study import default_study, load_study, parse_study, study_init_text
+from hexapod_gym.study import load_study, parse_study, study_init_text
 
 TIMING = ["wall_time_s", "eval_time_s"]
 
@@ -111,7 +111,8 @@ BAD_STUDIES = [
     ("all weights zero", "evaluation:\n  weights: {energy: 0}\n", "evaluation.weights"),
     ("all scenario weights zero", "scenarios:\n  - {name: flat, weight: 0}\n", "scenarios"),
     ("wrong type (string)", "constants:\n  walking:\n    swing_profile: 3\n", "constants.walking.swing_profile"),
-    ("wrong type (integer)", "constants:\n  simulation:\n    warmup_cycles: 1.5\n", "constants.simulation.warmup_cycles"),
+    ("wrong type (integer)", "constants:\n  simulation:\n    warmup_cycles: 1.5\n",
+     "constants.simulation.warmup_cycles"),
     ("wrong type (number)", "constants:\n  motor:\n    gear_ratio: [1, 2]\n", "constants.motor.gear_ratio"),
     ("wrong type (bool)", "constants:\n  motor:\n    gear_ratio: true\n", "constants.motor.gear_ratio"),
     ("wrong type (section)", "constants: [1, 2]\n", "constants: must be a mapping"),
