@@ -239,3 +239,17 @@ def test_export_with_a_study_records_it(tmp_path):
     assert (out / "study.yaml").read_bytes() == study.read_bytes()
     # the model is built with the study's constants
     assert '<geom name="L1_foot" size="0.018 0 0"' in (out / "robot.xml").read_text()
+
+
+def test_resume_with_a_larger_budget_extends_a_finished_run_as_the_longer_run(tmp_path):
+    small = ["--optimizer", "pso", "--population", "2", "--cycles", "1", "--quiet", "--no-figures"]
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["optimize", "--budget", "2", "--out", str(a), *small]) == 0
+    first = _history(a)
+    assert main(["optimize", "--resume", str(a), "--budget", "4", "--quiet", "--no-figures"]) == 0
+    assert main(["optimize", "--budget", "4", "--out", str(b), *small]) == 0
+    extended = _history(a)
+    pd.testing.assert_frame_equal(extended.iloc[:2], first, check_exact=True)
+    pd.testing.assert_frame_equal(extended, _history(b), check_exact=True)
+    assert json.loads((a / "config.json").read_text())["budget"] == 4
+    assert json.loads((a / "summary.json").read_text())["n_evaluations"] == 4
