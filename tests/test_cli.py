@@ -211,7 +211,7 @@ def test_optimize_resume_finishes_a_killed_two_step_run_as_an_uninterrupted_one(
     (["optimize", "--executor", "dask://scheduler"], "expected dask://HOST:PORT"),
     (["optimize", "--executor", "serial", "--workers", "2"], "n_workers must be 1"),
     (["optimize", "--optimizer", "pso", "--inner", "ga"], "--inner is two-step's inner optimiser"),
-    (["optimize", "--resume", "runs/x", "--budget", "10"], "--budget cannot be given with it"),
+    (["optimize", "--resume", "runs/x", "--seed", "10"], "--seed cannot be given with it"),
 ])
 def test_optimize_errors(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)

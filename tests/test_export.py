@@ -117,7 +117,7 @@ def test_parameter_sheet_in_mm_with_every_mass():
 
 def test_cli_export_from_summary_json(tmp_path, capsys):
     summary = tmp_path / "summary.json"
-    best = {k: {"value": v, "unit": "SI"} for k, v in paper_optimum().to_dict().items()}
+    best = {k: {"value": v, "unit": Morphology.spec(k).unit} for k, v in paper_optimum().to_dict().items()}
     summary.write_text(json.dumps({"best_fitness": 9.0, "best_parameters": best}))
     out = tmp_path / "design"
     assert main(["export", "--file", str(summary), "--set", "foot_damping=321.5", "--out", str(out),
