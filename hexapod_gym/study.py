@@ -6,7 +6,7 @@ edit it and give it to ``optimize``, ``pareto``, ``evaluate``, ``validate``, ``r
 each optional (an absent section or key is the paper's value):
 
 ``name``, ``description``
-    Free text naming the study.
+    Free text naming the study (default name: the file's stem).
 ``constants``
     Any field of :class:`~hexapod_gym.constants.PhysicalConstants`, nested by its sub-dataclasses
     (``motor``, ``battery``, ``friction``, ``drive``, ``masses``, ``geometry``, ``joint_limits``, ``walking``,
@@ -293,7 +293,7 @@ def load_study(path) -> Study:
         study = parse_study(data)
     except ValueError as exc:
         raise ValueError(f"study file {str(p)!r}: {exc}") from None
-    return replace(study, source=str(p), text=text, sha256=hashlib.sha256(raw).hexdigest())
+    return replace(study, name=study.name or p.stem, source=str(p), text=text, sha256=hashlib.sha256(raw).hexdigest())
 
 
 def _mapping(value, key: str, allowed) -> dict:
@@ -317,7 +317,7 @@ def parse_study(data) -> Study:
         raise ValueError(f"{unknown[0]}: unknown key; valid sections: {', '.join(STUDY_SECTIONS)}")
     texts = {}
     for key in ("name", "description"):
-        value = data.get(key, getattr(Study, key))
+        value = data.get(key, "")
         if not isinstance(value, str):
             raise ValueError(f"{key}: must be a string, got {type(value).__name__} {value!r}")
         texts[key] = value

@@ -253,3 +253,50 @@ def test_resume_with_a_larger_budget_extends_a_finished_run_as_the_longer_run(tm
     pd.testing.assert_frame_equal(extended, _history(b), check_exact=True)
     assert json.loads((a / "config.json").read_text())["budget"] == 4
     assert json.loads((a / "summary.json").read_text())["n_evaluations"] == 4
+
+
+# ---------------------------------------------------------------------------------------------- the documentation
+DOC = (Path(__file__).resolve().parents[1] / "docs" / "study.md").read_text(encoding="utf-8")
+
+
+def _blocks(language: str) -> list[str]:
+    import re
+
+    return re.findall(rf"```{language}\n(.*?)```", DOC, flags=re.S)
+
+
+def test_the_documented_study_files_load_and_the_documented_typo_fails_as_documented(tmp_path):
+    blocks = _blocks("yaml")
+    assert len(blocks) >= 3
+    for i, block in enumerate(blocks):
+        path = _write(tmp_path, block, f"block{i}.yaml")
+        if "gear_ration" in block:
+            with pytest.raises(ValueError, match="constants.motor.gear_ration: unknown key; valid: torque_constant"):
+                load_study(path)
+        else:
+            load_study(path)
+    assert "constants.motor.gear_ration: unknown key" in DOC
+
+
+def test_the_documented_commands_are_valid_command_lines():
+    import shlex
+
+    from hexapod_gym.app.cli import build_parser
+
+    commands = [line for block in _blocks("sh") for line in block.splitlines() if line.startswith("hexapod-gym ")]
+    assert len(commands) >= 8
+    for command in commands:
+        argv = shlex.split(command.split(">")[0])[1:]
+        build_parser().parse_args(argv)  # exits (a SystemExit) on a bad option
+
+
+def test_the_example_studies_load_and_differ_from_the_paper_as_they_say():
+    root = Path(__file__).resolve().parents[1] / "examples" / "studies"
+    light = load_study(root / "light_battery_low_gear.yaml")
+    assert set(light.differences()) == {"constants.battery.stored_energy_j", "constants.masses.electronics",
+                                        "constants.motor.gear_ratio"}
+    assert light.constants.battery.stored_energy_j == pytest.approx(159840.0)
+    long = load_study(root / "long_body_stiff_drives.yaml")
+    assert long.constants.geometry.body_length == 0.48 and long.constants.drive.kp_volt_per_rad == 4.5
+    assert "foot_damping" not in long.free and long.start.foot_damping == 319.16
+    assert [ws.name for ws in long.scenarios] == ["flat", "uphill30", "downhill30", "flat-payload1kg"]

@@ -156,7 +156,7 @@ def cmd_evaluate(args) -> int:
     table["fitness"] = [f"{v:.5g}" + ("†" if p else "") for v, p in zip(df["fitness"], penalised)]
     with pd.option_context("display.width", 200, "display.max_columns", 30, "display.float_format", "{:.5g}".format):
         print(table.to_string(index=False))
-    start = "initial structure" if study is None else f"study {study.name!r}'s starting design"
+    start = "initial structure" if study is None else f"the starting design of study {study.name}"
     print(f"multi-scenario fitness: {res.multi_fitness:.6g}  ({start} on this set: {initial:.6g})")
     print("units: energy J/m, rotation deg, torque N·m, translation m, vibration m/s², mass kg, speed m/s")
     if any(floored):

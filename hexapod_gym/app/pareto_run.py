@@ -56,6 +56,7 @@ from ..objectives import flags_text
 from ..plots import pyplot
 from ..render import snapshot
 from ..scenarios import scenario_set
+from ..study import load_study
 from .mo_problem import EQ12_OBJECTIVES, MO_OBJECTIVES, HexapodMOProblem
 from .rundir import (
     STORE_NAME,
@@ -66,6 +67,7 @@ from .rundir import (
     write_config,
 )
 from .runs import RunConfig, resolve_config
+from .study import keep_study, run_study, study_problem
 
 __all__ = ["run_pareto", "write_pareto_outputs", "reference_designs", "evaluate_designs", "DEFAULT_BUDGET",
            "DEFAULT_OPTIMIZER", "REFERENCE_POINT", "TABLE7_COLUMNS"]
@@ -83,12 +85,13 @@ TABLE7_COLUMNS = ("all_80x30", "all_120x40", "two_step_first_80x30", "two_step_f
                   "two_step_second_80x30", "two_step_second_120x40")
 
 
-def _config(args) -> dict:
+def _config(args, study=None) -> dict:
     asked = RunConfig(optimizer=args.optimizer or DEFAULT_OPTIMIZER,
                       budget=args.budget if args.budget is not None else DEFAULT_BUDGET,
                       population=args.population, workers=args.workers, executor=args.executor, seed=args.seed,
-                      scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles)
-    config = resolve_config(asked)  # validates optimiser, budget, population, workers, executor, scenarios
+                      scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles,
+                      study=getattr(args, "study", None))
+    config = resolve_config(asked, study)  # validates optimiser, budget, population, workers, executor, scenarios
     objectives = list(args.objective or EQ12_OBJECTIVES)
     bad = [o for o in objectives if o not in MO_OBJECTIVES]
     if bad or len(objectives) < 2 or len(set(objectives)) != len(objectives):
@@ -112,17 +115,25 @@ def run_pareto(args) -> dict:
                                           ("--out", args.out)) if value is not None]
         run_dir = Path(args.resume)
         config = resume_config(run_dir, given, args.executor, args.workers)
+        study = run_study(run_dir, config, getattr(args, "study", None))
     else:
-        config = _config(args)
+        study = load_study(args.study) if getattr(args, "study", None) else None
+        config = _config(args, study)
         run_dir = Path(args.out) if args.out else default_run_dir(f"pareto-{config['optimizer']}", config["seed"])
         if (run_dir / STORE_NAME).exists():
             raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
         run_dir.mkdir(parents=True, exist_ok=True)
         write_config(run_dir, config)
+        if study is not None:
+            keep_study(run_dir, study)
 
-    problem = HexapodMOProblem(scenario_set(config["scenarios"]),
-                               EvaluationSettings(measured_cycles=config.get("measured_cycles")),
-                               objectives=config["objectives"])
+    if study is not None:
+        problem = study_problem(study, config.get("measured_cycles"), HexapodMOProblem,
+                                objectives=config["objectives"])
+    else:
+        problem = HexapodMOProblem(scenario_set(config["scenarios"]),
+                                   EvaluationSettings(measured_cycles=config.get("measured_cycles")),
+                                   objectives=config["objectives"])
     t0 = time.perf_counter()
     result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
                       executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
@@ -169,6 +180,7 @@ def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time
         history.to_parquet(run_dir / "history.parquet")
 
     designs = reference_designs(config.get("optimum"))
+    designs["initial"] = problem.morphology(problem.space.x0)  # the initial structure, or a study's start
     reference_values = evaluate_designs(problem, designs, config["executor"], config["workers"])
     scale = reference_values["initial"]  # F_o of the initial structure: every F̂ is relative to it
     F = history[objectives].to_numpy(float)  # NaN where an evaluation failed entirely
@@ -223,6 +235,7 @@ def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time
         "references": references.to_dict(orient="records"),
         "wall_time_s": wall_time_s, "versions": versions(),
         "finished": _dt.datetime.now().isoformat(timespec="seconds"),
+        **({"study": config["study"]} if "study" in config else {}),
     }
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default))
     if figures:
