@@ -14,6 +14,7 @@ Override any of them by building a new frozen instance, for example::
 from __future__ import annotations
 
 import hashlib
+import math
 from dataclasses import asdict, dataclass, field
 
 __all__ = [
@@ -33,6 +34,23 @@ __all__ = [
 
 #: Standard gravity [m/s²] (ISO 80000-3).
 GRAVITY = 9.80665
+
+
+def _check(obj, *, positive=(), nonnegative=(), fraction=(), choices=None) -> None:
+    """The physical sense of a constants dataclass's values: each named field (a number, or each element of a
+    tuple) finite and > 0 (``positive``), ≥ 0 (``nonnegative``) or in (0, 1] (``fraction``); ``choices``: name →
+    valid strings.  A one-line ``ValueError`` naming the class, the field and the valid range."""
+    cls = type(obj).__name__
+    for names, ok, text in ((positive, lambda v: v > 0, "> 0"), (nonnegative, lambda v: v >= 0, "≥ 0"),
+                            (fraction, lambda v: 0 < v <= 1, "in (0, 1]")):
+        for name in names:
+            value = getattr(obj, name)
+            for v in value if isinstance(value, tuple) else (value,):
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not ok(v):
+                    raise ValueError(f"{cls}.{name} = {value!r} must be a finite number {text}")
+    for name, valid in (choices or {}).items():
+        if getattr(obj, name) not in valid:
+            raise ValueError(f"{cls}.{name} = {getattr(obj, name)!r} is unknown; valid: {', '.join(map(repr, valid))}")
 
 
 @dataclass(frozen=True)
@@ -66,6 +84,10 @@ class MotorConstants:
     # 0.5 ms step.  ``nominal_voltage`` and ``rated_torque`` are recorded for reference (the drives are limited
     # by the battery voltage, not by a torque limit).
 
+    def __post_init__(self) -> None:
+        _check(self, positive=("torque_constant", "backemf_constant", "resistance_ohm", "rotor_inertia",
+                               "nominal_voltage", "rated_torque", "gear_ratio"), fraction=("gearhead_efficiency",))
+
     @property
     def output_torque_constant(self) -> float:
         """Motor-shaft torque that reaches the gear train per ampere, ``η·Kt`` [N·m/A]: MuJoCo's dcmotor
@@ -89,6 +111,9 @@ class BatteryConstants:
     internal_resistance_ohm: float = 0.2
     #: Stored energy [J] (paper §2: 14.8 V, 5000 mAh LiPo = 266.4 kJ).
     stored_energy_j: float = 266_400.0
+
+    def __post_init__(self) -> None:
+        _check(self, positive=("open_circuit_voltage", "stored_energy_j"), nonnegative=("internal_resistance_ohm",))
 
 
 @dataclass(frozen=True)
@@ -120,6 +145,10 @@ class FrictionConstants:
     #: spring; MuJoCo asks for a time constant of at least two time steps for stable contacts).
     ground_solref: tuple[float, float] = (0.004, 1.0)
 
+    def __post_init__(self) -> None:
+        _check(self, positive=("foot_ground", "paper_coulomb", "ground_solref"),
+               nonnegative=("coulomb", "viscous", "stribeck", "torsional", "rolling"))
+
 
 @dataclass(frozen=True)
 class DriveConstants:
@@ -144,6 +173,10 @@ class DriveConstants:
     kd_volt_s_per_rad: float = 0.01
     #: Integral gain Ki [V/(rad·s)].  Zero: a PD drive; the paper names a PID but gives no gains.
     ki_volt_per_rad_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check(self, positive=("differential_coefficient",),
+               nonnegative=("kp_volt_per_rad", "kd_volt_s_per_rad", "ki_volt_per_rad_s"))
 
 
 @dataclass(frozen=True)
@@ -172,6 +205,10 @@ class MassConstants:
     tibia_per_m: float = 0.30
     #: Spherical foot [kg] (assumed, SPEC §2).
     foot: float = 0.02
+
+    def __post_init__(self) -> None:
+        _check(self, positive=("body_shell", "body_reference_width", "electronics", "body_module_unit",
+                               "differential_unit", "knee_unit", "femur_per_m", "tibia_per_m", "foot"))
 
 
 @dataclass(frozen=True)
@@ -206,6 +243,12 @@ class GeometryConstants:
     #: Knee unit housing: a sphere radius [m] (assumed: one 20 mm gearmotor and its reducer).
     knee_unit_radius: float = 0.016
 
+    def __post_init__(self) -> None:
+        _check(self, positive=("body_length", "leg_span_x", "body_height_shell", "electronics_size", "payload_size",
+                               "foot_radius", "foot_travel", "segment_radius", "tibia_radius_ratio",
+                               "body_module_geom", "differential_radius", "knee_unit_radius"),
+               nonnegative=("body_width_margin",))
+
 
 @dataclass(frozen=True)
 class JointLimits:
@@ -225,6 +268,12 @@ class JointLimits:
     knee: tuple[float, float] = (0.1745, 2.7925)
     #: The 4th DOF (body-module joint) about the body's lateral axis [rad], ±45°.
     body_module: tuple[float, float] = (-0.7854, 0.7854)
+
+    def __post_init__(self) -> None:
+        for name in ("swing", "lift", "knee", "body_module"):
+            low, high = getattr(self, name)
+            if not (math.isfinite(low) and math.isfinite(high) and low < high):
+                raise ValueError(f"JointLimits.{name} = {(low, high)!r} must be finite with low < high [rad]")
 
 
 @dataclass(frozen=True)
@@ -327,6 +376,10 @@ class SimulationConstants:
                              f"({1 / self.control_rate_hz:g} s) ≥ 0")
         if self.warmup_cycles < 0 or self.measured_cycles < 1:
             raise ValueError("warmup_cycles must be ≥ 0 and measured_cycles ≥ 1")
+        _check(self, positive=("cycle_period_s", "impratio", "solver_iterations", "fall_tilt_rad"),
+               nonnegative=("noslip_iterations",),
+               choices={"integrator": ("Euler", "RK4", "implicit", "implicitfast"),
+                        "friction_cone": ("pyramidal", "elliptic"), "jacobian": ("dense", "sparse", "auto")})
 
     @property
     def substeps(self) -> int:
