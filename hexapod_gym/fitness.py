@@ -89,7 +89,8 @@ class EvaluationSettings:
     (paper §5.2, 12 units) or ``"leg"`` (18).  ``rotation_reference``: f_r about the window's ``"mean"`` or
     the ``"nominal"`` orientation (``objectives.rotational_motion``).  ``vibration_kind``: ``"peak"`` (Eq. 8)
     or ``"rms"`` (Eq. 9).  ``driver``: ``"linear"`` (I_sum = Σ|i|) or ``"pwm"``.  ``fall_penalty`` and
-    ``min_progress``: see the module docstring.
+    ``min_progress``: see the module docstring.  ``reference_design``: the design that normalises (default
+    ``None``, the initial structure; a design study's starting design, :mod:`hexapod_gym.study`).
     """
 
     #: Measured gait cycles per evaluation (None: the constants' protocol, SimulationConstants.measured_cycles).

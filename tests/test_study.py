@@ -303,3 +303,20 @@ def test_the_example_studies_load_and_differ_from_the_paper_as_they_say():
     assert long.constants.geometry.body_length == 0.48 and long.constants.drive.kp_volt_per_rad == 4.5
     assert "foot_damping" not in long.free and long.start.foot_damping == 319.16
     assert [ws.name for ws in long.scenarios] == ["flat", "uphill30", "downhill30", "flat-payload1kg"]
+
+
+def test_a_studys_problem_is_normalised_by_its_own_start_under_its_own_constants():
+    from hexapod_gym.app.study import study_problem
+    from hexapod_gym.fitness import reference_objectives
+
+    study = parse_study({"constants": {"motor": {"gear_ratio": 100}}, "search": {"body_height": {"start": 0.11}},
+                         "scenarios": [{"name": "flat", "weight": 2}]})
+    problem = study_problem(study, measured_cycles=1)
+    assert problem.morphology(problem.space.x0) == study.start
+    assert problem.evaluate(problem.space.x0).fitness == 6.0  # 2 × (1 + 0 + 1 + 1): the start against itself
+    flat = study.scenarios[0].scenario
+    paper = EvaluationSettings(measured_cycles=1)
+    assert reference_objectives(flat, problem.settings) != reference_objectives(flat, paper)
+    # the cache key covers the constants: the same start under the paper's constants is another reference
+    same_start = EvaluationSettings(measured_cycles=1, reference_design=study.start)
+    assert reference_objectives(flat, same_start) != reference_objectives(flat, problem.settings)
