@@ -64,6 +64,8 @@ def test_duplicate_keys_are_errors(load, text):
 
 def test_strict_loaders_read_what_the_standard_ones_read():
     assert load_yaml("a: 1\nb: [1, {c: x}]\n") == {"a": 1, "b": [1, {"c": "x"}]}
+    # a key written beside a merged mapping overrides it (YAML's merge key), which is not a duplicate
+    assert load_yaml("base: &b {x: 1, y: 2}\nd:\n  <<: *b\n  x: 3\n")["d"] == {"x": 3, "y": 2}
     assert load_json('{"a": [1, {"b": 2.5}]}') == {"a": [1, {"b": 2.5}]}
     with pytest.raises(ValueError, match="not a JSON number"):
         load_json('{"a": NaN}')

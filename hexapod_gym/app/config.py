@@ -36,8 +36,9 @@ class RunConfig:
 
     Build it in code and pass it to :func:`hexapod_gym.app.runs.run_optimization`, or let the command line
     parse into it (:meth:`from_args`); both check the same way.  ``resume``: continue the run in that
-    directory exactly as its config.json says (then only ``executor`` and ``workers`` may be given; nothing
-    else may).  ``out``: the run directory of a new run (default ``runs/<time>-<optimizer>-seed<seed>``).
+    directory exactly as its config.json says (then only ``executor`` and ``workers`` may be given, and a larger
+    ``budget``, which extends a finished run where its optimiser allows it; nothing else may).  ``out``: the run
+    directory of a new run (default ``runs/<time>-<optimizer>-seed<seed>``).
 
     ======================  ==============================================================================
     ``optimizer``           a registered optimiser (default ``"two-step"``)
