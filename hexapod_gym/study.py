@@ -220,11 +220,9 @@ class Study:
                 out[f"constants.{section}.{f.name}"] = getattr(sub, f.name)
         bounds = self.bounds_map
         for name in PARAMETER_NAMES:
-            if name in bounds:
-                out[f"search.{name}.start"] = getattr(self.start, name)
-                out[f"search.{name}.lower"], out[f"search.{name}.upper"] = bounds[name]
-            else:
-                out[f"search.{name}.fixed"] = getattr(self.start, name)
+            value = getattr(self.start, name)
+            out[f"search.{name}"] = ({"start": value, "lower": bounds[name][0], "upper": bounds[name][1]}
+                                     if name in bounds else {"fixed": value})
         out["scenarios"] = [_scenario_record(ws) for ws in self.scenarios]
         for f in _evaluation_fields():
             value = getattr(self.settings, f.name)
@@ -232,11 +230,18 @@ class Study:
         return out
 
     def differences(self) -> dict[str, dict]:
-        """The values that differ from the paper's study: ``{key: {"value": v, "default": d}}``."""
-        mine, paper = self.values(), default_study().values()
-        keys = list(mine) + [k for k in paper if k not in mine]
-        return {k: {"value": _plain(mine.get(k)), "default": _plain(paper.get(k))} for k in keys
-                if mine.get(k) != paper.get(k)}
+        """The values that differ from the paper's study: ``{key: {"value": v, "default": d}}`` (a search entry
+        by its own key, ``search.body_height.upper``, or whole where a parameter is fixed in one and free in
+        the other, ``search.foot_damping``)."""
+        out, values = {}, self.values()
+        for key, paper in default_study().values().items():
+            mine = values[key]
+            if isinstance(mine, dict) and isinstance(paper, dict) and mine.keys() == paper.keys():
+                out.update({f"{key}.{k}": {"value": v, "default": paper[k]} for k, v in mine.items()
+                            if v != paper[k]})
+            elif mine != paper:
+                out[key] = {"value": _plain(mine), "default": _plain(paper)}
+        return out
 
     def on_ground(self, scenarios) -> tuple[WeightedScenario, ...]:
         """``scenarios`` (anything :func:`~hexapod_gym.scenarios.as_weighted_scenarios` takes) with each one that
@@ -277,6 +282,8 @@ def load_study(path) -> Study:
     """The study in the file ``path`` (YAML; JSON by a ``.json`` suffix), checked; a one-line ``ValueError``
     naming the file and the key (``OSError`` for a file that cannot be read)."""
     p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"study file {str(p)!r} does not exist")
     if p.is_dir():
         raise ValueError(f"study file {str(p)!r} is a directory, not a YAML file")
     raw = p.read_bytes()

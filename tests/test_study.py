@@ -320,3 +320,14 @@ def test_a_studys_problem_is_normalised_by_its_own_start_under_its_own_constants
     # the cache key covers the constants: the same start under the paper's constants is another reference
     same_start = EvaluationSettings(measured_cycles=1, reference_design=study.start)
     assert reference_objectives(flat, same_start) != reference_objectives(flat, problem.settings)
+
+
+def test_study_check_lists_what_differs_and_refuses_a_bad_file(tmp_path, capsys):
+    good = _write(tmp_path, "search:\n  body_height: {upper: 110 mm}\n  foot_damping: {fixed: 300}\n", "good.yaml")
+    assert main(["study", "check", str(good)]) == 0
+    out = capsys.readouterr().out
+    assert "study 'good'" in out and "18 free parameters" in out and "2 value(s) differ" in out
+    assert "search.body_height.upper: 0.11 (paper: 0.12)" in out
+    assert "search.foot_damping: {'fixed': 300.0} (paper: {'start': 100.0, 'lower': 50.0, 'upper': 500.0})" in out
+    assert main(["study", "check", str(tmp_path / "missing.yaml")]) == 2
+    assert "does not exist" in capsys.readouterr().err

@@ -328,6 +328,18 @@ def cmd_study_init(args) -> int:
     return 0
 
 
+def cmd_study_check(args) -> int:
+    from ..study import load_study
+
+    study = load_study(args.file)
+    differs = study.differences()
+    print(f"study {study.name!r} ({args.file}, sha256 {study.sha256[:12]}…): {len(study.free)} free parameters, "
+          f"{len(study.scenarios)} scenarios; {len(differs)} value(s) differ from the paper's study")
+    for key, change in differs.items():
+        print(f"  {key}: {change['value']!r} (paper: {change['default']!r})")
+    return 0
+
+
 def _add_study_parser(sub) -> None:
     """``hexapod-gym study init``: the paper's study as a study file (``hexapod_gym.study``)."""
     s = sub.add_parser("study", help="design study files (the robot's constants, search space, scenarios, evaluation)",
@@ -338,6 +350,11 @@ def _add_study_parser(sub) -> None:
                               description="Print the paper's study as a study file on stdout "
                                           "(hexapod-gym study init > study.yaml).")
     init.set_defaults(func=cmd_study_init)
+    check = actions.add_parser("check", help="check a study file and list the values that differ from the paper's",
+                               description="Read a study file with every check the commands make (a bad file: a "
+                                           "one-line error, exit status 2) and list what differs from the paper's.")
+    check.add_argument("file", metavar="FILE", help="the study file")
+    check.set_defaults(func=cmd_study_check)
 
 
 def _add_pareto_parser(sub) -> None:
