@@ -1,4 +1,4 @@
-"""How the one gait cycle period of hexapod-gym is chosen (SPEC §3, paper §4.4).
+"""How the one gait cycle period of hexapod-gym is chosen (paper §4.4).
 
 The paper walks "at the highest speed at which the robot can follow the trajectory of the foot without
 any error (deformation)".  Our reading, made measurable: the shortest cycle period, on a 50 ms grid, at

@@ -1,6 +1,6 @@
 """Optimiser comparison on the paper's 3-scenario problem, reported the way the black-box community does.
 
-Optimisers (default: pso, cmaes, ga, two-step, random, ng:NGOpt, ng:DE) × seeds × one fixed budget on
+Optimisers (default: ``DEFAULT_OPTIMIZERS``, listed by ``--help``) × seeds × one fixed budget on
 ``HexapodProblem()`` (2·flat + Uphill30 + Downhill30, Eq. 13; the initial structure scores 12).  Cost is
 counted in evaluations.  Every run keeps its own resumable store under ``--out``, so an interrupted
 benchmark continues where it stopped.  Outputs (in ``--out``):
@@ -93,10 +93,23 @@ def final_table(runs: pd.DataFrame) -> pd.DataFrame:
     return table.sort_values("median")
 
 
-def targets_from(runs: pd.DataFrame, n: int = 5) -> list[float]:
-    """Targets between the initial structure (12) and the best final value seen, evenly spaced."""
+def initial_fitness(problem) -> float:
+    """The initial structure's fitness on ``problem``'s scenario set: 3 per scenario times its weight (12 on
+    Eq. 13), computed from the problem's own normalisation.  Not the runs' first evaluation: the search starts
+    from the initial structure clipped into the box (it lies outside for three parameters), which scores less."""
+    from hexapod_gym.fitness import reference_objectives, scenario_fitness, weighted_fitness
+
+    fits = {}
+    for ws in problem.scenarios:
+        ref = reference_objectives(ws.scenario, problem.settings)
+        fits[ws.name] = scenario_fitness(ref, ref, problem.settings)
+    return weighted_fitness(problem.scenarios, fits)
+
+
+def targets_from(runs: pd.DataFrame, n: int = 5, initial: float = 12.0) -> list[float]:
+    """Targets between the initial structure's fitness and the best final value seen, evenly spaced."""
     best = runs.best_so_far.min()
-    top = min(12.0, runs.groupby(["optimizer", "seed"]).best_so_far.first().median())
+    top = min(initial, runs.groupby(["optimizer", "seed"]).best_so_far.first().median())
     return [float(t) for t in np.linspace(top, best, n + 2)[1:-1]]
 
 
@@ -214,8 +227,8 @@ def write_iohprofiler(runs: pd.DataFrame, out: Path, problem, positions: dict, f
 
 
 def report(runs: pd.DataFrame, out: Path, budget: int, config: dict) -> str:
-    initial = 12.0 if config.get("paper_problem", True) else float(runs.fitness.iloc[0])
-    targets = targets_from(runs)
+    initial = float(config["initial_fitness"])
+    targets = targets_from(runs, initial=initial)
     fin = final_table(runs)
     ert = ert_table(runs, targets, budget)
     wins = win_rates(runs)
@@ -233,7 +246,7 @@ def report(runs: pd.DataFrame, out: Path, budget: int, config: dict) -> str:
         f"Problem: {config['problem']}. Budget {budget} evaluations per run, seeds {config['seeds']}, "
         f"{config['workers']} worker(s) per run. Command: `{config['command']}`.",
         "",
-        "## Final best fitness (lower is better; the initial structure scores 12)",
+        f"## Final best fitness (lower is better; the initial structure scores {initial:g})",
         "",
         fin.to_markdown(floatfmt=".4f"),
         "",
@@ -263,7 +276,8 @@ def report(runs: pd.DataFrame, out: Path, budget: int, config: dict) -> str:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--optimizers", nargs="+", default=list(DEFAULT_OPTIMIZERS))
+    ap.add_argument("--optimizers", nargs="+", default=list(DEFAULT_OPTIMIZERS), metavar="NAME",
+                    help="registered optimisers to compare (default: " + " ".join(DEFAULT_OPTIMIZERS) + ")")
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--budget", type=int, default=600)
     ap.add_argument("--popsize", type=int, default=20)
@@ -292,7 +306,8 @@ def main(argv=None):
     last = runs.groupby(["optimizer", "seed"]).best_so_far.last().reset_index()
     last.to_csv(args.out / "final.csv", index=False)
     write_iohprofiler(runs, args.out, problem, positions, "szabadka3_flat_quick" if args.quick else "szabadka3_eq13")
-    config = {"problem": desc, "seeds": list(seeds), "workers": args.workers, "paper_problem": not args.quick,
+    config = {"problem": desc, "seeds": list(seeds), "workers": args.workers,
+              "initial_fitness": initial_fitness(problem),
               "command": "python benchmarks/optimizer_comparison.py" + (" --quick" if args.quick else "")}
     text = report(runs, args.out, budget, config)
     print(text)

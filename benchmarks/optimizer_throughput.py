@@ -5,7 +5,7 @@ Measures
 1. evaluations per second with 1 and 2 local worker processes and a 2-worker Dask ``LocalCluster`` (plus
    serial, in-process, for reference): PSO (popsize 16) over ``--evals`` evaluations of the problem.
    ``steady`` counts from the completion of the first ``2 × workers`` evaluations to the last (pool start-up
-   excluded), ``total`` is the whole ``minimize`` call.  Target (SPEC §8): 2 processes ≥ 1.8 × 1.
+   excluded), ``total`` is the whole ``minimize`` call.  Target: 2 processes ≥ 1.8 × 1.
 2. peak RSS of this (the optimiser's) process, ``ru_maxrss``, sampled every 100 evaluations of a serial PSO
    run (popsize 50) of ``--memory-evals`` evaluations with a run store.  Target: < 10 % growth after the
    first 200.  Always on the burn stand-in with zero work (19 parameters, 30 objectives: the shape of the

@@ -108,7 +108,7 @@ MODIFIERS: dict[str, tuple[dict, dict, str]] = {
     "rot_nominal": ({}, dict(rotation_reference="nominal"), "f_r about the nominal orientation"),
     "torque_leg": ({}, dict(torque_units="leg"), "f_τ over all 18 leg units"),
     "step1ms": (dict(simulation=dict(timestep=0.001, cycle_period_s=1.05)), {},
-                "SPEC's 1 ms physics step with the 1.05 s cycle chosen on it (not converged: timestep_convergence.py)"),
+                "a 1 ms physics step with the 1.05 s cycle chosen on it (not converged: timestep_convergence.py)"),
 }
 BASES = {"previous": (PREVIOUS, "the model before this study"), "defaults": (DEFAULT_CONSTANTS, "the chosen defaults")}
 

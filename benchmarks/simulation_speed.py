@@ -1,4 +1,4 @@
-"""Simulation speed: how close ``simulate`` gets to raw MuJoCo, and what one evaluation costs (SPEC §8).
+"""Simulation speed: how close ``simulate`` gets to raw MuJoCo, and what one evaluation costs.
 
 Measured, for the same compiled model and the same trajectory (medians over ``--repeats``):
 
@@ -6,7 +6,7 @@ Measured, for the same compiled model and the same trajectory (medians over ``--
   set-points that ``simulate`` applied (so both integrate the identical trajectory);
 * ``raw_held``: ``mj_step(m, d, 10)`` with each control period's set-point held (the "controls held"
   reference of the issue; a slightly different trajectory, since the set-points are not interpolated);
-* ``simulate``: the library's loop (interpolated set-points, 1 kHz motor recording, battery update, fall
+* ``simulate``: the library's loop (interpolated set-points, physics-rate motor recording, battery update, fall
   and divergence checks, 100 Hz state recording);
 * ``env_step``: the Gymnasium environment's ``step`` through one zero-action episode (the default env:
   fitness reward, the episode's ``Trace`` in the final ``info``), and ``env_step_with_frame``: the same
@@ -171,7 +171,7 @@ def _probe(**spec) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-#: episodes per vector-env probe (one is ≈ 1.5 s at N = 8: alone, its rate varies by ± 10 % on a quiet machine)
+#: episodes per vector-env probe (one is ≈ 1.5 s at N = 8: alone, its rate varies by ± 10 % even on an idle host)
 VECTOR_EPISODES = 5
 
 

@@ -5,7 +5,10 @@ so the zero policy *is* the built-in gait.  With the default fitness reward, an 
 the paper's fitness of the scenario (−3 for the initial structure's built-in gait): a policy that earns
 more than −3 walks the scenario better than the gait the paper optimised its structure for.
 
-Needs the optional extra: ``pip install -e '.[rl]'`` (stable-baselines3 with a CPU build of PyTorch).
+Needs the optional extra ``rl`` (stable-baselines3 and PyTorch).  Take PyTorch's CPU build first (on Linux
+a plain install pulls the much larger CUDA build)::
+
+    pip install torch --index-url https://download.pytorch.org/whl/cpu && pip install -e '.[rl]'
 
     python examples/train_residual_ppo.py --timesteps 20000 --out runs/ppo
     python examples/train_residual_ppo.py --quick   # a smoke run of a few seconds
@@ -44,7 +47,8 @@ def main(argv=None) -> dict:
         from stable_baselines3 import PPO
         from stable_baselines3.common.monitor import Monitor
     except ImportError:
-        raise SystemExit("this example needs stable-baselines3: pip install -e '.[rl]'") from None
+        raise SystemExit("this example needs stable-baselines3 and torch: pip install torch --index-url "
+                         "https://download.pytorch.org/whl/cpu && pip install -e '.[rl]'") from None
 
     timesteps = 512 if args.quick else args.timesteps
     env_kwargs = dict(measured_cycles=args.cycles, action_scale=args.action_scale)

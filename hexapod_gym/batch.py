@@ -1,6 +1,6 @@
 """Many simulations stepped together: one MuJoCo call per control period for a whole batch of bodies.
 
-Every morphology compiles to a model of the same sizes (SPEC §2: the topology is fixed), so the members of
+Every morphology compiles to a model of the same sizes (the topology is fixed), so the members of
 a batch — any morphologies, on any scenarios — are stepped by one call of MuJoCo's own batching,
 ``mujoco.batch.Batch.rollout``, per control period: the period's physics steps of every live member, in C,
 with the GIL released (``advance``: on a pool of ``threads`` threads; ``run``: ``threads`` shares of the

@@ -1,7 +1,7 @@
 """Every physical and numerical constant of the model, each with its source.
 
 The paper (Burkus et al., *Machines* 2022, 10, 466) fixes some values (its Table 1 and Table 2); the
-project specification (``SPEC.md`` §2) fixes the rest as documented assumptions.  Nothing in the
+rest are the project's assumptions, each marked *assumed*, or a datasheet's values.  Nothing in the
 simulation loop uses a number that is not defined here.  All values are SI.
 
 Override any of them by building a new frozen instance, for example::
@@ -40,29 +40,29 @@ class MotorConstants:
     """One motor-reductor unit; all 24 are identical (paper Table 1: one combination).
 
     Faulhaber 2232U012SR class motor with a Faulhaber 26A class reductor.  The electrical constants
-    are typical of that series and are *assumed* (SPEC §2) until measured values are available.
+    are typical of that series and are *assumed* until measured values are available.
     """
 
-    #: Torque constant Kt [N·m/A] (assumed, typical of the 2232U012SR series; SPEC §2).
+    #: Torque constant Kt [N·m/A] (assumed, typical of the 2232U012SR series).
     torque_constant: float = 0.0138
-    #: Back-EMF constant Ke [V·s/rad]; equal to Kt in SI for a DC motor (SPEC §2).
+    #: Back-EMF constant Ke [V·s/rad]; equal to Kt in SI for a DC motor.
     backemf_constant: float = 0.0138
-    #: Terminal resistance R [Ω] (assumed, typical of the series; SPEC §2).
+    #: Terminal resistance R [Ω] (assumed, typical of the series).
     resistance_ohm: float = 4.1
-    #: Rotor inertia [kg·m²] (assumed, typical of the series; SPEC §2).
+    #: Rotor inertia [kg·m²] (assumed, typical of the series).
     rotor_inertia: float = 2.5e-7
     #: Nominal voltage [V] (paper Table 1: 12 V motor "012").
     nominal_voltage: float = 12.0
     #: Rated (continuous) motor torque [N·m] (paper Table 1: 10 mN·m).
     rated_torque: float = 0.010
-    #: Reduction ratio of the reductor (SPEC §2: Faulhaber 26A class, 134:1).
+    #: Reduction ratio of the reductor (Faulhaber 26A class, 134:1).
     gear_ratio: float = 134.0
     #: Efficiency η of the planetary gearhead [-]: the output receives η of the motor's torque, so a motor
     #: current ``i`` gives ``N·η·Kt·i`` at the unit output (Faulhaber's gearhead FAQ: "increase the torque
     #: requirement by the appropriate amount and make the calculations as if the gearhead were 100 %
     #: efficient").  1.0 = no gearhead loss beyond the validated joint friction (FrictionConstants).
     gearhead_efficiency: float = 1.0
-    # Inductance is not modelled: its electrical time constant L/R ≈ 33 µs (SPEC §2) is negligible at the
+    # Inductance is not modelled: its electrical time constant L/R ≈ 33 µs is negligible at the
     # 0.5 ms step.  ``nominal_voltage`` and ``rated_torque`` are recorded for reference (the drives are limited
     # by the battery voltage, not by a torque limit).
 
@@ -122,16 +122,16 @@ class FrictionConstants:
 
 @dataclass(frozen=True)
 class DriveConstants:
-    """Differential gear drive and the motor position controller (paper §2–§3, SPEC §2).
+    """Differential gear drive and the motor position controller (paper §2–§3).
 
     The controller is a voltage-mode PD on the *motor* angle, ``v = Kp·e − Kd·ω``, clamped to the
     battery voltage.  It runs inside MuJoCo's ``dcmotor`` actuator at the physics rate; the
-    equivalent torque-space gains are ``kp = Kp·K/R`` and ``kd = (Kd + K)·K/R`` (SPEC §2).
+    equivalent torque-space gains are ``kp = Kp·K/R`` and ``kd = (Kd + K)·K/R``.
     One gain set serves every morphology.
     """
 
     #: Differential gear coefficient g: motor-unit output angles m = g·[[1, 1], [1, −1]]·[swing, lift]
-    #: (SPEC §2; reproduces paper Table 1: two 1.0 N·m units give 1.5 N·m at the differential joint).
+    #: (reproduces paper Table 1: two 1.0 N·m units give 1.5 N·m at the differential joint).
     differential_coefficient: float = 0.75
     #: Proportional gain Kp [V/rad of motor angle].  Assumed (the paper gives no gains): 3 V/rad is a
     #: joint stiffness of Kp·K/R·N² = 181 N·m/rad per unit, so the 0.5 N·m Coulomb friction of a unit
@@ -147,51 +147,51 @@ class DriveConstants:
 
 @dataclass(frozen=True)
 class MassConstants:
-    """Masses of the robot's parts (SPEC §2 assumptions; paper Table 2 for the electronics).
+    """Masses of the robot's parts (assumed; paper Table 2 for the electronics).
 
     Reference total with the initial structure: 0.40 + 2.0 + 6·(0.10 + 0.25 + 0.20·0.16 + 0.12
     + 0.30·0.12 + 0.02) = 5.748 kg.
     """
 
-    #: Body shell at the reference width [kg] (assumed, SPEC §2).
+    #: Body shell at the reference width [kg] (assumed).
     body_shell: float = 0.40
-    #: Reference body width for ``body_shell`` [m] (SPEC §2: width of the initial structure).
+    #: Reference body width for ``body_shell`` [m] (width of the initial structure).
     body_reference_width: float = 0.14
     #: Electronics and battery box [kg] (paper Table 2, fixed).
     electronics: float = 2.0
-    #: 4th-DOF (body-module) unit, on the body at each attachment point [kg] (assumed, SPEC §2).
+    #: 4th-DOF (body-module) unit, on the body at each attachment point [kg] (assumed).
     body_module_unit: float = 0.10
-    #: Differential joint housing with its two motor units, at the hip [kg] (assumed, SPEC §2).
+    #: Differential joint housing with its two motor units, at the hip [kg] (assumed).
     differential_unit: float = 0.25
-    #: Knee motor unit, at the femur end [kg] (assumed, SPEC §2).
+    #: Knee motor unit, at the femur end [kg] (assumed).
     knee_unit: float = 0.12
-    #: Femur tube, per metre of femur length [kg/m] (assumed, SPEC §2).
+    #: Femur tube, per metre of femur length [kg/m] (assumed).
     femur_per_m: float = 0.20
-    #: Tibia with its spring-damper, per metre of tibia length [kg/m] (assumed, SPEC §2).
+    #: Tibia with its spring-damper, per metre of tibia length [kg/m] (assumed).
     tibia_per_m: float = 0.30
-    #: Spherical foot [kg] (assumed, SPEC §2).
+    #: Spherical foot [kg] (assumed).
     foot: float = 0.02
 
 
 @dataclass(frozen=True)
 class GeometryConstants:
-    """Fixed geometry (paper Tables 1–2, SPEC §2)."""
+    """Fixed geometry (paper Tables 1–2)."""
 
     #: Body shell length [m] (paper Table 1: robot length 400 mm).
     body_length: float = 0.40
     #: X distance between the outer pairs of coxa joints [m] (paper Table 2, fixed: 320 mm).
     leg_span_x: float = 0.32
-    #: Body shell height [m] (assumed, SPEC §2).
+    #: Body shell height [m] (assumed).
     body_height_shell: float = 0.05
-    #: Body shell width margin beyond the widest pair of attachment points [m] (SPEC §2).
+    #: Body shell width margin beyond the widest pair of attachment points [m].
     body_width_margin: float = 0.04
     #: Electronics box size (x, y, z) [m] (paper Table 2: 100 × 50 × 50 mm).
     electronics_size: tuple[float, float, float] = (0.10, 0.05, 0.05)
     #: Payload box footprint (x, y) and height [m] on top of the body (assumed: a compact block).
     payload_size: tuple[float, float, float] = (0.10, 0.10, 0.04)
-    #: Foot sphere radius [m] (SPEC §2).
+    #: Foot sphere radius [m].
     foot_radius: float = 0.015
-    #: Foot spring-damper travel, each way [m] (SPEC §2: ±0.01 m).
+    #: Foot spring-damper travel, each way [m] (±0.01 m).
     foot_travel: float = 0.01
     #: Visual/collision radius of the femur tube [m] (assumed; 3D-printed PLA/Al tubes).
     segment_radius: float = 0.008
@@ -259,10 +259,10 @@ class WalkingConstants:
 
 @dataclass(frozen=True)
 class SimulationConstants:
-    """Integration and protocol settings (SPEC §2–§3)."""
+    """Integration and protocol settings."""
 
     #: Physics step [s].  Chosen by convergence (``benchmarks/timestep_convergence.py``: 23 designs, the Eq. 13
-    #: fitness against a 0.125 ms step): SPEC §2's 1 ms is not converged for stiff, heavily damped feet (the
+    #: fitness against a 0.125 ms step): a 1 ms step is not converged for stiff, heavily damped feet (the
     #: paper's optimised 19.6 kN/m, 319 N·s/m on a 20 g foot: the foot hops at ≈ 31 Hz on flat ground, unloaded
     #: in 17 % of mid-stance samples, and slides 1.4 mm per stance; gone at 0.5 ms and below), deviating by
     #: 0.23 in median and up to 0.63, which an optimiser exploits; 0.5 ms deviates by 0.023 in median (90 % of
@@ -270,7 +270,7 @@ class SimulationConstants:
     timestep: float = 0.0005
     #: Walking algorithm, IK and output sample rate [Hz] (paper §3).
     control_rate_hz: float = 100.0
-    #: Gait cycle period [s], one value for all morphologies (SPEC §3, paper §4.4: "the highest speed at which
+    #: Gait cycle period [s], one value for all morphologies (paper §4.4: "the highest speed at which
     #: the robot can follow the trajectory of the foot without any error").  The fastest period on a 50 ms grid
     #: at which the initial structure follows its foot trajectory on all three optimisation scenarios (flat,
     #: ±30°): no IK failure, no drive at its voltage limit for more than 1 % of the window, feet off the ground
@@ -283,9 +283,9 @@ class SimulationConstants:
     #: and ±30°): after 0.25 s the body moves at 0.5–0.7 mm/s and the measured objectives agree with a
     #: 0.5 s settle to four digits.
     settle_s: float = 0.25
-    #: Gait cycles run before measuring (SPEC §3).
+    #: Gait cycles run before measuring.
     warmup_cycles: int = 1
-    #: Measured gait cycles (SPEC §3 default).
+    #: Measured gait cycles (default).
     measured_cycles: int = 3
     #: MuJoCo integrator: implicit in velocity, so the stiff, heavily damped feet stay stable.
     integrator: str = "implicitfast"
@@ -312,7 +312,7 @@ class SimulationConstants:
     #: Constraint Jacobian storage: sparse measured faster than dense for this 36-DOF robot (one 3-scenario
     #: set 0.56 s against 0.74 s).
     jacobian: str = "sparse"
-    #: Tilt of the body from its slope-aligned nominal orientation that counts as a fall [rad] (SPEC §5).
+    #: Tilt of the body from its slope-aligned nominal orientation that counts as a fall [rad].
     fall_tilt_rad: float = 0.7853981633974483  # 45°
 
     def __post_init__(self) -> None:

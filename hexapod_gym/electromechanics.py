@@ -1,14 +1,14 @@
-"""Motor, driver and battery equations (paper §3, Eq. 2; SPEC §2), as pure array functions.
+"""Motor, driver and battery equations (paper §3, Eq. 2), as pure array functions.
 
 Motor side (one of 24 identical units; ``force`` and ``velocity`` are MuJoCo's ``actuator_force`` and
 ``actuator_velocity``, i.e. the motor-shaft torque [N·m] and speed [rad/s]):
 
 * armature current ``i = τ / (η·Kt)`` [A], η the gearhead efficiency (``MotorConstants``; inductance
-  negligible at the 0.5 ms step, SPEC §2);
+  negligible at the 0.5 ms step);
 * terminal voltage ``v = R·i + Ke·ω`` [V];
 * unit output torque ``τ_out = N·τ`` [N·m] (N = 134).
 
-Battery (paper Table 2): ``U_bat = U₀ − R_int·I_sum``.  Battery current (SPEC §2):
+Battery (paper Table 2): ``U_bat = U₀ − R_int·I_sum``.  Battery current:
 
 * ``driver="linear"`` (default): linear drivers draw each armature current from the battery,
   ``I_sum = Σ|i_k|``;

@@ -1,4 +1,4 @@
-"""When a run ends early: the fall and divergence rules of a simulation (SPEC §3), in one place.
+"""When a run ends early: the fall and divergence rules of a simulation, in one place.
 
 A control period just simulated is judged from its end state (qpos, qvel), its last sensordata, MuJoCo's
 warning counters of the period and its clock:

@@ -56,10 +56,10 @@ __all__ = ["EvaluationSettings", "Settings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLE
 EQ12_WEIGHTS: dict[str, float] = {"energy": 1.0, "dexterity": 1.0, "rotation": 1.0, "torque": 1.0}
 
 
-#: Upper bound of ``measured_cycles``.  A simulation pre-allocates its records (the 1 kHz drive record is
-#: most of it): measured 1.1 MB and 0.045 s per measured cycle and process (peak RSS of ``simulate``, 1 against
-#: 41 cycles, 2-core machine under load), so 100 cycles hold ≈ 115 MB per worker and take ≈ 5 s per scenario,
-#: against the paper's 3; far more is a typo, not a protocol (100 000 cycles would need ≈ 110 GB).
+#: Upper bound of ``measured_cycles``.  A simulation pre-allocates its records (the physics-rate drive record is
+#: most of it): about 1.1 MB per measured cycle and process (peak RSS of ``simulate``, 1 against 41 cycles),
+#: so 100 cycles hold ≈ 115 MB per worker, against the paper's 3; far more is a typo, not a protocol
+#: (100 000 cycles would need ≈ 110 GB).
 MAX_MEASURED_CYCLES = 100
 
 

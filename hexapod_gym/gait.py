@@ -15,7 +15,7 @@ Foot trajectory of each leg over one cycle, body frame, relative to its trajecto
   ``s ∈ [0, 1]``: ``z = h·sin πs`` or ``z = h·(1 − cos 2πs)/2`` (``WalkingConstants.swing_profile``).
 
 The protocol: settle (targets held at the gait's first sample), ``warmup_cycles`` cycles, then
-``measured_cycles`` cycles (SPEC §3).
+``measured_cycles`` cycles.
 """
 
 from __future__ import annotations

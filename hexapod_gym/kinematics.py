@@ -1,4 +1,4 @@
-"""Analytic forward and inverse kinematics of one Szabad(ka)-III leg (paper §2, SPEC §2–§3).
+"""Analytic forward and inverse kinematics of one Szabad(ka)-III leg (paper §2).
 
 Leg frame: origin at the hip (coxa length 0: swing and lift share one point), after the 4th-DOF
 body-module joint; x forward, y to the left, z up.  ``side`` is +1 for a left leg, −1 for a right one,

@@ -1,4 +1,4 @@
-"""Where the six legs are and where their feet walk, from a morphology (paper §4.2, Fig. 5; SPEC §2–§3).
+"""Where the six legs are and where their feet walk, from a morphology (paper §4.2, Fig. 5).
 
 Legs are named as in the hexapod literature: ``L1 L2 L3`` on the left (front, middle, rear) and
 ``R1 R2 R3`` on the right.  Front and rear legs share the *outer* parameters (lateral-axis symmetry,
@@ -65,7 +65,7 @@ def leg_layout(m: Morphology, constants: PhysicalConstants) -> LegLayout:
 
     conv = constants.walking
     centre = np.zeros((6, 3))
-    # Outer x offset +: front feet forward and rear feet backward ("away", SPEC §3), or both forward.
+    # Outer x offset +: front feet forward and rear feet backward ("away"), or both forward.
     outer_dir = _FORE_AFT if conv.outer_x_offset == "away" else np.ones(6)
     centre[:, 0] = attach[:, 0] + np.where(_IS_OUTER, outer_dir * m.outer_trajectory_x_offset,
                                            m.inner_trajectory_x_offset)

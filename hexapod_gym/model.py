@@ -1,11 +1,11 @@
-"""Build the MuJoCo model of one morphology on one scenario with ``mujoco.MjSpec`` (SPEC §2).
+"""Build the MuJoCo model of one morphology on one scenario with ``mujoco.MjSpec``.
 
 The topology is the same for every morphology (so models can be batched later): a floating body
 with the electronics box, the payload box and the six 4th-DOF units; per leg a body-module joint
 (4th DOF, about the body's lateral axis), the swing and lift joints of the differential (one point,
 coxa length 0), the knee, and a passive prismatic foot spring-damper ending in a spherical foot.
 
-Electromechanics (paper §3, Table 1–2; SPEC §2): 24 identical motor-reductor units, each a MuJoCo
+Electromechanics (paper §3, Table 1–2): 24 identical motor-reductor units, each a MuJoCo
 ``dcmotor`` actuator (gear 134 to its unit output, on-board PD position controller whose voltage is
 clamped to the battery voltage).  The body-module and knee units drive their joint; the two units of
 a differential drive fixed tendons ``A = g·(swing + lift)`` and ``B = g·(swing − lift)``, so the joint
@@ -38,7 +38,7 @@ _ROBOT_TYPE, _ROBOT_AFFINITY = 2, 0
 
 
 def differential_matrix(g: float) -> np.ndarray:
-    """``G`` with motor-unit output angles ``[mA, mB] = G·[swing, lift]`` (SPEC §2)."""
+    """``G`` with motor-unit output angles ``[mA, mB] = G·[swing, lift]``."""
     return g * np.array([[1.0, 1.0], [1.0, -1.0]])
 
 
@@ -88,7 +88,7 @@ def _pitch_quat(slope_rad: float) -> np.ndarray:
 
 
 def dcmotor_gains(c: PhysicalConstants) -> tuple[float, float, float]:
-    """Torque-space (kp, ki, kd) of MuJoCo's dcmotor for the voltage-mode PD of SPEC §2.
+    """Torque-space (kp, ki, kd) of MuJoCo's dcmotor for the voltage-mode PD of ``DriveConstants``.
 
     The drive applies ``v = Kp·e + Ki·∫e − Kd·ω`` (motor side), clamped to ±U_bat, to a motor with
     ``τ = K/R·(v − K·ω)`` (``τ``: the torque that reaches the gear train, ``η·Kt·i``; here ``K/R`` stands for
@@ -146,7 +146,7 @@ _VISUAL = dict(contype=0, conaffinity=0)
 
 
 def _solver_options(spec: mujoco.MjSpec, c: PhysicalConstants) -> None:
-    """Integrator, constraint solver and gravity (``SimulationConstants``, SPEC §2)."""
+    """Integrator, constraint solver and gravity (``SimulationConstants``)."""
     sim = c.simulation
     spec.option.timestep = sim.timestep
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{sim.integrator.upper()}")

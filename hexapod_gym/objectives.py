@@ -1,9 +1,9 @@
 """The paper's objective functions (§4.1, Eq. 2–10) as pure functions of arrays, and their trace adapter.
 
-Every function takes plain arrays of the *measured window* (SPEC §3) and returns a number; nothing
+Every function takes plain arrays of the *measured window* and returns a number; nothing
 here simulates.  ``objectives_from_trace`` applies them to a :class:`~hexapod_gym.trace.Trace`.
 
-Conventions (SPEC §5):
+Conventions:
 
 * positions are in the *slope frame*: x along the walking direction on the ground, y lateral, z along
   the ground normal; Δx is the distance travelled along the slope;
@@ -77,7 +77,7 @@ def cost_of_transport(power, dt: float, displacement: float, mass: float,
 
 
 def dexterity(ik_failed, penalty: float = 10.0) -> float:
-    """f_d = penalty × fraction of IK evaluations that failed [-] (paper Eq. 5, graded as in SPEC §5).
+    """f_d = penalty × fraction of IK evaluations that failed [-] (paper Eq. 5, graded).
 
     0 when every commanded foot position of the window was reached; ``penalty`` when none was.  Not
     normalised in the fitness.

@@ -40,7 +40,10 @@ def plot_convergence(history, path, *, initial_fitness: float | None = None, tit
     ax.scatter(n, shown, s=6, alpha=0.35, color="tab:gray", label="evaluation (clipped at the 95th percentile)")
     ax.plot(n, np.minimum.accumulate(f), color="tab:blue", lw=2, label="best so far")
     if initial_fitness is not None:
-        ax.axhline(initial_fitness, color="tab:red", ls="--", lw=1, label=f"initial structure ({initial_fitness:g})")
+        # the search starts from the initial structure projected into the search box (it lies outside for three
+        # parameters), so the first evaluation is not this value: the label says which one the line is
+        ax.axhline(initial_fitness, color="tab:red", ls="--", lw=1,
+                   label=f"initial structure ({initial_fitness:g}; the search starts from it clipped into the box)")
     if "phase" in history.columns:
         for ph, grp in history.groupby("phase", sort=False):
             ax.axvline(grp.index.min() + 1, color="k", lw=0.5, alpha=0.4)

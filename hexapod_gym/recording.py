@@ -1,4 +1,4 @@
-"""The record of a running simulation: pre-allocated buffers, one row per control period (SPEC §3).
+"""The record of a running simulation: pre-allocated buffers, one row per control period.
 
 Per period: the body and joint state once (100 Hz, paper §3), MuJoCo's sensordata after every physics step
 (the energy integrates the battery power at the physics rate; the motor torques and speeds are views of it,

@@ -1,4 +1,4 @@
-"""Scenarios: the terrain, load and gait a morphology is evaluated on (paper §4.4, SPEC §4)."""
+"""Scenarios: the terrain, load and gait a morphology is evaluated on (paper §4.4)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """The scenario catalogue: named scenarios with their Gymnasium ids, the paper's optimisation set and its
-54-scenario validation grid (paper §4.4, §5.2, §5.5; SPEC §4)."""
+54-scenario validation grid (paper §4.4, §5.2, §5.5)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The simulation loop: gait targets in, 100 Hz trace out (paper §3; SPEC §2–§3).
+"""The simulation loop: gait targets in, 100 Hz trace out (paper §3).
 
 Per control period (10 ms): the drives move their set-points linearly to the period's new motor
 set-points over the period's physics steps (20 of 0.5 ms; the dcmotor PD runs inside each step, in C; they are one
@@ -346,7 +346,7 @@ def simulate(morphology: Morphology | dict | None = None, scenario: Scenario = S
 
     ``morphology``: a ``Morphology``, a mapping of any subset of parameter names, a 19-vector, or
     ``None`` for the initial structure.  ``cycle_period_s`` and ``measured_cycles`` default to the
-    constants' protocol (SPEC §3).  ``driver``: ``"linear"`` (battery current Σ|i|) or ``"pwm"``.
+    constants' protocol.  ``driver``: ``"linear"`` (battery current Σ|i|) or ``"pwm"``.
     """
     return Simulation(morphology, scenario, constants=constants, cycle_period_s=cycle_period_s,
                       measured_cycles=measured_cycles, driver=driver, stop_on_fall=stop_on_fall).run()

@@ -82,7 +82,7 @@ class Trace:
     qpos_initial: np.ndarray  #: the state before the first sample (the nominal pose)
     qvel_initial: np.ndarray  #: velocities before the first sample (the robot starts at rest)
     drive_voltage_limit: np.ndarray  #: the battery voltage the drives were clamped to in each period [V], (n,)
-    #: Mean battery power ``U_bat·I_sum`` of each period, the 1 kHz product averaged [W], (n,)
+    #: Mean battery power ``U_bat·I_sum`` of each period, the physics-rate product averaged [W], (n,)
     #: (Simulation.period_power).
     period_power: np.ndarray
     desired_angles: np.ndarray  #: (n, 6, 4) [rad], JOINT_KINDS order
@@ -164,7 +164,7 @@ class Trace:
         """Mean linear acceleration of the body centre over each control period, slope frame [m/s²], (n, 3).
 
         ``(v_k − v_{k−1}) / Δt`` from the 100 Hz velocity samples: the exact average over the period (a box
-        filter, so the 1 kHz foot impacts are averaged rather than point-sampled; aliasing is reduced, not
+        filter, so the physics-rate foot impacts are averaged rather than point-sampled; aliasing is reduced, not
         removed).  Gravity is not included.
         """
         v = np.vstack([self.qvel_initial[None, 0:3], self.qvel[:, 0:3]]) @ self.slope_rotation
@@ -175,7 +175,7 @@ class Trace:
         return self.sensordata[:, self.sensor_body_contact] > 0
 
     # ---------------------------------------------------------------- electromechanics
-    # 100 Hz values are means over each control period of the 1 kHz physics-step values.
+    # 100 Hz values are means over each control period of the physics-step values.
     @cached_property
     def _current_fine(self) -> np.ndarray:
         return em.motor_current(self.actuator_force, self.constants)
@@ -231,7 +231,7 @@ class Trace:
 
     @property
     def battery_power(self) -> np.ndarray:
-        """``U_bat·I_sum`` [W], (n,), mean over each control period of the 1 kHz product (paper Eq. 2)."""
+        """``U_bat·I_sum`` [W], (n,), mean over each control period of the physics-rate product (paper Eq. 2)."""
         return self.period_power
 
     # ---------------------------------------------------------------- legs

@@ -1,4 +1,4 @@
-"""Black-box optimiser plugins for hexapod-gym (SPEC §7).
+"""Black-box optimiser plugins for hexapod-gym.
 
 ``minimize(problem, budget, optimizer="pso", …)`` runs any registered plugin — ``pso`` (the paper's
 particle swarm), ``cmaes`` (the ``cma`` package), ``ga`` (pymoo's real-coded GA), ``random``, and

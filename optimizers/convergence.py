@@ -1,8 +1,8 @@
-"""Convergence rate (CR) of each parameter from an optimisation history (paper §5.3; SPEC §7).
+"""Convergence rate (CR) of each parameter from an optimisation history (paper §5.3).
 
 The paper ranks parameters by the "convergence rate" of its ref. [22] ("how much the parameter converges
 towards the optimum during the optimisation as a function of the fitness value") without a formula.
-**Our definition** (documented as ours, SPEC §7): scale every evaluated point to [0, 1] by the search
+**Our definition** (ours: the paper gives no formula): scale every evaluated point to [0, 1] by the search
 limits, take the best point found ``x*``, and let
 
     CR_i = Spearman rank correlation between |x_i − x*_i| and the fitness, over the evaluated points.

@@ -8,7 +8,7 @@ units, ``r1, r2 ~ U(0, 1)`` drawn afresh for each particle and component)::
     x_i ← x_i + v_i
 
 with ``p_i`` the particle's best point and ``g`` the swarm's best.  The defaults ``w = 0.9, c1 = 0.5,
-c2 = 1.5`` are the settings of the authors' group (SPEC §7); the paper ran 80 × 30 and 120 × 40
+c2 = 1.5`` are the settings of the authors' group; the paper ran 80 × 30 and 120 × 40
 (``popsize × generations``).
 
 Bounds: ``bounds="clip"`` (default) puts a particle that would leave the box on the bound and zeroes the

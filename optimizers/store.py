@@ -20,9 +20,9 @@ write-ahead log ``<store>-wal`` first; after each generation's checkpoint, after
 and at :meth:`RunStore.close` the log is folded into the main file (``PRAGMA wal_checkpoint(TRUNCATE)``,
 which waits for readers in the middle of a read).  So the main file *alone* holds every evaluation up to
 the last checkpointed generation, whenever the process dies; only the generation in flight lives in the
-log until then (each fold costs about one fsync: 17 ms per generation measured on this project's
-2-core machine, under load).  :meth:`RunStore.export` writes a self-contained copy at any time (SQLite's backup API,
-consistent even while a run writes); copy that, not the live file.  Writes are made with SIGINT and SIGTERM
+log until then (each fold costs about one fsync per generation).  :meth:`RunStore.export` writes a
+self-contained copy at any time (SQLite's backup API, consistent even while a run writes); copy that, not the
+live file.  Writes are made with SIGINT and SIGTERM
 deferred, so neither interrupts a transaction half-way.
 
 One writer.  A writer (:meth:`RunStore.create`, ``open(write=True)``) holds an exclusive ``flock`` on the

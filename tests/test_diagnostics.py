@@ -70,7 +70,7 @@ def test_paper_final_structure_stance_feet_do_not_slide(slope):
 
 
 def test_a_1_ms_step_makes_the_stiff_feet_hop():
-    """Negative control for the time step: at SPEC's 1 ms the paper's final structure (19.6 kN/m, 319 N·s/m
+    """Negative control for the time step: at 1 ms the paper's final structure (19.6 kN/m, 319 N·s/m
     on a 20 g foot) hops at about 31 Hz on flat ground — its stance feet lose contact in part of their
     mid-stance samples and slide about 1.4 mm per stance; the default step resolves it (the test above)."""
     coarse = replace(DEFAULT_CONSTANTS, simulation=replace(DEFAULT_CONSTANTS.simulation, timestep=0.001))

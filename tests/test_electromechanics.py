@@ -108,7 +108,7 @@ def test_the_running_supply_gives_the_battery_equations_in_the_loops_forms():
 def test_trace_battery_voltage_and_energy_follow_the_battery_model(initial_traces):
     tr = initial_traces[0.0]
     np.testing.assert_allclose(tr.battery_voltage, 12.0 - 0.2 * tr.battery_current, rtol=0, atol=1e-12)
-    # the per-period power is the mean of the 1 kHz U·I, so it is below U_mean·I_mean (U falls as I rises)
+    # the per-period power is the mean of the physics-rate U·I, so it is below U_mean·I_mean (U falls as I rises)
     assert np.all(tr.battery_power <= tr.battery_voltage * tr.battery_current + 1e-9)
     # the drives were clamped to the sagging battery voltage, not to 12 V
     w = tr.window

@@ -99,7 +99,7 @@ def test_friction_of_the_scenario_is_the_contact_friction():
 
 
 def test_actuator_sensors_are_the_actuator_forces_and_velocities_in_actuator_order():
-    """The simulation records the drives at 1 kHz through these sensors; they must be MuJoCo's own values."""
+    """The simulation records the drives at the physics rate through these sensors; they must be MuJoCo's own values."""
     from hexapod_gym.simulation import Simulation
 
     sim = Simulation(Morphology(), Scenario(slope_deg=15.0))

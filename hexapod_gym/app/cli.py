@@ -145,7 +145,26 @@ def cmd_evaluate(args) -> int:
 _VALIDATE_ROWS = ("rows: energy = f_E [J/m]; energy_norm_paper = f_E − 39·slope_deg (the paper's slope normalisation, "
                   "§5.5); energy_norm_fitted = f_E − c·slope_deg with c fitted to the original structure; torque = "
                   "f_τ [N·m]; rotation = f_r [deg].  In a paired test the slope term cancels: the energy_norm rows "
-                  "have the energy's t and p, only their means differ.")
+                  "have the energy's t and p.")
+
+
+def _energy_norm_note(res) -> str:
+    """How the energy_norm rows' means and medians relate to the energy's, read from the printed table."""
+    import numpy as np
+
+    rows = res.tests.set_index("objective")
+    if "energy" not in rows.index or not res.compared.any():
+        return ""
+    same = lambda col: all(np.isclose(rows.loc[n, col], rows.loc["energy", col], rtol=1e-12, atol=1e-9)  # noqa: E731
+                           for n in ("energy_norm_paper", "energy_norm_fitted"))
+    means, medians = same("mean_original") and same("mean_candidate"), same("median_original") and same(
+        "median_candidate")
+    if means and not medians:
+        return ("the energy_norm rows' means equal the energy's (the compared slopes average 0°, so the slope term "
+                "shifts no mean); their medians differ.")
+    if means and medians:
+        return "the energy_norm rows' means and medians equal the energy's (every compared slope is 0°)."
+    return "the energy_norm rows' means and medians are the energy's shifted by the slope term."
 
 
 #: ``validate --quick``: every 9th scenario of the grid (6 of 54, slopes −40…40°) with one measured cycle — a
@@ -170,6 +189,9 @@ def cmd_validate(args) -> int:
     with pd.option_context("display.width", 200, "display.float_format", "{:.4g}".format):
         print(res.tests.to_string(index=False))
     print(_VALIDATE_ROWS)
+    note = _energy_norm_note(res)
+    if note:
+        print(note)
     print(f"slope coefficient of the energy: fitted {res.fitted_slope_coefficient:.3g} J/m/deg "
           f"(paper: {PAPER_SLOPE_COEFFICIENT:g}); scenarios excluded (a structure fell, diverged or made no progress): "
           f"{res.excluded}")

@@ -1,4 +1,4 @@
-"""The hexapod problem: minimise the paper's multi-scenario fitness of a morphology (SPEC §7).
+"""The hexapod problem: minimise the paper's multi-scenario fitness of a morphology.
 
 One evaluation simulates the built-in gait (the environments' zero-action episode) in each weighted
 scenario and returns ``Σ_s W_s·f_s``, with ``f_s`` each scenario's fitness as

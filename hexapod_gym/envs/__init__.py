@@ -1,4 +1,4 @@
-"""Gymnasium registration of every Szabad(ka)-III scenario (SPEC §4, §6)."""
+"""Gymnasium registration of every Szabad(ka)-III scenario."""
 
 from __future__ import annotations
 

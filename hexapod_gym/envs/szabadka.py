@@ -110,9 +110,10 @@ class SzabadkaEnv(gym.Env):
     Truncated after the last measured sample; terminated when the body touches the ground, tilts more
     than 45° from its nominal orientation, or the simulation diverges.  The final ``info`` carries
     ``objectives`` (a dict), ``fitness``, ``flags`` and, unless ``trace_in_info=False``, ``trace``: the
-    episode's :class:`~hexapod_gym.trace.Trace` (numpy arrays, 100 Hz state and 1 kHz drives; its
-    ``to_frame()`` is the pandas DataFrame of the outputs, built only when asked for, ≈ 4 ms; pickled, as an
-    async vector env sends it, a 445-sample episode's trace is 2.4 MB).
+    episode's :class:`~hexapod_gym.trace.Trace` (numpy arrays: the state at the 100 Hz control rate, the drives
+    at the physics rate, 2 kHz on the default 0.5 ms step; its ``to_frame()`` is the pandas DataFrame of the
+    outputs, built only when asked for).  An async vector env pickles the trace to send it: pass
+    ``trace_in_info=False`` where it is not needed.
 
     ``spec.max_episode_steps`` is registered as this length for the default protocol (the id's scenario, 3 measured
     cycles), computed from the gait plan: a longer protocol (``measured_cycles`` > 3, a longer ``cycle_period_s``)
@@ -132,7 +133,7 @@ class SzabadkaEnv(gym.Env):
     |----------------------|---------------|--------------------------------------------------------------|
     | ``slope_deg``        | 0             | ground slope, + uphill [deg]                                 |
     | ``payload_kg``       | 0             | payload on the body [kg]                                     |
-    | ``friction``         | 1.0           | foot–ground friction coefficient                             |
+    | ``friction``         | 2.0           | foot–ground friction coefficient (non-slip; the paper's 1.0 slides) |
     | ``gait``             | ``"ripple"``  | ``ripple``, ``tripod`` or ``wave``                           |
     | ``morphology``       | initial       | the morphology before any ``reset`` option                   |
     | ``measured_cycles``  | 3             | measured gait cycles                                         |

@@ -8,7 +8,7 @@ Each adapter is its own module, imported on demand (the tools are optional extra
 * :mod:`optimizers.integrations.ioh` — ``IOHProblem``: an ``ioh`` problem whose loggers write
   IOHanalyzer data while any optimiser runs; extra ``[ioh]``.
 * :mod:`optimizers.integrations.pymoo` — ``PymooProblem``: a vectorised pymoo ``Problem`` evaluated
-  on our executors, for any pymoo algorithm (pymoo is a core dependency).
+  on our executors, for any pymoo algorithm (pymoo comes with the `ga` and `mo` extras).
 """
 
 __all__: list[str] = []
