@@ -67,3 +67,10 @@ nav:
   - API reference: api.md
   - Changelog: changelog.md
   - How to cite: cite.md
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+extra_css:
+  - stylesheets/extra.css

@@ -35,14 +35,22 @@ _FIGURES = "reference"
 
 # ---------------------------------------------------------------------------------------------- tables
 def parameters_table() -> str:
+    """One table per group (structural, spring-damper, walking), in the package's order."""
     from hexapod_gym.morphology import PARAMETERS
 
-    rows = ["| # | name | meaning (paper Table 2) | group | unit | initial | search limits | physically valid |",
-            "|---|---|---|---|---|---|---|---|"]
-    for i, p in enumerate(PARAMETERS):
-        rows.append(f"| {i} | `{p.name}` | {p.description} | {p.group.replace('_', '-')} | {p.unit.replace('*', '·')} "
-                    f"| {p.initial:g} | [{p.lower:g}, {p.upper:g}] | {p.valid_range_text().replace('*', '·')} |")
-    return "\n".join(rows)
+    titles = {"structural": "Structural", "spring_damper": "Foot spring-damper", "walking": "Walking algorithm"}
+    out = []
+    for group in dict.fromkeys(p.group for p in PARAMETERS):
+        out += [f"### {titles.get(group, group)}", "",
+                "| name | meaning (paper Table 2) | unit | initial | search limits | physically valid |",
+                "|---|---|---|---|---|---|"]
+        for p in PARAMETERS:
+            if p.group == group:
+                unit = p.unit.replace("*", "·")
+                out.append(f"| `{p.name}` | {p.description} | {unit} | {p.initial:g} | [{p.lower:g}, {p.upper:g}] "
+                           f"| {p.valid_range_text().replace('*', '·')} |")
+        out.append("")
+    return "\n".join(out)
 
 
 def scenarios_table() -> str:
@@ -137,9 +145,14 @@ def _help(parser: argparse.ArgumentParser) -> str:
             os.environ["COLUMNS"] = old
 
 
-def csv_table(path: str) -> str:
+def csv_table(arg: str) -> str:
+    """``PATH`` or ``PATH col1,col2``: the file's rows, all columns or the named ones."""
+    path, _, cols = arg.partition(" ")
     with open(ROOT / path, newline="", encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
+    if cols:
+        keep = [rows[0].index(c) for c in cols.split(",")]
+        rows = [[r[i] for i in keep] for r in rows]
     head, body = rows[0], rows[1:]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(_short(v) for v in r) + " |" for r in body]

@@ -27,7 +27,7 @@ from .scenarios import CATALOGUE, PAPER_SET, VALIDATION_GRID, WeightedScenario
 from .simulation import Simulation, simulate
 from .trace import Trace
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "DEFAULT_CONSTANTS", "PhysicalConstants", "ENV_IDS", "SzabadkaEnv", "ScenarioSetResult", "EvaluationResult",

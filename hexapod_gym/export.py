@@ -27,7 +27,10 @@ and ``robot.png`` (:func:`hexapod_gym.render.snapshot`, which renders with the d
 ``hexapod-gym export --paper-optimum --out design/`` is the command.
 
 MuJoCo's viewer opens the file: ``python -m mujoco.viewer --mjcf=design/robot.xml`` (it needs a display;
-the tests load the file with ``mujoco.MjModel.from_xml_path``, which is what the viewer does with it).
+the tests load the file with ``mujoco.MjModel.from_xml_path``, which is what the viewer does with it).  The file
+holds the robot, its motors and their position controllers, but not the gait: the joint targets of every control
+period are computed in Python (:mod:`hexapod_gym.gait`).  Stepped on its own, as the viewer does, every target
+stays 0 and the robot sinks to the ground; ``hexapod-gym render`` shows it walking.
 """
 
 from __future__ import annotations
@@ -219,7 +222,9 @@ def _markdown(sheet, morphology: Morphology, scenario: Scenario) -> str:
         part = part.drop(columns="section").assign(
             value=[v if isinstance(v, str) else f"{v:.6g}" for v in part["value"]])  # 6 digits here, all in the CSV
         lines += [f"## {section}", "", part.to_markdown(index=False, colalign=("left", "right", "left", "left")), ""]
-    lines += ["Open the model: `python -m mujoco.viewer --mjcf=robot.xml`.", ""]
+    lines += ["Open the model: `python -m mujoco.viewer --mjcf=robot.xml`.  It holds no gait (the joint targets of "
+              "each control period are computed in Python), so stepped in the viewer the robot sinks to the ground; "
+              "`hexapod-gym render` shows it walking.", ""]
     return "\n".join(lines)
 
 

@@ -242,7 +242,8 @@ def cmd_export(args) -> int:
     written = [done.mjcf, done.sheet_csv, done.sheet_md, done.morphology_json]
     written += [done.picture] if done.picture else []
     print("written: " + ", ".join(str(p) for p in written))
-    print(f"open it: python -m mujoco.viewer --mjcf={done.mjcf}")
+    print(f"open it: python -m mujoco.viewer --mjcf={done.mjcf} (the gait runs in Python, not in the file: "
+          "stepped in the viewer the robot sinks; hexapod-gym render shows it walking)")
     return 0
 
 
