@@ -12,7 +12,7 @@ Writes to ``--out``:
 - ``samples.csv``: the memory samples of every run, one every 10 s (run, t_s, rss_mb);
 - ``report.md``: the table, and whether all the runs gave the same history.
 
-Memory is in MB of 10⁶ bytes (``batch_probes``' VmHWM figures, the README's batch table, are in MiB).
+Memory is in MB of 10⁶ bytes (``batch_probes``' VmHWM figures, ``speed_batch.csv``'s, are in MiB).
 
 ``--quick``: budget 12 on flat ground with one measured cycle (with ``--paired``: a history of that problem; its
 test runs both).  Linux only (``/proc``).

@@ -19,7 +19,7 @@ paper's own evidence:
   [mm] (initial and final structure), ``up40`` the initial structure's progress on 40° uphill;
 * ``t3``: the wall time of one 3-scenario evaluation [s] (median of 3; a longer cycle costs time).
 
-``python benchmarks/paper_conventions.py`` runs every variant (≈ 2 minutes on one core per 10 variants);
+``python benchmarks/paper_conventions.py`` runs every variant;
 ``--quick`` runs the defaults with one measured cycle (the smoke test); ``--variants a,b`` picks some.
 Results: ``benchmarks/results/paper_conventions/study.csv`` and a Markdown table printed and written beside it.
 """

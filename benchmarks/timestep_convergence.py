@@ -11,7 +11,7 @@ final structure on flat ground — the median sliding of its stance feet (``diag
 fraction of its mid-stance samples with no normal force on the foot (a foot that hops) — at each step.
 
 Outputs (``--out``): ``designs.csv`` (one row per design: fitness and time at each step), ``summary.csv`` and
-``report.md``.  ``python benchmarks/timestep_convergence.py`` (≈ 3 minutes on 2 cores) or ``--quick`` (two
+``report.md``.  ``python benchmarks/timestep_convergence.py`` or ``--quick`` (two
 designs, flat ground, one measured cycle, two steps).
 """
 

@@ -12,7 +12,8 @@ time, so a change of the package or a re-run of a report changes the site.
 * ``<!-- quote: PATH -->``: a Markdown report of the repository, its headings moved under the page's, its figures
   copied into the site; ``<!-- quote-optional: PATH -->`` the same, or a note when the file is not there (a
   folder: its ``report.md``, else its first ``*.md``);
-* ``<!-- file: PATH LANG -->``: a file of the repository as a code block (an example, ``CITATION.cff``).
+* ``<!-- file: PATH LANG -->``: a file of the repository as a code block (an example, ``CITATION.cff``);
+* ``<!-- value: GROUP.FIELD [UNIT] -->``, anywhere in a line: a constant's default (``hexapod_gym/constants.py``).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from mkdocs.structure.files import File
 
 ROOT = Path(__file__).resolve().parents[1]
 _DIRECTIVE = re.compile(r"^<!-- (table|cli|csv|quote|quote-optional|file)(?::\s*(.*?))? -->$", re.M)
+_SPHINX_ROLE = re.compile(r":(?:py:)?(?:meth|class|func|mod|data|attr|obj|exc):(?=<code)")
 #: where the figures of quoted reports go in the site
 _FIGURES = "reference"
 
@@ -220,13 +222,36 @@ def _directive(kind: str, arg: str | None) -> str:
     return quote_report(found)
 
 
+#: ``<!-- value: simulation.timestep ms -->``: a field of ``DEFAULT_CONSTANTS`` (or a property such as
+#: ``simulation.substeps``), in the unit given after it
+_VALUE = re.compile(r"<!-- value: ([\w.]+)(?: (ms|mm|deg|Hz))? -->")
+_SCALE = {None: 1.0, "ms": 1e3, "mm": 1e3, "Hz": None, "deg": 180 / 3.141592653589793}
+
+
+def constant_value(path: str, unit: str | None = None) -> str:
+    from hexapod_gym.constants import DEFAULT_CONSTANTS
+
+    value = DEFAULT_CONSTANTS
+    for part in path.split("."):
+        value = getattr(value, part)
+    if unit == "Hz":  # a time step [s] as a rate
+        return f"{1 / value:g} Hz"
+    return f"{value * _SCALE[unit]:.6g}" + (f" {unit}" if unit else "")
+
+
 def expand(markdown: str) -> str:
+    markdown = _VALUE.sub(lambda m: constant_value(m.group(1), m.group(2)), markdown)
     return _DIRECTIVE.sub(lambda m: _directive(m.group(1), m.group(2)), markdown)
 
 
 # ---------------------------------------------------------------------------------------------- MkDocs events
 def on_page_markdown(markdown, page, config, files):
     return expand(markdown)
+
+
+def on_page_content(html, page, config, files):
+    """Docstrings written for Sphinx mark references as ``:class:`Name```; the reference reads as plain code here."""
+    return _SPHINX_ROLE.sub("", html)
 
 
 def on_files(files, config):

@@ -22,7 +22,7 @@ in the arena of the thread that freed it, and the threads of a batched optimisat
 that the next generation does not reuse: a 1200-evaluation main job on 2 threads grew from 0.53 to 0.90 GB
 resident (peak 0.92 GB).  :meth:`BatchSimulation.run` therefore ends with :func:`release_freed_memory` (glibc's
 ``malloc_trim(0)``); the same run then stayed at a median 0.39 GB (peak 0.46 GB), with the same history
-(README, "The main job, batched").
+(``benchmarks/reference/main_job_memory/``).
 """
 
 from __future__ import annotations

@@ -231,7 +231,7 @@ class WalkingConstants:
     """Readings of the walking algorithm that the paper leaves open (§3, §4.2, Table 6, Fig. 5).
 
     Each is a named convention; ``benchmarks/paper_conventions.py`` evaluates the paper's own structures
-    under every reading and the README records which one the evidence supports.
+    under every reading, and the documentation's conventions page records which one the evidence supports.
     """
 
     #: Vertical profile of a swing over its phase s ∈ [0, 1]: ``"cosine"``, z = h·(1 − cos 2πs)/2 (zero

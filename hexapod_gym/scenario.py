@@ -70,5 +70,5 @@ class Scenario:
 
     @property
     def label(self) -> str:
-        """A short human-readable name, e.g. ``slope=+30° payload=0 kg friction=1 ripple``."""
+        """A short human-readable name, e.g. ``slope=+30° payload=0 kg friction=2 ripple``."""
         return f"slope={self.slope_deg:+g}° payload={self.payload_kg:g} kg friction={self.friction:g} {self.gait}"

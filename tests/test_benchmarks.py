@@ -1,4 +1,4 @@
-"""Every benchmark script runs end to end in its quick mode (the numbers are judged in the README, not here)."""
+"""Every benchmark script runs end to end in its quick mode (the numbers are judged in the reports)."""
 
 from __future__ import annotations
 
@@ -42,7 +42,7 @@ def test_simulation_speed_quick(tmp_path):
 
 
 def test_batch_paired_gives_each_backend_s_rate_and_checks_they_agree(tmp_path):
-    """``batch_paired.py POINTS REPEATS KINDS`` (the README's tool for comparing two versions): one JSON line
+    """``batch_paired.py POINTS REPEATS KINDS`` (the tool for comparing two versions): one JSON line
     with a rate per backend and repeat, the 2-thread raw rollout, and the fitnesses every backend agreed on."""
     import json
 
@@ -153,7 +153,7 @@ def test_timestep_convergence_quick(tmp_path):
 
 
 def test_the_shipped_optimizer_comparison_is_one_consistent_run():
-    """The README's comparison table comes from ``benchmarks/reference/optimizer_comparison/``: its IOHprofiler
+    """The documentation's comparison report is ``benchmarks/reference/optimizer_comparison/``: its IOHprofiler
     export reads by IOHanalyzer's rules and holds each of the 45 runs' best, which is the run's final in
     ``final.csv``, whose per-optimiser median is ``final_table.csv``'s."""
     from optimizers.integrations.ioh import read_analyzer_data

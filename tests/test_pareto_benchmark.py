@@ -1,4 +1,4 @@
-"""``benchmarks/pareto_comparison.py`` runs end to end in its quick mode (numbers are judged in the README)."""
+"""``benchmarks/pareto_comparison.py`` runs end to end in its quick mode (numbers are judged in its report)."""
 
 from __future__ import annotations
 

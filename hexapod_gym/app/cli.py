@@ -163,7 +163,8 @@ def _energy_norm_note(res) -> str:
         return ("the energy_norm rows' means equal the energy's (the compared slopes average 0°, so the slope term "
                 "shifts no mean); their medians differ.")
     if means and medians:
-        return "the energy_norm rows' means and medians equal the energy's (every compared slope is 0°)."
+        return ("the energy_norm rows' means and medians equal the energy's (the compared slopes' mean and median "
+                "are 0°).")
     return "the energy_norm rows' means and medians are the energy's shifted by the slope term."
 
 
@@ -304,7 +305,7 @@ def _add_pareto_parser(sub) -> None:
                                    "(front.csv), hypervolume over evaluations, figures and renders.")
     m.add_argument("--optimizer", help="nsga2 (default), nsga3, smsemoa, moead, mo-random, or any registered "
                    "optimiser (a single-objective one minimises Eq. 13)")
-    _add_run_args(m, budget="about 10 minutes on 2 cores", population="40", out="pareto-<optimizer>")
+    _add_run_args(m, budget="30 generations of the population", population="40", out="pareto-<optimizer>")
     m.add_argument("--objective", action="append", metavar="NAME",
                    help="an objective (repeatable; default: energy, rotation, torque — Eq. 12's)")
     m.add_argument("--optimum", metavar="SUMMARY_JSON", help="mark this design (e.g. an optimize run's "
@@ -347,9 +348,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "run directory: store, history (CSV, Parquet), summary.json and figures.  The run "
                                    "directory is printed first; progress goes to stderr.")
     o.add_argument("--optimizer", help="a registered optimiser: two-step (default), pso, cmaes, ga, "
-                   "random, ng:<nevergrad name>, or a plugin")
+                   "random, ng:<nevergrad name>, optuna:<Optuna sampler>, or a plugin")
     o.add_argument("--inner", help="the inner optimiser of two-step (default: pso)")
-    _add_run_args(o, budget=f"{DEFAULT_BUDGET}: about 10 minutes on 2 cores",
+    _add_run_args(o, budget=f"{DEFAULT_BUDGET}",
                   population=f"{DEFAULT_POPULATION}, --paper 80; cmaes: its own 4 + 3 ln d unless given",
                   out="<optimizer>")
     o.add_argument("--paper", action="store_true",
