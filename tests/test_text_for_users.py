@@ -35,7 +35,8 @@ def _tracked_text_files():
         pytest.skip("not a git checkout")
     for name in out.stdout.splitlines():
         path = ROOT / name
-        if path.suffix in _SKIP_SUFFIXES or not path.is_file():
+        if path.suffix in _SKIP_SUFFIXES or not path.is_file() or path == Path(__file__).resolve():
+            # this file names the phrases (its samples show what each pattern is for)
             continue
         try:
             yield name, path.read_text(encoding="utf-8")
