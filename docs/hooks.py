@@ -81,7 +81,7 @@ def constants_table() -> str:
                 "| field | default | meaning and source |", "|---|---|---|"]
         for f in fields(cls):
             value = f.default if f.default is not MISSING else f.default_factory()
-            text = comments.get((cls.__name__, f.name), "")
+            text = comments.get((cls.__name__, f.name), "") or "(as the field above)"
             out.append(f"| `{f.name}` | `{value!r}` | {text} |")
         out.append("")
     return "\n".join(out)
