@@ -52,6 +52,7 @@ nav:
       - Scenarios: scenarios.md
       - Objectives and fitness: objectives.md
       - Conventions and fidelity to the paper: conventions.md
+  - Design studies: study.md
   - Optimisation:
       - Optimisers and plugins: optimizers.md
       - The two-step strategy: two-step.md

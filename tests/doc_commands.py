@@ -2,7 +2,8 @@
 
 A Markdown text's commands are its ``hexapod-gym …``, ``python benchmarks/…`` and ``python examples/…`` lines in
 shell code blocks, and the same inside inline code spans of its prose (a span holding ``…`` is a pattern, not a
-command, and so is one with a placeholder in capitals such as ``RUN_DIR``, or a bare ``hexapod-gym``).  The quick
+command, and so is one with a placeholder in capitals such as ``RUN_DIR``, a bare ``hexapod-gym`` or a quoted
+message such as ``hexapod-gym optimize: error: …``).  The quick
 form of a command is the first row of ``QUICK_FORMS`` whose pattern matches it: what is appended or substituted
 (small budgets, one measured cycle, ``--quick``), or — for the benchmarks whose quick runs take minutes and have
 their own test — which test runs the script in its quick mode.  Every other line of a shell
@@ -19,6 +20,7 @@ import re
 import shlex
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,6 +32,10 @@ QUICK_FORMS: list[tuple[str, tuple]] = [
     (r"^hexapod-gym optimize --executor dask://HOST:8786",  # a LocalCluster stands for the scheduler
      ("run", "--budget 8 --cycles 1 --scenario flat --no-figures --quiet --out {out}",
       {"dask://HOST:8786": "dask-local", "--workers 16": "--workers 1"})),
+    # a study file fixes the scenarios (--scenario is refused with --study); a resumed run keeps its config
+    (r"^hexapod-gym optimize --study\b", ("run", "--budget 8 --cycles 1 --no-figures --quiet --out {out}", {})),
+    (r"^hexapod-gym optimize --resume run1 --budget 32$", ("run", "--quiet", {"--budget 32": "--budget 12"})),
+    (r"^hexapod-gym optimize --resume\b", ("run", "--quiet", {})),
     (r"^hexapod-gym optimize\b", ("run", "--budget 8 --cycles 1 --scenario flat --no-figures --quiet --out {out}", {})),
     (r"^hexapod-gym evaluate\b", ("run", "--cycles 1", {})),
     (r"^hexapod-gym validate\b", ("run", "--quick --workers 1", {})),
@@ -37,6 +43,9 @@ QUICK_FORMS: list[tuple[str, tuple]] = [
     (r"^hexapod-gym (scenarios|--version|--help)$", ("run", "", {})),
     (r"^hexapod-gym export\b", ("run", "--width 64 --height 48", {})),
     (r"^hexapod-gym pareto --resume\b", ("run", "--quiet --no-figures", {})),
+    (r"^hexapod-gym pareto --study\b", ("run", "--budget 6 --population 4 --cycles 1 --executor serial --quiet "
+                                            "--no-figures --out {out}", {})),
+    (r"^hexapod-gym study (init|check)\b", ("run", "", {})),
     # argparse keeps the last --budget/--population given
     (r"^hexapod-gym pareto\b", ("run", "--budget 6 --population 4 --scenario flat --cycles 1 --executor serial "
                                       "--quiet --no-figures --out {out}", {})),
@@ -123,7 +132,10 @@ def commands(text: str) -> list[str]:
     for span in re.findall(r"`([^`]+)`", prose):
         span = " ".join(span.split())  # an inline command may wrap onto the next line
         placeholder = re.search(r"\b[A-Z][A-Z_]{2,}\b", span)
-        if span.startswith(PREFIXES) and " " in span and "…" not in span and not placeholder:
+        # a command's second word is a sub-command, an option or a path (not "optimize:" of a quoted message)
+        second = span.split()[1] if " " in span else ""
+        shaped = re.fullmatch(r"[a-z][a-z-]*|--[a-z-]+|\S+/\S+", second)
+        if span.startswith(PREFIXES) and shaped and "…" not in span and not placeholder:
             found.append(span)
     return list(dict.fromkeys(found))
 
@@ -180,8 +192,15 @@ def unversioned_inputs(cmds: list[str]) -> list[tuple[str, str]]:
     return bad
 
 
+def split_redirect(command: str) -> tuple[str, str | None]:
+    """``command > file`` as ``(command, file)``; ``(command, None)`` without a redirection."""
+    head, sep, tail = command.partition(" > ")
+    return (head.strip(), tail.strip()) if sep else (command, None)
+
+
 def argv(command: str, out: Path) -> list[str]:
-    """The quick form of ``command`` as an argument vector for this interpreter."""
+    """The quick form of ``command`` (without its redirection) as an argument vector for this interpreter."""
+    command = split_redirect(command)[0]
     form = quick_form(command)
     extra, subs = (form[1], form[2]) if form[0] == "run" else (form[2], {})
     for old, new in subs.items():
@@ -214,6 +233,25 @@ def link_repository(tmp: Path) -> None:
         (tmp / name).symlink_to(ROOT / name)
 
 
-def run(args: list[str], cwd: Path, timeout: float = 300):
+def run(args: list[str], cwd: Path, timeout: float = 300, stdout_to: str | None = None):
+    """Run ``args`` in ``cwd``; with ``stdout_to``, its standard output is also written to that file (``> file``)."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
-    return subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+    done = subprocess.run(args, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+    if stdout_to is not None:
+        (cwd / stdout_to).write_text(done.stdout)
+    return done
+
+
+def run_jobs(jobs: list[tuple[str, list[str]]], cwd: Path) -> dict:
+    """``{name: CompletedProcess}`` of jobs ``(name, argv)``, two at a time, in three rounds: the commands whose
+    output a redirection keeps (a file the others read), then the rest, then those that ``--resume`` a run."""
+    def round_of(job):
+        return 0 if split_redirect(job[0])[1] else 2 if "--resume" in job[1] else 1
+
+    done = {}
+    for r in range(3):
+        batch = [j for j in jobs if round_of(j) == r]
+        with ThreadPoolExecutor(2) as pool:
+            results = pool.map(lambda job: run(job[1], cwd, stdout_to=split_redirect(job[0])[1]), batch)
+            done.update(zip([j[0] for j in batch], results))
+    return done

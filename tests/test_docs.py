@@ -11,7 +11,6 @@ from __future__ import annotations
 import importlib.util
 import re
 import sys
-from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -23,7 +22,7 @@ from doc_commands import (
     link_repository,
     python_blocks,
     quick_form,
-    run,
+    run_jobs,
     runnable,
     unexplained_shell_lines,
     unversioned_inputs,
@@ -88,12 +87,8 @@ def test_every_python_block_and_command_of_the_page_runs(page, tmp_path):
         jobs.append((f"python block {i}", [sys.executable, script.name]))
     cmds = [c for c in commands(text) if runnable(c) and OWNER[c] == page]
     jobs += [(c, argv(c, tmp_path / f"out{i}")) for i, c in enumerate(cmds)]
-    first, then = [j for j in jobs if "--resume" not in j[1]], [j for j in jobs if "--resume" in j[1]]
-    done = []
-    for batch in (first, then):
-        with ThreadPoolExecutor(2) as pool:
-            done += list(pool.map(lambda job: (job[0], run(job[1], tmp_path)), batch))
-    failed = [(c, out.stderr.strip().splitlines()[-4:]) for c, out in done if out.returncode != 0]
+    done = run_jobs(jobs, tmp_path)
+    failed = [(c, out.stderr.strip().splitlines()[-4:]) for c, out in done.items() if out.returncode != 0]
     assert not failed, failed
 
 

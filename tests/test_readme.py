@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import re
 import sys
-from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
@@ -23,7 +22,7 @@ from doc_commands import (
     link_repository,
     python_blocks,
     quick_form,
-    run,
+    run_jobs,
     runnable,
     unexplained_shell_lines,
     unversioned_inputs,
@@ -95,14 +94,10 @@ def test_every_readme_command_and_python_block_runs_in_its_quick_form(tmp_path):
         jobs.append((f"python block {i}", [sys.executable, script.name]))
     assert all(any(old in b for b in blocks) for old in PYTHON_QUICK)
     # a --resume continues a run that another command starts: those run after the others
-    first, then = [j for j in jobs if "--resume" not in j[1]], [j for j in jobs if "--resume" in j[1]]
-    done = []
-    for batch in (first, then):
-        with ThreadPoolExecutor(2) as pool:
-            done += list(pool.map(lambda job: (job[0], run(job[1], tmp_path)), batch))
-    failed = [(c, out.stderr.strip().splitlines()[-3:]) for c, out in done if out.returncode != 0]
+    done = run_jobs(jobs, tmp_path)
+    failed = [(c, out.stderr.strip().splitlines()[-3:]) for c, out in done.items() if out.returncode != 0]
     assert not failed, failed
-    outputs = dict(done)
+    outputs = done
     assert "initial structure on this set: 12" in outputs["hexapod-gym evaluate --paper-optimum"].stdout
     assert "energy_norm_paper = f_E − 39·slope_deg" in outputs[
         "hexapod-gym validate --paper-optimum --out validation/"].stdout
