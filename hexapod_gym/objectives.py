@@ -1,9 +1,9 @@
 """The paper's objective functions (§4.1, Eq. 2–10) as pure functions of arrays, and their trace adapter.
 
-Every function takes plain arrays of the *measured window* (SPEC §3) and returns a number; nothing
+Every function takes plain arrays of the *measured window* and returns a number; nothing
 here simulates.  ``objectives_from_trace`` applies them to a :class:`~hexapod_gym.trace.Trace`.
 
-Conventions (SPEC §5):
+Conventions:
 
 * positions are in the *slope frame*: x along the walking direction on the ground, y lateral, z along
   the ground normal; Δx is the distance travelled along the slope;

@@ -173,7 +173,27 @@ def cmd_evaluate(args) -> int:
 _VALIDATE_ROWS = ("rows: energy = f_E [J/m]; energy_norm_paper = f_E − 39·slope_deg (the paper's slope normalisation, "
                   "§5.5); energy_norm_fitted = f_E − c·slope_deg with c fitted to the original structure; torque = "
                   "f_τ [N·m]; rotation = f_r [deg].  In a paired test the slope term cancels: the energy_norm rows "
-                  "have the energy's t and p, only their means differ.")
+                  "have the energy's t and p.")
+
+
+def _energy_norm_note(res) -> str:
+    """How the energy_norm rows' means and medians relate to the energy's, read from the printed table."""
+    import numpy as np
+
+    rows = res.tests.set_index("objective")
+    if "energy" not in rows.index or not res.compared.any():
+        return ""
+    same = lambda col: all(np.isclose(rows.loc[n, col], rows.loc["energy", col], rtol=1e-12, atol=1e-9)  # noqa: E731
+                           for n in ("energy_norm_paper", "energy_norm_fitted"))
+    means, medians = same("mean_original") and same("mean_candidate"), same("median_original") and same(
+        "median_candidate")
+    if means and not medians:
+        return ("the energy_norm rows' means equal the energy's (the compared slopes average 0°, so the slope term "
+                "shifts no mean); their medians differ.")
+    if means and medians:
+        return ("the energy_norm rows' means and medians equal the energy's (the compared slopes' mean and median "
+                "are 0°).")
+    return "the energy_norm rows' means and medians are the energy's shifted by the slope term."
 
 
 #: ``validate --quick``: every 9th scenario of the grid (6 of 54, slopes −40…40°) with one measured cycle — a
@@ -201,6 +221,9 @@ def cmd_validate(args) -> int:
     with pd.option_context("display.width", 200, "display.float_format", "{:.4g}".format):
         print(res.tests.to_string(index=False))
     print(_VALIDATE_ROWS)
+    note = _energy_norm_note(res)
+    if note:
+        print(note)
     print(f"slope coefficient of the energy: fitted {res.fitted_slope_coefficient:.3g} J/m/deg "
           f"(paper: {PAPER_SLOPE_COEFFICIENT:g}); scenarios excluded (a structure fell, diverged or made no progress): "
           f"{res.excluded}")
@@ -265,7 +288,8 @@ def cmd_export(args) -> int:
         written += [record, Path(args.out) / STUDY_COPY]
     written += [done.picture] if done.picture else []
     print("written: " + ", ".join(str(p) for p in written))
-    print(f"open it: python -m mujoco.viewer --mjcf={done.mjcf}")
+    print(f"open it: python -m mujoco.viewer --mjcf={done.mjcf} (the gait runs in Python, not in the file: "
+          "stepped in the viewer the robot sinks; hexapod-gym render shows it walking)")
     return 0
 
 
@@ -365,7 +389,7 @@ def _add_pareto_parser(sub) -> None:
                                    "(front.csv), hypervolume over evaluations, figures and renders.")
     m.add_argument("--optimizer", help="nsga2 (default), nsga3, smsemoa, moead, mo-random, or any registered "
                    "optimiser (a single-objective one minimises Eq. 13)")
-    _add_run_args(m, budget="about 10 minutes on 2 cores", population="40", out="pareto-<optimizer>")
+    _add_run_args(m, budget="30 generations of the population", population="40", out="pareto-<optimizer>")
     m.add_argument("--objective", action="append", metavar="NAME",
                    help="an objective (repeatable; default: energy, rotation, torque — Eq. 12's)")
     m.add_argument("--optimum", metavar="SUMMARY_JSON", help="mark this design (e.g. an optimize run's "
@@ -408,9 +432,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "run directory: store, history (CSV, Parquet), summary.json and figures.  The run "
                                    "directory is printed first; progress goes to stderr.")
     o.add_argument("--optimizer", help="a registered optimiser: two-step (default), pso, cmaes, ga, "
-                   "random, ng:<nevergrad name>, or a plugin")
+                   "random, ng:<nevergrad name>, optuna:<Optuna sampler>, or a plugin")
     o.add_argument("--inner", help="the inner optimiser of two-step (default: pso)")
-    _add_run_args(o, budget=f"{DEFAULT_BUDGET}: about 10 minutes on 2 cores",
+    _add_run_args(o, budget=f"{DEFAULT_BUDGET}",
                   population=f"{DEFAULT_POPULATION}, --paper 80; cmaes: its own 4 + 3 ln d unless given",
                   out="<optimizer>")
     o.add_argument("--paper", action="store_true",
