@@ -265,6 +265,7 @@ class Objectives:
     progress: float  #: Δx / commanded Δx [-]
     speed: float  #: mean speed along the walking direction [m/s]
     energy_j: float  #: E over the window [J]
+    ik_failed: float  #: fraction of the window's (sample, leg) foot targets out of reach [-] (the IK part of f_d)
     saturated: float  #: fraction of the window with a drive at its voltage limit [-] (a premise, not an objective)
     liftoff: float  #: fraction of the planned swing with the foot off the ground [-] (a premise, not an objective)
     completed_fraction: float  #: recorded part of the planned measured window, 1 unless it fell
@@ -282,10 +283,11 @@ class Objectives:
 
 
 #: The flag words of a run, in the order they are listed: ``fall`` (body on the ground or tilted past 45°),
-#: ``diverged`` (the integration failed), ``ik_failure`` (a foot target out of reach: dexterity > 0),
-#: ``no_progress`` (a completed run that did not walk).  Across a scenario set each word is qualified as
-#: ``"<scenario>:<word>"``; as text (history files, tables) words are joined by :data:`FLAG_SEPARATOR`.
-FLAGS: tuple[str, ...] = ("fall", "diverged", "ik_failure", "no_progress")
+#: ``diverged`` (the integration failed), ``ik_failure`` (a foot target out of reach), ``saturated`` (a drive at its
+#: voltage limit: the foot does not follow its trajectory there), ``no_progress`` (a completed run that did not
+#: walk).  Across a scenario set each word is qualified as ``"<scenario>:<word>"``; as text (history files, tables)
+#: words are joined by :data:`FLAG_SEPARATOR`.
+FLAGS: tuple[str, ...] = ("fall", "diverged", "ik_failure", "saturated", "no_progress")
 FLAG_SEPARATOR = ";"
 
 
@@ -296,8 +298,10 @@ def flags_of(obj: Objectives) -> tuple[str, ...]:
         out.append("fall")
     if obj.diverged:
         out.append("diverged")
-    if obj.dexterity > 0:
+    if obj.ik_failed > 0:
         out.append("ik_failure")
+    if obj.saturated > 0:
+        out.append("saturated")
     if obj.no_progress:
         out.append("no_progress")
     return tuple(out)
@@ -343,6 +347,7 @@ def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_k
         progress=progress,
         speed=trace.speed(),
         energy_j=float(np.sum(power) * dt),
+        ik_failed=float(np.mean(trace.ik_failed[w])) if n_rec else 0.0,
         saturated=saturated_fraction(trace.saturated[w]),
         liftoff=liftoff_fraction(trace.foot_force[w], trace.stance[w]),
         completed_fraction=n_rec / n_plan if n_plan > 0 else 0.0,

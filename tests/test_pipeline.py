@@ -30,8 +30,9 @@ from hexapod_gym.validation import validate
 
 ROOT = Path(__file__).resolve().parents[1]
 ONE_CYCLE = EvaluationSettings(measured_cycles=1)
-#: The paper's optimum (walks everywhere) and a tall design whose feet miss their targets on the 30° slope
-#: (flagged ik_failure, penalised): both paths of the scoring.
+#: The paper's optimum (walks everywhere) and a tall design on soft feet whose feet miss their targets on the 30° slope
+#: (flagged ik_failure) and whose drives reach their voltage limit (flagged saturated), both penalised: both paths of
+#: the scoring.
 DESIGNS = {"paper": paper_optimum(), "tall": Morphology(body_height=0.2, foot_spring_stiffness=200)}
 
 
@@ -51,7 +52,7 @@ def test_the_initial_structure_scores_three_per_scenario():
 
 
 def test_flags_have_one_vocabulary_and_one_qualified_form():
-    assert FLAGS == ("fall", "diverged", "ik_failure", "no_progress")
+    assert FLAGS == ("fall", "diverged", "ik_failure", "saturated", "no_progress")
     assert qualified_flags("uphill30", ("fall", "ik_failure")) == ("uphill30:fall", "uphill30:ik_failure")
     assert flags_text(("flat:fall", "uphill30:no_progress")) == "flat:fall;uphill30:no_progress"
 
@@ -61,7 +62,8 @@ def test_evaluate_the_env_the_problem_and_the_validation_agree_bit_for_bit(desig
     m = DESIGNS[design]
     scenarios = (WeightedScenario("flat", Scenario(), 2.0), WeightedScenario("uphill30", Scenario(slope_deg=30), 1.0))
     res = evaluate(m, scenarios, ONE_CYCLE)
-    assert (res.qualified_flags == ("uphill30:ik_failure",)) == (design == "tall")
+    expected = ("flat:saturated", "uphill30:ik_failure", "uphill30:saturated") if design == "tall" else ()
+    assert res.qualified_flags == expected
     ev = HexapodProblem(scenarios, ONE_CYCLE).evaluate(np.array(list(m.to_dict().values())))
     assert ev.fitness == res.multi_fitness == weighted_fitness(scenarios, res.fitness)
     assert ev.objectives == res.flat_record()
