@@ -137,7 +137,7 @@ def _help(parser: argparse.ArgumentParser) -> str:
     import os
 
     old = os.environ.get("COLUMNS")
-    os.environ["COLUMNS"] = "110"
+    os.environ["COLUMNS"] = "86"
     try:
         return parser.format_help().rstrip()
     finally:

@@ -35,7 +35,7 @@ PYTHON_QUICK = {
     'gym.make("Szabadka3-Uphill30-v0")': 'gym.make("Szabadka3-Uphill30-v0", measured_cycles=1)',
     "evaluate(paper_optimum())": "evaluate(paper_optimum(), settings=EvaluationSettings(measured_cycles=1))",
     "HexapodProblem()": "HexapodProblem(settings=EvaluationSettings(measured_cycles=1))",
-    "RunConfig(budget=120, seed=1,": "RunConfig(budget=6, seed=1, measured_cycles=1, scenarios=('flat',), quiet=True,",
+    "budget=120, population=20,": "budget=8, population=4, measured_cycles=1, scenarios=('flat',), quiet=True,",
     "threads=2)": "threads=2, measured_cycles=1)",
 }
 
