@@ -185,7 +185,7 @@ def test_the_run_directory_keeps_the_study_and_records_it(default_runs):
     assert (run / "study.yaml").read_text(encoding="utf-8") == study_init_text()
     config = json.loads((run / "config.json").read_text())
     summary = json.loads((run / "summary.json").read_text())
-    assert config["study"]["source"] == str((default_runs / "s.yaml").resolve())
+    assert config["study"]["source"] == str(default_runs / "s.yaml")
     assert config["study"]["differs"] == {} and summary["study"] == config["study"]
     assert len(config["study"]["sha256"]) == 64
     assert "study" not in json.loads((default_runs / "plain" / "config.json").read_text())
@@ -200,7 +200,7 @@ def test_changing_one_constant_changes_the_result_and_the_run_says_which(default
     assert not changed["fitness"].equals(plain["fitness"])
     summary = json.loads((tmp_path / "geared" / "summary.json").read_text())
     assert summary["study"]["differs"] == {"constants.motor.gear_ratio": {"value": 100.0, "default": 134.0}}
-    assert summary["study"]["source"] == str(study.resolve())
+    assert summary["study"]["source"] == str(study)
 
 
 def test_resume_refuses_a_run_whose_study_file_changed(default_runs, capsys):

@@ -239,7 +239,8 @@ def cmd_optimize(args) -> int:
     from .runs import RunConfig, run_optimization
 
     summary = run_optimization(RunConfig.from_args(args))
-    print(f"best multi-scenario fitness: {summary['best_fitness']:.6g} (initial structure: "
+    start = "the study's starting design" if "study" in summary else "initial structure"
+    print(f"best multi-scenario fitness: {summary['best_fitness']:.6g} ({start}: "
           f"{summary['initial_fitness']:.6g}); run directory: {summary['run_dir']}")
     return 0
 

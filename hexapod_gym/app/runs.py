@@ -114,7 +114,7 @@ def resolve_config(args: RunConfig, study=None) -> dict:
                   workers=int(workers), executor=executor, scenarios=scenarios,
                   measured_cycles=args.measured_cycles, paper=bool(args.paper))
     if study is not None:
-        config["study"] = {**study.record(), "source": str(Path(args.study).resolve())}
+        config["study"] = {**study.record(), "source": str(args.study)}  # the path as given
     return config
 
 
