@@ -331,3 +331,16 @@ def test_study_check_lists_what_differs_and_refuses_a_bad_file(tmp_path, capsys)
     assert "search.foot_damping: {'fixed': 300.0} (paper: {'start': 100.0, 'lower': 50.0, 'upper': 500.0})" in out
     assert main(["study", "check", str(tmp_path / "missing.yaml")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_pareto_resume_with_a_larger_budget_extends_the_run_as_the_longer_run(tmp_path):
+    small = ["--population", "4", "--scenario", "flat", "--cycles", "1", "--executor", "serial", "--quiet",
+             "--no-figures"]
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["pareto", "--budget", "4", "--out", str(a), *small]) == 0
+    first = _history(a)
+    assert main(["pareto", "--resume", str(a), "--budget", "8", "--quiet", "--no-figures"]) == 0
+    assert main(["pareto", "--budget", "8", "--out", str(b), *small]) == 0
+    pd.testing.assert_frame_equal(_history(a).iloc[:4], first, check_exact=True)
+    pd.testing.assert_frame_equal(_history(a), _history(b), check_exact=True)
+    assert pd.read_csv(a / "front.csv").equals(pd.read_csv(b / "front.csv"))

@@ -312,8 +312,8 @@ def _add_run_args(p: argparse.ArgumentParser, *, budget: str, population: str, o
     p.add_argument("--out", metavar="RUN_DIR", help=f"run directory (default: runs/<time>-{out}-seed<seed>)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory (its "
                    "config.json and store.sqlite); only --executor and --workers may be given with it, and --budget "
-                   "with a larger budget to extend a finished run (optimize; for optimisers whose schedule does not "
-                   "depend on the budget: pso, cmaes, random, ga, optuna:*)")
+                   "with a larger budget to extend a finished run (for optimisers whose schedule does not depend on "
+                   "the budget: pso, cmaes, random, ga, optuna:*, nsga2, nsga3, smsemoa, moead, mo-random)")
     p.add_argument("--study", metavar="FILE", help=_STUDY_HELP + " (with --resume: must be the run's own)")
     p.add_argument("--scenario", action="append", metavar="SCENARIO",
                    help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")

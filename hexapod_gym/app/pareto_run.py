@@ -66,7 +66,7 @@ from .rundir import (
     versions,
     write_config,
 )
-from .runs import RunConfig, resolve_config
+from .runs import RunConfig, extended_config, resolve_config
 from .study import keep_study, run_study, study_problem
 
 __all__ = ["run_pareto", "write_pareto_outputs", "reference_designs", "evaluate_designs", "DEFAULT_BUDGET",
@@ -107,8 +107,9 @@ def _config(args, study=None) -> dict:
 
 def run_pareto(args) -> dict:
     """Run (or resume) the multi-objective optimisation ``args`` describes; write the run directory."""
+    extend, callback = False, None
     if args.resume:
-        given = [flag for flag, value in (("--optimizer", args.optimizer), ("--budget", args.budget),
+        given = [flag for flag, value in (("--optimizer", args.optimizer),
                                           ("--population", args.population), ("--seed", args.seed),
                                           ("--scenario", args.scenario or None), ("--cycles", args.cycles),
                                           ("--objective", args.objective or None), ("--optimum", args.optimum),
@@ -116,6 +117,9 @@ def run_pareto(args) -> dict:
         run_dir = Path(args.resume)
         config = resume_config(run_dir, given, args.executor, args.workers)
         study = run_study(run_dir, config, getattr(args, "study", None))
+        if args.budget is not None and args.budget != config["budget"]:
+            config, callback = extended_config(run_dir, config, args.budget)
+            extend = True
     else:
         study = load_study(args.study) if getattr(args, "study", None) else None
         config = _config(args, study)
@@ -137,7 +141,8 @@ def run_pareto(args) -> dict:
     t0 = time.perf_counter()
     result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
                       executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
-                      store=run_dir / STORE_NAME, resume=bool(args.resume), progress=not args.quiet)
+                      store=run_dir / STORE_NAME, resume=bool(args.resume), extend=extend, callback=callback,
+                      progress=not args.quiet)
     return write_pareto_outputs(run_dir, problem, result, config, time.perf_counter() - t0,
                                 figures=not args.no_figures)
 
