@@ -75,8 +75,8 @@ def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluati
     assert main(argv) == 130
     with sqlite3.connect(run / "store.sqlite") as con:
         assert con.execute("select count(*) from evaluations").fetchone()[0] == 3
-    assert main(["pareto", "--resume", str(run), "--budget", "20"]) == 2  # --resume takes the run's config
-    assert "--budget cannot be given with it (only --executor and --workers may" in capsys.readouterr().err
+    assert main(["pareto", "--resume", str(run), "--seed", "20"]) == 2  # --resume takes the run's config
+    assert "--seed cannot be given with it (only --executor and --workers may" in capsys.readouterr().err
     calls.clear()
     monkeypatch.setattr(HexapodMOProblem, "evaluate", lambda self, x: (calls.append(1), evaluate(self, x))[1])
     # where the evaluations run may change on --resume (as for optimize), and the config records it
