@@ -70,7 +70,7 @@ def resume_config(run_dir: Path, given: list[str], executor: str | None, workers
     if given:
         raise ValueError(f"--resume continues the run exactly as configured in its config.json; "
                          f"{', '.join(given)} cannot be given with it (only {' and '.join(RESUME_MAY_CHANGE)} "
-                         f"may, as they do not change results)")
+                         f"may, as they do not change results; and a larger --budget, which extends the run)")
     run_dir = Path(run_dir)
     config = read_config(run_dir)
     if not (run_dir / STORE_NAME).exists():
