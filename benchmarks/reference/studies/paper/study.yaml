@@ -9,19 +9,19 @@ description: "the paper's robot, search space and scenario set"
 constants:
   # One motor-reductor unit; all 24 are identical (paper Table 1: one combination).
   motor:
-    # Torque constant Kt [N·m/A] (assumed, typical of the 2232U012SR series; SPEC §2).
+    # Torque constant Kt [N·m/A] (assumed, typical of the 2232U012SR series).
     torque_constant: 0.0138 N·m/A
-    # Back-EMF constant Ke [V·s/rad]; equal to Kt in SI for a DC motor (SPEC §2).
+    # Back-EMF constant Ke [V·s/rad]; equal to Kt in SI for a DC motor.
     backemf_constant: 0.0138 V·s/rad
-    # Terminal resistance R [Ω] (assumed, typical of the series; SPEC §2).
+    # Terminal resistance R [Ω] (assumed, typical of the series).
     resistance_ohm: 4.1 Ω
-    # Rotor inertia [kg·m²] (assumed, typical of the series; SPEC §2).
+    # Rotor inertia [kg·m²] (assumed, typical of the series).
     rotor_inertia: 2.5e-07 kg·m²
     # Nominal voltage [V] (paper Table 1: 12 V motor "012").
     nominal_voltage: 12.0 V
     # Rated (continuous) motor torque [N·m] (paper Table 1: 10 mN·m).
     rated_torque: 0.01 N·m
-    # Reduction ratio of the reductor (SPEC §2: Faulhaber 26A class, 134:1).
+    # Reduction ratio of the reductor (Faulhaber 26A class, 134:1).
     gear_ratio: 134.0
     # Efficiency η of the planetary gearhead [-]: the output receives η of the motor's torque, so a
     # motor current ``i`` gives ``N·η·Kt·i`` at the unit output (Faulhaber's gearhead FAQ: "increase
@@ -64,11 +64,10 @@ constants:
     # Ground contact (time constant [s], damping ratio) (assumed: concrete is far stiffer than the
     # foot spring; MuJoCo asks for a time constant of at least two time steps for stable contacts).
     ground_solref: [0.004 s, 1.0]
-  # Differential gear drive and the motor position controller (paper §2–§3, SPEC §2).
+  # Differential gear drive and the motor position controller (paper §2–§3).
   drive:
     # Differential gear coefficient g: motor-unit output angles m = g·[[1, 1], [1, −1]]·[swing,
-    # lift] (SPEC §2; reproduces paper Table 1: two 1.0 N·m units give 1.5 N·m at the differential
-    # joint).
+    # lift] (reproduces paper Table 1: two 1.0 N·m units give 1.5 N·m at the differential joint).
     differential_coefficient: 0.75
     # Proportional gain Kp [V/rad of motor angle].  Assumed (the paper gives no gains): 3 V/rad is a
     # joint stiffness of Kp·K/R·N² = 181 N·m/rad per unit, so the 0.5 N·m Coulomb friction of a unit
@@ -81,43 +80,43 @@ constants:
     kd_volt_s_per_rad: 0.01 V·s/rad
     # Integral gain Ki [V/(rad·s)].  Zero: a PD drive; the paper names a PID but gives no gains.
     ki_volt_per_rad_s: 0.0 V/(rad·s)
-  # Masses of the robot's parts (SPEC §2 assumptions; paper Table 2 for the electronics).
+  # Masses of the robot's parts (assumed; paper Table 2 for the electronics).
   masses:
-    # Body shell at the reference width [kg] (assumed, SPEC §2).
+    # Body shell at the reference width [kg] (assumed).
     body_shell: 0.4 kg
-    # Reference body width for ``body_shell`` [m] (SPEC §2: width of the initial structure).
+    # Reference body width for ``body_shell`` [m] (width of the initial structure).
     body_reference_width: 0.14 m
     # Electronics and battery box [kg] (paper Table 2, fixed).
     electronics: 2.0 kg
-    # 4th-DOF (body-module) unit, on the body at each attachment point [kg] (assumed, SPEC §2).
+    # 4th-DOF (body-module) unit, on the body at each attachment point [kg] (assumed).
     body_module_unit: 0.1 kg
-    # Differential joint housing with its two motor units, at the hip [kg] (assumed, SPEC §2).
+    # Differential joint housing with its two motor units, at the hip [kg] (assumed).
     differential_unit: 0.25 kg
-    # Knee motor unit, at the femur end [kg] (assumed, SPEC §2).
+    # Knee motor unit, at the femur end [kg] (assumed).
     knee_unit: 0.12 kg
-    # Femur tube, per metre of femur length [kg/m] (assumed, SPEC §2).
+    # Femur tube, per metre of femur length [kg/m] (assumed).
     femur_per_m: 0.2 kg/m
-    # Tibia with its spring-damper, per metre of tibia length [kg/m] (assumed, SPEC §2).
+    # Tibia with its spring-damper, per metre of tibia length [kg/m] (assumed).
     tibia_per_m: 0.3 kg/m
-    # Spherical foot [kg] (assumed, SPEC §2).
+    # Spherical foot [kg] (assumed).
     foot: 0.02 kg
-  # Fixed geometry (paper Tables 1–2, SPEC §2).
+  # Fixed geometry (paper Tables 1–2).
   geometry:
     # Body shell length [m] (paper Table 1: robot length 400 mm).
     body_length: 0.4 m
     # X distance between the outer pairs of coxa joints [m] (paper Table 2, fixed: 320 mm).
     leg_span_x: 0.32 m
-    # Body shell height [m] (assumed, SPEC §2).
+    # Body shell height [m] (assumed).
     body_height_shell: 0.05 m
-    # Body shell width margin beyond the widest pair of attachment points [m] (SPEC §2).
+    # Body shell width margin beyond the widest pair of attachment points [m].
     body_width_margin: 0.04 m
     # Electronics box size (x, y, z) [m] (paper Table 2: 100 × 50 × 50 mm).
     electronics_size: [0.1 m, 0.05 m, 0.05 m]
     # Payload box footprint (x, y) and height [m] on top of the body (assumed: a compact block).
     payload_size: [0.1 m, 0.1 m, 0.04 m]
-    # Foot sphere radius [m] (SPEC §2).
+    # Foot sphere radius [m].
     foot_radius: 0.015 m
-    # Foot spring-damper travel, each way [m] (SPEC §2: ±0.01 m).
+    # Foot spring-damper travel, each way [m] (±0.01 m).
     foot_travel: 0.01 m
     # Visual/collision radius of the femur tube [m] (assumed; 3D-printed PLA/Al tubes).
     segment_radius: 0.008 m
@@ -159,21 +158,21 @@ constants:
     # What a positive outer trajectory X offset does: ``"away"``, front feet forward and rear feet
     # backward (away from the centre), or ``"forward"``, both outer pairs forward.
     outer_x_offset: "away"
-  # Integration and protocol settings (SPEC §2–§3).
+  # Integration and protocol settings.
   simulation:
     # Physics step [s].  Chosen by convergence (``benchmarks/timestep_convergence.py``: 23 designs,
-    # the Eq. 13 fitness against a 0.125 ms step): SPEC §2's 1 ms is not converged for stiff,
-    # heavily damped feet (the paper's optimised 19.6 kN/m, 319 N·s/m on a 20 g foot: the foot hops
-    # at ≈ 31 Hz on flat ground, unloaded in 17 % of mid-stance samples, and slides 1.4 mm per
-    # stance; gone at 0.5 ms and below), deviating by 0.23 in median and up to 0.63, which an
-    # optimiser exploits; 0.5 ms deviates by 0.023 in median (90 % of designs within 0.12) for 1.5×
-    # the cost; 0.25 ms by 0.006 for 2.7×.
+    # the Eq. 13 fitness against a 0.125 ms step): a 1 ms step is not converged for stiff, heavily
+    # damped feet (the paper's optimised 19.6 kN/m, 319 N·s/m on a 20 g foot: the foot hops at ≈ 31
+    # Hz on flat ground, unloaded in 17 % of mid-stance samples, and slides 1.4 mm per stance; gone
+    # at 0.5 ms and below), deviating by 0.23 in median and up to 0.63, which an optimiser exploits;
+    # 0.5 ms deviates by 0.023 in median (90 % of designs within 0.12) for 1.5× the cost; 0.25 ms by
+    # 0.006 for 2.7×.
     timestep: 0.0005 s
     # Walking algorithm, IK and output sample rate [Hz] (paper §3).
     control_rate_hz: 100.0 Hz
-    # Gait cycle period [s], one value for all morphologies (SPEC §3, paper §4.4: "the highest speed
-    # at which the robot can follow the trajectory of the foot without any error").  The fastest
-    # period on a 50 ms grid at which the initial structure follows its foot trajectory on all three
+    # Gait cycle period [s], one value for all morphologies (paper §4.4: "the highest speed at which
+    # the robot can follow the trajectory of the foot without any error").  The fastest period on a
+    # 50 ms grid at which the initial structure follows its foot trajectory on all three
     # optimisation scenarios (flat, ±30°): no IK failure, no drive at its voltage limit for more
     # than 1 % of the window, feet off the ground for ≥ 95 % of the planned swing samples, RMS foot-
     # position error ≤ 2.5 mm (5 % of its step height). ``benchmarks/choose_cycle_period.py``
@@ -184,9 +183,9 @@ constants:
     # flat and ±30°): after 0.25 s the body moves at 0.5–0.7 mm/s and the measured objectives agree
     # with a 0.5 s settle to four digits.
     settle_s: 0.25 s
-    # Gait cycles run before measuring (SPEC §3).
+    # Gait cycles run before measuring.
     warmup_cycles: 1
-    # Measured gait cycles (SPEC §3 default).
+    # Measured gait cycles (default).
     measured_cycles: 3
     # MuJoCo integrator: implicit in velocity, so the stiff, heavily damped feet stay stable.
     integrator: "implicitfast"
@@ -214,8 +213,7 @@ constants:
     # Constraint Jacobian storage: sparse measured faster than dense for this 36-DOF robot (one
     # 3-scenario set 0.56 s against 0.74 s).
     jacobian: "sparse"
-    # Tilt of the body from its slope-aligned nominal orientation that counts as a fall [rad] (SPEC
-    # §5).
+    # Tilt of the body from its slope-aligned nominal orientation that counts as a fall [rad].
     fall_tilt_rad: 0.7853981633974483 rad
 
 # The 19 parameters (paper Table 2, converted to SI): a free one has its starting value and search
