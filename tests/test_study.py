@@ -142,11 +142,13 @@ def test_a_bad_study_file_is_a_one_line_error_exit_2_and_writes_nothing(tmp_path
 
 
 @pytest.mark.parametrize("command", [["evaluate"], ["validate", "--quick"], ["render", "--out", "x.png"],
-                                     ["export", "--out", "exported"]])
+                                     ["export", "--out", "exported"], ["pareto", "--out", "run"],
+                                     ["study", "check"]])
 def test_every_command_refuses_a_bad_study_file_the_same_way(tmp_path, capsys, monkeypatch, command):
     monkeypatch.chdir(tmp_path)
     study = _write(tmp_path, "constants:\n  motor:\n    gear_ration: 100\n")
-    assert main([command[0], "--study", str(study), *command[1:]]) == 2
+    argv = [*command, str(study)] if command[0] == "study" else [command[0], "--study", str(study), *command[1:]]
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "constants.motor.gear_ration: unknown key" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["study.yaml"]
