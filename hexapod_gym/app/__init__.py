@@ -3,8 +3,9 @@
 Layers, each importing only the ones below it::
 
     hexapod_gym.app    the main job (runs), the Pareto run (pareto_run), the command line (cli), the run
-                       directory (rundir), and the problems that bind the simulation to the optimiser
-                       protocol (problem: HexapodProblem, mo_problem: HexapodMOProblem)
+                       directory (rundir), a design study's problem and run-directory copy (study), and the
+                       problems that bind the simulation to the optimiser protocol (problem: HexapodProblem,
+                       mo_problem: HexapodMOProblem)
     optimizers         black-box optimisers, executors, the run store: no robot in it
     hexapod_gym        robot, simulation, objectives, fitness, envs: no optimiser in it
 
