@@ -142,11 +142,13 @@ def test_a_bad_study_file_is_a_one_line_error_exit_2_and_writes_nothing(tmp_path
 
 
 @pytest.mark.parametrize("command", [["evaluate"], ["validate", "--quick"], ["render", "--out", "x.png"],
-                                     ["export", "--out", "exported"]])
+                                     ["export", "--out", "exported"], ["pareto", "--out", "run"],
+                                     ["study", "check"]])
 def test_every_command_refuses_a_bad_study_file_the_same_way(tmp_path, capsys, monkeypatch, command):
     monkeypatch.chdir(tmp_path)
     study = _write(tmp_path, "constants:\n  motor:\n    gear_ration: 100\n")
-    assert main([command[0], "--study", str(study), *command[1:]]) == 2
+    argv = [*command, str(study)] if command[0] == "study" else [command[0], "--study", str(study), *command[1:]]
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "constants.motor.gear_ration: unknown key" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["study.yaml"]
@@ -185,7 +187,7 @@ def test_the_run_directory_keeps_the_study_and_records_it(default_runs):
     assert (run / "study.yaml").read_text(encoding="utf-8") == study_init_text()
     config = json.loads((run / "config.json").read_text())
     summary = json.loads((run / "summary.json").read_text())
-    assert config["study"]["source"] == str((default_runs / "s.yaml").resolve())
+    assert config["study"]["source"] == str(default_runs / "s.yaml")
     assert config["study"]["differs"] == {} and summary["study"] == config["study"]
     assert len(config["study"]["sha256"]) == 64
     assert "study" not in json.loads((default_runs / "plain" / "config.json").read_text())
@@ -200,7 +202,7 @@ def test_changing_one_constant_changes_the_result_and_the_run_says_which(default
     assert not changed["fitness"].equals(plain["fitness"])
     summary = json.loads((tmp_path / "geared" / "summary.json").read_text())
     assert summary["study"]["differs"] == {"constants.motor.gear_ratio": {"value": 100.0, "default": 134.0}}
-    assert summary["study"]["source"] == str(study.resolve())
+    assert summary["study"]["source"] == str(study)
 
 
 def test_resume_refuses_a_run_whose_study_file_changed(default_runs, capsys):
@@ -331,3 +333,16 @@ def test_study_check_lists_what_differs_and_refuses_a_bad_file(tmp_path, capsys)
     assert "search.foot_damping: {'fixed': 300.0} (paper: {'start': 100.0, 'lower': 50.0, 'upper': 500.0})" in out
     assert main(["study", "check", str(tmp_path / "missing.yaml")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_pareto_resume_with_a_larger_budget_extends_the_run_as_the_longer_run(tmp_path):
+    small = ["--population", "4", "--scenario", "flat", "--cycles", "1", "--executor", "serial", "--quiet",
+             "--no-figures"]
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["pareto", "--budget", "4", "--out", str(a), *small]) == 0
+    first = _history(a)
+    assert main(["pareto", "--resume", str(a), "--budget", "8", "--quiet", "--no-figures"]) == 0
+    assert main(["pareto", "--budget", "8", "--out", str(b), *small]) == 0
+    pd.testing.assert_frame_equal(_history(a).iloc[:4], first, check_exact=True)
+    pd.testing.assert_frame_equal(_history(a), _history(b), check_exact=True)
+    assert pd.read_csv(a / "front.csv").equals(pd.read_csv(b / "front.csv"))
