@@ -50,6 +50,10 @@ QUICK_FORMS: list[tuple[str, tuple]] = [
     (r"^hexapod-gym pareto\b", ("run", "--budget 6 --population 4 --scenario flat --cycles 1 --executor serial "
                                       "--quiet --no-figures --out {out}", {})),
     (r"^python benchmarks/paper_reproduction\.py\b", ("run", "--quick --workers 1 --out {out}", {})),
+    (r"^python benchmarks/premises\.py\b", ("run", "--quick --out {out}", {})),
+    (r"^python benchmarks/paper_claims\.py$",
+     ("delegated", "tests/test_premises.py::test_paper_claims_quick_writes_its_table",
+      "the paper's structures, the validation grid and the ratings even in quick mode")),
     (r"^python examples/third_party_plugin\.py$", ("run", "", {})),
     (r"^python examples/train_residual_ppo\.py\b",
      ("optional", "stable_baselines3", "--quick --out {out}", "the rl extra (torch, stable-baselines3) is not in dev")),

@@ -27,12 +27,13 @@ def test_the_shipped_main_job_optimum_follows_its_gait_on_every_optimisation_sce
     """Simulated anew (not read from the file): its drives stay below their limit and its feet lift; and the
     summary's recorded premises are the ones the simulation gives."""
     summary = json.loads((MAIN_JOB / "summary.json").read_text())
+    after = {row["scenario"]: row for row in summary["objectives_after"]}
     result = evaluate(load_morphology_file(MAIN_JOB / "summary.json"), PAPER_SET)
     for ws in PAPER_SET:
         obj = result.objectives[ws.name]
         assert obj.saturated <= MAX_SATURATED, (ws.name, obj.saturated)
         assert obj.liftoff >= MIN_LIFTOFF, (ws.name, obj.liftoff)
-        recorded = summary["objectives_after"][ws.name]
+        recorded = after[ws.name]
         assert recorded["saturated"] == pytest.approx(obj.saturated, abs=1e-12)
         assert recorded["liftoff"] == pytest.approx(obj.liftoff, abs=1e-12)
     assert result.multi_fitness == pytest.approx(summary["best_fitness"], rel=1e-12)
