@@ -33,6 +33,8 @@ from hexapod_gym.plots import pyplot
 from hexapod_gym.scenarios import PAPER_SET, VALIDATION_GRID
 from hexapod_gym.validation import PAPER_SLOPE_COEFFICIENT, validate
 
+from provenance import header
+
 HERE = Path(__file__).parent
 RESULTS = HERE / "results" / "paper_reproduction"
 COMPARISON = HERE / "results" / "optimizer_comparison"
@@ -149,9 +151,7 @@ def main(argv=None) -> dict:
     flat = {k: r.objectives["flat"].energy for k, r in results.items()}
     rng = {k: battery / e for k, e in flat.items()}
 
-    lines = ["# The paper's results and ours", "",
-             "Command: `python benchmarks/paper_reproduction.py"
-             f"{''.join(' ' + a for a in (sys.argv[1:] if argv is None else argv))}`; "
+    lines = ["# The paper's results and ours", "", header(sys.argv if argv is None else [sys.argv[0], *argv]),
              f"{len(grid)} validation scenarios; measured cycles {settings.measured_cycles or 3}.",
              f"Our optimum: {ours_desc or 'none found (run optimizer_comparison.py first or pass --optimum)'}.", "",
              "## Table 8 analog (3-scenario average, normalised to the initial structure)", "",
