@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 import optimizers
-from optimizers import Evaluation, Problem, QuadraticProblem
+from optimizers import ElementwiseProblem, Evaluation, Problem, QuadraticProblem
 
 RESULTS = Path(__file__).resolve().parent / "results" / "optimizer_throughput.csv"
 SCENARIOS = ("flat", "uphill", "downhill")
@@ -65,7 +65,7 @@ def _timed(n: int) -> float:
     return time.perf_counter() - start
 
 
-class BurnProblem(Problem):
+class BurnProblem(ElementwiseProblem):
     """A quadratic that burns ``work`` loop iterations of pure CPU per evaluation; 30 objectives."""
 
     def __init__(self, work: int, dim: int = 19):

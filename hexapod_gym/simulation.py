@@ -212,7 +212,8 @@ class Simulation:
             self._physics(ramp, self.record.step_sensors[self.periods_run])
         except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
             if isinstance(exc, ValueError) and "engine error" not in str(exc):
-                raise  # a wrong argument, not the engine: a bug to see, not a design to penalise
+                # a wrong argument, not the engine: a bug to see (with its traceback), not a design to penalise
+                raise RuntimeError(f"MuJoCo refused the period's arguments (a bug, not a design): {exc}") from exc
             self._engine_error(str(exc))
             return
         self._end_period()

@@ -20,7 +20,15 @@ from . import registry as _registry
 from .base import ConfiguredOptimizer, Optimizer, Option
 from .extras import MissingExtraError, missing_extra
 from .minimize import TIMING_COLUMNS, GenerationInfo, Result, minimize, resume
-from .problem import PENALTY_FITNESS, Evaluation, ParameterSpace, Problem, QuadraticProblem, SubspaceProblem
+from .problem import (
+    PENALTY_FITNESS,
+    ElementwiseProblem,
+    Evaluation,
+    ParameterSpace,
+    Problem,
+    QuadraticProblem,
+    SubspaceProblem,
+)
 from .registry import ENTRY_POINT_GROUP, available, create, register
 from .store import RunStore
 
@@ -35,7 +43,7 @@ _LAZY.update({"NevergradOptimizer": "nevergrad_plugin", "convergence_rate": "con
 __all__ = [
     "minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS",
     "Optimizer", "Option", "ConfiguredOptimizer", "register", "available", "create", "ENTRY_POINT_GROUP",
-    "RunStore", "Problem", "ParameterSpace", "Evaluation", "QuadraticProblem", "SubspaceProblem",
+    "RunStore", "Problem", "ElementwiseProblem", "ParameterSpace", "Evaluation", "QuadraticProblem", "SubspaceProblem",
     "PENALTY_FITNESS", "MissingExtraError", *_LAZY,
 ]
 

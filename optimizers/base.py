@@ -168,6 +168,16 @@ class Optimizer(ABC):
         """The budget implied by the options (e.g. PSO's ``popsize × generations``), or ``None``."""
         return None
 
+    def stop(self) -> bool:
+        """Whether the optimiser has nothing more to ask (``minimize`` then ends the run before its budget, as
+        pycma's ``es.stop()``); the default: never."""
+        return False
+
+    def report(self) -> dict[str, Any]:
+        """What the plugin reports about the run, JSON-able (``Result.extra``; e.g. two-step's CR table and
+        phases); the default: nothing."""
+        return {}
+
     # -- the public interface -----------------------------------------------------------------------
     @classmethod
     def validate_options(cls, options: Mapping[str, Any]) -> dict[str, Any]:

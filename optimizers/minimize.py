@@ -39,6 +39,7 @@ import platform
 import signal
 import threading
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -51,7 +52,7 @@ from tqdm.auto import tqdm
 from . import registry
 from .base import MAX_SEED, Optimizer, as_integer
 from .executors import EVALUATION_ERROR, SPAWN_HINT, WORKER_FAILED, WorkersFailedError, make_backend
-from .multiobjective import is_multi_objective, recorded_vector
+from .multiobjective import MultiObjectiveOptimizer, is_multi_objective, recorded_vector
 from .problem import Problem
 from .store import RunStore, StoredEvaluation, normalise
 
@@ -118,7 +119,8 @@ class Result:
                 f"n_evaluations={self.n_evaluations}/{self.budget}, wall_time_s={self.wall_time_s:.3g})")
 
 
-def _resolve(optimizer) -> tuple[str, Callable[..., Optimizer]]:
+def resolve_optimizer(optimizer) -> tuple[str, Callable[..., Optimizer]]:
+    """``(name, factory)`` of ``optimizer``: a registered name (``"ng:<name>"`` too) or a factory with a ``name``."""
     if isinstance(optimizer, str):
         return optimizer, registry.factory(optimizer)
     name = getattr(optimizer, "name", None)
@@ -128,14 +130,39 @@ def _resolve(optimizer) -> tuple[str, Callable[..., Optimizer]]:
                      f"an optimiser factory with a name, got {optimizer!r}")
 
 
-def _versions(opt: Optimizer) -> dict[str, str]:
-    versions = {"python": platform.python_version()}
-    for dist in ("hexapod-gym", "numpy", *opt.libraries):
+def versions(distributions) -> dict[str, str]:
+    """Python's version and those of the installed ``distributions`` (the ones not installed are left out)."""
+    out = {"python": platform.python_version()}
+    for dist in distributions:
         try:
-            versions[dist] = importlib.metadata.version(dist)
+            out[dist] = importlib.metadata.version(dist)
         except importlib.metadata.PackageNotFoundError:
             pass
-    return versions
+    return out
+
+
+def build_optimizer(problem: Problem, optimizer, options: Mapping[str, Any] | None = None, *, seed: int = 0,
+                    budget: int | None = None) -> tuple[str, Optimizer, int]:
+    """``(name, optimiser, budget)``: the plugin ``optimizer`` built for ``problem`` as :func:`minimize` builds it
+    (multi-objective plugins for the problem's objectives; ``budget=None``: the plugin's default budget), its
+    options checked.  A caller that wants a bad option refused before it prepares a run calls this first."""
+    name, make = resolve_optimizer(optimizer)
+    if is_multi_objective(make):
+        if problem.n_objectives < 2:
+            raise ValueError(f"optimizer {name!r} is multi-objective; the problem has one objective (give it "
+                             f"objective_names, e.g. hexapod_gym.app.mo_problem.HexapodMOProblem)")
+        make = functools.partial(make, n_objectives=problem.n_objectives)
+    options = dict(options or {})
+    if budget is None:
+        # the default budget is the options' (PSO: popsize × generations): read from a probe, then the optimiser
+        # is built for it (a plugin may shape itself by its budget)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            budget = make(problem.space, seed, budget=None, **options).default_budget()
+        if budget is None:
+            raise ValueError(f"budget is required for optimizer {name!r} (it has no default budget)")
+    budget = as_integer("budget", budget, 1)
+    return name, make(problem.space, seed, budget=budget, **options), budget
 
 
 class Terminated(KeyboardInterrupt):
@@ -309,122 +336,164 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         ``resume=True`` continues the run stored there, or starts it if the file does not exist yet (so
         the same call starts and continues a run).  Without ``resume`` the file must not exist.
     progress:
-        Show a tqdm bar (evaluations done / budget, best fitness, ETA).
+        Show a tqdm bar (evaluations done / budget, best fitness, and the time left at the run's average rate
+        so far, so that generations completing a batch at a time give an honest estimate).
+
+    The optimiser is built once (:func:`build_optimizer`); the run ends at the budget, when ``callback``
+    returns ``True``, or when the optimiser's :meth:`~optimizers.base.Optimizer.stop` says it has nothing more
+    to ask; ``Result.extra`` is its :meth:`~optimizers.base.Optimizer.report`.
     """
     if getattr(multiprocessing.current_process(), "_inheriting", False):
         # a spawned worker importing the main script, which calls minimize at its top level: stop at once
         # (the same test as multiprocessing's own "bootstrapping phase" error), before any work
         raise WorkersFailedError(f"minimize was called while a worker process imported the main script: {SPAWN_HINT}")
-    name, make = _resolve(optimizer)
-    options = dict(options or {})
-    space = problem.space
     seed = as_integer("seed", seed, 0, MAX_SEED)
     as_integer("n_workers", n_workers, 1)
     if budget is not None:
         budget = as_integer("budget", budget, 1)
-    # Multi-objective: the optimiser is built for the problem's number of objectives and told the vectors.
-    vector_names = tuple(problem.objective_names)
-    multi = is_multi_objective(make)
-    if multi and problem.n_objectives < 2:
-        raise ValueError(f"optimizer {name!r} is multi-objective; the problem has one objective (give it "
-                         f"objective_names, e.g. hexapod_gym.app.mo_problem.HexapodMOProblem)")
-    if multi:
-        make = functools.partial(make, n_objectives=problem.n_objectives)
-    opt = make(space, seed, budget=budget, **options)
-    if budget is None:
-        budget = opt.default_budget()
-        if budget is None:
-            raise ValueError(f"budget is required for optimizer {name!r} (it has no default budget)")
-        opt = make(space, seed, budget=budget, **options)
-    budget = as_integer("budget", budget, 1)
+    name, opt, budget = build_optimizer(problem, optimizer, options, seed=seed, budget=budget)
     meta = {"problem": problem.describe(), "optimizer": name, "options": opt.config, "seed": int(seed),
-            "budget": budget, "versions": _versions(opt), "created_at": time.time(), "status": "running"}
-
+            "budget": budget, "versions": versions((*_OWN_DISTRIBUTION, "numpy", *opt.libraries)),
+            "created_at": time.time(), "status": "running"}
     run_store, resumed = _open_store(store, meta, resume) if store is not None else (None, False)
-    history = _History()
-    generation, n_told, offset_s = 0, 0, 0.0
-    # What the store's status becomes at the end; None: leave it (a resume that fails before it evaluates)
-    status = None if resumed else "failed"
+    run = _Run(problem, opt, name, budget, run_store, resumed)
     try:
-        if resumed:
-            history = _History(run_store.evaluations().values())
-            offset_s = run_store.elapsed_s()
-            checkpoint = run_store.latest_checkpoint()
-            if checkpoint is not None:
-                opt.load_state_dict(checkpoint.state)
-                generation, n_told = checkpoint.generation + 1, checkpoint.n_told
-        start = time.perf_counter()
-        best = history.best()
-        records = history.rows
-        bar = tqdm(total=budget, initial=len(records), unit="eval", desc=name, disable=not progress)
-        stopped, verify = False, resumed
-        probation = _Probation(parallel=executor not in ("serial", None) or n_workers != 1)
-        with _sigterm_as_interrupt(), make_backend(executor, n_workers, problem) as backend, bar:
-            if best is not None:
-                bar.set_postfix(best=f"{best.fitness:.6g}")
-            while n_told < budget and not stopped:
-                xs = opt.ask()[: budget - n_told]
-                indices = range(n_told, n_told + len(xs))
-                if verify:  # the first generation after a resume: reuse what the store already has
-                    _check_stored(records, indices, xs, generation, name)
-                    verify = False
-                missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
-                if missing:
-                    probation.begin(backend.n_workers, len(missing))
-                if missing and status is None:  # a resume that gets this far is running again
-                    run_store.set_meta("status", "running")
-                    status = "failed"
-                for outcome in backend.run_batches(missing):
-                    ev = outcome.evaluation
-                    objectives = dict(ev.objectives)
-                    if vector_names and ev.values:  # the objective vector, by name (so the store keeps it)
-                        if len(ev.values) != len(vector_names):
-                            raise ValueError(f"the problem returned {len(ev.values)} objective values for "
-                                             f"{len(vector_names)} objective_names")
-                        objectives.update(zip(vector_names, ev.values))
-                    new_record = StoredEvaluation(outcome.index, generation, outcome.x,
-                                                  problem.parameters(outcome.x), objectives, ev.fitness, ev.flags,
-                                                  outcome.error, outcome.attempts, outcome.eval_time_s,
-                                                  offset_s + time.perf_counter() - start, time.time())
-                    for record in probation.admit(new_record):
-                        if run_store is not None:
-                            run_store.write_evaluation(record)
-                        row = history.add(record)
-                        if best is None or (row.fitness, row.eval) < (best.fitness, best.eval):
-                            best = row
-                            bar.set_postfix(best=f"{best.fitness:.6g}", refresh=False)
-                        bar.update(1)
-                fitnesses = np.array([records[i].fitness for i in indices])
-                if multi:
-                    opt.tell(xs, fitnesses, [recorded_vector(records[i].objectives(), vector_names) for i in indices])
-                else:
-                    opt.tell(xs, fitnesses)
-                n_told += len(xs)
-                if run_store is not None:
-                    run_store.write_checkpoint(generation, n_told, opt.state_dict())
-                if callback is not None:
-                    info = GenerationInfo(generation, n_told, budget, fitnesses, best.fitness, best.x.copy(),
-                                          offset_s + time.perf_counter() - start, opt)
-                    stopped = bool(callback(info))
-                generation += 1
-        status = "complete" if n_told >= budget else "stopped"
+        run.restore()
+        parallel = executor not in ("serial", None) or n_workers != 1
+        with _sigterm_as_interrupt(), make_backend(executor, n_workers, problem) as backend, \
+                run.progress_bar(progress):
+            while run.n_told < budget and not run.stopped:
+                run.generation_on(backend, parallel, callback)
+        run.status = "complete" if run.n_told >= budget else "stopped"
     except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (Terminated)
-        if status is not None:
-            status = "interrupted"
+        if run.status is not None:
+            run.status = "interrupted"
         raise
     finally:
-        if run_store is not None:
+        run.close_store()
+    return run.result(store)
+
+
+#: The distribution this package ships in (its version is recorded with a run), if installed.
+_OWN_DISTRIBUTION = tuple(importlib.metadata.packages_distributions().get(__name__.partition(".")[0], ()))[:1]
+
+
+class _Run:
+    """One session of :func:`minimize`: the history, the optimiser, the store, the progress bar and the counters;
+    each generation is ask → evaluate the missing points → store each outcome → tell → checkpoint → callback."""
+
+    def __init__(self, problem: Problem, opt: Optimizer, name: str, budget: int, store: RunStore | None,
+                 resumed: bool):
+        self.problem, self.opt, self.name, self.budget, self.store = problem, opt, name, budget, store
+        self.vector_names = tuple(problem.objective_names)
+        self.multi = isinstance(opt, MultiObjectiveOptimizer)
+        self.history = _History()
+        self.generation, self.n_told, self.offset_s = 0, 0, 0.0
+        self.resumed, self.verify, self.stopped = resumed, resumed, False
+        # What the store's status becomes at the end; None: leave it (a resume that fails before it evaluates)
+        self.status = None if resumed else "failed"
+        self.best: _Row | None = None
+        self.bar = None
+        self.probation: _Probation | None = None
+        self.start = time.perf_counter()
+
+    def restore(self) -> None:
+        """A resumed run: its evaluations, its time so far and the optimiser's latest checkpoint."""
+        if self.resumed:
+            self.history = _History(self.store.evaluations().values())
+            self.offset_s = self.store.elapsed_s()
+            checkpoint = self.store.latest_checkpoint()
+            if checkpoint is not None:
+                self.opt.load_state_dict(checkpoint.state)
+                self.generation, self.n_told = checkpoint.generation + 1, checkpoint.n_told
+        self.start = time.perf_counter()
+        self.best = self.history.best()
+
+    def elapsed_s(self) -> float:
+        return self.offset_s + time.perf_counter() - self.start
+
+    def progress_bar(self, progress: bool):
+        """The tqdm bar over the budget.  Its rate is the average since the session started (``smoothing=0``):
+        a generation evaluated as one batch completes many evaluations at once, which a moving average of the
+        intervals between updates would read as either one evaluation's time or no time at all."""
+        self.bar = tqdm(total=self.budget, initial=len(self.history.rows), unit="eval", desc=self.name,
+                        disable=not progress, smoothing=0)
+        if self.best is not None:
+            self.bar.set_postfix(best=f"{self.best.fitness:.6g}")
+        return self.bar
+
+    def generation_on(self, backend, parallel: bool, callback) -> None:
+        """Ask, evaluate what the store does not hold yet, tell, checkpoint and call back, for one generation."""
+        opt, records = self.opt, self.history.rows
+        xs = opt.ask()[: self.budget - self.n_told]
+        indices = range(self.n_told, self.n_told + len(xs))
+        if self.verify:  # the first generation after a resume: reuse what the store already has
+            _check_stored(records, indices, xs, self.generation, self.name)
+            self.verify = False
+        missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
+        if missing:
+            if self.probation is None:
+                self.probation = _Probation(parallel)
+            self.probation.begin(backend.n_workers, len(missing))
+        if missing and self.status is None:  # a resume that gets this far is running again
+            self.store.set_meta("status", "running")
+            self.status = "failed"
+        for outcome in backend.run_batches(missing):
+            self._record(outcome)
+        fitnesses = np.array([records[i].fitness for i in indices])
+        if self.multi:
+            opt.tell(xs, fitnesses, [recorded_vector(records[i].objectives(), self.vector_names) for i in indices])
+        else:
+            opt.tell(xs, fitnesses)
+        self.n_told += len(xs)
+        if self.store is not None:
+            self.store.write_checkpoint(self.generation, self.n_told, opt.state_dict())
+        if callback is not None:
+            best = self.best
+            info = GenerationInfo(self.generation, self.n_told, self.budget, fitnesses, best.fitness, best.x.copy(),
+                                  self.elapsed_s(), opt)
+            self.stopped = bool(callback(info))
+        self.stopped = self.stopped or bool(opt.stop())
+        self.generation += 1
+
+    def _record(self, outcome) -> None:
+        """Store one outcome (once the probation admits it) and count it in the history and the bar."""
+        ev = outcome.evaluation
+        objectives = dict(ev.objectives)
+        if self.vector_names and ev.values:  # the objective vector, by name (so the store keeps it)
+            if len(ev.values) != len(self.vector_names):
+                raise ValueError(f"the problem returned {len(ev.values)} objective values for "
+                                 f"{len(self.vector_names)} objective_names")
+            objectives.update(zip(self.vector_names, ev.values))
+        new_record = StoredEvaluation(outcome.index, self.generation, outcome.x, self.problem.parameters(outcome.x),
+                                      objectives, ev.fitness, ev.flags, outcome.error, outcome.attempts,
+                                      outcome.eval_time_s, self.elapsed_s(), time.time())
+        for record in self.probation.admit(new_record):
+            if self.store is not None:
+                self.store.write_evaluation(record)
+            row = self.history.add(record)
+            best = self.best
+            if best is None or (row.fitness, row.eval) < (best.fitness, best.eval):
+                self.best = row
+                self.bar.set_postfix(best=f"{row.fitness:.6g}", refresh=False)
+            self.bar.update(1)
+
+    def close_store(self) -> None:
+        if self.store is not None:
             try:
-                if status is not None:
-                    run_store.set_meta("status", status)
+                if self.status is not None:
+                    self.store.set_meta("status", self.status)
             finally:
-                run_store.close()
-    return Result(best_parameters=problem.parameters(best.x), best_fitness=best.fitness, best_x=best.x.copy(),
-                  best_eval=best.eval, history=history.frame(), n_evaluations=len(records), optimizer=name,
-                  options=dict(opt.config), seed=int(seed), budget=budget,
-                  wall_time_s=offset_s + time.perf_counter() - start,
-                  store_path=None if store is None else Path(store), stopped_early=status == "stopped",
-                  n_generations=generation, extra=opt.report() if hasattr(opt, "report") else {})
+                self.store.close()
+
+    def result(self, store) -> Result:
+        best, opt = self.best, self.opt
+        return Result(best_parameters=self.problem.parameters(best.x), best_fitness=best.fitness,
+                      best_x=best.x.copy(), best_eval=best.eval, history=self.history.frame(),
+                      n_evaluations=len(self.history.rows), optimizer=self.name, options=dict(opt.config),
+                      seed=int(opt.seed), budget=self.budget, wall_time_s=self.elapsed_s(),
+                      store_path=None if store is None else Path(store), stopped_early=self.status == "stopped",
+                      n_generations=self.generation, extra=opt.report())
 
 
 def resume(path: str | Path, problem: Problem, *, optimizer=None, **kwargs) -> Result:

@@ -29,7 +29,7 @@ from typing import ClassVar
 import numpy as np
 
 from .base import Optimizer
-from .problem import PENALTY_FITNESS, Evaluation, ParameterSpace, Problem
+from .problem import PENALTY_FITNESS, ElementwiseProblem, Evaluation, ParameterSpace
 
 __all__ = ["dominates", "non_dominated", "non_dominated_sort", "hypervolume", "hypervolume_trace", "knee_point",
            "MultiObjectiveOptimizer", "is_multi_objective", "recorded_vector", "DTLZ2Problem"]
@@ -206,7 +206,7 @@ def is_multi_objective(factory) -> bool:
 
 
 # ---------------------------------------------------------------------------------------------- stand-in
-class DTLZ2Problem(Problem):
+class DTLZ2Problem(ElementwiseProblem):
     """pymoo's DTLZ2 (Deb, Thiele, Laumanns & Zitzler 2005) as a cheap multi-objective stand-in.
 
     ``n_objectives`` objectives ``f1 … fm`` over ``dim`` variables in [0, 1]; the Pareto front is

@@ -1,9 +1,11 @@
 """What an optimiser minimises: a parameter space and a deterministic, picklable evaluation.
 
-``Problem`` is the contract between the optimiser plugins and whatever they optimise.  The hexapod
-problem (``hexapod_gym.app.problem.HexapodProblem``, in the application above this package) evaluates
-morphologies through the Gymnasium environments; ``QuadraticProblem`` is a cheap stand-in with a known
-optimum, for tests and examples.
+``Problem`` is the contract between the optimiser plugins and whatever they optimise, as in pymoo: a problem
+evaluates a batch of points (``evaluate_batch``), and ``evaluate(x)`` is the batch of one.  A problem that is
+simpler to write one point at a time subclasses :class:`ElementwiseProblem` and defines ``evaluate``; its
+batches are evaluated point after point.  The hexapod problem (``hexapod_gym.app.problem.HexapodProblem``, in
+the application above this package) simulates each batch of morphologies together; ``QuadraticProblem`` is a
+cheap point-wise stand-in with a known optimum, for tests and examples.
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["ParameterSpace", "Evaluation", "Problem", "QuadraticProblem", "SubspaceProblem", "PENALTY_FITNESS"]
+__all__ = ["ParameterSpace", "Evaluation", "Problem", "ElementwiseProblem", "QuadraticProblem", "SubspaceProblem",
+           "PENALTY_FITNESS"]
 
 #: Fitness recorded for an evaluation that could not be completed at all (a crashed worker, twice).
 #: Finite, so every optimiser can rank it; far above any walking design (the initial structure scores 12).
@@ -114,10 +117,11 @@ class Evaluation:
 
 
 class Problem(ABC):
-    """Minimise ``evaluate(x).fitness`` over ``space``.
+    """Minimise ``evaluate(x).fitness`` over ``space``; a subclass defines :meth:`evaluate_batch`.
 
-    Implementations must be deterministic (same ``x`` → same result, bit for bit, in any process) and
-    picklable (they are shipped to worker processes and Dask workers).
+    Implementations must be deterministic (same ``x`` → same result, bit for bit, in any process and in any
+    batch) and picklable (they are shipped to worker processes and Dask workers).  A problem written one point
+    at a time subclasses :class:`ElementwiseProblem` instead.
 
     A multi-objective problem names its objectives in ``objective_names`` (two or more) and returns
     their values in ``Evaluation.values``, in that order; ``fitness`` stays a scalar summary of them.
@@ -135,28 +139,23 @@ class Problem(ABC):
         return max(len(self.objective_names), 1)
 
     @abstractmethod
-    def evaluate(self, x: Sequence[float]) -> Evaluation:
-        ...
-
     def evaluate_batch(self, points: Sequence[Sequence[float]], *, threads: int = 1) -> list[Evaluation]:
         """Evaluate several points in one call; the evaluations in the order of ``points``.
 
-        Each must equal ``evaluate(x)`` bit for bit.  ``threads``: how many threads the call may use (the
-        cores it was given).  This default evaluates one point after another; a problem that can do better
-        with a batch (the hexapod problem steps all its simulations together) overrides it.
+        Each must be what the point gives in any other batch, bit for bit.  ``threads``: how many threads the
+        call may use (the cores it was given).
         """
-        return [self.evaluate(x) for x in points]
+
+    def evaluate(self, x: Sequence[float]) -> Evaluation:
+        """The evaluation of one point: the batch of one."""
+        return self.evaluate_batch([x])[0]
 
     @property
     def evaluates_batches(self) -> bool:
-        """Whether ``evaluate_batch`` is the problem's own, defined where its ``evaluate`` is or below (then
-        ``minimize``'s backends hand it whole batches); otherwise — the default ``evaluate_batch``, or a
-        subclass that redefines only ``evaluate`` — they evaluate one point at a time, each result stored
-        as it completes."""
-        mro = type(self).__mro__
-        batch_owner = next(c for c in mro if "evaluate_batch" in vars(c))
-        point_owner = next(c for c in mro if "evaluate" in vars(c))
-        return batch_owner is not Problem and mro.index(batch_owner) <= mro.index(point_owner)
+        """Whether ``minimize``'s backends hand this problem whole batches (a generation, or a worker's share)
+        in one ``evaluate_batch`` call; an :class:`ElementwiseProblem` is evaluated one point at a time instead,
+        each result stored as it completes."""
+        return True
 
     def parameters(self, x) -> dict[str, float]:
         """All parameters of the design at ``x`` by name (the optimised ones and any fixed ones)."""
@@ -179,7 +178,24 @@ class Problem(ABC):
         return self.evaluate(x)
 
 
-class QuadraticProblem(Problem):
+class ElementwiseProblem(Problem):
+    """A problem written one point at a time: a subclass defines :meth:`evaluate`; a batch is its points one after
+    another (and ``minimize``'s backends evaluate it point by point, each result stored as it completes)."""
+
+    @abstractmethod
+    def evaluate(self, x: Sequence[float]) -> Evaluation:
+        ...
+
+    def evaluate_batch(self, points: Sequence[Sequence[float]], *, threads: int = 1) -> list[Evaluation]:
+        """Each point's :meth:`evaluate`, one after another (``threads`` is not used)."""
+        return [self.evaluate(x) for x in points]
+
+    @property
+    def evaluates_batches(self) -> bool:
+        return False
+
+
+class QuadraticProblem(ElementwiseProblem):
     """A separable weighted quadratic with a known optimum, for tests and examples.
 
     ``f(x) = offset + Σ_i w_i·((x_i − x*_i)/(upper_i − lower_i))²``; ``x0`` (default: the box corner
@@ -246,6 +262,7 @@ class SubspaceProblem(Problem):
     @property
     def evaluates_batches(self) -> bool:
         return self.base.evaluates_batches
+
     def warm_up(self) -> None:
         warm_up = getattr(self.base, "warm_up", None)
         if warm_up is not None:

@@ -276,9 +276,6 @@ class TwoStep(Optimizer):
                                   for ph in _PHASES if self.phase_budget[ph] > 0},
         }
 
-    def default_budget(self) -> int | None:
-        return None
-
     def __repr__(self) -> str:
         return (f"TwoStep(inner={self.config['inner']!r}, top_k={self.config['top_k']}, "
                 f"phase={getattr(self, 'phase', None)!r})")

@@ -112,15 +112,16 @@ def test_hexapod_evaluate_batch_equals_evaluate_and_the_environments_fitness():
             total += ws.weight * info["fitness"]
         assert total == ev.fitness
 
-    class Tagged(HexapodProblem):  # redefines evaluate only: the batch path must not bypass it
-        def evaluate(self, x):
-            ev = super().evaluate(x)
-            ev.objectives["tagged"] = 1.0
-            return ev
+    class Tagged(HexapodProblem):  # redefines the batch: the one-point evaluate is its batch of one
+        def evaluate_batch(self, points, *, threads=1):
+            out = super().evaluate_batch(points, threads=threads)
+            for ev in out:
+                ev.objectives["tagged"] = float(len(points))
+            return out
 
     tagged = Tagged(["flat", "uphill30"], settings, parameters=["body_height", "foot_damping"])
-    assert problem.evaluates_batches and not tagged.evaluates_batches
-    got = tagged.evaluate_batch(points)
+    assert problem.evaluates_batches and tagged.evaluates_batches
+    got = [tagged.evaluate(x) for x in points]
     assert [e.objectives.pop("tagged") for e in got] == [1.0, 1.0]
     assert [e.fitness for e in got] == [e.fitness for e in batch]
 

@@ -8,8 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from hexapod_gym.constants import DEFAULT_CONSTANTS
+
+pytestmark = pytest.mark.slow  # benchmark scripts: python -m pytest -m slow
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
@@ -168,3 +171,23 @@ def test_the_shipped_optimizer_comparison_is_one_consistent_run():
     assert np.allclose(logged.to_numpy(), want.to_numpy(), rtol=1e-9)
     table = pd.read_csv(ref / "final_table.csv", index_col=0)
     assert np.allclose(table["median"].sort_index(), final.groupby("optimizer").best_so_far.median().sort_index())
+
+
+def test_behaviour_hashes_quick_hashes_what_it_says(tmp_path):
+    """``behaviour_hashes.py --quick``: a JSON of SHA-256 digests; its trace digest is that of ``simulate``'s trace
+    computed here, and a second run gives the same digests (the behaviour it fingerprints is deterministic)."""
+    import json
+
+    sys.path.insert(0, str(BENCH))
+    try:
+        import behaviour_hashes
+    finally:
+        sys.path.remove(str(BENCH))
+    from hexapod_gym import simulate
+
+    _run("behaviour_hashes.py", "--quick", "--out", str(tmp_path / "a.json"), cwd=tmp_path)
+    _run("behaviour_hashes.py", "--quick", "--out", str(tmp_path / "b.json"), cwd=tmp_path)
+    a, b = (json.loads((tmp_path / f"{n}.json").read_text()) for n in "ab")
+    assert a == b and len(a) >= 6 and all(len(v) == 64 and int(v, 16) >= 0 for v in a.values())
+    assert a["trace/initial/flat"] == behaviour_hashes.trace_digest(simulate(measured_cycles=1))
+    assert a["trace/initial/flat"] != behaviour_hashes.trace_digest(simulate(measured_cycles=1, driver="pwm"))

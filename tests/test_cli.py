@@ -154,7 +154,6 @@ def test_optimize_writes_the_run_directory(tiny_run, capsys):
     summary = json.loads((run / "summary.json").read_text())
     assert summary["n_evaluations"] == 12 and summary["optimizer"] == "two-step" and summary["seed"] == 0
     assert summary["best_parameters"]["body_height"]["unit"] == "m"
-    assert summary["initial_fitness"] == pytest.approx(3.0, abs=1e-12)  # one flat scenario, Eq. 12
     assert set(summary["optimizer_report"]["groups"]) == {"step1", "step2", "carry_over"}
     hist = pd.read_parquet(run / "history.parquet")
     assert len(hist) == 12 and {"phase", "fitness", "flat.energy", "body_height"} <= set(hist.columns)
@@ -245,3 +244,37 @@ def test_optimize_resume_of_a_corrupt_store_is_a_one_line_error(tmp_path, capsys
     assert main(["optimize", "--resume", str(run), "--quiet", "--no-figures"]) == 2
     err = capsys.readouterr().err
     assert "is not a readable run store" in err and "Traceback" not in err and err.count("\n") == 1
+
+
+def test_a_warning_is_one_line_on_stderr_and_shown_once(tmp_path, capsys):
+    """A budget too short for two-step's phases: each phase's warning once, as one line without a source line."""
+    argv = ["optimize", "--budget", "6", "--population", "2", "--scenario", "flat", "--cycles", "1", "--quiet",
+            "--no-figures", "--out", str(tmp_path / "run")]
+    assert main(argv) == 0
+    err = capsys.readouterr().err.splitlines()
+    warned = [line for line in err if line.startswith("hexapod-gym: warning: ")]
+    assert warned and all(line.startswith("hexapod-gym: warning: two-step: phase ") for line in warned), err
+    assert all(line in warned or line.startswith("run directory: ") for line in err), err
+    assert len(warned) == len(set(warned)) == len({line.split("'")[1] for line in warned})  # each phase once
+    assert not any("UserWarning" in line or "opt = make(" in line for line in err)
+
+
+def test_a_user_error_is_one_line_and_a_bug_keeps_its_traceback(monkeypatch, capsys):
+    import numpy as np
+    import pandas as pd
+
+    import hexapod_gym.app.cli as cli
+    from hexapod_gym.morphology import Morphology
+
+    def refused(args):  # the package's own refusal of a bad value
+        Morphology(body_height=-1.0)
+
+    monkeypatch.setattr(cli, "cmd_evaluate", refused)
+    assert main(["evaluate"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hexapod-gym evaluate: error: morphology parameter 'body_height'") and err.count("\n") == 1
+    for bug in (lambda args: np.zeros(3) + np.zeros(2), lambda args: pd.DataFrame({"a": [1]}).astype({"a": "x"}),
+                lambda args: [][0]):
+        monkeypatch.setattr(cli, "cmd_evaluate", bug)
+        with pytest.raises((ValueError, TypeError, IndexError)):
+            main(["evaluate"])

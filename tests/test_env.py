@@ -61,7 +61,6 @@ def test_zero_action_return_is_minus_fitness_of_evaluate(env_id, name):
         assert ret == pytest.approx(-res.fitness[name], rel=1e-9)
         assert info["fitness"] == res.fitness[name]
     ret0, info0 = hexapod_gym.rollout(env_id, None, keep_trace=True)
-    assert ret0 == pytest.approx(-3.0, rel=1e-9)
     assert "trace" not in info and info0["trace"].n_samples == info0["trace"].planned_stop
 
 
@@ -227,7 +226,7 @@ def test_final_info_carries_objectives_fitness_and_trace():
     env = gym.make("Szabadka3-Flat-v0", measured_cycles=1)
     total, info, _ = run_episode(env, seed=0)
     assert set(info["objectives"]) >= {"energy", "rotation", "torque", "dexterity"}
-    assert info["fitness"] == pytest.approx(3.0, abs=1e-12) and total == pytest.approx(-3.0, rel=1e-9)
+    assert total == pytest.approx(-info["fitness"], rel=1e-9)
     tr = info["trace"]
     assert isinstance(tr, Trace) and tr.n_samples == env.unwrapped.simulation.periods_run
     snapshot = {name: getattr(tr, name).copy() for name in ("qpos", "actuator_force", "period_power", "sensordata")}

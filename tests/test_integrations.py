@@ -16,7 +16,7 @@ import optuna
 import pytest
 
 import optimizers
-from optimizers import Evaluation, ParameterSpace, Problem, QuadraticProblem, minimize
+from optimizers import ElementwiseProblem, Evaluation, ParameterSpace, QuadraticProblem, minimize
 from optimizers.optuna_plugin import OptunaOptimizer
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -25,7 +25,7 @@ pytestmark = pytest.mark.filterwarnings("ignore::optuna.exceptions.ExperimentalW
 QUAD = QuadraticProblem(4, lower=[0.0, 0.0, -1.0, 0.0], upper=[1.0, 2.0, 1.0, 1.0])
 
 
-class TwoObjectives(Problem):
+class TwoObjectives(ElementwiseProblem):
     """A cheap stand-in with two conflicting objectives (distance to two points), for the multi-objective path."""
 
     def __init__(self):

@@ -6,26 +6,34 @@ import numpy as np
 import pytest
 
 import optimizers
-from optimizers import TIMING_COLUMNS, Problem, QuadraticProblem
+from optimizers import TIMING_COLUMNS, ElementwiseProblem, Problem, QuadraticProblem
 from optimizers.executors import make_backend
 
-from test_optimizers_problems import KillingProblem
+from helpers import KillingProblem
 
 RUN = {"optimizer": "random", "options": {"popsize": 6}, "seed": 2, "progress": False}
 
 
-class BatchRecordingProblem(QuadraticProblem):
-    """A quadratic whose ``evaluate_batch`` reports, per point, the size of its batch and the threads given."""
+class BatchRecordingProblem(Problem):
+    """A quadratic evaluated in batches, whose ``evaluate_batch`` reports, per point, the size of its batch and
+    the threads given."""
+
+    def __init__(self, dim, **kwargs):
+        self.base = QuadraticProblem(dim, **kwargs)
+        self.space = self.base.space
 
     def evaluate_batch(self, points, *, threads=1):
-        out = [self.evaluate(x) for x in points]
+        out = [self.base.evaluate(x) for x in points]
         for e in out:
             e.objectives.update(batch_size=float(len(points)), threads=float(threads))
         return out
 
+    def describe(self):
+        return self.base.describe()
 
-class OneByOne(Problem):
-    """``base`` seen only through ``evaluate``: the default ``evaluate_batch`` (one point after another)."""
+
+class OneByOne(ElementwiseProblem):
+    """``base`` seen one point at a time (an ``ElementwiseProblem``: one point after another)."""
 
     def __init__(self, base: Problem):
         self.base, self.space = base, base.space
@@ -40,11 +48,18 @@ class OneByOne(Problem):
         return self.base.describe()
 
 
-class BatchKillingProblem(KillingProblem):
-    """``KillingProblem`` with an ``evaluate_batch`` of its own, so that backends hand it batches."""
+class BatchKillingProblem(Problem):
+    """``KillingProblem`` evaluated in batches (backends hand it batches)."""
+
+    def __init__(self, base: Problem, kill_from: float, once_dir: str | None = None):
+        self.killer = KillingProblem(base, kill_from, once_dir)
+        self.space = base.space
 
     def evaluate_batch(self, points, *, threads=1):
-        return [self.evaluate(x) for x in points]
+        return [self.killer.evaluate(x) for x in points]
+
+    def describe(self):
+        return self.killer.describe()
 
 
 def _bare(history):
@@ -63,22 +78,31 @@ def test_each_generation_reaches_the_problem_as_batches_with_the_same_history(ex
     assert _bare(result.history).equals(_bare(reference.history))
 
 
-class Doubled(BatchRecordingProblem):
-    """Redefines ``evaluate`` only: the inherited ``evaluate_batch`` does not know it."""
+class Doubled(ElementwiseProblem):
+    """A point-wise problem: twice the quadratic, one point at a time."""
+
+    def __init__(self, dim):
+        self.base = QuadraticProblem(dim)
+        self.space = self.base.space
 
     def evaluate(self, x):
-        e = super().evaluate(x)
+        e = self.base.evaluate(x)
         return type(e)(2 * e.fitness, e.objectives, e.flags)
 
 
-def test_a_problem_without_its_own_evaluate_batch_is_evaluated_point_by_point():
+def test_an_elementwise_problem_is_evaluated_point_by_point():
     assert BatchRecordingProblem(2).evaluates_batches and not QuadraticProblem(2).evaluates_batches
-    assert not Doubled(2).evaluates_batches  # a subclass that redefines evaluate alone goes point by point
+    assert not Doubled(2).evaluates_batches
     result = optimizers.minimize(Doubled(2), 4, executor="batched", n_workers=2, **RUN)
     assert "batch_size" not in result.history
     assert result.history["fitness"].tolist() == [2 * QuadraticProblem(2).evaluate(x).fitness
                                                   for x in result.history[["x0", "x1"]].to_numpy()]
+    assert Doubled(2).evaluate_batch([np.zeros(2), np.ones(2)])[1].fitness == Doubled(2).evaluate(np.ones(2)).fitness
+    assert BatchRecordingProblem(2).evaluate(np.zeros(2)).objectives["batch_size"] == 1.0  # the batch of one
     assert optimizers.SubspaceProblem(BatchRecordingProblem(2), ["x0"], {"x1": 0.5}).evaluates_batches
+    assert not optimizers.SubspaceProblem(QuadraticProblem(2), ["x0"], {"x1": 0.5}).evaluates_batches
+    with pytest.raises(TypeError, match="abstract"):
+        type("PointOnly", (Problem,), {"evaluate": lambda self, x: None})()  # a Problem defines its batch
     with make_backend("batched", 2, QuadraticProblem(2)) as backend:
         outcomes = list(backend.run_batches([(0, np.zeros(2)), (1, np.ones(2))]))
     assert [o.index for o in outcomes] == [0, 1]

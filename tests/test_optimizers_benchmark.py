@@ -7,6 +7,9 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+import pytest
+
+pytestmark = pytest.mark.slow  # benchmark scripts: python -m pytest -m slow
 
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "optimizer_throughput.py"
 

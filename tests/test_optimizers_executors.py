@@ -13,7 +13,7 @@ import optimizers
 from optimizers import PENALTY_FITNESS, TIMING_COLUMNS, QuadraticProblem, RunStore
 from optimizers.executors import make_backend
 
-from test_optimizers_problems import CountingProblem, FailingProblem, KillingProblem
+from helpers import CountingProblem, FailingProblem, KillingProblem
 
 PROBLEM = QuadraticProblem(4, x0=np.ones(4))
 RUN = {"optimizer": "pso", "options": {"popsize": 6}, "seed": 2, "progress": False}

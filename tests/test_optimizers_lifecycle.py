@@ -19,8 +19,8 @@ import optimizers
 from optimizers import TIMING_COLUMNS, QuadraticProblem, RunStore
 from optimizers.executors import WorkersFailedError
 
+from helpers import FailingProblem, SlowQuadratic, WarmingProblem, calls
 from stop_points import wait_for_stop
-from test_optimizers_problems import FailingProblem, SlowQuadratic, WarmingProblem, calls
 
 TESTS = Path(__file__).resolve().parent
 ROOT = TESTS.parent
@@ -103,7 +103,7 @@ def _start_run(path, budget, stop_after, sleep_s=0.05):
     (stop_points.py); :func:`stop_points.wait_for_stop` returns when it is there."""
     code = textwrap.dedent(f"""
         import numpy as np, optimizers
-        from test_optimizers_problems import SlowQuadratic
+        from helpers import SlowQuadratic
         if __name__ == "__main__":
             import stop_points
             stop_points.stop_after_stored({stop_after})

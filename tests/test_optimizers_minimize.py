@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 import optimizers
-from optimizers import Evaluation, Problem, QuadraticProblem, SubspaceProblem
+from optimizers import ElementwiseProblem, Evaluation, QuadraticProblem, SubspaceProblem
 
 SCENARIOS = ("flat", "uphill", "downhill")
 TERMS = ("f_E", "f_d", "f_r", "f_tau", "fitness", "distance_m", "energy_J", "duration_s", "falls", "torque_Nm")
 
 
-class ManyObjectives(Problem):
+class ManyObjectives(ElementwiseProblem):
     """Thirty objectives named like the hexapod's (``"flat.f_E"``, …), all functions of ``x``."""
 
     def __init__(self):
@@ -114,3 +114,51 @@ def test_numpy_integers_are_integers():
                             n_workers=np.int8(1), progress=False)
     b = optimizers.minimize(QuadraticProblem(3), 10, optimizer="random", seed=4, progress=False)
     assert a.seed == 4 and a.budget == 10 and a.history["fitness"].equals(b.history["fitness"])
+
+
+def test_an_optimizer_that_stops_ends_the_run_and_its_report_is_the_result_s_extra():
+    from optimizers import Optimizer
+
+    class TwoGenerations(Optimizer):
+        name = "two-generations"
+
+        def _setup(self):
+            self.rng = np.random.default_rng(self.seed)
+
+        def _ask(self):
+            return self.rng.uniform(size=(3, self.space.dim))
+
+        def _tell(self, units, fitnesses):
+            pass
+
+        def stop(self):
+            return self.n_told >= 6
+
+        def report(self):
+            return {"told": self.n_told}
+
+    result = optimizers.minimize(QuadraticProblem(2), 30, optimizer=TwoGenerations, progress=False)
+    assert result.n_evaluations == 6 and result.stopped_early and result.extra == {"told": 6}
+    plain = optimizers.minimize(QuadraticProblem(2), 6, optimizer="random", options={"popsize": 3}, progress=False)
+    assert plain.extra == {} and not plain.stopped_early  # the defaults: never stop, report nothing
+
+
+def test_the_progress_bar_estimates_from_the_average_rate_when_a_batch_completes_at_once(monkeypatch):
+    """A generation evaluated as one batch completes 40 evaluations at one moment: the time left is the budget's
+    rest at the run's average rate (here 40 in 10 s: 80 more take 20 s), not the first evaluation's time."""
+    import tqdm as tqdm_module
+
+    from optimizers.minimize import _Run
+
+    run = _Run(QuadraticProblem(2), optimizers.create("random", QuadraticProblem(2).space, 0, budget=120), "x", 120,
+               None, False)
+    now = [0.0]
+    bar = run.progress_bar(True)
+    bar._time = lambda: now[0]
+    bar.start_t = bar.last_print_t = 0.0
+    now[0] = 10.0
+    for _ in range(40):
+        bar.update(1)
+    meter = tqdm_module.tqdm.format_meter(**bar.format_dict)
+    bar.close()
+    assert "40/120" in meter and "00:10<00:20" in meter, meter

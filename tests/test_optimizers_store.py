@@ -17,8 +17,8 @@ import pytest
 import optimizers
 from optimizers import TIMING_COLUMNS, QuadraticProblem, RunStore
 
+from helpers import CrashingProblem, SimulatedCrash, SlowQuadratic, calls
 from stop_points import child_code, wait_for_stop
-from test_optimizers_problems import CrashingProblem, SimulatedCrash, SlowQuadratic, calls
 
 TESTS = Path(__file__).resolve().parent
 
@@ -112,7 +112,7 @@ def _run_in_subprocess(path, name, options, budget, stop_after):
     code = child_code(stop_after, str(TESTS),
                       "import signal; signal.signal(signal.SIGINT, signal.default_int_handler)\n"
                       "import numpy as np, optimizers\n"
-                      "from test_optimizers_problems import SlowQuadratic\n"
+                      "from helpers import SlowQuadratic\n"
                       f"optimizers.minimize(SlowQuadratic(4, x0=np.ones(4)), {budget}, optimizer={name!r}, "
                       f"options={options!r}, seed=3, store={str(path)!r}, progress=False)\n")
     return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -20,8 +20,8 @@ import optimizers
 from optimizers import TIMING_COLUMNS, RunStore
 from optimizers.store import StoreBusyError, StoreError, StoreExistsError, StoreRecoveryWarning, inspect_wal
 
+from helpers import SlowQuadratic, calls
 from stop_points import child_code, wait_for_stop
-from test_optimizers_problems import SlowQuadratic, calls
 
 TESTS = Path(__file__).resolve().parent
 RUN = {"optimizer": "pso", "options": {"popsize": 6}, "seed": 3, "progress": False}
@@ -65,7 +65,7 @@ def _killed_run(tmp_path, budget=60):
     path = tmp_path / "run.db"
     code = child_code(28, str(TESTS), textwrap.dedent(f"""
         import numpy as np, optimizers
-        from test_optimizers_problems import SlowQuadratic
+        from helpers import SlowQuadratic
         optimizers.minimize(SlowQuadratic(4, x0=np.ones(4)), {budget}, optimizer="pso",
                             options={{"popsize": 8}}, seed=3, store={str(path)!r}, progress=False)
     """))

@@ -7,6 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
+
+pytestmark = pytest.mark.slow  # benchmark scripts: python -m pytest -m slow
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 

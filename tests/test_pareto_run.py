@@ -108,3 +108,24 @@ def test_pareto_has_help(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["pareto", "--help"])
     assert exc.value.code == 0 and "usage: hexapod-gym pareto" in capsys.readouterr().out
+
+
+def test_pareto_on_two_threads_evaluates_each_generation_as_one_batch(tmp_path, monkeypatch):
+    """The default (batched) executor hands the multi-objective problem each generation in one ``evaluate_batch``
+    call on the ``--workers`` threads, as it does the scalar problem."""
+    from hexapod_gym.app.mo_problem import HexapodMOProblem
+
+    calls = []
+    batch = HexapodMOProblem.evaluate_batch
+
+    def recording(self, points, *, threads=1):
+        calls.append((len(points), threads))
+        return batch(self, points, threads=threads)
+
+    monkeypatch.setattr(HexapodMOProblem, "evaluate_batch", recording)
+    argv = ["pareto", "--budget", "8", "--population", "4", "--scenario", "flat", "--cycles", "1", "--workers", "2",
+            "--quiet", "--no-figures", "--out", str(tmp_path / "run")]
+    assert main(argv) == 0
+    # the warm-up (the initial structure), the two generations, then the reference designs, also as one batch
+    assert calls == [(1, 1), (4, 2), (4, 2), (7, 2)], calls
+    assert len(pd.read_csv(tmp_path / "run" / "history.csv")) == 8

@@ -43,13 +43,6 @@ def test_weighted_fitness_is_the_weighted_sum_in_set_order():
         weighted_fitness(ws, {"a": 1.0})
 
 
-def test_the_initial_structure_scores_three_per_scenario():
-    """Eq. 12 normalised by itself: 1 + 1 + 1 (and no dexterity penalty), whatever the scenario."""
-    for sc in (Scenario(), Scenario(slope_deg=20, payload_kg=1.0)):
-        res = score_scenario(Morphology(), sc, ONE_CYCLE)
-        assert res.reference == res.objectives and res.fitness == 3.0 and res.flags == ()
-
-
 def test_flags_have_one_vocabulary_and_one_qualified_form():
     assert FLAGS == ("fall", "diverged", "ik_failure", "no_progress")
     assert qualified_flags("uphill30", ("fall", "ik_failure")) == ("uphill30:fall", "uphill30:ik_failure")

@@ -80,7 +80,8 @@ PYTHON_QUICK = {
     'gym.make("Szabadka3-Uphill30-v0")': 'gym.make("Szabadka3-Uphill30-v0", measured_cycles=1)',
     "evaluate(paper_optimum())": "evaluate(paper_optimum(), settings=hexapod_gym.Settings(measured_cycles=1))",
     "HexapodProblem()": "HexapodProblem(settings=hexapod_gym.Settings(measured_cycles=1))",
-    "RunConfig(budget=60, seed=1,": "RunConfig(budget=6, seed=1, measured_cycles=1, scenarios=('flat',), quiet=True,",
+    "RunConfig(budget=120, population=10, seed=1,": "RunConfig(budget=6, population=2, seed=1, measured_cycles=1, "
+                                                     "scenarios=('flat',), quiet=True,",
 }
 
 
@@ -187,6 +188,7 @@ def _argv(command: str, tmp: Path, out: Path) -> list[str]:
     return [sys.executable, *words[1:]]
 
 
+@pytest.mark.slow  # every command of the README, each in a process of its own
 def test_every_readme_command_and_python_block_runs_in_its_quick_form(tmp_path):
     (tmp_path / "benchmarks").symlink_to(ROOT / "benchmarks")
     jobs = []
@@ -217,3 +219,38 @@ def test_every_readme_command_and_python_block_runs_in_its_quick_form(tmp_path):
     assert float(best.group(1)) < 1000  # the optimiser's best: no evaluation failed (1000) on the workers
     assert (tmp_path / "runs" / "from-code" / "history.csv").exists()  # the main job run from code
     assert (tmp_path / "walk.mp4").stat().st_size > 0 and (tmp_path / "validation" / "validation_tests.csv").exists()
+
+
+def test_the_readme_s_run_from_code_asks_whole_generations_of_every_phase():
+    """The ``RunConfig`` example runs without two-step's short-phase warning: every phase whole generations."""
+    import warnings
+
+    from hexapod_gym.app.config import RunConfig
+    from hexapod_gym.app.runs import resolve_config
+    from optimizers.minimize import build_optimizer
+
+    block = next(b for b in readme_python_blocks() if "RunConfig(" in b)
+    call = re.search(r"RunConfig\((.*?)\)\)", block).group(1)
+    kwargs = {k: int(v) for k, v in re.findall(r"(budget|population)=(\d+)", call)}
+    config = resolve_config(RunConfig(**kwargs))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _, opt, _ = build_optimizer(_space_only(), config["optimizer"], config["options"], budget=config["budget"])
+    assert all(n % kwargs["population"] == 0 for n in opt.phase_budget.values()), opt.phase_budget
+
+
+def _space_only():
+    """A problem with the hexapod's parameter space (the optimiser is built on the space alone)."""
+    import numpy as np
+
+    from hexapod_gym.morphology import PARAMETERS, Morphology
+    from optimizers import ElementwiseProblem, ParameterSpace
+
+    class Space(ElementwiseProblem):
+        space = ParameterSpace(tuple(p.name for p in PARAMETERS), np.array([p.lower for p in PARAMETERS]),
+                               np.array([p.upper for p in PARAMETERS]), Morphology().to_vector())
+
+        def evaluate(self, x):
+            raise AssertionError("not evaluated")
+
+    return Space()

@@ -27,9 +27,23 @@ def _wide_morphology(u):
     return Morphology.from_vector(_WLO + np.asarray(u) * (_WHI - _WLO))
 
 
-@settings(max_examples=250, deadline=None)  # ≈ 0.15 s each on the 0.5 ms step
-@given(u=st.lists(st.floats(0.0, 1.0), min_size=19, max_size=19), which=st.integers(0, 2))
+_WIDE = dict(u=st.lists(st.floats(0.0, 1.0), min_size=19, max_size=19), which=st.integers(0, 2))
+
+
+@settings(max_examples=20, deadline=None)
+@given(**_WIDE)
 def test_random_wide_morphologies_never_raise_and_every_penalty_is_flagged(u, which):
+    check_wide_morphology(u, which)
+
+
+@pytest.mark.slow
+@settings(max_examples=250, deadline=None)
+@given(**_WIDE)
+def test_many_random_wide_morphologies_never_raise_and_every_penalty_is_flagged(u, which):
+    check_wide_morphology(u, which)
+
+
+def check_wide_morphology(u, which):
     m = _wide_morphology(u)
     ws = PAPER_SET[which]
     res = evaluate(m, [ws], ONE_CYCLE, return_traces=True)

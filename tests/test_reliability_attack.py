@@ -4,6 +4,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # benchmark scripts: python -m pytest -m slow
+
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "reliability_attack.py"
 
 

@@ -96,3 +96,33 @@ def test_joint_control_and_the_action_checks_match_the_single_env():
         assert str(many.value) == str(one.value) and message in str(one.value)
     native.close()
     sync.close()
+
+
+def test_a_refused_reset_leaves_every_sub_env_as_it_was():
+    """A bad body at sub-env k is refused before sub-envs 0 … k−1 are rebuilt: all keep their bodies and step on."""
+    venv = SzabadkaVectorEnv(3, slope_deg=30.0, measured_cycles=1)
+    venv.reset(seed=1, options={"morphology": BODIES})
+    before = [env.morphology for env in venv.envs]
+    sims = [env.simulation for env in venv.envs]
+    bad = [{"body_height": 0.11}, {"body_height": 0.12}, {"body_height": -1.0}]
+    with pytest.raises(ValueError, match=r"options\['morphology'\]\[2\]: .*body_height"):
+        venv.reset(options={"morphology": bad})
+    assert [env.morphology for env in venv.envs] == before and [env.simulation for env in venv.envs] == sims
+    obs, *_ = venv.step(np.zeros(venv.action_space.shape, np.float32))  # the batch still holds all three
+    assert obs.shape == (3, 67) and all(env.simulation.periods_run == 1 for env in venv.envs)
+
+
+@pytest.mark.parametrize("seed, match", [(True, "seed must be None, a non-negative integer"),
+                                         (1.5, "seed must be None, a non-negative integer"),
+                                         ("7", "seed must be None, a non-negative integer"),
+                                         ([1, 2], "seed must be .* got 2 seeds"),
+                                         ([1, None, 2.0], r"seed\[2\] must be None or a non-negative integer"),
+                                         ([0, -1, 2], r"seed\[1\] must be None or a non-negative integer"),
+                                         (-3, "seed must be None, a non-negative integer")])
+def test_bad_seeds_are_refused_naming_seed(seed, match):
+    venv = SzabadkaVectorEnv(3, measured_cycles=1)
+    with pytest.raises(ValueError, match=match):
+        venv.reset(seed=seed)
+    for env in venv.envs:  # nothing was built
+        with pytest.raises(gym.error.ResetNeeded):
+            _ = env.simulation

@@ -1,28 +1,54 @@
 """The ``hexapod-gym`` command: optimise, evaluate, validate, render, export, list scenarios, the Pareto front.
 
 Errors a user can make (unknown parameter, bad value, missing or malformed file, unknown scenario or
-optimiser) end with a one-line message on stderr and exit status 2, without a traceback.
+optimiser) end with a one-line message on stderr and exit status 2, without a traceback: the package refuses bad
+input with a ``ValueError`` (or :class:`UserError`) of its own, files and servers fail with an ``OSError``.  Anything
+else is a bug and keeps its traceback: other exceptions, and a ``ValueError`` raised inside a library rather than
+by this package.  Warnings (e.g. a budget too short for two-step's phases) are one line each on stderr, each text
+once.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sqlite3
 import sys
+import traceback
+import warnings
 from pathlib import Path
 
 from optimizers.store import RunStore
 
 from .config import DEFAULT_BUDGET, DEFAULT_EXECUTOR, DEFAULT_POPULATION, SEED_MAX as _SEED_MAX
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "UserError"]
 
 EXIT_USER_ERROR = 2
+#: The packages whose own ``ValueError``s are refusals of bad input (the CLI prints them in one line).
+_OWN_PACKAGES = tuple(str(Path(__import__(name).__file__).parent) + os.sep for name in ("hexapod_gym", "optimizers"))
 
 
-class _UserError(Exception):
-    pass
+class UserError(Exception):
+    """A mistake of the command's user (printed in one line, exit status 2)."""
+
+
+def _is_user_error(exc: BaseException) -> bool:
+    """A refusal of bad input: a :class:`UserError`, an ``OSError`` or a corrupt store, or a ``ValueError`` raised by
+    this package's own code (the innermost frame of its traceback is ours; a library's ``ValueError`` is a bug)."""
+    if isinstance(exc, (UserError, OSError, sqlite3.DatabaseError)):
+        return True
+    if not isinstance(exc, ValueError):
+        return False
+    frames = traceback.extract_tb(exc.__traceback__)
+    return bool(frames) and frames[-1].filename.startswith(_OWN_PACKAGES)
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """``warnings.showwarning`` of the command: ``hexapod-gym: warning: <text>`` on stderr, no source line."""
+    text = str(message).splitlines()[0] if str(message) else category.__name__
+    print(f"hexapod-gym: warning: {text}", file=sys.stderr)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -391,8 +417,12 @@ def main(argv=None) -> int:
             return EXIT_USER_ERROR
         raise
     try:
-        return args.func(args)
-    except (ValueError, OSError, sqlite3.DatabaseError, _UserError) as exc:
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            return args.func(args)
+    except Exception as exc:  # noqa: BLE001 - sorted into the user's mistakes and bugs
+        if not _is_user_error(exc):
+            raise  # a bug: its traceback
         # OSError: missing/unreadable files, an unreachable Dask scheduler; DatabaseError: a corrupt store
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"hexapod-gym {args.command}: error: {msg}", file=sys.stderr)

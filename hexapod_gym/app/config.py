@@ -13,12 +13,11 @@ from ..fitness import MAX_MEASURED_CYCLES
 __all__ = ["RunConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_EXECUTOR", "PAPER_POPULATION",
            "PAPER_GENERATIONS", "SEED_MAX"]
 
-#: Default budget of ``optimize``: about 10 minutes on a 2-core machine (2 workers, ≈ 0.4 s per
-#: evaluation each including overheads; measured, see the README's performance table).
+#: Default budget of ``optimize`` (its time on two cores: the README's performance table).
 DEFAULT_BUDGET = 1200
 #: Default executor of ``optimize`` and ``pareto``: this process, each generation one ``evaluate_batch`` stepped
-#: on ``workers`` threads (measured on the main job: the same history as ``"processes"``, bit for bit, as fast —
-#: paired, 0.95 of its time — at 0.63 of its peak memory; README, "The main job, batched").
+#: on ``workers`` threads (the same history as ``"processes"``, bit for bit; its time and memory against the
+#: processes': the README, "The main job, batched").
 DEFAULT_EXECUTOR = "batched"
 #: Default population of the inner PSO (and of population-based plugins).
 DEFAULT_POPULATION = 40

@@ -18,11 +18,11 @@ that falls is dominated by any design that walks with objectives below 10× the 
 The initial structure scores ``F_o = Σ_s W_s`` on every objective (4 on the paper's set).
 
 The per-scenario ``g_{s,o}`` is ``hexapod_gym.envs.multi_objective.objective_vector`` (the multi-objective
-environments' episode sums to ``−g_s``).  Nothing is simulated here: each evaluation is
-:class:`~hexapod_gym.app.problem.HexapodProblem`'s (the zero-action episode of each scenario's environment), whose
-per-scenario objectives and flags are read back.  The scalar ``fitness`` is that problem's Eq. 13 fitness (12 for
-the initial structure), so the history, plots and the single-objective plugins see what they see on the scalar
-problem.
+environments' episode sums to ``−g_s``).  Nothing is simulated here: each batch is
+:class:`~hexapod_gym.app.problem.HexapodProblem`'s batch (the built-in gait in each scenario, the points'
+simulations stepped together), whose per-scenario objectives and flags are read back.  The scalar ``fitness`` is
+that problem's Eq. 13 fitness (12 for the initial structure), so the history, plots and the single-objective
+plugins see what they see on the scalar problem.
 """
 
 from __future__ import annotations
@@ -33,16 +33,15 @@ import numpy as np
 
 from optimizers.problem import Evaluation
 
-from ..envs.multi_objective import objective_vector
+from ..envs.multi_objective import EQ12_OBJECTIVES, objective_vector
 from ..fitness import EvaluationSettings, reference_objectives
 from ..scenarios import PAPER_SET
-from .problem import OBJECTIVE_KEYS, HexapodProblem
+from .problem import HexapodProblem
 
 __all__ = ["HexapodMOProblem", "EQ12_OBJECTIVES", "MO_OBJECTIVES"]
 
-#: The objectives of the paper's Eq. 12 (besides the dexterity penalty).
-EQ12_OBJECTIVES = ("energy", "rotation", "torque")
-#: The objectives that can be normalised by the initial structure (Eq. 11's, without dexterity).
+#: The objectives that can be normalised by the initial structure (Eq. 11's, without dexterity; each is among
+#: the objectives ``HexapodProblem`` records per scenario, ``fitness.RECORDED_OBJECTIVES``).
 MO_OBJECTIVES = ("energy", "cost_of_transport", "mass", "translation", "rotation", "vibration", "torque")
 
 
@@ -62,13 +61,16 @@ class HexapodMOProblem(HexapodProblem):
         if bad or len(objectives) < 2 or len(set(objectives)) != len(objectives):
             raise ValueError(f"objectives must be two or more distinct names of {', '.join(MO_OBJECTIVES)}; "
                              f"got {list(objectives)}")
-        assert set(objectives) <= set(OBJECTIVE_KEYS)  # HexapodProblem records each per scenario
         super().__init__(scenarios, settings, **kwargs)
         self.objective_names = objectives
         self._dexterity_weight = settings.weight_map.get("dexterity", 0.0)
 
-    def evaluate(self, x) -> Evaluation:
-        ev = super().evaluate(x)
+    def evaluate_batch(self, points, *, threads: int = 1) -> list[Evaluation]:
+        """:class:`HexapodProblem`'s batch (all the points' simulations stepped together on ``threads`` threads),
+        each evaluation with its objective vector."""
+        return [self._with_vector(ev) for ev in super().evaluate_batch(points, threads=threads)]
+
+    def _with_vector(self, ev: Evaluation) -> Evaluation:
         flags = set(ev.flags)
         values = np.zeros(len(self.objective_names))
         objectives = dict(ev.objectives)

@@ -143,13 +143,14 @@ def reference_designs(optimum=None) -> dict[str, Morphology]:
 
 def evaluate_designs(problem, designs: dict[str, Morphology], executor="serial",
                      workers: int = 1) -> dict[str, np.ndarray]:
-    """Each design's objective vector ``F_o`` under ``problem``, evaluated on a backend (in parallel)."""
+    """Each design's objective vector ``F_o`` under ``problem``, evaluated on a backend (in parallel; as one batch
+    where the backend batches)."""
     names = list(designs)
     items = [(i, problem.space.vector({n: designs[k].to_dict()[n] for n in problem.space.names}))
              for i, k in enumerate(names)]
     out = {}
     with make_backend(executor, workers, problem) as backend:
-        for outcome in backend.run(items):
+        for outcome in backend.run_batches(items):
             ev = outcome.evaluation
             values = dict(zip(problem.objective_names, ev.values))
             out[names[outcome.index]] = recorded_vector(values, problem.objective_names)

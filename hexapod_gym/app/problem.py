@@ -1,13 +1,12 @@
 """The hexapod problem: minimise the paper's multi-scenario fitness of a morphology (SPEC §7).
 
-One evaluation simulates the built-in gait (the environments' zero-action episode) in each weighted
-scenario and returns ``Σ_s W_s·f_s``, with ``f_s`` each scenario's fitness as
-``hexapod_gym.fitness.score_trace`` scores it and the sum ``hexapod_gym.fitness.weighted_fitness`` (Eq. 13 by
-default, 12 for the initial structure): the pipeline ``evaluate`` and the envs use.  A batch of points is simulated
-in :class:`~hexapod_gym.batch.BatchSimulation` batches (every point × scenario of a chunk stepped together, one
-MuJoCo call per control period; on ``threads`` threads, each thread a chunk of its own); the one-point
-``evaluate`` is the batch of one, so both
-give the same fitness bit for bit.  It equals the environment's ``info["fitness"]``.
+One evaluation simulates the built-in gait in each weighted scenario and returns ``Σ_s W_s·f_s``, with ``f_s``
+each scenario's fitness as ``hexapod_gym.fitness.score_trace`` scores it and the sum
+``hexapod_gym.fitness.weighted_fitness`` (Eq. 13 by default, 12 for the initial structure): the pipeline
+``evaluate`` and the envs use.  A batch of points is simulated in :class:`~hexapod_gym.batch.BatchSimulation`
+batches (every point × scenario of a chunk stepped together, one MuJoCo call per control period; on ``threads``
+threads, each thread a chunk of its own); the one-point ``evaluate`` is the batch of one, so both give the same
+fitness bit for bit.  It equals the zero-action episode's ``info["fitness"]`` in the environments.
 """
 
 from __future__ import annotations
@@ -47,8 +46,8 @@ class HexapodProblem(Problem):
     names (default all 19, in ``PARAMETER_NAMES`` order), searched within the paper's limits (or
     ``bounds={name: (lo, hi)}``); the others are held at ``fixed`` values (default: the initial structure).
     ``settings``: the evaluation settings (objective weights, measured cycles, ...).  ``max_batch``: the
-    most simulations (points × scenarios) stepped together by ``evaluate_batch`` (each holds ≈ 4 MB of
-    model, data and record at the default protocol; a larger batch is run in consecutive chunks).
+    most simulations (points × scenarios) stepped together by ``evaluate_batch`` (each holds its own model,
+    data and record; a larger batch is run in consecutive chunks).
     """
 
     #: No design scores below 0: each scenario's fitness (paper Eq. 12) is a sum of non-negative ratios
@@ -110,23 +109,14 @@ class HexapodProblem(Problem):
         return self.morphology(x).to_dict()
 
     def warm_up(self) -> None:
-        """Evaluate the initial structure once: builds each scenario's environment, compiles the numba
-        kernels (or loads them from the cache) and computes the reference objectives in this process."""
+        """Evaluate the initial structure once: builds each scenario's model and computes the reference
+        objectives (the normalisation) in this process."""
         self.evaluate(self.space.x0)
-
-    def evaluate(self, x) -> Evaluation:
-        return self._evaluate_points([x])[0]
 
     def evaluate_batch(self, points, *, threads: int = 1) -> list[Evaluation]:
         """Every point in every scenario as batches of simulations: chunks of at most ``max_batch`` one after
         another, or on ``threads`` threads rounds of ``threads`` equal chunks of at most
-        ``max_batch // threads``, each thread building, stepping and scoring one chunk at a time.  (A subclass
-        that redefines only ``evaluate`` gets its ``evaluate`` per point.)"""
-        if type(self).evaluate is not HexapodProblem.evaluate:
-            return [self.evaluate(x) for x in points]
-        return self._evaluate_points(points, threads)
-
-    def _evaluate_points(self, points, threads: int = 1) -> list[Evaluation]:
+        ``max_batch // threads``, each thread building, stepping and scoring one chunk at a time."""
         morphologies = [self.morphology(x) for x in points]
         cases = [(m, ws) for m in morphologies for ws in self.scenarios]
         kwargs = self.settings.simulation_kwargs()

@@ -8,15 +8,14 @@ evaluation, the optimiser's checkpoints) into one directory; what else they writ
 from __future__ import annotations
 
 import datetime as _dt
-import importlib.metadata as _md
 import json
-import platform
 import sqlite3
 from pathlib import Path
 
 import numpy as np
 
 from optimizers.executors import check_executor
+from optimizers.minimize import versions as versions_of
 
 __all__ = ["CONFIG_KEYS", "STORE_NAME", "read_config", "write_config", "default_run_dir", "stored_evaluations",
            "remove_failed_start", "versions", "json_default", "RESUME_MAY_CHANGE", "resume_config"]
@@ -127,13 +126,7 @@ def remove_failed_start(run_dir: Path, created: bool) -> None:
 
 def versions() -> dict:
     """Python's version and those of the installed distributions a result depends on."""
-    out = {"python": platform.python_version()}
-    for dist in _VERSIONED:
-        try:
-            out[dist] = _md.version(dist)
-        except _md.PackageNotFoundError:
-            pass
-    return out
+    return versions_of(_VERSIONED)
 
 
 def json_default(o):

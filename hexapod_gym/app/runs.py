@@ -15,7 +15,6 @@ A run directory holds::
 
 from __future__ import annotations
 
-import argparse
 import datetime as _dt
 import json
 import sys
@@ -24,6 +23,7 @@ from pathlib import Path
 
 from optimizers import minimize, registry
 from optimizers.executors import check_executor
+from optimizers.minimize import build_optimizer
 from optimizers.two_step import phase_of
 
 from .. import plots
@@ -122,13 +122,8 @@ def run_optimization(args: RunConfig) -> dict:
     """Run (or resume) the optimisation that ``args`` describes; write the run directory; return the summary.
 
     Everything is checked before the run directory is made; a start that fails before its first evaluation
-    leaves nothing behind.  (An ``argparse.Namespace`` of ``hexapod-gym optimize``, which this took before
-    there was a ``RunConfig``, is still read, with a ``DeprecationWarning``.)
+    leaves nothing behind.
     """
-    if isinstance(args, argparse.Namespace):
-        warnings.warn("run_optimization takes a RunConfig; pass RunConfig.from_args(namespace)", DeprecationWarning,
-                      stacklevel=2)
-        args = RunConfig.from_args(args)
     if not isinstance(args, RunConfig):
         raise ValueError(f"run_optimization takes a RunConfig, got {type(args).__name__} {args!r:.80}")
     if args.resume:
@@ -170,8 +165,11 @@ def run_optimization(args: RunConfig) -> dict:
 
 
 def _check_optimizer_options(config: dict, problem) -> None:
-    """Build the optimiser once, as ``minimize`` will, so that a bad option fails before the run directory."""
-    registry.factory(config["optimizer"])(problem.space, config["seed"], budget=config["budget"], **config["options"])
+    """Build the optimiser as ``minimize`` will, so that a bad option fails before the run directory is made (its
+    warnings, e.g. two-step's short phases, are left to ``minimize``'s build, which shows them once)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        build_optimizer(problem, config["optimizer"], config["options"], seed=config["seed"], budget=config["budget"])
 
 
 def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s: float, figures: bool = True,

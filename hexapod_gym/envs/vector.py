@@ -20,6 +20,7 @@ from gymnasium.vector.utils import batch_space
 
 from .._validate import is_whole
 from ..batch import BatchSimulation
+from ..morphology import Morphology
 from .szabadka import SzabadkaEnv, checked_action
 
 __all__ = ["SzabadkaVectorEnv", "make_named_vector_env"]
@@ -97,15 +98,10 @@ class SzabadkaVectorEnv(VectorEnv):
                 self._batch.set_member(i, sim)
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset every sub-env (class docstring).  Every argument is checked before any sub-env is touched: a
+        refused reset leaves all of them as they were."""
         n = self.num_envs
-        if seed is None:
-            seeds = [None] * n
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"seed must be None, an int or a list of num_envs={n} seeds, got {len(seeds)} seeds")
+        seeds = _seeds(seed, n)
         options = dict(options or {})
         unknown = set(options) - {"morphology"}
         if unknown:
@@ -115,6 +111,13 @@ class SzabadkaVectorEnv(VectorEnv):
             if isinstance(bodies, (dict, str)) or not hasattr(bodies, "__len__") or len(bodies) != n:
                 raise ValueError(f"options['morphology'] must be a list of num_envs={n} morphologies (one per "
                                  f"sub-env), got {type(bodies).__name__}")
+            checked = []
+            for i, body in enumerate(bodies):
+                try:
+                    checked.append(Morphology.coerce(body))
+                except ValueError as exc:
+                    raise ValueError(f"options['morphology'][{i}]: {exc}") from None
+            bodies = checked
         infos: dict[str, Any] = {}
         for i, env in enumerate(self.envs):
             opts = None if bodies is None else {"morphology": bodies[i]}
@@ -237,6 +240,28 @@ class SzabadkaVectorEnv(VectorEnv):
     def close_extras(self, **kwargs) -> None:
         for env in self.envs:
             env.close()
+
+
+def _seeds(seed, n: int) -> list[int | None]:
+    """Each sub-env's seed from ``reset``'s ``seed``: ``None``, an int (sub-env ``i`` gets ``seed + i``) or a list
+    of ``n`` ints or ``None``s; seeds are non-negative integers (numpy's generators take no other)."""
+    def whole(value) -> bool:
+        return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)) and value >= 0
+
+    what = f"None, a non-negative integer or a list of num_envs={n} of them (or None)"
+    if seed is None:
+        return [None] * n
+    if whole(seed):
+        return [int(seed) + i for i in range(n)]
+    if isinstance(seed, (str, bytes, dict)) or not hasattr(seed, "__len__"):
+        raise ValueError(f"seed must be {what}, got {type(seed).__name__} {seed!r}")
+    seeds = list(seed)
+    if len(seeds) != n:
+        raise ValueError(f"seed must be {what}, got {len(seeds)} seeds")
+    for i, s in enumerate(seeds):
+        if s is not None and not whole(s):
+            raise ValueError(f"seed[{i}] must be None or a non-negative integer, got {type(s).__name__} {s!r}")
+    return [None if s is None else int(s) for s in seeds]
 
 
 def make_named_vector_env(scenario_id: str, num_envs: int = 1, **kwargs) -> SzabadkaVectorEnv:

@@ -121,12 +121,11 @@ class IOHProblem:
         A plain ask/tell loop (no run store); ``reset`` ends the ioh run afterwards, so the next call is a
         new run in the logs.
         """
-        from ..minimize import _resolve
+        from ..minimize import build_optimizer
 
         if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 1:
             raise ValueError(f"budget must be an integer in [1, inf), got {budget!r}")
-        _, make = _resolve(optimizer)
-        opt = make(self.problem.space, seed, budget=int(budget), **dict(options or {}))
+        _, opt, budget = build_optimizer(self.problem, optimizer, options, seed=seed, budget=int(budget))
         n = 0
         with make_backend(executor, n_workers, self.problem) as backend:
             while n < budget:
