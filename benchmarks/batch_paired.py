@@ -41,7 +41,7 @@ def setup(points: int, kinds) -> tuple:
         list(run(list(enumerate(bp._points(problem, n, seed=1)))))
     sims = [Simulation(problem.morphology(x), ws.scenario, **kwargs) for x in xs for ws in problem.scenarios]
     BatchSimulation(sims, threads=1).run()
-    steps = sum(s.periods_run for s in sims) * sims[0]._ns
+    steps = sum(s.periods_run for s in sims) * sims[0].substeps
     return xs, backends, steps, bp._recorded(sims)
 
 

@@ -63,7 +63,7 @@ def main():
             count += 1
             if (term | trunc).all():
                 break
-        vsteps = 8 * count * venv.envs[0].simulation._ns
+        vsteps = 8 * count * venv.envs[0].simulation.substeps
         rec["vec8x1_cpu_per_step"] = (time.process_time() - t) / vsteps
         vm, vc, vi = bp._recorded([e.simulation for e in venv.envs])
         rec["vec8_raw1_cpu_per_step"] = raw_cpu(vm, vc, vi) / (vc.shape[0] * vc.shape[1])

@@ -135,7 +135,7 @@ def _recorded(sims) -> tuple[list, np.ndarray, np.ndarray]:
 
     full = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
     longest = max(s.periods_run for s in sims)
-    controls = np.zeros((len(sims), longest * sims[0]._ns, sims[0].model.nu))
+    controls = np.zeros((len(sims), longest * sims[0].substeps, sims[0].model.nu))
     initial = np.zeros((len(sims), mujoco.mj_stateSize(sims[0].model, full)))
     for i, s in enumerate(sims):
         ramp = s.ramp_plan[:s.periods_run].reshape(-1, s.model.nu)
@@ -155,7 +155,7 @@ def limit(points: int, quick: bool) -> dict:
     sims = [Simulation(problem.morphology(x), ws.scenario, **kwargs) for x in _points(problem, points)
             for ws in problem.scenarios]
     BatchSimulation(sims, threads=1).run()
-    steps = sum(s.periods_run for s in sims) * sims[0]._ns
+    steps = sum(s.periods_run for s in sims) * sims[0].substeps
     models, controls, initial = _recorded(sims)
     return {"raw_steps_per_s_1": _raw_rate(models, controls, initial, 0),
             "raw_steps_per_s_2": _raw_rate(models, controls, initial, 2), "steps": steps}
@@ -183,7 +183,7 @@ def vector(impl: str, n: int, threads: int, steps: int | None, repeats: int = 1)
     rates, raws = [], []
     for _ in range(repeats):  # the same episode again (a short one: its rate alone is noisy)
         env.reset(seed=0, options=options)
-        substeps = env.envs[0].simulation._ns if impl == "native" else DEFAULT_CONSTANTS.simulation.substeps
+        substeps = env.envs[0].simulation.substeps if impl == "native" else DEFAULT_CONSTANTS.simulation.substeps
         count = 0
         start = time.perf_counter()
         while True:

@@ -223,7 +223,7 @@ def main(argv=None):
         budget, seeds, popsize, workers, executor = 5, range(2), 4, 1, "serial"
         desc = "flat ground only, 1 measured cycle (quick mode)"
     else:
-        from hexapod_gym.evaluate import scenario_set
+        from hexapod_gym.scenarios import scenario_set
 
         problem = HexapodMOProblem(scenario_set(args.scenario or []), EvaluationSettings(measured_cycles=args.cycles))
         optimizers = args.optimizers or list(DEFAULT_OPTIMIZERS)

@@ -33,9 +33,9 @@ import numpy as np
 import hexapod_gym  # noqa: F401  (registers the ids)
 from hexapod_gym import EvaluationSettings, Morphology, Scenario, evaluate
 from hexapod_gym.app.cli import main as cli
-from hexapod_gym.evaluate import as_weighted_scenarios, scenario_set
 from hexapod_gym.morphology import PARAMETER_NAMES, widened_box
 from hexapod_gym.objectives import flags_text
+from hexapod_gym.scenarios import as_weighted_scenarios, scenario_set
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -12,12 +12,11 @@ import sys as _sys
 if _sys.platform.startswith("linux") and not (_os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")):
     _os.environ.setdefault("MUJOCO_GL", "egl")
 
-from . import mujoco_warnings as _mujoco_warnings  # noqa: E402
 from .batch import BatchSimulation, simulate_batch  # noqa: E402
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants  # noqa: E402
 from .envs import ENV_IDS, SzabadkaEnv, register_envs
-from .evaluate import EvaluationResult, ScenarioSetResult, evaluate
-from .fitness import EvaluationSettings, Settings
+from .evaluate import ScenarioSetResult, evaluate
+from .fitness import EvaluationSettings
 from .morphology import PARAMETER_NAMES, PARAMETERS, Morphology, paper_optimum
 from .mujoco_warnings import MujocoWarning
 from .objectives import Objectives
@@ -30,12 +29,11 @@ from .trace import Trace
 __version__ = "0.1.0"
 
 __all__ = [
-    "DEFAULT_CONSTANTS", "PhysicalConstants", "ENV_IDS", "SzabadkaEnv", "ScenarioSetResult", "EvaluationResult",
-    "evaluate", "EvaluationSettings", "Settings",
+    "DEFAULT_CONSTANTS", "PhysicalConstants", "ENV_IDS", "SzabadkaEnv", "ScenarioSetResult",
+    "evaluate", "EvaluationSettings",
     "PARAMETER_NAMES", "PARAMETERS", "Morphology", "paper_optimum", "Objectives", "rollout", "Scenario",
     "CATALOGUE", "PAPER_SET", "VALIDATION_GRID", "WeightedScenario", "Simulation", "simulate", "Trace",
     "BatchSimulation", "simulate_batch", "MujocoWarning", "__version__",
 ]
 
-_mujoco_warnings.install()  # MuJoCo's warnings through Python's warnings; no MUJOCO_LOG.TXT in the cwd
 register_envs()

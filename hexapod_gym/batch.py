@@ -93,7 +93,7 @@ class BatchSimulation:
         self.members = list(sims)
         self.threads = int(threads)
         self._batch: mj_batch.Batch | None = None  # made at the first advance (run may not need it)
-        ns, n = sims[0]._ns, len(sims)
+        ns, n = sims[0].substeps, len(sims)
         self._ns = ns
         self._control = np.zeros((n, ns, first.nu))
         self._sensordata = np.zeros((n, ns, first.nsensordata))
@@ -109,7 +109,7 @@ class BatchSimulation:
     @staticmethod
     def _sizes(sim: Simulation) -> tuple:
         m = sim.model
-        return mujoco.mj_stateSize(m, _INTEGRATION), m.nu, m.nsensordata, sim._ns
+        return mujoco.mj_stateSize(m, _INTEGRATION), m.nu, m.nsensordata, sim.substeps
 
     def _check_member(self, i: int, sim: Simulation) -> None:
         if not isinstance(sim, Simulation):
@@ -154,11 +154,7 @@ class BatchSimulation:
         a1 = offset(mujoco.mjtState.mjSTATE_XFRC_APPLIED) + mujoco.mj_stateSize(
             m, int(mujoco.mjtState.mjSTATE_XFRC_APPLIED))
         self._applied = slice(a0, a1)  # qfrc_applied and xfrc_applied, adjacent in the row
-        longest = max(s._n for s in sims)
-        self._plan = np.zeros((n, longest, m.nu))  # each member's per-period motor set-points (its ctrl_plan)
-        for i, s in enumerate(sims):
-            self._plan[i, :s._n] = s.ctrl_plan
-        self._w = sims[0]._hold_weights  # (substeps, 1): the same for every member (same substeps)
+        self._w = sims[0].hold_weights  # (substeps, 1): the same for every member (same substeps)
         # the battery and drivers (each member's Supply, as arrays over the members)
         self._kt = np.array([s.supply.kt for s in sims])
         self._u_open = np.array([s.supply.u_open for s in sims])
@@ -224,22 +220,12 @@ class BatchSimulation:
                 return live
         j = len(batched)
         ks = np.array([sims[i].periods_run for i in batched], dtype=np.intp)
-        # the set-points: start + w·(target − start) for all members at once; on the plan the start is the
-        # plan's previous set-point (as Simulation.ramp_plan), off it the last set-point applied
-        start = self._plan[ids, np.maximum(ks - 1, 0)]
-        target = self._plan[ids, ks]
+        # each member's period begins as it does alone (Simulation.start_period); the set-points
+        # start + w·(target − start) of all the members are then computed at once
+        start, target = np.empty((j, self._control.shape[2])), np.empty((j, self._control.shape[2]))
         for row, i in enumerate(batched):
-            s = sims[i]
-            k = s.periods_run
-            if joint_targets is not None and joint_targets[i] is not None:
-                s.record.targets[k] = joint_targets[i]
-            ctrl = None if ctrls is None else ctrls[i]
-            if ctrl is not None or not s._following_plan:
-                start[row] = s._last_ctrl
-                if ctrl is not None:
-                    target[row] = ctrl
-                s._following_plan = ctrl is None
-            s.record.voltage_limit[k] = s._vmax_live[0]
+            start[row], target[row], _ = sims[i].start_period(None if ctrls is None else ctrls[i],
+                                                              None if joint_targets is None else joint_targets[i])
         control = self._control[:j]
         np.multiply(self._w, (target - start)[:, None, :], out=control)
         np.add(start[:, None, :], control, out=control)
@@ -277,21 +263,15 @@ class BatchSimulation:
         for row, i in enumerate(batched):
             s = sims[i]
             if i in failed:
-                s._step_current, s._last_ctrl = i_rows[i], last_rows[i]
-                s._engine_error(failed[i])
+                s.fail_period(failed[i], i_rows[i], last_rows[i])
                 continue
             k = s.periods_run
             s.record.step_sensors[k] = fine[row]
             s.record.state[k] = state[i, qv]
             set_state(s.model, s.data, state[i], _INTEGRATION)
-            s._step_current, s._last_ctrl, s._i_mean = i_rows[i], last_rows[i], i_means[row]
-            s._vmax_live[:] = vmaxes[row]
-            s.periods_run = k + 1
-            if flagged[row]:  # rare: the member's own check, for its messages
-                counts = self._warning_number[i, WARNING_INDEX]
-                for w, c in zip(s._warn_stats, counts.tolist()):
-                    w.number = c
-                s._check(s.record.state[k], s.record.step_sensors[k, -1])
+            # rare: a flagged member's own check, with the period's warning counts, for its messages
+            s.finish_period(i_rows[i], i_means[row], vmaxes[row], last_rows[i], check=bool(flagged[row]),
+                            warnings=self._warning_number[i, WARNING_INDEX].tolist() if flagged[row] else None)
         return live
 
     def _step_to_end(self) -> None:

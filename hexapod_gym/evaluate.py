@@ -7,12 +7,10 @@ from dataclasses import dataclass, field
 from .fitness import EvaluationSettings, ScenarioResult, normalised_terms, score_scenario, weighted_fitness
 from .morphology import Morphology
 from .objectives import Objectives, flags_of, flags_text, qualified_flags
-from .scenarios import PAPER_SET, WeightedScenario, as_weighted_scenarios, scenario_set
+from .scenarios import PAPER_SET, WeightedScenario, as_weighted_scenarios
 from .trace import Trace
 
-#: ``as_weighted_scenarios``, ``scenario_set`` (scenario parsing) live in ``scenarios``, ``flags_of`` in
-#: ``objectives``; they are importable from here too.
-__all__ = ["evaluate", "ScenarioSetResult", "EvaluationResult", "as_weighted_scenarios", "scenario_set", "flags_of"]
+__all__ = ["evaluate", "ScenarioSetResult"]
 
 
 @dataclass
@@ -72,10 +70,6 @@ class ScenarioSetResult:
                               self.traces.get(name))
 
 
-#: The former name of :class:`ScenarioSetResult`.
-EvaluationResult = ScenarioSetResult
-
-
 def evaluate(morphology=None, scenarios=PAPER_SET, settings: EvaluationSettings = EvaluationSettings(), *,
              return_traces: bool = False) -> ScenarioSetResult:
     """Simulate ``morphology`` on each scenario and score it (paper Eq. 2–13).
@@ -84,7 +78,8 @@ def evaluate(morphology=None, scenarios=PAPER_SET, settings: EvaluationSettings 
     initial structure).  ``scenarios``: default the paper's Eq. 13 set; see :func:`as_weighted_scenarios`.
     """
     if not isinstance(settings, EvaluationSettings):
-        raise ValueError(f"settings must be a hexapod_gym.Settings, got {type(settings).__name__} {settings!r}")
+        raise ValueError(f"settings must be a hexapod_gym.EvaluationSettings, got {type(settings).__name__} "
+                         f"{settings!r}")
     if not isinstance(return_traces, bool):
         raise ValueError(f"return_traces must be True or False, got {return_traces!r}")
     m = Morphology.coerce(morphology)

@@ -47,7 +47,7 @@ from .scenario import Scenario
 from .simulation import simulate
 from .trace import Trace
 
-__all__ = ["EvaluationSettings", "Settings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLES", "reference_objectives",
+__all__ = ["EvaluationSettings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLES", "reference_objectives",
            "scenario_fitness", "normalised_terms", "weighted_terms", "clear_reference_cache", "ScenarioResult",
            "RECORDED_OBJECTIVES", "trace_objectives",
            "scenario_objectives", "score_trace", "score_scenario", "weighted_fitness"]
@@ -152,10 +152,6 @@ class EvaluationSettings:
         keep = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("weights", "fall_penalty")}
         keep["constants"] = self.constants.fingerprint()
         return (scenario, tuple(sorted(keep.items())))
-
-
-#: The former name of :class:`EvaluationSettings`, kept so that existing code runs.
-Settings = EvaluationSettings
 
 
 def _finite(v) -> bool:

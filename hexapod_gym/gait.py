@@ -106,9 +106,10 @@ class GaitPlan:
         return len(self.time)
 
 
-def plan_gait(m: Morphology, scenario: Scenario, layout: LegLayout, constants: PhysicalConstants,
-              period_s: float | None = None, measured_cycles: int | None = None,
-              warmup_cycles: int | None = None) -> GaitPlan:
+def _protocol(constants: PhysicalConstants, period_s: float | None, measured_cycles: int | None,
+              warmup_cycles: int | None) -> tuple[float, int, int, int, int]:
+    """``(period, n_settle, n_cycle, n_warm, n_meas)`` of the protocol: its cycle period [s] and its control periods
+    of settling, per cycle, and its warm-up and measured cycles."""
     sim = constants.simulation
     period = sim.cycle_period_s if period_s is None else float(period_s)
     n_meas = sim.measured_cycles if measured_cycles is None else int(measured_cycles)
@@ -118,7 +119,23 @@ def plan_gait(m: Morphology, scenario: Scenario, layout: LegLayout, constants: P
     n_cycle = int(round(period / dt))
     if abs(n_cycle * dt - period) > 1e-9:
         raise ValueError(f"cycle_period_s = {period} s must be a whole number of {dt} s control periods")
-    n_total = n_settle + (n_warm + n_meas) * n_cycle
+    return period, n_settle, n_cycle, n_warm, n_meas
+
+
+def protocol_steps(constants: PhysicalConstants, period_s: float | None = None, measured_cycles: int | None = None,
+                   warmup_cycles: int | None = None) -> int:
+    """Control periods of the whole protocol (settle, warm-up and measured cycles): a gait plan's ``n_samples``,
+    the same for every morphology and scenario."""
+    _, n_settle, n_cycle, n_warm, n_meas = _protocol(constants, period_s, measured_cycles, warmup_cycles)
+    return n_settle + (n_warm + n_meas) * n_cycle
+
+
+def plan_gait(m: Morphology, scenario: Scenario, layout: LegLayout, constants: PhysicalConstants,
+              period_s: float | None = None, measured_cycles: int | None = None,
+              warmup_cycles: int | None = None) -> GaitPlan:
+    period, n_settle, n_cycle, n_warm, n_meas = _protocol(constants, period_s, measured_cycles, warmup_cycles)
+    dt = constants.simulation.control_dt
+    n_total = protocol_steps(constants, period_s, measured_cycles, warmup_cycles)
     k = np.arange(n_total)
     # The target of control period k is the trajectory at the end of that period; the drives ramp to it
     # over the period (first-order hold, ``Simulation.advance``).

@@ -1,11 +1,11 @@
 """MuJoCo's warnings as Python warnings, and no ``MUJOCO_LOG.TXT`` in the user's directory.
 
 Without a handler, MuJoCo prints each warning ("Nan, Inf or huge value in QACC …") to stderr and appends it to
-``MUJOCO_LOG.TXT`` in the current directory.  Importing ``hexapod_gym`` installs :func:`install` 's handler
-(``mujoco.set_mju_user_warning``), unless the program has installed its own: each warning becomes a
-:class:`MujocoWarning` through :mod:`warnings` (so ``warnings.filterwarnings``, pytest and logging's
-``captureWarnings`` see it), and MuJoCo writes no file.  The simulation still reads MuJoCo's warning counters and
-ends a run with a warning as diverged (``simulation.py``); this only changes where the text goes.
+``MUJOCO_LOG.TXT`` in the current directory.  The first ``Simulation`` installs :func:`install` 's handler
+(``mujoco.set_mju_user_warning``; importing the package does not), unless the program has installed its own:
+each warning becomes a :class:`MujocoWarning` through :mod:`warnings` (so ``warnings.filterwarnings``, pytest and
+logging's ``captureWarnings`` see it), and MuJoCo writes no file.  The simulation still reads MuJoCo's warning
+counters and ends a run with a warning as diverged (``simulation.py``); this only changes where the text goes.
 
 MuJoCo's *errors* are not affected: the bindings raise them as ``mujoco.FatalError``.
 """

@@ -41,7 +41,8 @@ class Record:
         #: the joint targets actually commanded (the built-in gait's unless an env overrides them)
         self.targets = planned_angles.copy()
         # MuJoCo's rollout writes into a row only if it is C-contiguous float64 (else into a silent copy)
-        assert self.step_sensors[0].flags.c_contiguous and self.step_sensors.dtype == np.float64
+        if not (self.step_sensors[0].flags.c_contiguous and self.step_sensors.dtype == np.float64):
+            raise RuntimeError("the step sensors must be C-contiguous float64 rows (rollout writes them in place)")
         # read-only views for the simulation's public read API
         self.period_end_sensors_view, self.force_view = self.period_end_sensors.view(), self.force.view()
         self.period_end_sensors_view.flags.writeable = self.force_view.flags.writeable = False

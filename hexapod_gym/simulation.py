@@ -29,12 +29,13 @@ stepped together, one MuJoCo call per period for all of them, by ``hexapod_gym.b
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from . import electromechanics as em
+from . import electromechanics as em, mujoco_warnings
 from ._validate import is_whole
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .failures import WARNINGS, FailureRules, tilt_cosine
@@ -75,6 +76,7 @@ class Simulation:
     def __init__(self, morphology: Morphology, scenario: Scenario = Scenario(), *,
                  constants: PhysicalConstants = DEFAULT_CONSTANTS, cycle_period_s: float | None = None,
                  measured_cycles: int | None = None, driver: str = "linear", stop_on_fall: bool = True):
+        mujoco_warnings.install()  # MuJoCo's warnings through Python's warnings; no MUJOCO_LOG.TXT in the cwd
         #: the battery and drivers (it checks ``driver``, before the model is built)
         self.supply = em.Supply(constants, driver)
         if measured_cycles is not None and not is_whole(measured_cycles, minimum=1):
@@ -95,8 +97,11 @@ class Simulation:
         #: the built-in gait's joint angles of each period (n, 6 legs, (q4, ψ, α, β)) [rad]
         self.planned_angles = np.stack([p.body_module, p.swing, p.lift, p.knee], axis=-1)
         self.ctrl_plan = joint_to_motor(self.planned_angles, constants)  # (n, 24)
-        ns = constants.simulation.substeps
-        self._hold_weights = (np.arange(1, ns + 1) / ns)[:, None]  # first-order hold: step j of ns reaches (j+1)/ns
+        #: physics steps per control period
+        self.substeps = ns = constants.simulation.substeps
+        #: the first-order hold's weights, (substeps, 1): physics step j of a period reaches (j + 1)/substeps of the
+        #: way from the period's start set-point to its target
+        self.hold_weights = (np.arange(1, ns + 1) / ns)[:, None]
         self._ramp_plan: np.ndarray | None = None  # made when first asked for (a batch never asks: it ramps itself)
         self.model = self.robot.model
         #: the fall and divergence rules
@@ -133,8 +138,6 @@ class Simulation:
         self.periods_run = 0
         self.termination = ""
         self.error = ""
-        self._ns = ns
-        self._n = n
         self._last_ctrl = self.ctrl_plan[0].copy()
         self._following_plan = True  # the last period followed the built-in plan (its precomputed ramp applies)
         self._step_current = np.zeros(ns)  # battery current of each physics step of the period [A]
@@ -184,9 +187,10 @@ class Simulation:
         on first use (≈ 1.8 MB on the default protocol; a ``BatchSimulation`` ramps its members itself)."""
         if self._ramp_plan is None:
             previous = np.vstack([self.ctrl_plan[:1], self.ctrl_plan[:-1]])
-            ramp = previous[:, None, :] + self._hold_weights * (self.ctrl_plan - previous)[:, None, :]
+            ramp = previous[:, None, :] + self.hold_weights * (self.ctrl_plan - previous)[:, None, :]
             # rollout reads its controls only if they are C-contiguous float64 (else it copies them)
-            assert ramp[0].flags.c_contiguous and ramp.dtype == np.float64
+            if not (ramp[0].flags.c_contiguous and ramp.dtype == np.float64):
+                raise RuntimeError("the ramp plan must be C-contiguous float64 rows (rollout would copy them)")
             self._ramp_plan = ramp
         return self._ramp_plan
 
@@ -196,7 +200,7 @@ class Simulation:
 
     @property
     def done(self) -> bool:
-        return self.periods_run >= self._n or self.termination != ""
+        return self.periods_run >= self.plan.n_samples or self.termination != ""
 
     # ------------------------------------------------------------------ stepping
     def advance(self, ctrl: np.ndarray | None = None, joint_targets: np.ndarray | None = None) -> None:
@@ -214,47 +218,76 @@ class Simulation:
             if isinstance(exc, ValueError) and "engine error" not in str(exc):
                 # a wrong argument, not the engine: a bug to see (with its traceback), not a design to penalise
                 raise RuntimeError(f"MuJoCo refused the period's arguments (a bug, not a design): {exc}") from exc
-            self._engine_error(str(exc))
+            self.fail_period(str(exc))
             return
         self._end_period()
 
-    def _begin_period(self, ctrl: np.ndarray | None, joint_targets: np.ndarray | None) -> np.ndarray:
-        """The first half of :meth:`advance`: record the commanded targets and the period's drive voltage
-        limit, and return the period's set-points after each physics step (substeps × nu)."""
+    # A period in three parts: start_period (its set-points), the physics (here, or a batch's one call for many
+    # simulations), then finish_period or fail_period.  ``advance`` runs all three; a BatchSimulation runs the
+    # first and the last per member around the physics of all of them.
+    def start_period(self, ctrl: np.ndarray | None = None,
+                     joint_targets: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Begin the next period towards ``ctrl`` (``None``: the built-in gait's set-point): record the joint
+        targets and the period's drive voltage limit; ``(start, target, planned)``, the set-points the period
+        ramps between (first-order hold: step ``j`` reaches ``start + hold_weights[j]·(target − start)``), and
+        whether that ramp is the plan's own (``ramp_plan[k]``: the last period followed the plan, and so does
+        this one).  Off the plan, the ramp starts from the last set-point applied."""
         k, rec = self.periods_run, self.record
         if joint_targets is not None:
             rec.targets[k] = joint_targets
-        if ctrl is None and self._following_plan:
-            ramp = self.ramp_plan[k]
-        else:
-            target = self.ctrl_plan[k] if ctrl is None else ctrl
-            start = self._last_ctrl
-            ramp = start + self._hold_weights * (target - start)
-            self._following_plan = ctrl is None
-        self._last_ctrl = ramp[-1]
         rec.voltage_limit[k] = self._vmax_live[0]
-        return ramp
+        if ctrl is None and self._following_plan:
+            return self.ctrl_plan[max(k - 1, 0)], self.ctrl_plan[k], True
+        self._following_plan = ctrl is None
+        return self._last_ctrl, self.ctrl_plan[k] if ctrl is None else ctrl, False
 
-    def _engine_error(self, message: str) -> None:
+    def finish_period(self, step_current: np.ndarray, mean_current: float, voltage_limit: float,
+                      last_ctrl: np.ndarray, *, check: bool = True, warnings: Sequence[int] | None = None) -> None:
+        """End the period just run, once its record row holds its state and sensors: keep the battery current of
+        each of its physics steps and their mean [A] (the period's power), set the next period's drive voltage
+        limit [V] and the last set-point applied (the next ramp's start off the plan), count the period, and
+        apply the failure rules to it (``check``; with ``warnings``, MuJoCo's warning counts of the period, in
+        ``failures.WARNINGS`` order, when they were counted elsewhere)."""
+        k = self.periods_run
+        self._step_current, self._i_mean, self._last_ctrl = step_current, mean_current, last_ctrl
+        self._vmax_live[:] = voltage_limit
+        self.periods_run = k + 1
+        if warnings is not None:
+            for w, c in zip(self._warn_stats, warnings):
+                w.number = c
+        if check:
+            self._check(self.record.state[k], self.record.step_sensors[k, -1])
+
+    def fail_period(self, message: str, step_current: np.ndarray | None = None,
+                    last_ctrl: np.ndarray | None = None) -> None:
         """End the run as diverged after MuJoCo raised in the period's physics (the period is not recorded)."""
+        if step_current is not None:
+            self._step_current = step_current
+        if last_ctrl is not None:
+            self._last_ctrl = last_ctrl
         self.error = message
         self.termination = "diverged"
         self._step_current[:] = 0.0
         self._i_mean = 0.0
 
+    def _begin_period(self, ctrl: np.ndarray | None, joint_targets: np.ndarray | None) -> np.ndarray:
+        """:meth:`start_period`, and the period's set-points after each physics step (substeps × nu)."""
+        k = self.periods_run
+        start, target, planned = self.start_period(ctrl, joint_targets)
+        ramp = self.ramp_plan[k] if planned else start + self.hold_weights * (target - start)
+        self._last_ctrl = ramp[-1]
+        return ramp
+
     def _end_period(self) -> None:
-        """The second half of :meth:`advance`, once the period's physics has run on ``data`` (its sensordata
-        after each step in ``record.step_sensors[k]``): record the state, set the next period's battery
-        voltage, check."""
+        """:meth:`finish_period` after this simulation's own physics (its sensordata after each step in
+        ``record.step_sensors[k]``): the state recorded, the battery current computed here."""
         k, rec = self.periods_run, self.record
-        state = rec.save_state(self.model, self.data, k)
+        rec.save_state(self.model, self.data, k)
         # Battery voltage of the next period: U₀ − R·(mean battery current of this one), in place
         i_fine = self.supply.step_current(rec.force[k], rec.velocity[k], out=self._step_current,
                                           work=self._abs_torque)
-        self._i_mean = i_mean = float(np.add.reduce(i_fine)) / self._ns
-        self._vmax_live[:] = self.supply.voltage_limit(i_mean)
-        self.periods_run = k + 1
-        self._check(state, rec.step_sensors[k, -1])
+        i_mean = float(np.add.reduce(i_fine)) / self.substeps
+        self.finish_period(i_fine, i_mean, self.supply.voltage_limit(i_mean), self._last_ctrl)
 
     def _physics(self, ramp: np.ndarray, fine: np.ndarray) -> None:
         """The period's physics steps with the set-points ``ramp`` (substeps × nu), the sensordata after each
@@ -268,14 +301,14 @@ class Simulation:
             for w in self._warn_stats:  # each period's warnings, as rollout counts them
                 w.number = 0
             m, ctrl, sens, step = self.model, d.ctrl, d.sensordata, mujoco.mj_step
-            for j in range(self._ns):
+            for j in range(self.substeps):
                 ctrl[:] = ramp[j]
                 step(m, d)
                 fine[j] = sens
             return
         mujoco.mj_getState(self.model, d, self._state0[0], _FULLPHYSICS)
         self._warm0[0] = self._warmstart  # the step continues from this period's solver warm start
-        self._rollout.rollout(self._models, self._datas, self._state0, ramp, skip_checks=True, nstep=self._ns,
+        self._rollout.rollout(self._models, self._datas, self._state0, ramp, skip_checks=True, nstep=self.substeps,
                               initial_warmstart=self._warm0, sensordata=fine)
 
     def _check(self, state: np.ndarray, sensors: np.ndarray) -> None:

@@ -62,7 +62,8 @@ def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Eval
     if not is_whole(n_workers, minimum=1):
         raise ValueError(f"n_workers must be an integer in [1, inf), got {n_workers!r}")
     if not isinstance(settings, EvaluationSettings):
-        raise ValueError(f"settings must be a hexapod_gym.Settings, got {type(settings).__name__} {settings!r}")
+        raise ValueError(f"settings must be a hexapod_gym.EvaluationSettings, got {type(settings).__name__} "
+                         f"{settings!r}")
     cand = Morphology.coerce(candidate)
     orig = Morphology.coerce(original)
     scenarios = tuple(scenarios)

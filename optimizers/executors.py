@@ -86,7 +86,7 @@ from .extras import require
 from .problem import PENALTY_FITNESS, Evaluation, Problem
 
 __all__ = ["Outcome", "Backend", "SerialBackend", "BatchedBackend", "ProcessBackend", "ExecutorBackend",
-           "DaskBackend", "attempt_evaluation", "attempt_evaluations", "evaluate_point", "make_backend",
+           "DaskBackend", "attempt_evaluation", "attempt_evaluations", "make_backend",
            "check_executor", "warm_up",
            "WorkersFailedError", "SPAWN_HINT"]
 
@@ -160,10 +160,6 @@ def attempt_evaluation(problem: Problem, x) -> tuple[Evaluation | None, str | No
         return evaluation, None, time.perf_counter() - start
     except Exception:
         return None, traceback.format_exc(), time.perf_counter() - start
-
-
-#: The former name of :func:`attempt_evaluation`.
-evaluate_point = attempt_evaluation
 
 
 def attempt_evaluations(problem: Problem, xs, threads: int = 1) -> list[tuple[Evaluation | None, str | None, float]]:

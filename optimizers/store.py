@@ -80,7 +80,7 @@ try:
 except ImportError:  # Windows: no writer lock
     fcntl = None
 
-__all__ = ["RunStore", "StoredEvaluation", "EvaluationRecord", "Checkpoint", "StoreError", "StoreBusyError",
+__all__ = ["RunStore", "StoredEvaluation", "Checkpoint", "StoreError", "StoreBusyError",
            "StoreExistsError",
            "StoreRecoveryWarning", "inspect_wal"]
 
@@ -138,9 +138,6 @@ class StoredEvaluation:
     completed_at: float
 
 
-
-#: The former name of :class:`StoredEvaluation`.
-EvaluationRecord = StoredEvaluation
 
 
 @dataclass(frozen=True)

@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 
-from hexapod_gym.evaluate import as_weighted_scenarios, evaluate
+from hexapod_gym.evaluate import evaluate
 from hexapod_gym.fitness import EvaluationSettings, reference_objectives, scenario_fitness
 from hexapod_gym.morphology import Morphology
 from hexapod_gym.objectives import Objectives
 from hexapod_gym.scenario import Scenario
-from hexapod_gym.scenarios import CATALOGUE, PAPER_SET, VALIDATION_GRID, scenario_by_id
+from hexapod_gym.scenarios import CATALOGUE, PAPER_SET, VALIDATION_GRID, as_weighted_scenarios, scenario_by_id
 
 
 @pytest.fixture(scope="module")

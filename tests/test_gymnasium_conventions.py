@@ -2,6 +2,8 @@
 
 import copy
 import pickle
+import subprocess
+import sys
 import warnings
 
 import gymnasium as gym
@@ -98,6 +100,7 @@ def test_reset_noise_is_seeded_on_angles_and_speeds_and_off_by_default():
 
 def test_mujoco_warnings_arrive_as_python_warnings_and_no_log_file_is_written(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
+    hexapod_gym.Simulation(None, measured_cycles=1)  # the first simulation routes MuJoCo's warnings
     model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><body><freejoint/><geom size='.1'/></body>"
                                            "</worldbody></mujoco>")
     data = mujoco.MjData(model)
@@ -111,3 +114,14 @@ def test_mujoco_warnings_arrive_as_python_warnings_and_no_log_file_is_written(tm
         mujoco.mj_checkPos(model, data)
     assert data.warning[mujoco.mjtWarning.mjWARN_BADQPOS].number == 1
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_importing_the_package_only_registers_the_ids():
+    """No warning handler and no gait plan at import: the ids are registered, nothing else is set up."""
+    probe = ("import sys; calls = []; sys.setprofile(lambda frame, event, arg: calls.append(1) if event == 'call' "
+             "and frame.f_code.co_name == 'plan_gait' else None); import mujoco, gymnasium as gym, hexapod_gym; "
+             "sys.setprofile(None); "
+             "print(mujoco.get_mju_user_warning() is None, calls == [], 'Szabadka3-Uphill30-v0' in gym.registry)")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["True", "True", "True"]

@@ -7,8 +7,8 @@ import pytest
 
 from hexapod_gym import EvaluationSettings, Morphology, Scenario, evaluate
 from hexapod_gym.app.cli import main
-from hexapod_gym.evaluate import as_weighted_scenarios
 from hexapod_gym.fitness import MAX_MEASURED_CYCLES
+from hexapod_gym.scenarios import as_weighted_scenarios
 
 
 def _one_line_error(argv, capsys):
@@ -40,7 +40,7 @@ def test_an_int_too_large_for_a_float_is_a_one_line_value_error(tmp_path, capsys
 def test_unknown_keyword_and_wrong_settings_are_value_errors_naming_the_argument():
     with pytest.raises(ValueError, match="unknown morphology parameter.*'bogus'"):
         Morphology(bogus=1)
-    with pytest.raises(ValueError, match="settings must be a hexapod_gym.Settings, got str 'x'"):
+    with pytest.raises(ValueError, match="settings must be a hexapod_gym.EvaluationSettings, got str 'x'"):
         evaluate(settings="x")
     assert Morphology(body_height=0.1).body_height == 0.1  # keywords and pickling still work
     import pickle

@@ -15,10 +15,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Modules that import upward by design: the old import paths, kept as thin re-exports of the application's
-#: modules, and ``python -m hexapod_gym``, which runs the application's command line.
-SHIMS = {"hexapod_gym/runs.py", "hexapod_gym/pareto_run.py", "hexapod_gym/cli.py", "optimizers/hexapod.py",
-         "optimizers/hexapod_mo.py", "hexapod_gym/__main__.py"}
+#: The one module that imports upward by design: ``python -m hexapod_gym``, which runs the application's command
+#: line.
+SHIMS = {"hexapod_gym/__main__.py"}
 
 
 def _modules(package: str) -> list[Path]:
@@ -61,9 +60,8 @@ def test_the_simulation_package_imports_neither_optimizers_nor_the_application()
 
 
 def test_the_optimizer_package_imports_no_robot():
-    moved = ("optimizers.hexapod", "optimizers.hexapod_mo")  # the re-exports of the application's problems
     bad = [(str(p.relative_to(ROOT)), name) for p in _modules("optimizers") for name, _ in _imported(p)
-           if _reaches(name, "hexapod_gym") or any(_reaches(name, m) for m in moved)]
+           if _reaches(name, "hexapod_gym")]
     assert bad == []
 
 
@@ -92,28 +90,11 @@ def test_importing_a_lower_layer_loads_nothing_above_it(code, absent):
     assert [m for m in loaded if any(_reaches(m, a) for a in absent)] == []
 
 
-def test_the_old_import_paths_reach_the_application():
-    """``optimizers.hexapod``, ``hexapod_gym.runs``, ``.pareto_run`` and ``.cli`` still work (re-exports)."""
-    import hexapod_gym.app.cli as cli
-    import hexapod_gym.app.mo_problem as mo_problem
-    import hexapod_gym.app.pareto_run as pareto_run
-    import hexapod_gym.app.problem as problem
-    import hexapod_gym.app.runs as runs
-    from hexapod_gym import cli as old_cli, pareto_run as old_pareto_run, runs as old_runs
-
-    with pytest.warns(DeprecationWarning, match="hexapod_gym.app.problem"):
-        import importlib
-
-        import optimizers.hexapod as old_problem
-        importlib.reload(old_problem)
-    with pytest.warns(DeprecationWarning, match="hexapod_gym.app.mo_problem"):
-        import optimizers.hexapod_mo as old_mo_problem
-        importlib.reload(old_mo_problem)
-    assert old_problem.HexapodProblem is problem.HexapodProblem
-    assert old_mo_problem.HexapodMOProblem is mo_problem.HexapodMOProblem
-    assert old_runs.run_optimization is runs.run_optimization
-    assert old_pareto_run.run_pareto is pareto_run.run_pareto
-    assert old_cli.main is cli.main
+def test_no_module_of_an_old_import_path_is_left():
+    """The package has one import path per module: the application's modules live in ``hexapod_gym.app`` only."""
+    for old in ("hexapod_gym/runs.py", "hexapod_gym/pareto_run.py", "hexapod_gym/cli.py", "optimizers/hexapod.py",
+                "optimizers/hexapod_mo.py"):
+        assert not (ROOT / old).exists(), old
 
 
 def test_the_console_script_is_the_applications_cli():

@@ -116,3 +116,15 @@ def test_nyquist_bin_is_not_doubled():
     a = 0.7 * np.cos(np.pi * np.arange(n))  # amplitude 0.7 at the Nyquist frequency, 50 Hz
     freq, spec = ob.amplitude_spectrum(a[:, None], dt)
     assert freq[-1] == pytest.approx(50.0) and spec[-1, 0] == pytest.approx(0.7)
+
+
+def test_the_scalar_and_the_array_forms_of_roll_pitch_yaw_agree():
+    """``trace.rpy_of`` (one quaternion, the env's per-step form) and ``trace.quat_to_rpy`` (arrays, the trace's)
+    are one formula in two forms, side by side; here they are tied, including at the gimbal-lock clip."""
+    from hexapod_gym.trace import quat_to_rpy, rpy_of
+
+    rng = np.random.default_rng(0)
+    q = rng.standard_normal((200, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[0] = [np.sqrt(0.5), 0.0, np.sqrt(0.5), 0.0]  # pitch +90°: the arcsin argument clipped to 1
+    np.testing.assert_allclose([rpy_of(*row) for row in q.tolist()], quat_to_rpy(q), rtol=0, atol=1e-14)

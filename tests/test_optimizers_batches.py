@@ -111,8 +111,8 @@ def test_an_elementwise_problem_is_evaluated_point_by_point():
 def test_the_batched_hexapod_problem_gives_the_history_of_the_environments_path():
     """Batched on 2 threads, the hexapod problem's history equals the path it replaces (each scenario's
     zero-action env episode, fitness = −return), bit for bit, for the same seed."""
-    from hexapod_gym.app.problem import OBJECTIVE_KEYS, HexapodProblem
-    from hexapod_gym.fitness import EvaluationSettings
+    from hexapod_gym.app.problem import HexapodProblem
+    from hexapod_gym.fitness import RECORDED_OBJECTIVES, EvaluationSettings
     from hexapod_gym.rollout import rollout
     from hexapod_gym.scenarios import GENERIC_ID
     from optimizers import Evaluation
@@ -128,7 +128,7 @@ def test_the_batched_hexapod_problem_gives_the_history_of_the_environments_path(
                 ret, info = rollout(GENERIC_ID, self.morphology(x), slope_deg=sc.slope_deg, payload_kg=sc.payload_kg,
                                     friction=sc.friction, gait=sc.gait, settings=self.settings)
                 total += ws.weight * -ret
-                objectives.update({f"{ws.name}.{k}": float(info["objectives"][k]) for k in OBJECTIVE_KEYS})
+                objectives.update({f"{ws.name}.{k}": float(info["objectives"][k]) for k in RECORDED_OBJECTIVES})
                 objectives[f"{ws.name}.fitness"] = -ret
                 flags.extend(f"{ws.name}:{f}" for f in info["flags"])
             return Evaluation(total, objectives, tuple(flags))

@@ -80,6 +80,6 @@ def test_render_and_validate_show_progress_on_stderr(tmp_path, capsys):
                  "24"]) == 0
     captured = capsys.readouterr()
     assert "render:" in captured.err and "frame" in captured.err and "written" in captured.out
-    validate(None, scenarios=[Scenario()], settings=__import__("hexapod_gym").Settings(measured_cycles=1),
+    validate(None, scenarios=[Scenario()], settings=__import__("hexapod_gym").EvaluationSettings(measured_cycles=1),
              progress=True)
     assert "validate" in capsys.readouterr().err

@@ -78,8 +78,9 @@ QUICK_FORMS: list[tuple[str, tuple]] = [
 PYTHON_QUICK = {
     "budget=40": "budget=4",
     'gym.make("Szabadka3-Uphill30-v0")': 'gym.make("Szabadka3-Uphill30-v0", measured_cycles=1)',
-    "evaluate(paper_optimum())": "evaluate(paper_optimum(), settings=hexapod_gym.Settings(measured_cycles=1))",
-    "HexapodProblem()": "HexapodProblem(settings=hexapod_gym.Settings(measured_cycles=1))",
+    "evaluate(paper_optimum())": "evaluate(paper_optimum(), "
+                                 "settings=hexapod_gym.EvaluationSettings(measured_cycles=1))",
+    "HexapodProblem()": "HexapodProblem(settings=hexapod_gym.EvaluationSettings(measured_cycles=1))",
     "RunConfig(budget=120, population=10, seed=1,": "RunConfig(budget=6, population=2, seed=1, measured_cycles=1, "
                                                      "scenarios=('flat',), quiet=True,",
 }

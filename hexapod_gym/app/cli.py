@@ -300,7 +300,7 @@ def _add_run_args(p: argparse.ArgumentParser, *, budget: str, population: str, o
 
 
 def _add_pareto_parser(sub) -> None:
-    """``hexapod-gym pareto``: the multi-objective run (``hexapod_gym.pareto_run``)."""
+    """``hexapod-gym pareto``: the multi-objective run (``hexapod_gym.app.pareto_run``)."""
     m = sub.add_parser("pareto", help="the Pareto front of energy, rotation and torque differences",
                        description="Optimise the 19 parameters on Eq. 12's objectives as a vector (NSGA-II by "
                                    "default) and write a run directory: store, history, the non-dominated set "

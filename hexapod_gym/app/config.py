@@ -1,5 +1,5 @@
 """What a run of the main job is asked to do: :class:`RunConfig` and the defaults (imported by the command line's
-parser, so this module stays light: no optimiser is imported here)."""
+parser, so this module stays light: no optimiser plugin is imported here)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ import argparse
 import numbers
 from dataclasses import dataclass
 from pathlib import Path
+
+from optimizers.base import MAX_SEED
 
 from ..fitness import MAX_MEASURED_CYCLES
 
@@ -24,9 +26,8 @@ DEFAULT_POPULATION = 40
 #: The paper's PSO settings for ``--paper`` (§5.4: 80 × 30 per step).
 PAPER_POPULATION, PAPER_GENERATIONS = 80, 30
 
-
-#: Seeds are those of numpy's generators.
-SEED_MAX = 2**32 - 1
+#: The largest seed (the optimisers' bound, ``optimizers.base.MAX_SEED``).
+SEED_MAX = MAX_SEED
 
 
 @dataclass(frozen=True)

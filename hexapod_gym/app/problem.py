@@ -22,7 +22,6 @@ from .. import __version__
 from .._validate import is_whole
 from ..batch import BatchSimulation
 from ..fitness import (
-    RECORDED_OBJECTIVES,
     EvaluationSettings,
     reference_objectives,
     score_trace,
@@ -32,10 +31,7 @@ from ..morphology import PARAMETER_NAMES, Morphology
 from ..scenarios import PAPER_SET, as_weighted_scenarios
 from ..simulation import Simulation
 
-__all__ = ["HexapodProblem", "OBJECTIVE_KEYS"]
-
-#: Objectives kept per scenario in the history (``"<scenario>.<key>"``).
-OBJECTIVE_KEYS = RECORDED_OBJECTIVES
+__all__ = ["HexapodProblem"]
 
 
 class HexapodProblem(Problem):

@@ -5,10 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 
 from ..constants import DEFAULT_CONSTANTS
-from ..gait import plan_gait
-from ..layout import leg_layout
-from ..morphology import Morphology
-from ..scenario import Scenario
+from ..gait import protocol_steps
 from ..scenarios import CATALOGUE, GENERIC_ID, scenario_by_id
 from .multi_objective import register_mo_envs
 from .szabadka import SzabadkaEnv
@@ -27,10 +24,9 @@ ENV_IDS: tuple[str, ...] = tuple(s.env_id for s in CATALOGUE) + (GENERIC_ID,)
 
 
 def default_episode_steps(scenario=None) -> int:
-    """Steps of a complete episode of the default protocol in ``scenario`` (default flat ground): from the gait
-    plan of the initial structure (settle, warm-up, measured cycles at the control rate)."""
-    m = Morphology()
-    return int(plan_gait(m, scenario or Scenario(), leg_layout(m, DEFAULT_CONSTANTS), DEFAULT_CONSTANTS).n_samples)
+    """Steps of a complete episode of the default protocol (settle, warm-up, measured cycles at the control rate):
+    the same in every scenario (``scenario`` is accepted for that reason) and for every morphology."""
+    return protocol_steps(DEFAULT_CONSTANTS)
 
 
 def register_envs() -> None:

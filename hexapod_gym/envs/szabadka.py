@@ -20,6 +20,7 @@ from ..fitness import (
     score_trace,
     trace_objectives,
 )
+from ..gait import protocol_steps
 from ..morphology import Morphology
 from ..objectives import Objectives, selected_units
 from ..scenario import Scenario
@@ -262,12 +263,7 @@ class SzabadkaEnv(gym.Env):
     def _protocol_steps(self) -> int:
         if self._sim is not None:
             return int(self._sim.plan.n_samples)
-        from ..gait import plan_gait
-        from ..layout import leg_layout
-
-        plan = plan_gait(self.morphology, self.scenario, leg_layout(self.morphology, self.constants), self.constants,
-                         period_s=self.settings.cycle_period_s, measured_cycles=self.settings.measured_cycles)
-        return int(plan.n_samples)
+        return protocol_steps(self.constants, self.settings.cycle_period_s, self.settings.measured_cycles)
 
     def __getstate__(self) -> dict:
         # Rebuilt from the constructor's arguments and the current morphology (a Simulation holds MuJoCo
@@ -319,7 +315,9 @@ class SzabadkaEnv(gym.Env):
         from ._kernels import observe  # numba, imported with the first env rather than with the package
 
         self._observe = observe
-        assert A.shape[0] + len(self._touch) + 2 == _N_POS + _N_OBS  # observe writes exactly the buffer
+        if A.shape[0] + len(self._touch) + 2 != _N_POS + _N_OBS:  # observe writes exactly the buffer
+            raise RuntimeError(f"the observation map has {A.shape[0] + len(self._touch) + 2} rows for a buffer of "
+                               f"{_N_POS + _N_OBS}")
         rows, cols = np.nonzero(A)  # the same map in CSR form, for the compiled observe kernel
         self._csr = (np.r_[0, np.cumsum(np.bincount(rows, minlength=A.shape[0]))].astype(np.int64),
                      cols.astype(np.int64), A[rows, cols].copy())
@@ -388,13 +386,16 @@ class SzabadkaEnv(gym.Env):
         return self._observation(), {"morphology": self.morphology.to_dict()}
 
     def step(self, action):
-        k, ctrl, targets = self._begin_step(action)
+        ctrl, targets = self.step_targets(action)
+        k = self.begin_step()
         self._sim.advance(ctrl, targets)
-        return self._end_step(k)
+        return self.end_step(k)
 
-    def _begin_step(self, action):
-        """The step up to the physics: check the action; ``(k, ctrl, targets)`` for ``Simulation.advance``
-        (``None, None`` for the built-in gait).  A vector env runs the physics of many such steps at once."""
+    # The step in three parts, so that a vector env steps the physics of many envs in one call between them:
+    # step_targets (checks only, changes nothing), begin_step, the simulation's period, end_step.
+    def step_targets(self, action) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The period's motor set-points and joint targets for ``action``, as ``Simulation.advance`` takes them
+        (``None, None``: the built-in gait); the action and the episode are checked, nothing is changed."""
         sim = self._sim
         if sim is None:
             raise gym.error.ResetNeeded("call reset() before using the environment")
@@ -404,21 +405,24 @@ class SzabadkaEnv(gym.Env):
         if a.shape != (24,) or a.dtype.kind not in "fiu":
             raise ValueError(f"action must be 24 real numbers (shape (24,); booleans and strings are not converted), "
                              f"got shape {a.shape} of {a.dtype}")
-        k = sim.periods_run
-        targets = None
         if self.control == "residual" and not np.count_nonzero(a):
-            ctrl = None  # the built-in gait exactly
-        else:
-            a = checked_action(a, self.action_space, self.control)
-            targets = sim.planned_angles[k] + self.action_scale * a.reshape(6, 4) if self.control == "residual" \
-                else a.reshape(6, 4)
-            ctrl = joint_to_motor(targets, self.constants)
+            return None, None  # the built-in gait exactly
+        a = checked_action(a, self.action_space, self.control)
+        targets = sim.planned_angles[sim.periods_run] + self.action_scale * a.reshape(6, 4) \
+            if self.control == "residual" else a.reshape(6, 4)
+        return joint_to_motor(targets, self.constants), targets
+
+    def begin_step(self) -> int:
+        """The step's bookkeeping before the physics (the fitness reward's window opens at its first period);
+        the index of the period about to run, for :meth:`end_step`."""
+        sim = self._sim
+        k = sim.periods_run
         if k == self._measure_start and self.reward_mode == "fitness":
             self._running.start(float(self._rot_t[0] @ sim.data.qpos[0:3]))
-        return k, ctrl, targets
+        return k
 
-    def _end_step(self, k: int):
-        """The step after the physics of period ``k``: observation, reward, episode end, info."""
+    def end_step(self, k: int):
+        """The step after the physics of period ``k``: ``(observation, reward, terminated, truncated, info)``."""
         sim = self._sim
         obs = self._observation()
         terminated = sim.termination != ""

@@ -21,7 +21,7 @@ from gymnasium.vector.utils import batch_space
 from .._validate import is_whole
 from ..batch import BatchSimulation
 from ..morphology import Morphology
-from .szabadka import SzabadkaEnv, checked_action
+from .szabadka import SzabadkaEnv
 
 __all__ = ["SzabadkaVectorEnv", "make_named_vector_env"]
 
@@ -144,9 +144,12 @@ class SzabadkaVectorEnv(VectorEnv):
                 self._observations[i], reset_infos[i] = env.reset()
             else:
                 stepping.append(i)
-        ctrls, targets = self._begin_steps(a, stepping)
+        # every sub-env's action checked before any of them is touched (a refused step changes nothing)
+        ctrls, targets = [None] * self.num_envs, [None] * self.num_envs
         for i in stepping:
-            begun[i] = envs[i]._sim.periods_run
+            ctrls[i], targets[i] = envs[i].step_targets(a[i])
+        for i in stepping:
+            begun[i] = envs[i].begin_step()
         if reset_infos:
             self._sync()
         self._batch.advance(ctrls, targets, members=stepping)
@@ -157,53 +160,11 @@ class SzabadkaVectorEnv(VectorEnv):
                 step_infos.append(reset_infos[i])
             else:
                 (self._observations[i], self._rewards[i], self._terminations[i], self._truncations[i],
-                 info) = env._end_step(begun[i])
+                 info) = env.end_step(begun[i])
                 step_infos.append(info)
         np.logical_or(self._terminations, self._truncations, out=self._autoreset_envs)
         return (self._observations.copy(), self._rewards.copy(), self._terminations.copy(),
                 self._truncations.copy(), self._vector_infos(step_infos))
-
-    def _begin_steps(self, a: np.ndarray, stepping: list[int]) -> tuple[list, list]:
-        """:meth:`SzabadkaEnv._begin_step` of the sub-envs ``stepping`` at once (the same checks, messages and
-        set-points, the arithmetic on all their actions in one numpy call each): their ``ctrls`` and
-        ``joint_targets`` for the batch (``None`` for the built-in gait)."""
-        from gymnasium.error import ResetNeeded
-
-        from ..simulation import joint_to_motor
-
-        envs, n = self.envs, self.num_envs
-        ctrls, targets = [None] * n, [None] * n
-        if not stepping:
-            return ctrls, targets
-        first = envs[0]
-        for i in stepping:
-            sim = envs[i]._sim
-            if sim is None:
-                raise ResetNeeded("call reset() before using the environment")
-            if sim.done:
-                raise ResetNeeded("the episode has ended; call reset()")
-        if a.dtype.kind not in "fiu":
-            raise ValueError(f"action must be 24 real numbers (shape (24,); booleans and strings are not converted), "
-                             f"got shape {a.shape[1:]} of {a.dtype}")
-        rows = np.asarray(stepping)
-        if first.control == "residual":
-            rows = rows[np.count_nonzero(a[rows], axis=1) > 0]  # a zero action: the built-in gait exactly
-        if len(rows):
-            act = checked_action(a[rows], first.action_space, first.control)
-            act = act.reshape(len(rows), 6, 4)
-            if first.control == "residual":
-                desired = np.stack([envs[i]._sim.planned_angles[envs[i]._sim.periods_run] for i in rows.tolist()])
-                joint = desired + first.action_scale * act
-            else:
-                joint = act
-            motor = joint_to_motor(joint, first.constants)
-            for r, i in enumerate(rows.tolist()):
-                targets[i], ctrls[i] = joint[r], motor[r]
-        for i in stepping:
-            env = envs[i]
-            if env._sim.periods_run == env._measure_start and env.reward_mode == "fitness":
-                env._running.start(float(env._rot_t[0] @ env._sim.data.qpos[0:3]))
-        return ctrls, targets
 
     def _vector_infos(self, infos: list[dict]) -> dict[str, Any]:
         """Gymnasium's vector infos of the sub-envs' ``infos`` (``VectorEnv._add_info`` of each in turn); a step
