@@ -19,10 +19,9 @@ constraint solver's result depends on it in the last bits.  ``mujoco.batch`` kee
 
 Memory: a batch's models, data and records are freed when it ends, but glibc's ``malloc`` keeps freed memory
 in the arena of the thread that freed it, and the threads of a batched optimisation free into several arenas
-that the next generation does not reuse: a 1200-evaluation main job on 2 threads grew from 0.53 to 0.90 GB
-resident (peak 0.92 GB).  :meth:`BatchSimulation.run` therefore ends with :func:`release_freed_memory` (glibc's
-``malloc_trim(0)``); the same run then stayed at a median 0.39 GB (peak 0.46 GB), with the same history
-(README, "The main job, batched").
+that the next generation does not reuse, so a long batched run's resident memory grows.
+:meth:`BatchSimulation.run` therefore ends with :func:`release_freed_memory` (glibc's ``malloc_trim(0)``), which
+changes no result (the measurements before and after: ``benchmarks/reference/main_job_memory/``).
 """
 
 from __future__ import annotations
@@ -284,7 +283,7 @@ class BatchSimulation:
         With ``threads`` > 1 the members are split into ``threads`` contiguous shares, each a batch of its
         own stepped by its own Python thread (MuJoCo releases the GIL while it steps): the shares need not
         wait for each other at every control period, and one share's bookkeeping overlaps the others'
-        physics (measured: faster than one batch on a thread pool, whose threads meet every 10 ms).
+        physics (a thread pool stepping one batch would meet at every 10 ms period).
         """
         n = len(self.members)
         if self.threads == 1 or n == 1:

@@ -1,4 +1,5 @@
-"""``rollout``: the zero-action episode an optimiser runs per scenario (return = −fitness)."""
+"""``rollout``: the zero-action episode of a scenario's environment (return = −fitness; the optimisers' problems
+simulate the same built-in gait in batches, ``hexapod_gym.app.problem``, to the same fitness)."""
 
 from __future__ import annotations
 

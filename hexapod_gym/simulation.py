@@ -5,10 +5,8 @@ set-points over the period's physics steps (20 of 0.5 ms; the dcmotor PD runs in
 call of MuJoCo's ``rollout``), and the state is copied into pre-allocated buffers: the body and joint state once
 per period (100 Hz, paper §3), the motor torques and speeds after every physics step, so that the energy
 integrates the battery power at the physics rate and each period's peak drive voltage (the saturation flag) is
-exact.  (With the interpolated
-set-points the currents are smooth: a 100 Hz point sample of them gives the initial structure's flat-ground
-energy within 0.2 %; with set-points stepped each period, a sample at the period's end underestimates it by
-23 %, measured.)
+exact.  (With the interpolated set-points the currents are smooth; with set-points stepped each period, a
+sample at the period's end would miss the current spike of each step.)
 Then the battery voltage of the next period is set from this period's battery current,
 ``U_bat = U₀ − R_int·I_sum``, as the clamp of every drive (a 10 ms zero-order hold of the battery sag; the
 drives react to it within one control period).
@@ -23,7 +21,8 @@ Between periods the ``MjData`` may be read (rendering, observations) and its sta
 since MuJoCo's rollout would clear them); its warning counters count one period.  A ``Simulation`` cannot be
 copied or pickled (its buffers are views of the model and data): build another one.  Many simulations are
 stepped together, one MuJoCo call per period for all of them, by ``hexapod_gym.batch.BatchSimulation``
-(through the same per-period bookkeeping: ``_begin_period`` / ``_end_period``).
+(each member's period through the same public halves, :meth:`Simulation.start_period` and
+:meth:`Simulation.finish_period`, around one physics call for all of them).
 """
 
 from __future__ import annotations
@@ -184,7 +183,7 @@ class Simulation:
     def ramp_plan(self) -> np.ndarray:
         """Each period's per-physics-step set-points along the built-in plan (first-order hold), (n, ns, 24):
         period ``k`` goes from ``ctrl_plan[k − 1]`` (``ctrl_plan[0]`` for the first) to ``ctrl_plan[k]``.  Made
-        on first use (≈ 1.8 MB on the default protocol; a ``BatchSimulation`` ramps its members itself)."""
+        on first use (n × substeps × 24 floats; a ``BatchSimulation`` ramps its members itself)."""
         if self._ramp_plan is None:
             previous = np.vstack([self.ctrl_plan[:1], self.ctrl_plan[:-1]])
             ramp = previous[:, None, :] + self.hold_weights * (self.ctrl_plan - previous)[:, None, :]

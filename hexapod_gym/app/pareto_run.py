@@ -72,9 +72,8 @@ __all__ = ["run_pareto", "write_pareto_outputs", "reference_designs", "evaluate_
 
 #: Default optimiser of ``pareto``.
 DEFAULT_OPTIMIZER = "nsga2"
-#: Default budget, 30 generations of 40: about 10 minutes on 2 cores — the main job's 1200 evaluations of the
-#: same three simulations took 10 min 42 s on 2 quiet cores (README, performance table; the multi-objective
-#: bookkeeping costs milliseconds per generation).
+#: Default budget, 30 generations of 40: the main job's 1200 evaluations of the same three simulations (their time:
+#: the README's performance table).
 DEFAULT_BUDGET = 1200
 #: Hypervolume reference point per objective, relative to the initial structure (module docstring).
 REFERENCE_POINT = 1.1

@@ -112,8 +112,8 @@ class SzabadkaEnv(gym.Env):
     than 45° from its nominal orientation, or the simulation diverges.  The final ``info`` carries
     ``objectives`` (a dict), ``fitness``, ``flags`` and, unless ``trace_in_info=False``, ``trace``: the
     episode's :class:`~hexapod_gym.trace.Trace` (numpy arrays, 100 Hz state and 1 kHz drives; its
-    ``to_frame()`` is the pandas DataFrame of the outputs, built only when asked for, ≈ 4 ms; pickled, as an
-    async vector env sends it, a 445-sample episode's trace is 2.4 MB).
+    ``to_frame()`` is the pandas DataFrame of the outputs, built only when asked for; an async vector env
+    pickles it with every final step).
 
     ``spec.max_episode_steps`` is registered as this length for the default protocol (the id's scenario, 3 measured
     cycles), computed from the gait plan: a longer protocol (``measured_cycles`` > 3, a longer ``cycle_period_s``)
