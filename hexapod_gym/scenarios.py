@@ -13,10 +13,12 @@ from .constants import DEFAULT_CONSTANTS
 from .morphology_io import parse_number
 from .scenario import Scenario
 
-__all__ = ["NamedScenario", "CATALOGUE", "GENERIC_ID", "PAPER_SET", "VALIDATION_GRID", "scenario_by_id",
-           "scenario_by_name", "WeightedScenario", "as_weighted_scenarios", "scenario_set"]
+__all__ = ["NamedScenario", "CATALOGUE", "GENERIC_ID", "FIXED_BY_ID", "PAPER_SET", "VALIDATION_GRID",
+           "scenario_by_id", "scenario_by_name", "WeightedScenario", "as_weighted_scenarios", "scenario_set"]
 
 GENERIC_ID = "Szabadka3-v0"
+#: What a named id fixes (its name says it): an environment of a named id refuses these arguments.
+FIXED_BY_ID = ("slope_deg", "payload_kg", "gait")
 
 
 @dataclass(frozen=True)

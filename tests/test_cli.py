@@ -116,6 +116,7 @@ def test_no_traceback_from_the_installed_script():
     assert out.returncode == 2 and "Traceback" not in out.stderr and "nope" in out.stderr
 
 
+@pytest.mark.slow  # 108 simulations
 def test_validate_runs_the_54_scenarios_and_writes_tables(tmp_path, capsys):
     import pandas as pd
 

@@ -70,15 +70,16 @@ def _reproducible(history):
     return history.drop(columns=list(TIMING_COLUMNS))
 
 
-@pytest.fixture(params=list(PROBLEMS))
-def problem_case(request):
-    make, budget_full, budget_partial, column = PROBLEMS[request.param]
-    return make(), budget_full, budget_partial, column
+#: Every plugin on every problem; on the hexapod (real simulations) the default job's plugins in the default run,
+#: the others in the slow part.
+CASES = [pytest.param(plugin, name, marks=[pytest.mark.slow] if name == "hexapod" and plugin not in ("pso", "two-step")
+                      else []) for name in PROBLEMS for plugin in PLUGINS]
 
 
-@pytest.mark.parametrize("plugin", list(PLUGINS))
-def test_plugin_contract(plugin, problem_case):
-    problem, budget_full, budget_partial, objective_column = problem_case
+@pytest.mark.parametrize("plugin, problem_name", CASES)
+def test_plugin_contract(plugin, problem_name):
+    make, budget_full, budget_partial, objective_column = PROBLEMS[problem_name]
+    problem = make()
     space = problem.space
     runs = {(budget, seed): _run(plugin, problem, budget, seed)
             for budget, seed in ((budget_partial, 0), (budget_partial, 0), (budget_partial, 1), (budget_full, 0))}

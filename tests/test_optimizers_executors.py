@@ -45,11 +45,13 @@ def test_two_processes_give_the_serial_history(serial):
     assert _reproducible(parallel).equals(_reproducible(serial))
 
 
+@pytest.mark.slow  # Dask
 def test_dask_local_cluster_gives_the_serial_history(serial):
     on_dask = optimizers.minimize(PROBLEM, BUDGET, executor="dask-local", n_workers=2, **RUN)
     assert _reproducible(on_dask).equals(_reproducible(serial))
 
 
+@pytest.mark.slow  # Dask
 def test_a_scheduler_address_a_user_client_and_a_user_executor_give_the_serial_history(serial, dask_client):
     address = "dask://" + dask_client.scheduler.address.removeprefix("tcp://")
     assert _reproducible(optimizers.minimize(PROBLEM, BUDGET, executor=address, **RUN)).equals(_reproducible(serial))
@@ -60,7 +62,7 @@ def test_a_scheduler_address_a_user_client_and_a_user_executor_give_the_serial_h
     assert dask_client.status == "running"  # a user's client is not closed
 
 
-@pytest.mark.parametrize("executor", ["processes", "client"])
+@pytest.mark.parametrize("executor", ["processes", pytest.param("client", marks=pytest.mark.slow)])
 def test_each_worker_keeps_one_copy_of_the_problem(executor, dask_client):
     result = optimizers.minimize(CountingProblem(4), 12, optimizer="random", options={"popsize": 6},
                                  executor=dask_client if executor == "client" else executor, n_workers=2,
@@ -91,7 +93,7 @@ def test_a_worker_killed_once_is_replaced_and_the_evaluation_retried(tmp_path):
     assert len(list(tmp_path.glob("[0-9a-f]" * 40))) == 1  # the marker: it really did kill its worker
 
 
-@pytest.mark.parametrize("executor", ["processes", "dask-local"])
+@pytest.mark.parametrize("executor", ["processes", pytest.param("dask-local", marks=pytest.mark.slow)])
 def test_a_point_that_always_kills_its_worker_is_penalised_and_the_run_goes_on(executor):
     reference = _random_points()
     threshold = _killer_threshold(reference, 1)
@@ -150,6 +152,7 @@ def test_a_worker_death_in_a_user_executor_is_a_clear_error():
                                 options={"popsize": 6}, seed=2, executor=pool, progress=False)
 
 
+@pytest.mark.slow  # real simulations on processes and Dask
 def test_the_real_simulation_gives_the_same_bits_on_every_executor():
     """Determinism: same morphology and scenario, same fitness bit for bit, serially, on processes, on Dask and
     batched on two threads."""

@@ -60,31 +60,32 @@ def test_pareto_writes_the_front_the_hypervolume_and_the_references(tmp_path, ca
 def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluation(tmp_path, monkeypatch, capsys):
     from hexapod_gym.app.mo_problem import HexapodMOProblem
 
-    evaluate, calls = HexapodMOProblem.evaluate, []
+    batch, calls = HexapodMOProblem.evaluate_batch, []
 
-    def interrupted(self, x):
-        if len(calls) == 3:
+    def interrupted(self, points, *, threads=1):  # Ctrl-C in the second generation (a batch of 4)
+        if calls:
             raise KeyboardInterrupt
-        calls.append(1)
-        return evaluate(self, x)
+        calls.extend(points)
+        return batch(self, points, threads=threads)
 
     run = tmp_path / "run"
     argv = ["pareto", *TINY, "--no-figures", "--out", str(run)]
     monkeypatch.setattr(HexapodMOProblem, "warm_up", lambda self: None)  # only the run's evaluations are counted
-    monkeypatch.setattr(HexapodMOProblem, "evaluate", interrupted)
+    monkeypatch.setattr(HexapodMOProblem, "evaluate_batch", interrupted)
     assert main(argv) == 130
     with sqlite3.connect(run / "store.sqlite") as con:
-        assert con.execute("select count(*) from evaluations").fetchone()[0] == 3
+        assert con.execute("select count(*) from evaluations").fetchone()[0] == 4
     assert main(["pareto", "--resume", str(run), "--budget", "20"]) == 2  # --resume takes the run's config
     assert "--budget cannot be given with it (only --executor and --workers may" in capsys.readouterr().err
     calls.clear()
-    monkeypatch.setattr(HexapodMOProblem, "evaluate", lambda self, x: (calls.append(1), evaluate(self, x))[1])
+    monkeypatch.setattr(HexapodMOProblem, "evaluate_batch",
+                        lambda self, points, threads=1: (calls.extend(points), batch(self, points, threads=threads))[1])
     # where the evaluations run may change on --resume (as for optimize), and the config records it
     assert main(["pareto", "--resume", str(run), "--executor", "batched", "--workers", "2", "--quiet",
                  "--no-figures"]) == 0
     config = json.loads((run / "config.json").read_text())
     assert (config["executor"], config["workers"]) == ("batched", 2)
-    assert len(calls) == 6 - 3 + 7  # the 3 missing evaluations, then the 7 reference designs
+    assert len(calls) == 6 - 4 + 7  # the 2 missing evaluations, then the 7 reference designs
     with sqlite3.connect(run / "store.sqlite") as con:
         assert con.execute("select count(distinct eval) from evaluations").fetchone()[0] == 6
     assert len(pd.read_csv(run / "front.csv")) >= 1

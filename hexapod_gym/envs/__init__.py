@@ -6,7 +6,7 @@ import gymnasium as gym
 
 from ..constants import DEFAULT_CONSTANTS
 from ..gait import protocol_steps
-from ..scenarios import CATALOGUE, GENERIC_ID, scenario_by_id
+from ..scenarios import CATALOGUE, FIXED_BY_ID, GENERIC_ID, scenario_by_id
 from .multi_objective import register_mo_envs
 from .szabadka import SzabadkaEnv
 
@@ -17,8 +17,6 @@ _NAMED_ENTRY = "hexapod_gym.envs:make_named_env"
 #: the native vector env (``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``) of a named
 #: id (which passes its scenario_id) and of the generic one
 _VECTOR_ENTRY = ("hexapod_gym.envs.vector:make_named_vector_env", "hexapod_gym.envs.vector:SzabadkaVectorEnv")
-#: What a named id fixes (its name says it); friction and everything else may still be given.
-_FIXED_BY_ID = ("slope_deg", "payload_kg", "gait")
 #: Every registered id: the named scenarios and the generic one.
 ENV_IDS: tuple[str, ...] = tuple(s.env_id for s in CATALOGUE) + (GENERIC_ID,)
 
@@ -64,7 +62,7 @@ def make_named_env(scenario_id: str, **kwargs) -> SzabadkaEnv:
     The id fixes the slope, payload and gait: giving one of them is an error (use ``Szabadka3-v0`` for
     another scenario) rather than an environment whose name says something else.
     """
-    clash = [k for k in _FIXED_BY_ID if k in kwargs]
+    clash = [k for k in FIXED_BY_ID if k in kwargs]
     if clash:
         raise ValueError(f"{scenario_id} fixes {', '.join(clash)}; for another scenario use "
                          f"gym.make({GENERIC_ID!r}, slope_deg=…, payload_kg=…, gait=…)")

@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..fitness import EvaluationSettings, weighted_terms
-from ..scenarios import CATALOGUE, scenario_by_id
+from ..scenarios import CATALOGUE, FIXED_BY_ID, scenario_by_id
 from .szabadka import SzabadkaEnv
 
 __all__ = ["SzabadkaMOEnv", "objective_vector", "register_mo_envs", "MO_ENV_IDS", "MO_GENERIC_ID",
@@ -123,7 +123,7 @@ class SzabadkaMOEnv(SzabadkaEnv):
 
 def make_named_mo_env(scenario_id: str, **kwargs) -> SzabadkaMOEnv:
     """The multi-objective environment of a named id; the id fixes slope, payload and gait (as the scalar ids)."""
-    clash = [k for k in ("slope_deg", "payload_kg", "gait") if k in kwargs]
+    clash = [k for k in FIXED_BY_ID if k in kwargs]
     if clash:
         raise ValueError(f"{scenario_id} fixes {', '.join(clash)}; for another scenario use "
                          f"gym.make({MO_GENERIC_ID!r}, slope_deg=…, payload_kg=…, gait=…)")
