@@ -13,6 +13,15 @@ stored for that generation (bit for bit: a mismatch means a non-deterministic pl
 stored results are reused and only the missing points are evaluated.  So no completed evaluation is lost
 or run twice, and a resumed run ends with the same history as an uninterrupted one.
 
+Extension (``resume=True, extend=True`` with a budget larger than the stored one): a finished (or interrupted)
+run continues to the larger budget.  A fresh optimiser built for the new budget replays the stored run —
+each generation asked, checked against the store bit for bit and told the stored fitnesses, nothing evaluated
+again — and then goes on; so the stored history is unchanged and the continuation is that of a run started
+with the larger budget.  Only plugins whose asks do not depend on the budget allow it (their
+``budget_dependence`` is empty: ``pso``, ``cmaes``, ``random``, ``ga``, ``optuna:*``, the multi-objective
+pymoo plugins and ``mo-random``); the others (``ng:*``, ``two-step``) are refused with the reason, and so is a
+run whose budget ended inside a generation (its optimiser was told a part of that generation only).
+
 Multi-objective problems (``problem.objective_names``, see :mod:`optimizers.multiobjective`): each
 evaluation's objective vector is recorded among its objectives under those names (history columns, the
 store's objectives JSON); a multi-objective plugin is built with the problem's ``n_objectives`` and told
@@ -224,20 +233,34 @@ class _Probation:
             f"worker(s): {', '.join(flags)}): {cause}; nothing was stored for them{hint}")
 
 
-def _open_store(path, meta: dict, resume: bool) -> tuple[RunStore, bool]:
+def _open_store(path, meta: dict, resume: bool, extend: str | None = None) -> tuple[RunStore, bool, bool]:
+    """The run store, whether it is resumed, and whether the resume extends its budget.  ``extend``: the
+    plugin's ``budget_dependence`` when an extension is asked (``None``: not asked)."""
     path = Path(path)
     if not (resume and path.exists()):  # resume=True on a missing file starts the run (documented)
-        return RunStore.create(path, meta), False
+        return RunStore.create(path, meta), False, False
     store = RunStore.open(path, write=True)
     stored = store.meta
     diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
+    extending = extend is not None and diffs == ["budget"]
+    if extending:
+        old, new = stored.get("budget"), meta["budget"]
+        problem = None
+        if not (isinstance(old, int) and old < new):
+            problem = f"its budget is {old!r}; an extension needs a larger budget than that, got {new}"
+        elif extend:
+            problem = f"optimizer {meta['optimizer']!r} cannot extend a run: {extend}"
+        if problem:
+            store.close()
+            raise ValueError(f"cannot extend {path} to a budget of {new}: {problem}")
+        return store, True, True
     if diffs:
         store.close()
         detail = "; ".join(f"{k}: stored {stored.get(k)!r}, now {normalise(meta[k])!r}"
                            for k in diffs if k != "problem")
         raise ValueError(f"cannot resume {path}: it was written for a different {', '.join(diffs)}"
                          + (f" ({detail})" if detail else " (problem.describe() differs)"))
-    return store, True
+    return store, True, False
 
 
 class _Row:
@@ -296,18 +319,20 @@ class _History:
         return pd.DataFrame(data, index=pd.Index([r.eval for r in ordered], name="eval"))
 
 
-def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: int, name: str) -> None:
+def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: int, name: str,
+                  replaying: bool = False) -> None:
     for i, x in zip(indices, xs):
         if i in records and not (np.array_equal(records[i].x, x) and records[i].generation == generation):
             raise RuntimeError(f"cannot resume: evaluation {i} in the store is not what {name} asks now "
                                f"(is the plugin deterministic given its seed?)")
-    if any(i >= indices.stop for i in records):
+    if not replaying and any(i >= indices.stop for i in records):
         raise RuntimeError("cannot resume: the store holds evaluations beyond the generation in flight")
 
 
 def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", options: Mapping[str, Any] | None = None,
              executor=None, n_workers: int = 1, callback: Callable[[GenerationInfo], bool | None] | None = None,
-             seed: int = 0, store: str | Path | None = None, resume: bool = False, progress: bool = True) -> Result:
+             seed: int = 0, store: str | Path | None = None, resume: bool = False, extend: bool = False,
+             progress: bool = True) -> Result:
     """Minimise ``problem.evaluate(x).fitness`` with the optimiser plugin ``optimizer``.
 
     Parameters
@@ -335,6 +360,9 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         Path of the SQLite run store (see :mod:`optimizers.store`; its directory must exist);
         ``resume=True`` continues the run stored there, or starts it if the file does not exist yet (so
         the same call starts and continues a run).  Without ``resume`` the file must not exist.
+    extend:
+        With ``resume``: a ``budget`` larger than the stored run's extends it (module docstring, *Extension*);
+        without ``extend`` a different budget is refused.
     progress:
         Show a tqdm bar (evaluations done / budget, best fitness, and the time left at the run's average rate
         so far, so that generations completing a batch at a time give an honest estimate).
@@ -355,8 +383,14 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
     meta = {"problem": problem.describe(), "optimizer": name, "options": opt.config, "seed": int(seed),
             "budget": budget, "versions": versions((*_OWN_DISTRIBUTION, "numpy", *opt.libraries)),
             "created_at": time.time(), "status": "running"}
-    run_store, resumed = _open_store(store, meta, resume) if store is not None else (None, False)
-    run = _Run(problem, opt, name, budget, run_store, resumed)
+    if not isinstance(extend, bool):
+        raise ValueError(f"extend must be True or False, got {extend!r}")
+    if extend and not (resume and store is not None):
+        raise ValueError("extend=True extends a stored run: give store= and resume=True")
+    dependence = getattr(opt, "budget_dependence", "it has no budget_dependence attribute") if extend else None
+    run_store, resumed, extending = (_open_store(store, meta, resume, dependence) if store is not None
+                                     else (None, False, False))
+    run = _Run(problem, opt, name, budget, run_store, resumed, extending, store)
     try:
         run.restore()
         parallel = executor not in ("serial", None) or n_workers != 1
@@ -383,8 +417,10 @@ class _Run:
     each generation is ask → evaluate the missing points → store each outcome → tell → checkpoint → callback."""
 
     def __init__(self, problem: Problem, opt: Optimizer, name: str, budget: int, store: RunStore | None,
-                 resumed: bool):
+                 resumed: bool, extending: bool = False, store_path=None):
         self.problem, self.opt, self.name, self.budget, self.store = problem, opt, name, budget, store
+        # an extension (module docstring): the stored run is replayed with the fresh optimiser, then continued
+        self.extending, self.store_path, self.told_end, self.replay_end = extending, store_path, 0, 0
         self.vector_names = tuple(problem.objective_names)
         self.multi = isinstance(opt, MultiObjectiveOptimizer)
         self.history = _History()
@@ -398,16 +434,22 @@ class _Run:
         self.start = time.perf_counter()
 
     def restore(self) -> None:
-        """A resumed run: its evaluations, its time so far and the optimiser's latest checkpoint."""
+        """A resumed run: its evaluations, its time so far and the optimiser's latest checkpoint (an extension
+        replays the whole run with the fresh optimiser instead)."""
         if self.resumed:
             self.history = _History(self.store.evaluations().values())
             self.offset_s = self.store.elapsed_s()
             checkpoint = self.store.latest_checkpoint()
+            if self.extending:
+                self.told_end, checkpoint = (checkpoint.n_told if checkpoint is not None else 0), None
             if checkpoint is not None:
                 self.opt.load_state_dict(checkpoint.state)
                 self.generation, self.n_told = checkpoint.generation + 1, checkpoint.n_told
         self.start = time.perf_counter()
         self.best = self.history.best()
+        records = self.history.rows
+        # an extension: generations wholly in the store are replayed (asked, checked, told), not evaluated
+        self.replay_end = max(records) + 1 if self.extending and records else 0
 
     def elapsed_s(self) -> float:
         return self.offset_s + time.perf_counter() - self.start
@@ -427,15 +469,23 @@ class _Run:
         opt, records = self.opt, self.history.rows
         xs = opt.ask()[: self.budget - self.n_told]
         indices = range(self.n_told, self.n_told + len(xs))
+        replaying = indices.stop < self.replay_end
         if self.verify:  # the first generation after a resume: reuse what the store already has
-            _check_stored(records, indices, xs, self.generation, self.name)
-            self.verify = False
+            _check_stored(records, indices, xs, self.generation, self.name, replaying)
+            self.verify = replaying
         missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
+        if self.extending and missing and len(missing) < len(xs) and indices.start < self.told_end:
+            raise ValueError(f"cannot extend {self.store_path}: its budget ended inside generation {self.generation} "
+                             f"({len(xs) - len(missing)} of its {len(xs)} points), so its optimiser was told "
+                             f"a part of that generation only; a run can be extended when its budget ends "
+                             f"at a generation boundary")
         if missing:
             if self.probation is None:
                 self.probation = _Probation(parallel)
             self.probation.begin(backend.n_workers, len(missing))
         if missing and self.status is None:  # a resume that gets this far is running again
+            if self.extending:
+                self.store.set_meta("budget", self.budget)
             self.store.set_meta("status", "running")
             self.status = "failed"
         for outcome in backend.run_batches(missing):
@@ -446,8 +496,8 @@ class _Run:
         else:
             opt.tell(xs, fitnesses)
         self.n_told += len(xs)
-        if self.store is not None:
-            self.store.write_checkpoint(self.generation, self.n_told, opt.state_dict())
+        if self.store is not None and not (self.extending and not missing):  # a replayed generation has its
+            self.store.write_checkpoint(self.generation, self.n_told, opt.state_dict())  # checkpoint already
         if callback is not None:
             best = self.best
             info = GenerationInfo(self.generation, self.n_told, self.budget, fitnesses, best.fitness, best.x.copy(),

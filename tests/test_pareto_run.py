@@ -75,8 +75,8 @@ def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluati
     assert main(argv) == 130
     with sqlite3.connect(run / "store.sqlite") as con:
         assert con.execute("select count(*) from evaluations").fetchone()[0] == 4
-    assert main(["pareto", "--resume", str(run), "--budget", "20"]) == 2  # --resume takes the run's config
-    assert "--budget cannot be given with it (only --executor and --workers may" in capsys.readouterr().err
+    assert main(["pareto", "--resume", str(run), "--seed", "20"]) == 2  # --resume takes the run's config
+    assert "--seed cannot be given with it (only --executor and --workers may" in capsys.readouterr().err
     calls.clear()
     monkeypatch.setattr(HexapodMOProblem, "evaluate_batch",
                         lambda self, points, threads=1: (calls.extend(points), batch(self, points, threads=threads))[1])

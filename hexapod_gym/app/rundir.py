@@ -17,6 +17,8 @@ import numpy as np
 from optimizers.executors import check_executor
 from optimizers.minimize import versions as versions_of
 
+from ..units import load_json
+
 __all__ = ["CONFIG_KEYS", "STORE_NAME", "read_config", "write_config", "default_run_dir", "stored_evaluations",
            "remove_failed_start", "versions", "json_default", "RESUME_MAY_CHANGE", "resume_config"]
 
@@ -35,7 +37,7 @@ def read_config(run_dir: Path) -> dict:
     if not cfg_path.exists():
         raise FileNotFoundError(f"{str(run_dir)!r} is not a run directory (no config.json)")
     try:
-        config = json.loads(cfg_path.read_text(encoding="utf-8"))
+        config = load_json(cfg_path.read_text(encoding="utf-8"))
     except (ValueError, UnicodeDecodeError) as exc:
         raise ValueError(f"{cfg_path}: not valid JSON ({str(exc).splitlines()[0]})") from None
     if not isinstance(config, dict):
@@ -67,7 +69,7 @@ def resume_config(run_dir: Path, given: list[str], executor: str | None, workers
     if given:
         raise ValueError(f"--resume continues the run exactly as configured in its config.json; "
                          f"{', '.join(given)} cannot be given with it (only {' and '.join(RESUME_MAY_CHANGE)} "
-                         f"may, as they do not change results)")
+                         f"may, as they do not change results; and a larger --budget, which extends the run)")
     run_dir = Path(run_dir)
     config = read_config(run_dir)
     if not (run_dir / STORE_NAME).exists():
@@ -115,7 +117,7 @@ def remove_failed_start(run_dir: Path, created: bool) -> None:
     if stored_evaluations(store) != 0:
         return
     for f in (store, Path(f"{store}-wal"), Path(f"{store}-shm"), Path(f"{store}-journal"),
-              Path(run_dir) / "config.json"):
+              Path(run_dir) / "config.json", Path(run_dir) / "study.yaml"):
         f.unlink(missing_ok=True)
     if created:
         try:
