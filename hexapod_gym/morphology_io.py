@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 
+from ._validate import REAL_LITERAL
 from .morphology import Morphology, paper_optimum
 
 __all__ = ["load_morphology_file", "parse_assignments", "parse_number", "resolve_morphology", "search_box_notes"]
 
-#: A decimal number as written on a command line: optional sign, digits with an optional fraction, optional
-#: exponent.  Stricter than ``float()``, which also takes "1_0" (= 10), surrounding spaces, "infinity" and "nan".
-_NUMBER = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?")
+#: A decimal number as written on a command line (ASCII digits).  Stricter than ``float()``, which also takes
+#: "1_0" (= 10), surrounding spaces, "infinity", "nan" and other scripts' digits ("١", "１").
+_NUMBER = REAL_LITERAL
 #: The file formats a morphology can be read from (by suffix; no suffix: JSON).
 _FORMATS = {".json": "JSON", ".yaml": "YAML", ".yml": "YAML", "": "JSON"}
 

@@ -39,6 +39,7 @@ import platform
 import signal
 import threading
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -53,7 +54,7 @@ from .base import MAX_SEED, Optimizer, as_integer
 from .executors import EVALUATION_ERROR, SPAWN_HINT, WORKER_FAILED, WorkersFailedError, make_backend
 from .multiobjective import is_multi_objective, recorded_vector
 from .problem import Problem
-from .store import RunStore, StoredEvaluation, normalise
+from .store import RunStore, StoredEvaluation, StoreError, StoreRecoveryWarning, normalise
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -201,16 +202,16 @@ def _open_store(path, meta: dict, resume: bool) -> tuple[RunStore, bool]:
     path = Path(path)
     if not (resume and path.exists()):  # resume=True on a missing file starts the run (documented)
         return RunStore.create(path, meta), False
-    store = RunStore.open(path, write=True)
-    stored = store.meta
-    diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
-    if diffs:
-        store.close()
-        detail = "; ".join(f"{k}: stored {stored.get(k)!r}, now {normalise(meta[k])!r}"
-                           for k in diffs if k != "problem")
-        raise ValueError(f"cannot resume {path}: it was written for a different {', '.join(diffs)}"
-                         + (f" ({detail})" if detail else " (problem.describe() differs)"))
-    return store, True
+
+    def same_run(stored: dict) -> None:  # checked while the store is still read-only: a refusal writes nothing
+        diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
+        if diffs:
+            detail = "; ".join(f"{k}: stored {stored.get(k)!r}, now {normalise(meta[k])!r}"
+                               for k in diffs if k != "problem")
+            raise ValueError(f"cannot resume {path}: it was written for a different {', '.join(diffs)}"
+                             + (f" ({detail})" if detail else " (problem.describe() differs)"))
+
+    return RunStore.open(path, write=True, check=same_run), True
 
 
 class _Row:
@@ -269,13 +270,15 @@ class _History:
         return pd.DataFrame(data, index=pd.Index([r.eval for r in ordered], name="eval"))
 
 
-def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: int, name: str) -> None:
+def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: int, name: str, path) -> None:
+    """The stored evaluations of the generation in flight are what the restored plugin asks again; else a
+    :class:`~optimizers.store.StoreError` (one line, the run cannot be continued exactly)."""
     for i, x in zip(indices, xs):
         if i in records and not (np.array_equal(records[i].x, x) and records[i].generation == generation):
-            raise RuntimeError(f"cannot resume: evaluation {i} in the store is not what {name} asks now "
-                               f"(is the plugin deterministic given its seed?)")
+            raise StoreError(path, f"cannot resume {path}: evaluation {i} in the store is not what {name} asks now "
+                                   f"(is the plugin deterministic given its seed?)")
     if any(i >= indices.stop for i in records):
-        raise RuntimeError("cannot resume: the store holds evaluations beyond the generation in flight")
+        raise StoreError(path, f"cannot resume {path}: the store holds evaluations beyond the generation in flight")
 
 
 def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", options: Mapping[str, Any] | None = None,
@@ -366,7 +369,7 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                 xs = opt.ask()[: budget - n_told]
                 indices = range(n_told, n_told + len(xs))
                 if verify:  # the first generation after a resume: reuse what the store already has
-                    _check_stored(records, indices, xs, generation, name)
+                    _check_stored(records, indices, xs, generation, name, store)
                     verify = False
                 missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
                 if missing:
@@ -433,10 +436,9 @@ def resume(path: str | Path, problem: Problem, *, optimizer=None, **kwargs) -> R
     ``optimizer`` is needed only when the run used a factory that is not registered under its name;
     ``kwargs`` go to :func:`minimize` (``executor``, ``n_workers``, ``callback``, ``progress``).
     """
-    store = RunStore.open(path, write=True)  # reports what a crash lost, once, and records it
-    try:
-        meta = store.meta
-    finally:
-        store.close()
+    with warnings.catch_warnings():  # what a crash lost is reported (and recorded) once, by minimize's open
+        warnings.simplefilter("ignore", StoreRecoveryWarning)
+        with RunStore.open(path) as store:  # read-only: a resume that is refused writes nothing
+            meta = store.meta
     return minimize(problem, meta["budget"], optimizer=optimizer or meta["optimizer"], options=meta["options"],
                     seed=meta["seed"], store=path, resume=True, **kwargs)

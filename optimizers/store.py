@@ -64,7 +64,7 @@ import sqlite3
 import threading
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -89,9 +89,10 @@ CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS evaluations (
     eval INTEGER PRIMARY KEY, generation INTEGER NOT NULL, x TEXT NOT NULL, parameters TEXT NOT NULL,
     objectives TEXT NOT NULL, fitness REAL NOT NULL, flags TEXT NOT NULL, error TEXT, attempts INTEGER NOT NULL,
-    eval_time_s REAL NOT NULL, wall_time_s REAL NOT NULL, completed_at REAL NOT NULL);
+    eval_time_s REAL NOT NULL, wall_time_s REAL NOT NULL, completed_at REAL NOT NULL, digest TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS checkpoints (
-    generation INTEGER PRIMARY KEY, n_told INTEGER NOT NULL, state BLOB NOT NULL, created_at REAL NOT NULL);
+    generation INTEGER PRIMARY KEY, n_told INTEGER NOT NULL, state BLOB NOT NULL, created_at REAL NOT NULL,
+    digest TEXT NOT NULL);
 """
 _TABLES = {"meta", "evaluations", "checkpoints"}
 
@@ -179,21 +180,42 @@ def _signals_deferred():
             signal.raise_signal(sig)  # delivered to the restored handler (KeyboardInterrupt for SIGINT)
 
 
-# ---------------------------------------------------------------------------------------- digest
+# ---------------------------------------------------------------------------------------- digests
+def _digest(values) -> str:
+    """SHA-256 of a row's values, each with its type and length (so a TEXT turned BLOB, or a REAL turned
+    INTEGER, changes it as surely as a changed digit): the checksum each row and checkpoint carries."""
+    h = hashlib.sha256()
+    for v in values:
+        data = bytes(v) if isinstance(v, (bytes, memoryview)) else repr(v).encode()
+        h.update(f"{type(v).__name__}:{len(data)}:".encode())
+        h.update(data)
+    return h.hexdigest()
+
+
 def _told_digest(db: sqlite3.Connection, n_told: int, start: int = 0, previous: str = "") -> str:
-    """SHA-256 chained over the told generations: each generation's rows (index, generation, exact x text,
-    fitness, flags, error) hashed onto the digest of the generations before.  ``start``/``previous``
-    continue a chain from the digest of the first ``start`` evaluations (each checkpoint adds one
-    generation, so a run hashes each row once)."""
+    """SHA-256 chained over the told generations: each generation's rows (index, generation and the row's own
+    checksum, which covers all its content) hashed onto the digest of the generations before.
+    ``start``/``previous`` continue a chain from the digest of the first ``start`` evaluations (each
+    checkpoint adds one generation, so a run hashes each row once)."""
     digest, h, current = previous, None, None
-    for row in db.execute("SELECT eval, generation, x, fitness, flags, error FROM evaluations WHERE eval >= ? AND "
-                          "eval < ? ORDER BY eval", (start, n_told)):
+    for row in db.execute("SELECT eval, generation, digest FROM evaluations WHERE eval >= ? AND eval < ? "
+                          "ORDER BY eval", (start, n_told)):
         if row[1] != current:
             if h is not None:
                 digest = h.hexdigest()
             h, current = hashlib.sha256(digest.encode()), row[1]
-        h.update(f"{row[0]}|{row[1]}|{row[2]}|{float(row[3]).hex()}|{row[4]}|{row[5]}\n".encode())
+        h.update(f"{row[0]}|{row[1]}|{row[2]}\n".encode())
     return digest if h is None else h.hexdigest()
+
+
+def _in_wal_mode(path: Path) -> bool:
+    """The database header says WAL (file format: bytes 18–19 are 2), read without opening the file in SQLite."""
+    try:
+        with open(path, "rb") as f:
+            header = f.read(20)
+    except OSError:
+        return False
+    return len(header) == 20 and header[:16] == b"SQLite format 3\x00" and header[18] == 2
 
 
 class RunStore:
@@ -211,7 +233,7 @@ class RunStore:
     # -- opening -------------------------------------------------------------------------------------
     @classmethod
     def _connect(cls, path: Path) -> tuple[sqlite3.Connection, str]:
-        """The connection, in WAL mode, and the journal mode the file was in before (``"wal"`` or another)."""
+        """A writer's connection, in WAL mode, and the journal mode the file was in before."""
         db = sqlite3.connect(path, isolation_level=None, timeout=30.0)
         try:
             before = db.execute("PRAGMA journal_mode").fetchone()[0]
@@ -223,13 +245,22 @@ class RunStore:
         return db, before
 
     @staticmethod
+    def _connect_read_only(path: Path, immutable: bool) -> sqlite3.Connection:
+        """A connection that cannot change the file: no journal-mode switch, no fold of the log, no file
+        created.  ``immutable`` (only when no writer can appear and there is no log to replay): not even the
+        ``-shm``/``-wal`` a read-only reader of a WAL file otherwise leaves."""
+        uri = path.resolve().as_uri() + "?mode=ro" + ("&immutable=1" if immutable else "")
+        return sqlite3.connect(uri, uri=True, isolation_level=None, timeout=30.0)
+
+    @staticmethod
     def _lock(path: Path, exclusive: bool) -> int | None:
-        """A ``flock`` on ``<store>-lock`` (the fd), ``None`` without fcntl; busy: raise / ``-1`` if shared."""
+        """A ``flock`` on ``<store>-lock`` (the fd), ``None`` without fcntl or (a reader) without the file;
+        busy: raise (a writer) / ``-1`` (a reader).  Only a writer creates the file."""
         if fcntl is None:
             return None
         lock_path = Path(str(path) + "-lock")
         try:
-            fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+            fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o644) if exclusive else os.open(lock_path, os.O_RDONLY)
         except OSError as exc:
             if exclusive:
                 raise StoreError(path, f"run store {path}: cannot create its lock file {lock_path} "
@@ -276,59 +307,94 @@ class RunStore:
         return store
 
     @classmethod
-    def open(cls, path: str | Path, *, write: bool = False) -> RunStore:
+    def open(cls, path: str | Path, *, write: bool = False,
+             check: Callable[[dict[str, Any]], None] | None = None) -> RunStore:
         """An existing store; ``write=True`` to continue writing it (one writer at a time).
 
-        Raises ``FileNotFoundError`` if it is missing, :class:`StoreError` if it is not a run store or (with
-        ``write``) its told evaluations do not match its last checkpoint, :class:`StoreBusyError` if another
-        process writes it; warns (:class:`StoreRecoveryWarning`) about a lost or torn log (module docstring).
+        The file is first opened read-only; a writer's checks all pass before anything is written: the
+        store's integrity (:meth:`problems`: every row's and the checkpoint's checksum, the told chain,
+        SQLite's own check), then ``check(meta)`` (the caller's, e.g. that the run is the one asked for;
+        it raises to refuse).  A refused open changes no file.  Raises ``FileNotFoundError`` if it is
+        missing, :class:`StoreError` if it is not a run store or (with ``write``) it is damaged, naming the
+        first problem, :class:`StoreBusyError` if another process writes it; warns
+        (:class:`StoreRecoveryWarning`) about a lost or torn log (module docstring).
         """
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"no run store at {path}")
-        fd = cls._lock(path, exclusive=write) if write else None
+        fd = cls._lock(path, exclusive=True) if write else None
         try:
-            store = cls._open_locked(path, fd, write)
+            store = cls._open_locked(path, fd, write, check)
         except BaseException:
             cls._unlock(fd)
             raise
         return store
 
     @classmethod
-    def _open_locked(cls, path: Path, fd, write: bool) -> RunStore:
+    def _open_locked(cls, path: Path, fd, write: bool, check) -> RunStore:
         probe = fd if write else cls._lock(path, exclusive=False)
         no_writer = probe != -1  # a live writer's log is in use: nothing to judge
         wal = inspect_wal(path) if no_writer else WalState(True)
         committed = _read_counter(probe) if no_writer else None
         if not write:
             cls._unlock(probe)
-        try:
-            db, mode = cls._connect(path)
-        except sqlite3.DatabaseError as exc:  # not SQLite at all, or a damaged file
+        in_wal_mode = _in_wal_mode(path)
+        try:  # a writer holds the lock: no other can appear, so without a log the file is read as it is
+            db = cls._connect_read_only(path, immutable=write and fd is not None and not wal.size)
+        except sqlite3.DatabaseError as exc:
             raise StoreError(path, f"{path} is not a readable run store: {exc}") from exc
-        store = cls(path, db, fd, writer=write)
+        store = cls(path, db, None, writer=False)
         try:
-            tables = {r[0] for r in store._db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-        except sqlite3.DatabaseError as exc:  # not SQLite at all, or a damaged file
+            store._check_tables(wal)
+            reports = store._recovery_reports(wal, in_wal_mode, committed) if no_writer else []
+            if write:
+                problems = store.problems(limit=1)
+                if problems:
+                    raise StoreError(path, f"run store {path} is damaged: {problems[0]}; it cannot be resumed "
+                                           f"(hexapod-gym store-check lists every problem)")
+                if check is not None:
+                    check(store.meta)
+                told = store.meta.get("told")
+                n_rows = store.count()
+        except sqlite3.DatabaseError as exc:
             store._db.close()
-            raise StoreError(path, f"{path} is not a readable run store: {exc}") from exc
-        if not _TABLES <= tables:
+            raise StoreError(path, f"run store {path} is damaged: SQLite cannot read it ({exc})") from exc
+        except BaseException:
             store._db.close()
-            if not tables and not wal.exists:
-                raise StoreError(path, f"{path} holds no run-store tables: an empty SQLite file (a store copied "
-                                       f"without its write-ahead log {path.name}-wal?)")
-            raise StoreError(path, f"{path} is not a hexapod-gym run store")
-        reports = store._recovery_reports(wal, mode == "wal", committed) if no_writer else []
+            raise
         for message in reports:
             warnings.warn(message, StoreRecoveryWarning, stacklevel=3)
-        if write:
-            if reports:
-                store.set_meta("recoveries", store.meta.get("recoveries", [])
-                               + [{"at": time.time(), "report": m} for m in reports])
-            store._verify_told()
-            store._committed = store.count()  # what was lost is reported; count from what is there
-            _write_counter(fd, store._committed)
+        if not write:
+            return store
+        store._db.close()  # every check passed: now, and only now, open it for writing
+        try:
+            store._db = cls._connect(path)[0]
+        except sqlite3.DatabaseError as exc:
+            raise _store_error(path, exc) from exc
+        store._lock_fd, store.writer = fd, True
+        if reports:
+            store.set_meta("recoveries", store.meta.get("recoveries", [])
+                           + [{"at": time.time(), "report": m} for m in reports])
+        store._told = dict(told) if isinstance(told, Mapping) else None
+        store._committed = n_rows  # what was lost is reported; count from what is there
+        _write_counter(fd, store._committed)
         return store
+
+    def _check_tables(self, wal: WalState) -> None:
+        path = self.path
+        try:
+            tables = {r[0] for r in self._db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        except sqlite3.DatabaseError as exc:  # not SQLite at all, or a damaged file
+            raise StoreError(path, f"{path} is not a readable run store: {exc}") from exc
+        if _TABLES <= tables:
+            return
+        if not tables and not wal.exists:
+            raise StoreError(path, f"{path} holds no run-store tables: an empty SQLite file (a store copied "
+                                   f"without its write-ahead log {path.name}-wal?)")
+        if "evaluations" in tables:
+            raise StoreError(path, f"run store {path} is damaged: its table(s) "
+                                   f"{', '.join(sorted(_TABLES - tables))} are missing")
+        raise StoreError(path, f"{path} is not a hexapod-gym run store")
 
     def _recovery_reports(self, wal: WalState, in_wal_mode: bool, committed: int | None) -> list[str]:
         """What was lost, in words (module docstring, *Consistency*); empty if nothing is known lost."""
@@ -354,26 +420,70 @@ class RunStore:
                 f"generation in flight ({since}) may be lost (without {self.path.name}-lock their number is "
                 f"unknown; none, if the run was killed right after its checkpoint); {again}"]
 
-    def _verify_told(self) -> None:
-        told = self.meta.get("told")
-        checkpoint = self._db.execute("SELECT generation, n_told FROM checkpoints ORDER BY generation DESC "
-                                      "LIMIT 1").fetchone()
-        if checkpoint is None:
-            return
-        generation, n_told = checkpoint
-        stored = self._db.execute("SELECT COUNT(*) FROM evaluations WHERE eval < ?", (n_told,)).fetchone()[0]
-        if stored != n_told:
-            raise StoreError(self.path, f"run store {self.path} is inconsistent: its checkpoint of generation "
-                                        f"{generation} has told {n_told} evaluations but only {stored} of them are "
-                                        f"stored; it cannot be resumed exactly (export what is left with "
-                                        f"RunStore.export and start a new run)")
-        if not (isinstance(told, Mapping) and (told.get("generation"), told.get("n_told")) == (generation, n_told)):
-            return  # written before digests were kept
-        if told.get("sha256") != _told_digest(self._db, n_told):
-            raise StoreError(self.path, f"run store {self.path} is inconsistent: the {n_told} evaluations told up to "
-                                        f"generation {generation} are not those its checkpoint recorded (a damaged "
-                                        f"or edited file); it cannot be resumed exactly")
-        self._told = dict(told)
+    def problems(self, limit: int | None = None) -> list[str]:
+        """What is wrong with the store, one sentence per problem (at most ``limit``); empty if it is healthy.
+
+        Checked, in one read transaction: that it carries checksums at all; SQLite's ``quick_check``; each
+        evaluation row's checksum against its full content (``x``, parameters, objectives, fitness, flags,
+        error, attempts, times), in index order, so the first damaged row comes first; the checkpoint's
+        checksum against its generation, count and state; that every told evaluation is there; and the
+        chained digest of the told generations against the one the checkpoint recorded.
+        """
+        found: list[str] = []
+
+        def full() -> bool:
+            return limit is not None and len(found) >= limit
+
+        db = self._db
+        try:
+            db.execute("BEGIN")
+            try:
+                columns = {t: [r[1] for r in db.execute(f"PRAGMA table_info({t})")] for t in ("evaluations",
+                                                                                              "checkpoints")}
+                if any(cols[-1:] != ["digest"] for cols in columns.values()):
+                    return ["it carries no checksums (written by an earlier hexapod-gym), so its integrity cannot "
+                            "be proved; start a new run"]
+                check = [r[0] for r in db.execute("PRAGMA quick_check")]
+                if check != ["ok"]:
+                    found.append(f"SQLite finds the file damaged ({'; '.join(check[:3])})")
+                    if full():
+                        return found
+                bad = 0
+                for row in db.execute("SELECT * FROM evaluations ORDER BY eval"):
+                    if _digest(row[:-1]) != row[-1]:
+                        bad += 1
+                        if limit is None or len(found) < limit:
+                            found.append(f"the row of evaluation {row[0]!r} (generation {row[1]!r}) does not match "
+                                         f"its checksum" + (" (the first damaged row)" if bad == 1 else ""))
+                        if full():
+                            return found
+                checkpoint = db.execute("SELECT generation, n_told, state, created_at, digest FROM checkpoints "
+                                        "ORDER BY generation DESC LIMIT 1").fetchone()
+                told = self.meta.get("told")
+                if checkpoint is None:
+                    if isinstance(told, Mapping) and told.get("n_told"):
+                        found.append(f"its checkpoint of generation {told.get('generation')} is missing")
+                    return found[:limit]
+                generation, n_told = checkpoint[0], checkpoint[1]
+                if _digest(checkpoint[:4]) != checkpoint[4]:
+                    found.append(f"its checkpoint of generation {generation!r} does not match its checksum")
+                    return found[:limit]
+                stored = db.execute("SELECT COUNT(*) FROM evaluations WHERE eval < ?", (n_told,)).fetchone()[0]
+                if stored != n_told:
+                    found.append(f"its checkpoint of generation {generation} has told {n_told} evaluations but only "
+                                 f"{stored} of them are stored")
+                elif not (isinstance(told, Mapping) and (told.get("generation"), told.get("n_told"))
+                          == (generation, n_told)):
+                    found.append(f"the digest of the evaluations told up to generation {generation} is missing "
+                                 f"or names another generation")
+                elif told.get("sha256") != _told_digest(db, n_told):
+                    found.append(f"the {n_told} evaluations told up to generation {generation} are not those "
+                                 f"its checkpoint recorded")
+            finally:
+                db.execute("COMMIT")
+        except sqlite3.DatabaseError as exc:
+            found.append(f"SQLite cannot read it ({exc})")
+        return found[:limit] if limit is not None else found
 
     @contextmanager
     def _transaction(self):
@@ -410,11 +520,13 @@ class RunStore:
 
     # -- evaluations ---------------------------------------------------------------------------------
     def write_evaluation(self, r: StoredEvaluation) -> None:
-        row = (r.eval, r.generation, _json(np.asarray(r.x, float).tolist()), _json(normalise(r.parameters)),
-               _json(normalise(r.objectives)), r.fitness, _json(list(r.flags)), r.error, r.attempts,
-               r.eval_time_s, r.wall_time_s, r.completed_at)
+        # Python types only, as they read back (the checksum is of what the row holds)
+        row = (int(r.eval), int(r.generation), _json(np.asarray(r.x, float).tolist()), _json(normalise(r.parameters)),
+               _json(normalise(r.objectives)), float(r.fitness), _json(list(r.flags)),
+               None if r.error is None else str(r.error), int(r.attempts), float(r.eval_time_s),
+               float(r.wall_time_s), float(r.completed_at))
         with self._transaction() as db:
-            db.execute("INSERT INTO evaluations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", row)
+            db.execute("INSERT INTO evaluations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", (*row, _digest(row)))
         self._committed += 1
         _write_counter(self._lock_fd, self._committed)
 
@@ -435,21 +547,25 @@ class RunStore:
         with self._transaction() as db:
             told = self._told
             if not (isinstance(told, Mapping) and isinstance(told.get("n_told"), int) and told["n_told"] <= n_told):
-                told = {"n_told": 0, "sha256": ""}  # a store written before digests were kept: from the start
+                told = {"n_told": 0, "sha256": ""}  # the first checkpoint: the chain starts
             told = {"generation": generation, "n_told": n_told,
                     "sha256": _told_digest(db, n_told, told["n_told"], told["sha256"])}
             db.execute("DELETE FROM checkpoints")
-            db.execute("INSERT INTO checkpoints VALUES (?, ?, ?, ?)", (generation, n_told, blob, time.time()))
+            row = (int(generation), int(n_told), blob, time.time())
+            db.execute("INSERT INTO checkpoints VALUES (?, ?, ?, ?, ?)", (*row, _digest(row)))
             db.execute("INSERT OR REPLACE INTO meta VALUES ('told', ?)", (_json(told),))
         self._told = told
         self.fold_wal()
 
     def latest_checkpoint(self) -> Checkpoint | None:
         """The latest checkpoint; a :class:`StoreError` naming the store if its blob cannot be read."""
-        row = self._db.execute("SELECT generation, n_told, state FROM checkpoints ORDER BY generation DESC "
-                               "LIMIT 1").fetchone()
+        row = self._db.execute("SELECT generation, n_told, state, created_at, digest FROM checkpoints ORDER BY "
+                               "generation DESC LIMIT 1").fetchone()
         if row is None:
             return None
+        if _digest(row[:4]) != row[4]:
+            raise StoreError(self.path, f"run store {self.path}: the optimiser checkpoint of generation {row[0]} does "
+                                        f"not match its checksum; the store is damaged")
         try:
             state = pickle.loads(row[2])
         except Exception as exc:  # UnpicklingError, EOFError, a missing class...: all mean "unreadable"
@@ -467,6 +583,10 @@ class RunStore:
         """A self-contained copy of the store at ``destination`` (which must not exist): SQLite's backup API,
         a consistent snapshot even while a run writes, in rollback-journal mode (one file, no ``-wal``)."""
         destination = Path(destination)
+        problems = self.problems(limit=1)
+        if problems:
+            raise StoreError(self.path, f"cannot export run store {self.path}: it is damaged: {problems[0]} "
+                                        f"(hexapod-gym store-check lists every problem)")
         if destination.exists():
             raise FileExistsError(f"cannot export run store {self.path}: {destination} already exists")
         if not destination.parent.is_dir():

@@ -16,6 +16,7 @@ import pytest
 
 import optimizers
 from optimizers import TIMING_COLUMNS, QuadraticProblem, RunStore
+from optimizers.store import StoreError, _digest
 
 from stop_points import child_code, wait_for_stop
 from test_optimizers_problems import CrashingProblem, SimulatedCrash, SlowQuadratic, calls
@@ -204,8 +205,14 @@ def test_resume_detects_a_store_that_does_not_match_the_asks(tmp_path):
     db = sqlite3.connect(path)
     db.execute("UPDATE evaluations SET x = '[0.5, 0.5, 0.5, 0.5]' WHERE eval = 13")  # in the generation in flight
     db.commit()
+    with pytest.raises(StoreError, match="the row of evaluation 13 .* does not match its checksum"):
+        optimizers.resume(path, _problem(), progress=False)  # edited without its checksum: damage
+    # the same row with a checksum that fits: what a plugin that asks differently after a restart leaves
+    row = db.execute("SELECT * FROM evaluations WHERE eval = 13").fetchone()
+    db.execute("UPDATE evaluations SET digest = ? WHERE eval = 13", (_digest(row[:-1]),))
+    db.commit()
     db.close()
-    with pytest.raises(RuntimeError, match="evaluation 13 in the store is not what pso asks now"):
+    with pytest.raises(StoreError, match="evaluation 13 in the store is not what pso asks now"):
         optimizers.resume(path, _problem(), progress=False)
 
 

@@ -18,7 +18,14 @@ import pytest
 
 import optimizers
 from optimizers import TIMING_COLUMNS, RunStore
-from optimizers.store import StoreBusyError, StoreError, StoreExistsError, StoreRecoveryWarning, inspect_wal
+from optimizers.store import (
+    StoreBusyError,
+    StoreError,
+    StoreExistsError,
+    StoreRecoveryWarning,
+    _digest,
+    inspect_wal,
+)
 
 from stop_points import child_code, wait_for_stop
 from test_optimizers_problems import SlowQuadratic, calls
@@ -111,8 +118,9 @@ def test_a_killed_run_loses_nothing_up_to_its_checkpoint_and_a_lost_or_torn_log_
     for suffix in ("", "-wal", "-lock"):
         shutil.copy(str(path) + suffix, str(torn / "run.db") + suffix)
     torn_wal = Path(str(torn / "run.db") + "-wal")
-    with open(torn_wal, "r+b") as f:
-        f.truncate(32 + (torn_wal.stat().st_size - 32) // 3)
+    frame = 24 + int.from_bytes(torn_wal.read_bytes()[8:12], "big")  # frame header + page (WAL header word 3)
+    with open(torn_wal, "r+b") as f:  # in the middle of a frame a third of the way in
+        f.truncate(32 + (torn_wal.stat().st_size - 32) // frame // 3 * frame + frame // 2)
     assert inspect_wal(torn / "run.db").torn
     log = tmp_path / "calls.txt"
     with warnings.catch_warnings(record=True) as caught:
@@ -197,6 +205,13 @@ def test_a_damaged_checkpoint_is_one_line_naming_the_store_and_a_failed_resume_k
     db = sqlite3.connect(path)
     db.execute("UPDATE checkpoints SET state = x'8004deadbeef'")
     db.commit()
+    with pytest.raises(StoreError) as info:
+        optimizers.resume(path, _problem(), progress=False)
+    message = str(info.value)
+    assert "\n" not in message and str(path) in message and "checkpoint of generation 1 does not match" in message
+    row = db.execute("SELECT generation, n_told, state, created_at FROM checkpoints").fetchone()
+    db.execute("UPDATE checkpoints SET digest = ?", (_digest(row),))  # the checksum fits, the pickle does not
+    db.commit()
     db.close()
     with pytest.raises(StoreError) as info:
         optimizers.resume(path, _problem(), progress=False)
@@ -208,7 +223,7 @@ def test_a_damaged_checkpoint_is_one_line_naming_the_store_and_a_failed_resume_k
 
 @pytest.mark.parametrize("damage, words", [
     ("DELETE FROM evaluations WHERE eval = 3", "only 11 of them are stored"),
-    ("UPDATE evaluations SET fitness = fitness + 1 WHERE eval = 3", "are not those its checkpoint recorded"),
+    ("UPDATE evaluations SET fitness = fitness + 1 WHERE eval = 3", "the row of evaluation 3 .* does not match"),
 ])
 def test_told_evaluations_that_are_missing_or_changed_refuse_the_resume(tmp_path, damage, words):
     path = tmp_path / "run.db"
@@ -217,7 +232,7 @@ def test_told_evaluations_that_are_missing_or_changed_refuse_the_resume(tmp_path
     db.execute(damage)
     db.commit()
     db.close()
-    with pytest.raises(StoreError, match=f"run store {re.escape(str(path))} is inconsistent: .*{words}"):
+    with pytest.raises(StoreError, match=f"run store {re.escape(str(path))} is damaged: .*{words}"):
         optimizers.resume(path, _problem(), progress=False)
 
 

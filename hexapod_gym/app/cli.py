@@ -14,6 +14,7 @@ from pathlib import Path
 
 from optimizers.store import RunStore
 
+from .._validate import INTEGER_LITERAL, parse_real
 from .config import DEFAULT_BUDGET, DEFAULT_EXECUTOR, DEFAULT_POPULATION, SEED_MAX as _SEED_MAX
 
 __all__ = ["main", "build_parser"]
@@ -35,16 +36,28 @@ class _Parser(argparse.ArgumentParser):
 def _int_in(lo: int, hi: int | None = None):
     """An argparse type: an integer in [lo, hi] (the message names the range; argparse names the flag)."""
     def parse(text: str) -> int:
-        try:
-            value = int(text, 10)
-        except ValueError:
-            value = None
-        if value is None or "_" in text or value < lo or (hi is not None and value > hi):
+        # ASCII digits only: int() would also read "١" or "１" (other scripts' digits), "1_0" and blanks
+        value = int(text, 10) if INTEGER_LITERAL.fullmatch(text) else None
+        if value is None or value < lo or (hi is not None and value > hi):
             raise argparse.ArgumentTypeError(f"must be an integer in [{lo}, {'inf' if hi is None else hi}], "
                                              f"got {text!r}")
         return value
 
     parse.__name__ = "integer"
+    return parse
+
+
+def _real():
+    """An argparse type: an ASCII decimal number (``float`` would also take "١", "1_0", " 1", "nan"); its range is
+    the command's to check."""
+    def parse(text: str) -> float:
+        try:
+            return parse_real("value", text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a decimal number written in ASCII digits (e.g. 0.5, 2, 1e-3), "
+                                             f"got {text!r}") from None
+
+    parse.__name__ = "number"
     return parse
 
 
@@ -290,13 +303,30 @@ def _add_pareto_parser(sub) -> None:
 
 
 # ---------------------------------------------------------------------------------------------- store-export
+def _store_path(run: str) -> Path:
+    source = Path(run)
+    return source / "store.sqlite" if source.is_dir() else source
+
+
 def cmd_store_export(args) -> int:
-    source = Path(args.run)
-    store_path = source / "store.sqlite" if source.is_dir() else source
-    with RunStore.open(store_path) as store:
+    store_path = _store_path(args.run)
+    with RunStore.open(store_path) as store:  # read-only; a damaged store is refused, naming its first problem
         out = store.export(args.out)
         n = store.count()
     print(f"exported the {n} evaluations of {store_path} to {out} (one self-contained file)")
+    return 0
+
+
+def cmd_store_check(args) -> int:
+    store_path = _store_path(args.run)
+    with RunStore.open(store_path) as store:  # read-only: checking changes nothing
+        problems = store.problems()
+        n = store.count()
+    for problem in problems:
+        print(f"{store_path}: {problem}")
+    if problems:
+        return EXIT_USER_ERROR
+    print(f"{store_path}: healthy ({n} evaluations, every row and the checkpoint match their checksums)")
     return 0
 
 
@@ -307,6 +337,13 @@ def _add_store_export(sub) -> None:
     x.add_argument("run", metavar="RUN_DIR", help="a run directory or a store file")
     x.add_argument("out", metavar="OUT", help="the file to write (must not exist)")
     x.set_defaults(func=cmd_store_export)
+    c = sub.add_parser("store-check", help="check a run's store: every row's checksum, the checkpoint, the chain",
+                       description="Read RUN_DIR/store.sqlite (or a store file) without changing it and print one "
+                                   "line per problem: SQLite's own check, each evaluation row and the checkpoint "
+                                   "against their checksums, the digest of the told generations.  Exit status 0: "
+                                   "healthy; 2: damaged (or not a run store).")
+    c.add_argument("run", metavar="RUN_DIR", help="a run directory or a store file")
+    c.set_defaults(func=cmd_store_check)
 
 
 # ---------------------------------------------------------------------------------------------- parser
@@ -365,11 +402,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", required=True, help="output file: .png/.jpg (a picture) or .mp4/.gif (a video)")
     r.add_argument("--width", type=_int_in(16, 1920), default=640)
     r.add_argument("--height", type=_int_in(16, 1080), default=480)
-    r.add_argument("--fps", type=int, default=25,
+    r.add_argument("--fps", type=_int_in(1, 100), default=25,
                    help="video frame rate, a divisor of the 100 Hz control rate (default 25)")
-    r.add_argument("--seconds", type=float, help="video length [s] (default: settle, one warm-up and one measured "
-                   "cycle)")
-    r.add_argument("--at", type=float, default=1.0, help="time of the picture [s]")
+    r.add_argument("--seconds", type=_real(), help="video length [s] (default: settle, one warm-up and one "
+                   "measured cycle)")
+    r.add_argument("--at", type=_real(), default=1.0, help="time of the picture [s]")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_render)
 

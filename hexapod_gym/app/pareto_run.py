@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -59,8 +58,10 @@ from ..scenarios import scenario_set
 from .mo_problem import EQ12_OBJECTIVES, MO_OBJECTIVES, HexapodMOProblem
 from .rundir import (
     STORE_NAME,
+    config_writer,
     default_run_dir,
     json_default,
+    remove_failed_start,
     resume_config,
     versions,
     write_config,
@@ -90,8 +91,7 @@ def _config(args) -> dict:
                       scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles)
     config = resolve_config(asked)  # validates optimiser, budget, population, workers, executor, scenarios
     objectives = list(args.objective or EQ12_OBJECTIVES)
-    bad = [o for o in objectives if o not in MO_OBJECTIVES]
-    if bad or len(objectives) < 2 or len(set(objectives)) != len(objectives):
+    if not _valid_objectives(objectives):
         raise ValueError(f"--objective: give two or more distinct names of {', '.join(MO_OBJECTIVES)}; "
                          f"got {objectives}")
     optimum = None
@@ -112,23 +112,57 @@ def run_pareto(args) -> dict:
                                           ("--out", args.out)) if value is not None]
         run_dir = Path(args.resume)
         config = resume_config(run_dir, given, args.executor, args.workers)
+        _check_objectives(run_dir, config)
+        problem = _problem(config)
+        created = False
     else:
         config = _config(args)
+        problem = _problem(config)
         run_dir = Path(args.out) if args.out else default_run_dir(f"pareto-{config['optimizer']}", config["seed"])
         if (run_dir / STORE_NAME).exists():
             raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
+        created = not run_dir.exists()
         run_dir.mkdir(parents=True, exist_ok=True)
-        write_config(run_dir, config)
+        write_config(run_dir, config, new=True)  # claims the directory: a second start with it writes nothing
+    store_existed = (run_dir / STORE_NAME).exists()
+    # a resume's new executor/workers go into config.json only once the store has been opened for writing
+    record_config = config_writer(run_dir, config) if args.resume else None
+    try:
+        result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
+                          executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
+                          store=run_dir / STORE_NAME, resume=bool(args.resume), progress=not args.quiet,
+                          callback=record_config)
+    except Exception:  # a start that failed before its first evaluation leaves nothing, as optimize's
+        if not args.resume:
+            remove_failed_start(run_dir, created, store_existed)
+        raise
+    if record_config is not None:
+        record_config(None)  # a resume of a complete run: no generation ran, the store was checked
+    # the run's time over all its sessions (the store keeps the earlier sessions'), as optimize's summary
+    return write_pareto_outputs(run_dir, problem, result, config, result.wall_time_s, figures=not args.no_figures)
 
-    problem = HexapodMOProblem(scenario_set(config["scenarios"]),
-                               EvaluationSettings(measured_cycles=config.get("measured_cycles")),
-                               objectives=config["objectives"])
-    t0 = time.perf_counter()
-    result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
-                      executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
-                      store=run_dir / STORE_NAME, resume=bool(args.resume), progress=not args.quiet)
-    return write_pareto_outputs(run_dir, problem, result, config, time.perf_counter() - t0,
-                                figures=not args.no_figures)
+
+def _problem(config: dict) -> HexapodMOProblem:
+    return HexapodMOProblem(scenario_set(config["scenarios"]),
+                            EvaluationSettings(measured_cycles=config.get("measured_cycles")),
+                            objectives=config["objectives"])
+
+
+def _valid_objectives(objectives: list) -> bool:
+    """Two or more distinct names of :data:`MO_OBJECTIVES`."""
+    return (len(objectives) >= 2 and all(isinstance(o, str) and o in MO_OBJECTIVES for o in objectives)
+            and len(set(objectives)) == len(objectives))
+
+
+def _check_objectives(run_dir: Path, config: dict) -> None:
+    """A pareto run's config.json names its objectives; an optimize run's does not (a one-line error)."""
+    objectives = config.get("objectives")
+    if objectives is None:
+        raise ValueError(f"{run_dir / 'config.json'} names no 'objectives': {run_dir} is not a pareto run "
+                         f"(an optimize run continues with hexapod-gym optimize --resume {run_dir})")
+    if not (isinstance(objectives, list) and _valid_objectives(objectives)):
+        raise ValueError(f"{run_dir / 'config.json'}: 'objectives' must list two or more distinct names of "
+                         f"{', '.join(MO_OBJECTIVES)}, got {objectives!r}")
 
 
 def reference_designs(optimum=None) -> dict[str, Morphology]:

@@ -19,7 +19,7 @@ import numpy as np
 from optimizers.executors import check_executor
 
 __all__ = ["CONFIG_KEYS", "STORE_NAME", "read_config", "write_config", "default_run_dir", "stored_evaluations",
-           "remove_failed_start", "versions", "json_default", "RESUME_MAY_CHANGE", "resume_config"]
+           "remove_failed_start", "versions", "json_default", "RESUME_MAY_CHANGE", "resume_config", "config_writer"]
 
 #: config.json's keys common to every run and their JSON types (``--resume`` reads them back).
 CONFIG_KEYS = {"optimizer": str, "options": dict, "budget": int, "seed": int, "workers": int, "executor": str,
@@ -62,9 +62,10 @@ RESUME_MAY_CHANGE = ("--executor", "--workers")
 
 def resume_config(run_dir: Path, given: list[str], executor: str | None, workers: int | None) -> dict:
     """The config of the run in ``run_dir`` that ``--resume`` continues, with ``executor``/``workers`` changed
-    if given (and written back).  ``given``: the other options the command was given, which it refuses (a
-    resumed run continues exactly as configured).  Refuses a directory without a store: a resume that would
-    silently restart."""
+    if given.  Nothing is written here: a resume that is then refused (a second writer, a store that does not
+    match) must leave config.json as it was; :func:`config_writer` writes the change once the run goes on.
+    ``given``: the other options the command was given, which it refuses (a resumed run continues exactly as
+    configured).  Refuses a directory without a store: a resume that would silently restart."""
     if given:
         raise ValueError(f"--resume continues the run exactly as configured in its config.json; "
                          f"{', '.join(given)} cannot be given with it (only {' and '.join(RESUME_MAY_CHANGE)} "
@@ -81,13 +82,38 @@ def resume_config(run_dir: Path, given: list[str], executor: str | None, workers
             raise ValueError(f"--workers must be at least 1, got {workers}")
         check_executor(executor, workers)
         config.update(executor=executor, workers=int(workers))
-        write_config(run_dir, config)
     return config
 
 
-def write_config(run_dir: Path, config: dict) -> None:
-    """Write ``config.json`` into ``run_dir``."""
-    (Path(run_dir) / "config.json").write_text(json.dumps(config, indent=2))
+def write_config(run_dir: Path, config: dict, *, new: bool = False) -> None:
+    """Write ``config.json`` into ``run_dir``.  ``new``: claim the directory for a new run: the file is created
+    exclusively (``O_EXCL``), so of two runs started with the same directory exactly one gets it, and the
+    other has written nothing (a ``ValueError``)."""
+    path = Path(run_dir) / "config.json"
+    if not new:
+        path.write_text(json.dumps(config, indent=2))
+        return
+    try:
+        with open(path, "x", encoding="utf-8") as f:
+            f.write(json.dumps(config, indent=2))
+    except FileExistsError:
+        raise ValueError(f"{str(run_dir)!r} already holds a run's config.json; continue that run with --resume "
+                         f"{run_dir}, or choose another --out") from None
+
+
+def config_writer(run_dir: Path, config: dict):
+    """A ``minimize`` callback that writes ``config`` into ``run_dir`` after the first generation, if it differs
+    from the file: a resume's new ``--executor``/``--workers``, recorded once the store has been opened for
+    writing (so a refused resume never changes the file)."""
+    path = Path(run_dir) / "config.json"
+    pending = [read_config(run_dir) != config]
+
+    def write(info) -> None:
+        if pending[0]:
+            path.write_text(json.dumps(config, indent=2))
+            pending[0] = False
+
+    return write
 
 
 def default_run_dir(label: str, seed: int) -> Path:
@@ -108,16 +134,18 @@ def stored_evaluations(store: Path) -> int:
         return -1  # unreadable: keep it, it is not ours to judge here
 
 
-def remove_failed_start(run_dir: Path, created: bool) -> None:
+def remove_failed_start(run_dir: Path, created: bool, store_existed: bool = False) -> None:
     """After a start that failed before any evaluation: remove what this start wrote (the store and its side
-    files, config.json, and the directory if ``created`` and now empty), so that no directory without results
-    (or a config.json of a run that never ran) is left behind."""
+    files unless ``store_existed``, config.json, and the directory if ``created`` and now empty), so that no
+    directory without results (or a config.json of a run that never ran) is left behind.  Call it only after
+    claiming the directory with ``write_config(..., new=True)``: then nothing removed is another run's."""
     store = Path(run_dir) / STORE_NAME
     if stored_evaluations(store) != 0:
         return
-    for f in (store, Path(f"{store}-wal"), Path(f"{store}-shm"), Path(f"{store}-journal"),
-              Path(run_dir) / "config.json"):
-        f.unlink(missing_ok=True)
+    if not store_existed:
+        for suffix in ("", "-wal", "-shm", "-journal", "-lock"):
+            Path(f"{store}{suffix}").unlink(missing_ok=True)
+    (Path(run_dir) / "config.json").unlink(missing_ok=True)
     if created:
         try:
             Path(run_dir).rmdir()

@@ -45,6 +45,7 @@ from .problem import HexapodProblem
 from .rundir import (
     RESUME_MAY_CHANGE,
     STORE_NAME,
+    config_writer,
     default_run_dir,
     json_default,
     read_config,
@@ -150,20 +151,26 @@ def run_optimization(args: RunConfig) -> dict:
             raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
         created = not run_dir.exists()
         run_dir.mkdir(parents=True, exist_ok=True)
-        write_config(run_dir, config)
+        write_config(run_dir, config, new=True)  # claims the directory: a second start with it writes nothing
         # first, before the work: the directory is what --resume needs if the run is interrupted
         print(f"run directory: {run_dir}  (continue an interrupted run with --resume {run_dir})", file=sys.stderr,
               flush=True)
+    store_existed = (run_dir / STORE_NAME).exists()
+    # a resume's new executor/workers go into config.json only once the store has been opened for writing
+    record_config = config_writer(run_dir, config) if args.resume else None
     try:
         result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
                           executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
-                          store=run_dir / STORE_NAME, resume=bool(args.resume), progress=not args.quiet)
+                          store=run_dir / STORE_NAME, resume=bool(args.resume), progress=not args.quiet,
+                          callback=record_config)
     except FileExistsError as exc:  # the store's own wording is the API's (resume=True)
         raise ValueError(f"{run_dir} already holds a run store; continue it with --resume {run_dir}") from exc
     except Exception:
         if not args.resume:
-            remove_failed_start(run_dir, created)
+            remove_failed_start(run_dir, created, store_existed)
         raise
+    if record_config is not None:
+        record_config(None)  # a resume of a complete run: no generation ran, the store was checked
     summary = write_run_outputs(run_dir, problem, result, config, result.wall_time_s,
                                 figures=args.figures, say=lambda t: _say(args, t))
     return summary
