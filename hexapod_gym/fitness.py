@@ -30,7 +30,7 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields, replace
 
-from ._validate import is_whole
+from ._validate import is_whole, real
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .electromechanics import DRIVERS
 from .morphology import Morphology
@@ -47,7 +47,8 @@ from .scenario import Scenario
 from .simulation import simulate
 from .trace import Trace
 
-__all__ = ["EvaluationSettings", "Settings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLES", "reference_objectives",
+__all__ = ["EvaluationSettings", "Settings", "EQ12_WEIGHTS", "MAX_MEASURED_CYCLES", "MAX_CYCLE_PERIOD_S",
+           "reference_objectives",
            "scenario_fitness", "normalised_terms", "weighted_terms", "clear_reference_cache", "ScenarioResult",
            "RECORDED_OBJECTIVES", "trace_objectives",
            "scenario_objectives", "score_trace", "score_scenario", "weighted_fitness"]
@@ -61,6 +62,11 @@ EQ12_WEIGHTS: dict[str, float] = {"energy": 1.0, "dexterity": 1.0, "rotation": 1
 #: 41 cycles, 2-core machine under load), so 100 cycles hold ≈ 115 MB per worker and take ≈ 5 s per scenario,
 #: against the paper's 3; far more is a typo, not a protocol (100 000 cycles would need ≈ 110 GB).
 MAX_MEASURED_CYCLES = 100
+#: The longest gait cycle an evaluation takes [s].  The protocol's is 1.10 s (``PhysicalConstants.cycle_period_s``)
+#: and a simulation holds about 1 MB per simulated second (1.1 MB per cycle, above), so 10 s cycles hold ≈ 50 MB
+#: per scenario with the three cycles and the settling; a period of minutes is a typo (1100 s: ≈ 5 GB, a NumPy
+#: allocation failure instead of a result).
+MAX_CYCLE_PERIOD_S = 10.0
 
 
 def _weights_tuple(weights) -> tuple[tuple[str, float], ...]:
@@ -72,9 +78,10 @@ def _weights_tuple(weights) -> tuple[tuple[str, float], ...]:
     for name, w in weights.items():
         if name not in OBJECTIVE_NAMES:
             raise ValueError(f"unknown objective {name!r} in weights; valid: {', '.join(OBJECTIVE_NAMES)}")
-        if isinstance(w, bool) or not isinstance(w, (int, float)) or not _finite(w) or w < 0:
-            raise ValueError(f"weight of {name!r} must be a finite number ≥ 0, got {type(w).__name__} {w!r}")
-        out.append((name, float(w)))
+        out.append((name, real(f"weight of {name!r}", w, 0)))
+    if not any(w > 0 for _, w in out):
+        raise ValueError(f"weights must give at least one objective a weight > 0 (a fitness of nothing ranks "
+                         f"nothing), got {dict(out)!r}")
     return tuple(sorted(out))
 
 
@@ -117,19 +124,17 @@ class EvaluationSettings:
         if self.vibration_kind not in ("peak", "rms"):
             raise ValueError(f"vibration_kind {self.vibration_kind!r} is unknown; valid: 'peak', 'rms'")
         for name in ("dexterity_penalty", "fall_penalty", "min_displacement", "min_progress"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v) or v <= 0:
-                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+            object.__setattr__(self, name, real(name, getattr(self, name), 0, low_open=True))
         if self.measured_cycles is not None and not (
                 is_whole(self.measured_cycles, minimum=1) and self.measured_cycles <= MAX_MEASURED_CYCLES):
             raise ValueError(f"measured_cycles must be an integer in [1, {MAX_MEASURED_CYCLES}] (the bound: memory and "
                              f"time grow with it, see fitness.MAX_MEASURED_CYCLES), got {self.measured_cycles!r}")
         if self.measured_cycles is not None:
             object.__setattr__(self, "measured_cycles", int(self.measured_cycles))
-        if self.cycle_period_s is not None and not (isinstance(self.cycle_period_s, (int, float)) and
-                                                    not isinstance(self.cycle_period_s, bool) and
-                                                    _finite(self.cycle_period_s) and self.cycle_period_s > 0):
-            raise ValueError(f"cycle_period_s must be a positive number of seconds, got {self.cycle_period_s!r}")
+        if self.cycle_period_s is not None:
+            object.__setattr__(self, "cycle_period_s", real(
+                "cycle_period_s", self.cycle_period_s, 0, MAX_CYCLE_PERIOD_S, low_open=True,
+                unit="s (the bound: see fitness.MAX_CYCLE_PERIOD_S)"))
 
     @property
     def weight_map(self) -> dict[str, float]:

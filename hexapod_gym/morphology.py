@@ -208,6 +208,11 @@ class Morphology:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], base: Morphology | None = None) -> Morphology:
         """Any subset of parameter names; the others are taken from ``base`` (default: initial)."""
+        if not isinstance(values, Mapping):
+            raise TypeError(f"values must be a mapping of parameter names to values, got {type(values).__name__}")
+        if base is not None and not isinstance(base, Morphology):
+            raise TypeError(f"base must be a Morphology or None (the initial structure), got {type(base).__name__} "
+                            f"{base!r:.60}")
         unknown = [k for k in values if k not in _SPEC]
         if unknown:
             raise ValueError(

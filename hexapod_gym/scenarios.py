@@ -117,6 +117,9 @@ def as_weighted_scenarios(scenarios) -> tuple[WeightedScenario, ...]:
         raise ValueError(f"scenario names must be unique, got {names}")
     if not out:
         raise ValueError("at least one scenario is needed")
+    if not any(w.weight > 0 for w in out):
+        raise ValueError(f"at least one scenario must have a weight > 0 (all zero: a fitness of nothing), got "
+                         f"{', '.join(f'{w.name}: {w.weight:g}' for w in out)}")
     return tuple(out)
 
 

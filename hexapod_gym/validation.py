@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from ._validate import is_whole
+from ._validate import integer
 from .fitness import EvaluationSettings, scenario_objectives
 from .morphology import Morphology
 from .scenarios import VALIDATION_GRID
@@ -59,8 +59,7 @@ def validate(candidate, original=None, scenarios=VALIDATION_GRID, settings: Eval
 
     ``progress``: a tqdm bar on stderr over the 2 × len(scenarios) simulations.
     """
-    if not is_whole(n_workers, minimum=1):
-        raise ValueError(f"n_workers must be an integer in [1, inf), got {n_workers!r}")
+    n_workers = integer("n_workers", n_workers, 1)  # the one rule: 2.0 is refused, as by minimize
     if not isinstance(settings, EvaluationSettings):
         raise ValueError(f"settings must be a hexapod_gym.Settings, got {type(settings).__name__} {settings!r}")
     cand = Morphology.coerce(candidate)

@@ -281,6 +281,14 @@ def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: i
         raise StoreError(path, f"cannot resume {path}: the store holds evaluations beyond the generation in flight")
 
 
+def _check_objectives(index: int, objectives: Mapping) -> None:
+    """Every objective a number (the history's columns); a string or a dict is refused, naming the evaluation."""
+    for key, value in objectives.items():
+        if not isinstance(key, str) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ValueError(f"the problem's evaluation {index} returned objective {key!r} = {value!r:.60} "
+                             f"({type(value).__name__}); Evaluation.objectives maps names to numbers")
+
+
 def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", options: Mapping[str, Any] | None = None,
              executor=None, n_workers: int = 1, callback: Callable[[GenerationInfo], bool | None] | None = None,
              seed: int = 0, store: str | Path | None = None, resume: bool = False, progress: bool = True) -> Result:
@@ -319,7 +327,16 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         # (the same test as multiprocessing's own "bootstrapping phase" error), before any work
         raise WorkersFailedError(f"minimize was called while a worker process imported the main script: {SPAWN_HINT}")
     name, make = _resolve(optimizer)
+    if options is not None and not isinstance(options, Mapping):
+        raise TypeError(f"options must be a mapping of the plugin's option names to values, got "
+                        f"{type(options).__name__}")
     options = dict(options or {})
+    twice = [k for k in ("seed", "budget") if k in options]
+    if twice:
+        raise ValueError(f"{', '.join(twice)} given in options: they are minimize's own arguments "
+                         f"({', '.join(f'{k}=' for k in twice)}), set once")
+    if not isinstance(progress, (bool, np.bool_)):
+        raise ValueError(f"progress must be True or False, got {type(progress).__name__} {progress!r}")
     space = problem.space
     seed = as_integer("seed", seed, 0, MAX_SEED)
     as_integer("n_workers", n_workers, 1)
@@ -380,6 +397,7 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                 for outcome in backend.run_batches(missing):
                     ev = outcome.evaluation
                     objectives = dict(ev.objectives)
+                    _check_objectives(outcome.index, objectives)  # before it is stored: the store stays resumable
                     if vector_names and ev.values:  # the objective vector, by name (so the store keeps it)
                         if len(ev.values) != len(vector_names):
                             raise ValueError(f"the problem returned {len(ev.values)} objective values for "

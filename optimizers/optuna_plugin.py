@@ -35,6 +35,7 @@ import io
 import math
 import pickle
 import threading
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -130,6 +131,14 @@ class OptunaOptimizer(Optimizer):
             raise ValueError(f"optuna:{config['sampler']}: unknown option(s) {', '.join(map(repr, unknown))}; valid: "
                              f"popsize, {', '.join(a for a in allowed if a != 'seed')}")
         params = inspect.signature(sampler_cls).parameters
+        for k, v in extra.items():  # an option whose default is a number or a bool takes one of those, or None
+            default = params[k].default
+            real = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+            if v is not None and ((isinstance(default, bool) and not isinstance(v, bool)) or (
+                    isinstance(default, (int, float)) and not isinstance(default, bool) and not real)):
+                raise ValueError(f"optuna:{config['sampler']}: option {k!r} must be "
+                                 f"{'True or False' if isinstance(default, bool) else 'a number'} (default "
+                                 f"{default!r}), got {type(v).__name__} {v!r:.60}")
         required = [a for a in allowed if params[a].default is inspect.Parameter.empty and a not in extra]
         if required:
             raise ValueError(f"optuna:{config['sampler']}: option(s) {', '.join(required)} required")
@@ -163,7 +172,15 @@ class OptunaOptimizer(Optimizer):
             kwargs[arg] = self.popsize
         if "seed" in _constructor_args(self._sampler_cls):
             kwargs["seed"] = self.seed
-        sampler = self._sampler_cls(**kwargs)
+        name = f"optuna:{self.config['sampler']}"
+        if kwargs.get("x0") is not None:
+            self._check_x0(name, kwargs["x0"])
+        try:
+            sampler = self._sampler_cls(**kwargs)
+        except (TypeError, ValueError, AssertionError) as exc:  # the library's own check of an option
+            raise ValueError(f"{name}: the sampler refuses the options {self.config!r:.200} "
+                             f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'no message'})"
+                             ) from None
         verbosity = optuna.logging.get_verbosity()  # no "A new study created" line per run
         optuna.logging.set_verbosity(max(verbosity, optuna.logging.WARNING))
         try:
@@ -174,6 +191,21 @@ class OptunaOptimizer(Optimizer):
         self._distributions = {n: optuna.distributions.FloatDistribution(0.0, 1.0) for n in self.space.names}
         self._study = study
         self._pending: list = []
+
+    def _check_x0(self, name: str, x0) -> None:
+        """``x0`` (a start point, as CmaEsSampler takes it): parameter name → a real number in the unit cube."""
+        if not isinstance(x0, Mapping):
+            raise ValueError(f"{name}: option 'x0' must map parameter names to values in [0, 1] (the unit cube), "
+                             f"got {type(x0).__name__} {x0!r:.60}")
+        unknown = [k for k in x0 if k not in self.space.names]
+        if unknown:
+            raise ValueError(f"{name}: option 'x0' names unknown parameter(s) {', '.join(map(repr, unknown))}; "
+                             f"valid: {', '.join(self.space.names)}")
+        for k, v in x0.items():
+            if (isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating))
+                    or not 0.0 <= float(v) <= 1.0):
+                raise ValueError(f"{name}: option 'x0' value of {k!r} must be a number in [0, 1] (the unit cube), "
+                                 f"got {v!r}")
 
     def _ask(self) -> np.ndarray:
         self._pending = [self._study.ask(self._distributions) for _ in range(self.popsize)]

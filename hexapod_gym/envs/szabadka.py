@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from .._validate import real
 from ..fitness import (
     EvaluationSettings,
     ScenarioResult,
@@ -186,11 +187,8 @@ class SzabadkaEnv(gym.Env):
             raise ValueError(f"control {control!r} is unknown; valid: 'residual', 'joint'")
         if reward not in ("fitness", "dense"):
             raise ValueError(f"reward {reward!r} is unknown; valid: 'fitness', 'dense'")
-        if not (isinstance(action_scale, (int, float)) and math.isfinite(action_scale) and action_scale > 0):
-            raise ValueError(f"action_scale must be a positive number of radians, got {action_scale!r}")
-        if isinstance(reset_noise_scale, bool) or not (
-                isinstance(reset_noise_scale, (int, float)) and 0 <= reset_noise_scale < 0.5):
-            raise ValueError(f"reset_noise_scale must be in [0, 0.5) rad, got {reset_noise_scale!r}")
+        action_scale = real("action_scale", action_scale, 0, low_open=True, unit="rad")
+        reset_noise_scale = real("reset_noise_scale", reset_noise_scale, 0, 0.5, high_open=True, unit="rad")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is unknown; valid: {self.metadata['render_modes']}")
         for name, v in (("width", width), ("height", height)):
@@ -352,6 +350,8 @@ class SzabadkaEnv(gym.Env):
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
+        if options is not None and not isinstance(options, Mapping):
+            raise TypeError(f"options must be a dict (e.g. {{'morphology': m}}) or None, got {type(options).__name__}")
         options = options or {}
         unknown = set(options) - {"morphology"}
         if unknown:

@@ -41,6 +41,7 @@ import numpy as np
 from ..executors import make_backend
 from ..problem import Problem, QuadraticProblem
 from ._deps import require
+from ._points import check_point
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -94,7 +95,12 @@ class IOHProblem:
         key = np.asarray(x, float).tobytes()
         if key in self._known:
             return self._known.pop(key)
-        return float(self.problem.evaluate(np.asarray(x, float)).fitness)
+        return float(self.problem.evaluate(check_point(self.problem.space, x)).fitness)
+
+    def __call__(self, x) -> float:
+        """The logged fitness at ``x``, checked first (type, shape, finiteness, box: a ``TypeError`` or
+        ``ValueError`` naming ``x``; ``self.ioh(x)`` itself answers such a point with NaN)."""
+        return self.ioh(check_point(self.problem.space, x))
 
     def attach_logger(self, logger) -> None:
         """Attach an ioh logger (``ioh.logger.Analyzer(...)``); it sees every later evaluation."""
@@ -102,7 +108,7 @@ class IOHProblem:
 
     def feed(self, x, fitness: float) -> float:
         """Pass ``x`` with its known ``fitness`` through the ioh problem (logged, not evaluated again)."""
-        x = np.asarray(x, float)
+        x = check_point(self.problem.space, x)
         self._known[x.tobytes()] = float(fitness)
         return self.ioh(x)
 

@@ -34,6 +34,7 @@ from collections.abc import Mapping, Sequence
 
 from ..problem import Evaluation, Problem
 from ._deps import require
+from ._points import check_params
 
 __all__ = ["OptunaProblem"]
 
@@ -67,8 +68,9 @@ class OptunaProblem:
         return [optuna.study.StudyDirection.MINIMIZE] * (1 if self.objectives is None else len(self.objectives))
 
     def evaluation(self, params: Mapping[str, float]) -> Evaluation:
-        """Our :class:`Evaluation` of the point ``params`` (every parameter by name)."""
-        return self.problem.evaluate(self.problem.space.vector(params))
+        """Our :class:`Evaluation` of the point ``params`` (every parameter by name, each a finite real number
+        inside the box: checked before anything is evaluated)."""
+        return self.problem.evaluate(check_params(self.problem.space, params))
 
     def values(self, ev: Evaluation) -> float | list[float]:
         """What Optuna is told for ``ev``: the fitness, or the listed objectives."""

@@ -30,8 +30,9 @@ from collections.abc import Sequence
 import numpy as np
 from pymoo.core.problem import Problem as _PymooBase
 
-from ..executors import make_backend
+from ..executors import check_executor, make_backend
 from ..problem import Evaluation, Problem
+from ._points import check_point
 
 __all__ = ["PymooProblem"]
 
@@ -45,6 +46,7 @@ class PymooProblem(_PymooBase):
         self.objectives = None if objectives is None else tuple(objectives)
         if self.objectives is not None and not self.objectives:
             raise ValueError("objectives must name at least one key of Evaluation.objectives, or be None")
+        check_executor(executor, n_workers)  # "bogus", n_workers=0 or 2.0: refused here, not at the first batch
         self.executor, self.n_workers = executor, n_workers
         self._backend = None
         self.evaluations = 0
@@ -63,7 +65,10 @@ class PymooProblem(_PymooBase):
         return [float(ev.objectives[k]) for k in self.objectives]
 
     def _evaluate(self, X, out, *args, **kwargs):
-        X = np.atleast_2d(np.asarray(X, float))
+        if isinstance(X, (str, bytes)) or np.ndim(X) not in (1, 2):
+            raise TypeError(f"X must be a population of points (n × {self.problem.space.dim}) or one point, "
+                            f"got {type(X).__name__} {X!r:.60}")
+        X = np.stack([check_point(self.problem.space, x, f"X[{i}]") for i, x in enumerate(np.atleast_2d(X))])
         if self._backend is None:
             self._backend = make_backend(self.executor, self.n_workers, self.problem).__enter__()
         done = {o.index: o for o in self._backend.run(list(enumerate(X)))}

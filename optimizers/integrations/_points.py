@@ -1,0 +1,54 @@
+"""The adapters' check of a point before it is evaluated: its type, shape, finiteness and box, in one place.
+
+A library that hands an adapter a point outside the box, a short vector, a string or NaN gets a ``TypeError``
+or ``ValueError`` naming the argument (and the parameter), never a number computed from it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from ..problem import ParameterSpace
+
+__all__ = ["check_point", "check_params"]
+
+
+def check_point(space: ParameterSpace, x, name: str = "x") -> np.ndarray:
+    """``x`` as a float vector of ``space``: ``space.dim`` finite real numbers inside ``[lower, upper]``."""
+    what = f"{name} must be a sequence of {space.dim} real numbers ({', '.join(space.names[:2])}, …)"
+    if isinstance(x, (str, bytes, Mapping)):
+        raise TypeError(f"{what}, got {type(x).__name__} {x!r:.60}")
+    try:
+        arr = np.asarray(x)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{what}: {exc}") from None
+    if arr.dtype.kind not in "iuf":  # bool, str, object (a mixture), complex: not converted
+        raise TypeError(f"{what}, got {arr.dtype} values {x!r:.60}")
+    if arr.shape != (space.dim,):
+        raise ValueError(f"{what}, got shape {arr.shape}")
+    arr = arr.astype(float)
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"{name}[{i}] ({space.names[i]}) must be finite, got {arr[i]!r}")
+    outside = np.flatnonzero((arr < space.lower) | (arr > space.upper))
+    if outside.size:
+        i = int(outside[0])
+        raise ValueError(f"{name}[{i}] ({space.names[i]}) = {arr[i]!r} is outside the box "
+                         f"[{space.lower[i]!r}, {space.upper[i]!r}]")
+    return arr
+
+
+def check_params(space: ParameterSpace, params, name: str = "params") -> np.ndarray:
+    """``params`` (parameter name → value, every parameter) as a checked vector (:func:`check_point`)."""
+    if not isinstance(params, Mapping):
+        raise TypeError(f"{name} must be a mapping of parameter names to values, got {type(params).__name__}")
+    unknown = [k for k in params if k not in space.names]
+    missing = [k for k in space.names if k not in params]
+    if unknown or missing:
+        raise ValueError(f"{name}: " + "; ".join(filter(None, (
+            unknown and f"unknown parameter(s) {', '.join(map(repr, unknown))}",
+            missing and f"missing parameter(s) {', '.join(missing)}"))))
+    return check_point(space, [params[k] for k in space.names], name)
