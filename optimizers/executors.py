@@ -69,6 +69,7 @@ import multiprocessing.connection
 import os
 import pickle
 import signal
+import socket
 import threading
 import time
 import traceback
@@ -602,16 +603,60 @@ def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
 
             address = "tcp://" + _scheduler_address(executor)
             try:
+                _expect_dask_handshake(_scheduler_address(executor), executor)
                 client = Client(address, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise ConnectionError(f"executor {executor!r}: no Dask scheduler answers at {address} ({exc})") from exc
-            return DaskBackend(problem, client, owns_client=True)
+            except _NoScheduler:
+                raise
+            except Exception as exc:  # nothing listens (OSError, TimeoutError), or another server answers: its
+                # bytes read as a Dask message fail anyhow (a NumPy MemoryError for a "length" of gigabytes, ...)
+                raise ConnectionError(f"executor {executor!r}: no Dask scheduler answers at {address} "
+                                      f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})"
+                                      ) from exc
+            try:
+                return DaskBackend(problem, client, owns_client=True)
+            except Exception as exc:
+                client.close()
+                raise ConnectionError(f"executor {executor!r}: the Dask scheduler at {address} does not serve "
+                                      f"this run ({type(exc).__name__}: {exc})") from exc
     elif isinstance(executor, cf.Executor):
         return ExecutorBackend(problem, executor, n_workers)
     elif type(executor).__module__.split(".")[0] == "distributed" and type(executor).__name__ == "Client":
         return DaskBackend(problem, executor)
     raise ValueError(f"executor must be None, {_EXECUTOR_NAMES}, a concurrent.futures.Executor or a "
                      f"distributed.Client, got {executor!r}")
+
+
+class _NoScheduler(ConnectionError):
+    """A server answers at the address, but it is not a Dask scheduler (the message says why)."""
+
+
+#: How long a scheduler may take to greet a new connection [s] (a live one does within milliseconds).
+_HANDSHAKE_TIMEOUT_S = 5.0
+
+
+def _expect_dask_handshake(host_port: str, executor: str) -> None:
+    """Connect to ``host_port`` and read the greeting a Dask scheduler sends first: one message of Dask's
+    TCP framing (an 8-byte little-endian length, then frames) holding its handshake (``pickle-protocol``).
+    A server of another kind (an HTTP server waits for a request) is told apart before the Dask client
+    reads its bytes as a message and hangs or fails deep inside (a ``ConnectionError``, one line)."""
+    host, _, port = host_port.rpartition(":")
+    where = f"executor {executor!r}: no Dask scheduler answers at tcp://{host_port}"
+    with socket.create_connection((host.strip("[]"), int(port)), timeout=_HANDSHAKE_TIMEOUT_S) as conn:
+        conn.settimeout(_HANDSHAKE_TIMEOUT_S)
+        data = b""
+        try:
+            while len(data) < 8 or len(data) < 8 + int.from_bytes(data[:8], "little"):
+                chunk = conn.recv(65536)
+                if not chunk:
+                    raise _NoScheduler(f"{where} (the server closed the connection without a Dask greeting)")
+                data += chunk
+                if len(data) >= 8 and not 0 < int.from_bytes(data[:8], "little") < 1 << 16:
+                    raise _NoScheduler(f"{where} (the server's first bytes are not a Dask message)")
+        except TimeoutError:
+            raise _NoScheduler(f"{where} (the server sent no Dask greeting within {_HANDSHAKE_TIMEOUT_S:g} s: "
+                                  f"a server of another kind?)") from None
+    if b"pickle-protocol" not in data:
+        raise _NoScheduler(f"{where} (the server's first message is not a Dask handshake)")
 
 
 def _cores() -> int:
