@@ -429,6 +429,11 @@ def main(argv=None) -> int:
         raise
     try:
         return args.func(args)
+    except MemoryError as exc:  # an allocation a bad number asked for (NumPy's names its size)
+        msg = str(exc).splitlines()[0] if str(exc) else "no detail"
+        print(f"hexapod-gym {args.command}: error: out of memory ({msg}); a smaller --population, --budget or "
+              f"--cycles needs less", file=sys.stderr)
+        return EXIT_USER_ERROR
     except (ValueError, OSError, sqlite3.DatabaseError, _UserError) as exc:
         # OSError: missing/unreadable files, an unreachable Dask scheduler; DatabaseError: a corrupt store
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from optimizers import minimize, registry
 from optimizers.executors import check_executor
+from optimizers.multiobjective import is_multi_objective
 from optimizers.two_step import phase_of
 
 from .. import plots
@@ -90,6 +91,9 @@ def resolve_config(args: RunConfig) -> dict:
         raise ValueError(f"--budget must be a positive number of evaluations, got {budget}")
     if population < 2:
         raise ValueError(f"--population must be at least 2, got {population}")
+    if args.population is not None and population > budget:
+        raise ValueError(f"--population {population} is larger than the budget of {budget} evaluations: its first "
+                         f"generation would never be complete; give at most {budget}")
     workers = args.workers if args.workers is not None else (1 if executor == "serial" else 2)
     if workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
@@ -144,6 +148,7 @@ def run_optimization(args: RunConfig) -> dict:
         created = False
     else:
         config = resolve_config(args)
+        _refuse_multi_objective(config)
         problem = _problem(config)
         _check_optimizer_options(config, problem)
         run_dir = Path(args.out) if args.out else default_run_dir(config["optimizer"], config["seed"])
@@ -174,6 +179,18 @@ def run_optimization(args: RunConfig) -> dict:
     summary = write_run_outputs(run_dir, problem, result, config, result.wall_time_s,
                                 figures=args.figures, say=lambda t: _say(args, t))
     return summary
+
+
+def _refuse_multi_objective(config: dict) -> None:
+    """``optimize`` minimises one fitness (Eq. 13): a multi-objective optimiser, or one as two-step's inner
+    optimiser, is refused before anything is simulated or written (``hexapod-gym pareto`` runs those)."""
+    if is_multi_objective(registry.factory(config["optimizer"])):
+        raise ValueError(f"--optimizer {config['optimizer']} is a multi-objective optimiser and optimize minimises "
+                         f"one fitness; run it with hexapod-gym pareto --optimizer {config['optimizer']}")
+    inner = config["options"].get("inner") if config["optimizer"] == "two-step" else None
+    if inner is not None and is_multi_objective(registry.factory(inner)):
+        raise ValueError(f"--inner {inner} is a multi-objective optimiser; two-step's inner optimiser minimises "
+                         f"one fitness (pso, cmaes, ga, random, ng:<name>; hexapod-gym pareto runs {inner})")
 
 
 def _check_optimizer_options(config: dict, problem) -> None:
