@@ -92,15 +92,25 @@ def make_problem(name: str, eval_seconds: float) -> Problem:
     return BurnProblem(calibrate(eval_seconds))
 
 
-def throughput(problem: Problem, evals: int, executor: str, n_workers: int) -> dict[str, float]:
+#: PSO's population in the throughput runs.
+POPSIZE = 16
+
+
+def throughput(problem: Problem, evals: int, executor: str, n_workers: int, popsize: int = POPSIZE
+               ) -> dict[str, float]:
+    """Evaluations per second over the run (``total``) and after its first generation (``steady``).  ``evals``
+    must span two generations at least: within the first, "steady" would time the pool's start-up."""
+    if evals < 2 * popsize:
+        raise ValueError(f"throughput: {evals} evaluations are less than two generations of popsize {popsize}; "
+                         f"the steady state is measured after the first generation, give at least {2 * popsize}")
     start = time.perf_counter()
-    result = optimizers.minimize(problem, evals, optimizer="pso", options={"popsize": 16}, executor=executor,
+    result = optimizers.minimize(problem, evals, optimizer="pso", options={"popsize": popsize}, executor=executor,
                                  n_workers=n_workers, seed=0, progress=False)
     total_s = time.perf_counter() - start
     done = np.sort(result.history["wall_time_s"].to_numpy())
     # steady state: the generations after the first (which pays the workers' start and warm-up); counted by
     # generation, not by completion, since a batching problem completes a worker's share all at once
-    first = min(16, evals - 1) - 1
+    first = popsize - 1
     steady = (len(done) - 1 - first) / (done[-1] - done[first])
     return {"steady": steady, "total": evals / total_s, "mean_eval_s": float(result.history["eval_time_s"].mean())}
 
@@ -130,9 +140,10 @@ def main(argv=None) -> None:
     parser.add_argument("--output", type=Path, default=RESULTS, help="CSV file to write")
     args = parser.parse_args(argv)
     if args.quick:
-        args.eval_seconds, args.evals, args.memory_evals = 0.005, 24, 300
-    if args.evals < 8:
-        parser.error("--evals must be at least 8")
+        args.eval_seconds, args.evals, args.memory_evals = 0.005, 2 * POPSIZE, 300
+    if args.evals < 2 * POPSIZE:
+        parser.error(f"--evals must be at least {2 * POPSIZE} (two generations of popsize {POPSIZE}: the steady "
+                     f"state is measured after the first), got {args.evals}")
 
     import pandas as pd
 

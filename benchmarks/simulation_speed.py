@@ -253,9 +253,13 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--quick", action="store_true", help="2 repeats, for a smoke test")
     ap.add_argument("--out", type=Path, default=RESULTS / "simulation_speed.csv")
-    ap.add_argument("--evaluations", type=int, default=24, help="evaluations per executor for the evals/s rows")
+    ap.add_argument("--evaluations", type=int, default=32, help="evaluations per executor for the evals/s rows "
+                    "(at least 32: two PSO generations of 16, the steady state is timed after the first)")
     ap.add_argument("--batch", action="store_true", help="only the batch rows (batched evaluation, vector envs)")
     args = ap.parse_args(argv)
+    if args.evaluations < 32:
+        ap.error(f"--evaluations must be at least 32 (two generations of popsize 16: the steady state is timed "
+                 f"after the first), got {args.evaluations}")
     if args.batch and not args.quick:
         rows = batch_rows(quick=False)
         _write(rows, args.out)
@@ -327,10 +331,11 @@ def main(argv=None) -> list[dict]:
         problem = HexapodProblem(["flat"], EvaluationSettings(measured_cycles=1))
     else:
         problem = HexapodProblem()
-    n_evals = 8 if args.quick else args.evaluations
+    # quick: two generations of 4 (the steady state after the first, as in the full rows)
+    n_evals, popsize = (8, 4) if args.quick else (args.evaluations, 16)
     rates = {}
     for executor, workers in (("processes", 1), ("processes", 2), ("dask-local", 2)):
-        rates[(executor, workers)] = throughput(problem, n_evals, executor, workers)["steady"]
+        rates[(executor, workers)] = throughput(problem, n_evals, executor, workers, popsize)["steady"]
         rows.append(dict(metric=f"evaluations_per_s[{executor}x{workers}]", median=rates[(executor, workers)],
                          min="", max="", repeats=n_evals, unit="1/s"))
     for key in (("processes", 2), ("dask-local", 2)):
