@@ -271,8 +271,8 @@ class RunStore:
         except BlockingIOError:
             os.close(fd)
             if exclusive:
-                raise StoreBusyError(path, f"another process is writing run store {path}; wait for it to end "
-                                           f"(or stop it) before resuming") from None
+                raise StoreBusyError(path, f"another process is writing run store {path} (or reading it, to check "
+                                           f"or export it); wait for it to end (or stop it) before resuming") from None
             return -1
         return fd
 
@@ -287,6 +287,7 @@ class RunStore:
         path = Path(path)
         if not path.parent.is_dir():
             raise FileNotFoundError(f"run store {path}: directory {path.parent} does not exist")
+        lock_existed = Path(f"{path}-lock").exists()
         fd = cls._lock(path, exclusive=True)
         try:
             if path.exists():
@@ -296,6 +297,8 @@ class RunStore:
             except sqlite3.DatabaseError as exc:
                 raise _store_error(path, exc) from exc
         except BaseException:
+            if not lock_existed:
+                Path(f"{path}-lock").unlink(missing_ok=True)
             cls._unlock(fd)
             raise
         with store._transaction() as db:
@@ -322,10 +325,13 @@ class RunStore:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"no run store at {path}")
+        lock_existed = Path(f"{path}-lock").exists()
         fd = cls._lock(path, exclusive=True) if write else None
         try:
             store = cls._open_locked(path, fd, write, check)
         except BaseException:
+            if not lock_existed:  # a refused open leaves no file behind, not even its lock file
+                Path(f"{path}-lock").unlink(missing_ok=True)
             cls._unlock(fd)
             raise
         return store
@@ -336,14 +342,19 @@ class RunStore:
         no_writer = probe != -1  # a live writer's log is in use: nothing to judge
         wal = inspect_wal(path) if no_writer else WalState(True)
         committed = _read_counter(probe) if no_writer else None
-        if not write:
-            cls._unlock(probe)
+        # With the lock held (a writer's, or a reader's shared one, which keeps writers out while it reads) and
+        # no log to replay, the file is read as it is: SQLite then creates no -wal or -shm next to it.
+        immutable = probe is not None and probe >= 0 and not wal.size
         in_wal_mode = _in_wal_mode(path)
-        try:  # a writer holds the lock: no other can appear, so without a log the file is read as it is
-            db = cls._connect_read_only(path, immutable=write and fd is not None and not wal.size)
+        if not write and not immutable:
+            cls._unlock(probe)
+            probe = None
+        try:
+            db = cls._connect_read_only(path, immutable=immutable)
         except sqlite3.DatabaseError as exc:
+            cls._unlock(None if write else probe)
             raise StoreError(path, f"{path} is not a readable run store: {exc}") from exc
-        store = cls(path, db, None, writer=False)
+        store = cls(path, db, None if write else probe, writer=False)
         try:
             store._check_tables(wal)
             reports = store._recovery_reports(wal, in_wal_mode, committed) if no_writer else []
@@ -357,10 +368,10 @@ class RunStore:
                 told = store.meta.get("told")
                 n_rows = store.count()
         except sqlite3.DatabaseError as exc:
-            store._db.close()
+            store._close_read_only(write)
             raise StoreError(path, f"run store {path} is damaged: SQLite cannot read it ({exc})") from exc
         except BaseException:
-            store._db.close()
+            store._close_read_only(write)
             raise
         for message in reports:
             warnings.warn(message, StoreRecoveryWarning, stacklevel=3)
@@ -379,6 +390,13 @@ class RunStore:
         store._committed = n_rows  # what was lost is reported; count from what is there
         _write_counter(fd, store._committed)
         return store
+
+    def _close_read_only(self, write: bool) -> None:
+        """Close the checking connection (and a reader's shared lock; a writer's lock is the caller's)."""
+        self._db.close()
+        if not write:
+            self._unlock(self._lock_fd)
+            self._lock_fd = None
 
     def _check_tables(self, wal: WalState) -> None:
         path = self.path
