@@ -32,12 +32,12 @@ def check_point(space: ParameterSpace, x, name: str = "x") -> np.ndarray:
     bad = np.flatnonzero(~np.isfinite(arr))
     if bad.size:
         i = int(bad[0])
-        raise ValueError(f"{name}[{i}] ({space.names[i]}) must be finite, got {arr[i]!r}")
+        raise ValueError(f"{name}[{i}] ({space.names[i]}) must be finite, got {float(arr[i])!r}")
     outside = np.flatnonzero((arr < space.lower) | (arr > space.upper))
     if outside.size:
         i = int(outside[0])
-        raise ValueError(f"{name}[{i}] ({space.names[i]}) = {arr[i]!r} is outside the box "
-                         f"[{space.lower[i]!r}, {space.upper[i]!r}]")
+        raise ValueError(f"{name}[{i}] ({space.names[i]}) = {float(arr[i])!r} is outside the box "
+                         f"[{float(space.lower[i])!r}, {float(space.upper[i])!r}]")
     return arr
 
 

@@ -64,11 +64,18 @@ class PymooProblem(_PymooBase):
                              f"available: fitness, {', '.join(ev.objectives)}")
         return [float(ev.objectives[k]) for k in self.objectives]
 
-    def _evaluate(self, X, out, *args, **kwargs):
+    def evaluate(self, X, *args, **kwargs):
+        """pymoo's ``evaluate``, after every point of ``X`` (one point, or ``n × d``) is checked: type, shape,
+        finiteness and box (a ``TypeError``/``ValueError`` naming ``X[i]``; nothing is evaluated)."""
         if isinstance(X, (str, bytes)) or np.ndim(X) not in (1, 2):
             raise TypeError(f"X must be a population of points (n × {self.problem.space.dim}) or one point, "
                             f"got {type(X).__name__} {X!r:.60}")
-        X = np.stack([check_point(self.problem.space, x, f"X[{i}]") for i, x in enumerate(np.atleast_2d(X))])
+        for i, x in enumerate(np.atleast_2d(np.asarray(X, dtype=object) if np.ndim(X) else X)):
+            check_point(self.problem.space, np.asarray(list(x)), f"X[{i}]")
+        return super().evaluate(X, *args, **kwargs)
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        X = np.atleast_2d(np.asarray(X, float))
         if self._backend is None:
             self._backend = make_backend(self.executor, self.n_workers, self.problem).__enter__()
         done = {o.index: o for o in self._backend.run(list(enumerate(X)))}
