@@ -7,8 +7,9 @@ stderr and no traceback (CLI), a finite flagged result (fuzzing), the same bits 
 an unchanged state (abuse) — and counts as a failure otherwise.  "data lost": files or evaluations a case
 destroyed or left behind (a run directory after a failed start, a store that a refused resume changed).
 
-    python benchmarks/reliability_attack.py            # 120 fuzzed morphologies × 3 scenarios, 200 new bodies
-    python benchmarks/reliability_attack.py --quick    # 2 × 3 and 5 (a test runs this)
+    python benchmarks/reliability_attack.py            # 120 fuzzed morphologies × 3 scenarios, 200 new bodies,
+                                                       # 300 bits flipped in a store's rows
+    python benchmarks/reliability_attack.py --quick    # 2 × 3, 5 and 20 (a test runs this)
 
 Prints the table (category, attempts, failures, data lost) and every failure; exit status 1 if any failed.
 """
@@ -66,7 +67,7 @@ class Tally:
 def _raises_one_line(fn, *words) -> tuple[bool, str]:
     try:
         fn()
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:  # TypeError: the type of an argument (the API names it)
         msg = str(exc)
         return ("\n" not in msg and all(w in msg for w in words)), msg
     except Exception as exc:  # noqa: BLE001  (another type is a failure to report)
@@ -111,7 +112,35 @@ def api_cases():
          ["fall_penalty"]),
         ("evaluate(settings='x')", lambda: evaluate(settings="x"), ["settings"]),
         ("evaluate(morphology='x')", lambda: evaluate("x"), ["morphology"]),
+        ("EvaluationSettings(weights={})", lambda: EvaluationSettings(weights={}), ["weights", "> 0"]),
+        ("EvaluationSettings(all-zero weights)", lambda: EvaluationSettings(weights={"energy": 0, "torque": 0}),
+         ["weights", "> 0"]),
+        ("EvaluationSettings(cycle_period_s=1e5)", lambda: EvaluationSettings(cycle_period_s=1e5),
+         ["cycle_period_s"]),
+        ("EvaluationSettings(cycle_period_s=1100)", lambda: EvaluationSettings(cycle_period_s=1100),
+         ["cycle_period_s"]),
+        ("EvaluationSettings(fall_penalty=True)", lambda: EvaluationSettings(fall_penalty=True), ["fall_penalty"]),
+        ("from_mapping({}, base='initial')", lambda: Morphology.from_mapping({}, base="initial"), ["base"]),
+        ("scenario weights all zero", lambda: scenario_set(["slope_deg=0,weight=0"]), ["weight > 0"]),
+        ("minimize(progress='no')", lambda: _minimize(progress="no"), ["progress"]),
+        ("minimize(n_workers=0)", lambda: _minimize(n_workers=0), ["n_workers"]),
+        ("minimize(n_workers=2.0)", lambda: _minimize(n_workers=2.0), ["n_workers"]),
+        ("minimize(options={'seed': 1})", lambda: _minimize(options={"seed": 1}), ["seed"]),
+        ("validate(n_workers=2.0)", lambda: _validate_call(n_workers=2.0), ["n_workers"]),
     ]
+
+
+def _minimize(**kwargs):
+    import optimizers
+
+    return optimizers.minimize(optimizers.QuadraticProblem(3), 4, **{"optimizer": "random", "progress": False,
+                                                                      **kwargs})
+
+
+def _validate_call(**kwargs):
+    from hexapod_gym.validation import validate
+
+    return validate(Morphology(), **kwargs)
 
 
 def attack_api(t: Tally) -> None:
@@ -134,7 +163,9 @@ def attack_env(t: Tally) -> None:
                             ("measured_cycles=10**6", dict(measured_cycles=10**6), ["measured_cycles"]),
                             ("weights={'x': 1}", dict(weights={"x": 1}), ["'x'"]),
                             ("render_mode='video'", dict(render_mode="video"), ["render_mode"]),
-                            ("slope_deg on a named id", dict(slope_deg=10), ["fixes"])]:
+                            ("slope_deg on a named id", dict(slope_deg=10), ["fixes"]),
+                            ("action_scale=True", dict(action_scale=True), ["action_scale"]),
+                            ("cycle_period_s=1100", dict(cycle_period_s=1100), ["cycle_period_s"])]:
         ok, msg = _raises_one_line(lambda kw=kw: make(**kw), *words)
         t.record("env input", ok, f"{what}: {msg}")
     env = make()
@@ -151,7 +182,8 @@ def attack_env(t: Tally) -> None:
         t.record("env input", ok and env.unwrapped.simulation.periods_run == 0, f"{what}: {msg}")
     for what, opts, words in [("unknown option", {"seed": 1}, ["unknown reset option"]),
                               ("bad morphology", {"morphology": {"body_height": -1}}, ["body_height"]),
-                              ("morphology string", {"morphology": "tall"}, ["string"])]:
+                              ("morphology string", {"morphology": "tall"}, ["string"]),
+                              ("options a list", ["morphology"], ["options"])]:
         ok, msg = _raises_one_line(lambda opts=opts: env.reset(options=opts), *words)
         t.record("env input", ok, f"reset {what}: {msg}")
 
@@ -202,6 +234,13 @@ def attack_cli(t: Tally, tmp: Path) -> None:
         ["optimize", "--scenario", "slope_deg=30,friction=0.05", "--cycles", "1"],
         ["optimize", "--resume", "no/such/run"], ["optimize", "--resume", "runs/x", "--budget", "10"],
         ["nosuchcommand"], [],
+        # other scripts' digits are not ASCII decimal literals
+        ["evaluate", "--set", "body_height=٠.١"], ["evaluate", "--set", "body_height=０.１"],
+        ["evaluate", "--cycles", "١"], ["evaluate", "--cycles", "１"], ["optimize", "--budget", "١٢"],
+        ["render", "--out", "x.png", "--at", "nan"], ["evaluate", "--scenario", "slope_deg=٣٠"],
+        ["evaluate", "--scenario", "slope_deg=0,weight=0"],
+        ["optimize", "--population", "100000000"], ["optimize", "--inner", "nsga2"],
+        ["optimize", "--optimizer", "nsga2"], ["store-check", "no/such/store.sqlite"],
     ]
     for argv in cases:
         before = set(tmp.rglob("*"))
@@ -237,6 +276,154 @@ def attack_run_dirs(t: Tally, tmp: Path) -> None:
     ok = code == 0 and code2 == 0 and again.get("best_fitness") == first.get("best_fitness")
     t.record("run directory", ok, f"resume of a complete run → exits {code}, {code2}: {err2.strip()[-200:]}",
              lost=max(0, first.get("n_evaluations", 0) - again.get("n_evaluations", 0)))
+
+
+# ---------------------------------------------------------------------------------------------- store
+def _hashes(*paths: Path) -> dict[str, str]:
+    """SHA-256 of each file that exists (a store's main file, log and lock; a config.json)."""
+    import hashlib
+
+    return {str(p): hashlib.sha256(p.read_bytes()).hexdigest() for p in paths if p.exists()}
+
+
+def _store_files(path: Path) -> list[Path]:
+    return [Path(f"{path}{suffix}") for suffix in ("", "-wal", "-shm", "-lock")]
+
+
+def attack_store(t: Tally, tmp: Path, n_flips: int, seed: int = 35) -> None:
+    """A finished store with ``n_flips`` single bits flipped at random offsets of its evaluation rows (each
+    in a fresh copy): every one must stop the resume with one line and leave the copy's files unchanged.
+    Then the refusals: a resume of another run, a second writer, a damaged store; each leaves every file
+    byte for byte as it was."""
+    import shutil
+    import sqlite3
+    import struct
+
+    import optimizers
+    from optimizers.store import StoreError
+
+    run = {"optimizer": "random", "options": {"popsize": 4}, "seed": 5, "progress": False}
+    path = tmp / "finished.db"
+    optimizers.minimize(optimizers.QuadraticProblem(3), 12, store=path, **run)
+    data = path.read_bytes()
+    db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    rows = db.execute("SELECT x, parameters, objectives, digest, fitness, wall_time_s FROM evaluations").fetchall()
+    db.close()
+    positions = []
+    for row in rows:  # the rows' bytes in the file: text columns and REALs (big-endian) that occur once
+        for value in row:
+            needle = value.encode() if isinstance(value, str) else struct.pack(">d", value)
+            if len(needle) >= 8 and data.count(needle) == 1:
+                positions.extend(range(data.index(needle), data.index(needle) + len(needle)))
+    rng = np.random.default_rng(seed)
+    for k in range(n_flips):
+        offset, bit = int(rng.choice(positions)), int(rng.integers(8))
+        copy = tmp / f"flip{k}.db"
+        raw = bytearray(data)
+        raw[offset] ^= 1 << bit
+        copy.write_bytes(bytes(raw))
+        before = _hashes(*_store_files(copy))
+        try:
+            optimizers.minimize(optimizers.QuadraticProblem(3), 12, store=copy, resume=True, **run)
+            ok, msg = False, "resumed without a word"
+        except StoreError as exc:
+            ok, msg = "\n" not in str(exc) and "damaged" in str(exc), str(exc)
+        except Exception as exc:  # noqa: BLE001  (another error is a failure to report)
+            ok, msg = False, f"{type(exc).__name__}: {exc}"
+        t.record("store damage", ok, f"bit {bit} of byte {offset} flipped: {msg[:160]}",
+                 lost=int(_hashes(*_store_files(copy)) != before))
+
+    # refusals: each leaves every file unchanged
+    stopped = tmp / "stopped.db"
+    optimizers.minimize(optimizers.QuadraticProblem(3), 12, store=stopped, callback=lambda info: True, **run)
+    damaged = tmp / "damaged.db"
+    shutil.copy(path, damaged)
+    db = sqlite3.connect(damaged)
+    db.execute("UPDATE evaluations SET objectives = replace(objectives, '1', '9') WHERE eval = 5")
+    db.commit()
+    db.close()
+
+    def second_writer():
+        with optimizers.RunStore.open(stopped, write=True):
+            return optimizers.minimize(optimizers.QuadraticProblem(3), 12, store=stopped, resume=True, **run)
+
+    for what, target, fn in [
+        ("resume with another seed", stopped,
+         lambda: optimizers.minimize(optimizers.QuadraticProblem(3), 12, store=stopped, resume=True,
+                                     **{**run, "seed": 6})),
+        ("resume of another problem", stopped,
+         lambda: optimizers.minimize(optimizers.QuadraticProblem(4), 12, store=stopped, resume=True, **run)),
+        ("a second writer", stopped, second_writer),
+        ("resume of a damaged store", damaged, lambda: optimizers.resume(damaged, optimizers.QuadraticProblem(3),
+                                                                       progress=False)),
+        ("export of a damaged store", damaged,
+         lambda: optimizers.RunStore.open(damaged).export(tmp / "never.db")),
+    ]:
+        before = _hashes(*_store_files(target))
+        ok, msg = _raises_one_line(fn)
+        changed = _hashes(*_store_files(target)) != before or (tmp / "never.db").exists()
+        t.record("refusal", ok and not changed, f"{what}: {msg[:160]}{' (files changed)' if changed else ''}",
+                 lost=int(changed))
+    for what, name, content in [("store-export of a 0-byte file", "empty.db", b""),
+                                ("store-export of a non-store", "junk", b"not a store")]:
+        (tmp / name).write_bytes(content)
+        listing = sorted(p.name for p in tmp.iterdir())
+        code, err = _cli(["store-export", name, "out.db"], tmp)
+        changed = (tmp / name).read_bytes() != content or sorted(p.name for p in tmp.iterdir()) != listing
+        t.record("refusal", code == 2 and err.count("\n") == 1 and not changed, f"{what} → exit {code}: "
+                 f"{err.strip()}", lost=int(changed))
+
+
+# ---------------------------------------------------------------------------------------------- adapters
+def attack_adapters(t: Tally) -> None:
+    """Each adapter handed a point outside the box, a short vector, NaN, strings or bools: refused, never a
+    number."""
+    import optimizers
+
+    problem = optimizers.QuadraticProblem(3)
+    points = {"outside the box": [0.5, 0.5, 2.0], "short vector": [0.5, 0.5], "NaN": [0.5, float("nan"), 0.5],
+              "strings": ["0.5", "0.5", "0.5"], "bools": [True, False, True], "a string": "0.5"}
+    callers = {}
+    try:
+        from optimizers.integrations.ioh import IOHProblem
+
+        callers["ioh"] = IOHProblem(problem)
+    except ImportError:
+        pass
+    try:
+        from optimizers.integrations.pymoo import PymooProblem
+
+        pymoo_problem = PymooProblem(problem)
+        callers["pymoo"] = lambda x: pymoo_problem.evaluate(x if isinstance(x, str) else [x])
+    except ImportError:
+        pass
+    try:
+        from optimizers.integrations.optuna import OptunaProblem
+
+        optuna_problem = OptunaProblem(problem)
+        callers["optuna"] = lambda x: optuna_problem.evaluate(
+            x if isinstance(x, str) else dict(zip(problem.space.names, x)))
+    except ImportError:
+        pass
+    for name, call in callers.items():
+        for what, x in points.items():
+            if name == "optuna" and what == "short vector":
+                x = x[:2]  # a mapping missing one parameter
+            ok, msg = _raises_one_line(lambda call=call, x=x: call(x))
+            t.record("adapters", ok, f"{name} with {what}: {msg[:160]}")
+    if "pymoo" in callers:
+        for what, kwargs in [("executor='bogus'", {"executor": "bogus"}), ("n_workers=0", {"n_workers": 0})]:
+            ok, msg = _raises_one_line(lambda kwargs=kwargs: PymooProblem(problem, **kwargs))
+            t.record("adapters", ok, f"PymooProblem({what}): {msg[:160]}")
+    for what, options in [("seed given twice", {"seed": 1}), ("x0 outside the cube", {"x0": {"x0": 2.0}}),
+                          ("x0 with an unknown key", {"x0": {"bogus": 0.5}}), ("an unknown option", {"bogus": 1})]:
+        try:
+            import optuna  # noqa: F401
+        except ImportError:
+            break
+        ok, msg = _raises_one_line(lambda options=options: _minimize(optimizer="optuna:CmaEsSampler",
+                                                                     options=options))
+        t.record("adapters", ok, f"optuna sampler options, {what}: {msg[:160]}")
 
 
 # ---------------------------------------------------------------------------------------------- fuzzing
@@ -371,7 +558,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="a few fuzzed morphologies and resets (a test runs this)")
     args = ap.parse_args(argv)
-    n_fuzz, n_det, n_resets = (2, 1, 5) if args.quick else (120, 5, 200)
+    n_fuzz, n_det, n_resets, n_flips = (2, 1, 5, 20) if args.quick else (120, 5, 200, 300)
     t = Tally()
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as d:
@@ -380,6 +567,8 @@ def main(argv=None) -> int:
         attack_env(t)
         attack_cli(t, tmp)
         attack_run_dirs(t, tmp)
+        attack_store(t, tmp, n_flips)
+    attack_adapters(t)
     attack_fuzz(t, n_fuzz)
     attack_determinism(t, n_det)
     attack_env_abuse(t, n_resets)

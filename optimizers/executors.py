@@ -62,6 +62,7 @@ and tells in ask order, so results never depend on the backend.  Faults:
 
 from __future__ import annotations
 
+import asyncio
 import concurrent.futures as cf
 import logging
 import multiprocessing
@@ -89,7 +90,7 @@ from .problem import PENALTY_FITNESS, Evaluation, Problem
 __all__ = ["Outcome", "Backend", "SerialBackend", "BatchedBackend", "ProcessBackend", "ExecutorBackend",
            "DaskBackend", "attempt_evaluation", "attempt_evaluations", "evaluate_point", "make_backend",
            "check_executor", "warm_up",
-           "WorkersFailedError", "SPAWN_HINT"]
+           "WorkersFailedError", "SchedulerLostError", "SPAWN_HINT"]
 
 #: The usual cause of worker processes that cannot start, said where they fail.
 SPAWN_HINT = ("with the 'spawn' start method each worker imports the main script again, so a script that "
@@ -98,6 +99,21 @@ SPAWN_HINT = ("with the 'spawn' start method each worker imports the main script
 
 class WorkersFailedError(RuntimeError):
     """The workers cannot evaluate at all (they die before starting, or every first evaluation fails)."""
+
+class SchedulerLostError(ConnectionError):
+    """The Dask scheduler stopped answering during a run (it died, or the network went): one line; the
+    evaluations completed before are stored, so the run can be resumed (on another executor, too)."""
+
+
+class _NoLostSchedulerTracebacks(logging.Filter):
+    """Drops the Dask client's logged tracebacks of a lost connection (its reconnect attempts): the loss is
+    reported once, as a :class:`SchedulerLostError`."""
+
+    def filter(self, record):
+        kind = record.exc_info[0] if record.exc_info else None
+        return not (kind is not None and issubclass(kind, (OSError, TimeoutError, cf.CancelledError,
+                                                           asyncio.CancelledError)))
+
 
 WORKER_FAILED = "worker_failed"
 EVALUATION_ERROR = "evaluation_error"
@@ -481,7 +497,28 @@ class DaskBackend(_FuturesBackend):
         super().__init__(problem)
         self.client, self.cluster, self._owns_client = client, cluster, owns_client
         self.n_workers = max(1, sum(client.nthreads().values()))
+        self._quiet = _NoLostSchedulerTracebacks()
+        logging.getLogger("distributed.client").addFilter(self._quiet)
         self._scatter()
+
+    def _lost(self, exc: BaseException) -> SchedulerLostError | None:
+        """The scheduler's loss, in one line, if ``exc`` is one (a cancelled future, a closed connection)."""
+        if not isinstance(exc, (OSError, TimeoutError, cf.CancelledError)):
+            return None
+        address = getattr(self.client.scheduler, "address", None) or "(unknown address)"
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        return SchedulerLostError(f"the Dask scheduler at {address} stopped answering ({type(exc).__name__}: "
+                                  f"{reason}); the evaluations completed before are stored, resume the run to "
+                                  f"continue it (on another executor if the scheduler is gone)")
+
+    def _result(self, future):
+        try:
+            return super()._result(future)
+        except Exception as exc:
+            lost = self._lost(exc)
+            if lost is not None:
+                raise lost from None
+            raise
 
     def _scatter(self) -> None:
         # One copy of the problem per worker, kept there: every task on a worker gets the same object, so
@@ -505,7 +542,13 @@ class DaskBackend(_FuturesBackend):
     def _wait_first(self, futures):
         from distributed import wait
 
-        return wait(futures, return_when="FIRST_COMPLETED").done
+        try:
+            return wait(futures, return_when="FIRST_COMPLETED").done
+        except Exception as exc:
+            lost = self._lost(exc)
+            if lost is not None:
+                raise lost from None
+            raise
 
     def _is_worker_death(self, exc):
         from distributed import KilledWorker
@@ -516,10 +559,13 @@ class DaskBackend(_FuturesBackend):
         self._scatter()  # the dead worker's copy is gone; make sure every worker (and its restart) has one
 
     def close(self, cancel=False):
-        if self._owns_client:
-            self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        try:
+            if self._owns_client:
+                self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        finally:
+            logging.getLogger("distributed.client").removeFilter(self._quiet)
 
 
 def _local_dask(problem: Problem, n_workers: int) -> DaskBackend:

@@ -10,9 +10,10 @@ Tables:
                  ``eval`` (index in ask order), ``generation``, ``x`` (the optimised vector, JSON, exact
                  floats), ``parameters`` and ``objectives`` (JSON objects), ``fitness``, ``flags`` (JSON
                  list), ``error`` (traceback text or NULL), ``attempts``, ``eval_time_s``, ``wall_time_s``
-                 (run time when it completed, summed over sessions), ``completed_at`` (Unix s).
+                 (run time when it completed, summed over sessions), ``completed_at`` (Unix s), and
+                 ``digest``: the row's checksum (*Integrity*).
 ``checkpoints``  the optimiser's ``state_dict()`` (cloudpickle) after the ``tell`` of ``generation``,
-                 with ``n_told`` evaluations told so far; only the latest is kept.
+                 with ``n_told`` evaluations told so far, its time and its ``digest``; only the latest is kept.
 
 Durability.  WAL with ``synchronous=NORMAL``: a committed evaluation survives the death of the process
 (SIGKILL); a power failure can lose the last commits but never corrupts the file.  Commits go to the
@@ -46,10 +47,26 @@ report in ``meta["recoveries"]``; a resume then evaluates the lost evaluations a
   checksums before SQLite does (the WAL format, https://www.sqlite.org/fileformat.html#the_write_ahead_log):
   a partial frame, a damaged frame of the current log, or a damaged header.  A log cut exactly at a
   transaction boundary is seen only through the count.
-- *Told evaluations are missing or changed* (a damaged main file, a store edited by hand): at each
-  checkpoint ``meta["told"]`` records the generation, ``n_told`` and a SHA-256 over the rows told;
-  ``open(write=True)`` recomputes it and refuses (:class:`StoreError`) on a mismatch, since such a store
-  cannot be resumed exactly.
+- *Rows are missing or changed* (a damaged main file, a store edited by hand): see *Integrity*.
+
+Integrity.  The store proves its own content.  Every evaluation row carries ``digest``, a SHA-256 of all its
+other columns, each with its type and length (so a bit flipped in ``x``, an objective, a parameter name, the
+fitness, the flags, the error text, a time, or a column turned from TEXT to BLOB, changes it); the
+checkpoint carries one of its generation, count, state and time; and at each checkpoint ``meta["told"]``
+records the generation, ``n_told`` and a SHA-256 chained over the told generations' row checksums, so a
+deleted, added or reordered told row is seen too.  :meth:`RunStore.problems` checks all of it (and
+SQLite's ``quick_check``) in one read transaction and names the first damaged row first;
+``open(write=True)`` refuses a store with any problem (:class:`StoreError`, one line: such a store cannot be
+resumed exactly), :meth:`RunStore.export` refuses to copy one, and ``hexapod-gym store-check`` prints them
+all.  A store written without checksums (an earlier hexapod-gym) is refused, not trusted.  ``meta`` is not
+checksummed: a changed identity (problem, optimiser, options, seed, budget) is refused by the resume's own
+comparison, a changed ``told`` by the chain.
+
+Reading changes nothing.  :meth:`RunStore.open` reads through a read-only connection (no switch to WAL, no
+fold of the log, no ``-lock`` file created for a reader); with the lock held and no log to replay, SQLite
+reads the file as it is and creates no ``-wal``/``-shm`` either (a reader's shared lock keeps a writer from
+starting meanwhile: it gets :class:`StoreBusyError`).  A writer's checks all run read-only, so a refused resume
+leaves every file byte for byte as it was; only then is the store opened for writing.
 """
 
 from __future__ import annotations

@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 
 from optimizers import minimize
-from optimizers.executors import make_backend
+from optimizers.executors import SchedulerLostError, make_backend
 from optimizers.multiobjective import (
     dominates,
     hypervolume,
@@ -132,9 +132,11 @@ def run_pareto(args) -> dict:
                           executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
                           store=run_dir / STORE_NAME, resume=bool(args.resume), progress=not args.quiet,
                           callback=record_config)
-    except Exception:  # a start that failed before its first evaluation leaves nothing, as optimize's
+    except Exception as exc:  # a start that failed before its first evaluation leaves nothing, as optimize's
         if not args.resume:
             remove_failed_start(run_dir, created, store_existed)
+        if isinstance(exc, SchedulerLostError) and (run_dir / STORE_NAME).exists():
+            raise SchedulerLostError(f"{exc}: hexapod-gym pareto --resume {run_dir} --executor processes") from None
         raise
     if record_config is not None:
         record_config(None)  # a resume of a complete run: no generation ran, the store was checked

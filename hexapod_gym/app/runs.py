@@ -23,7 +23,7 @@ import warnings
 from pathlib import Path
 
 from optimizers import minimize, registry
-from optimizers.executors import check_executor
+from optimizers.executors import SchedulerLostError, check_executor
 from optimizers.multiobjective import is_multi_objective
 from optimizers.two_step import phase_of
 
@@ -170,9 +170,11 @@ def run_optimization(args: RunConfig) -> dict:
                           callback=record_config)
     except FileExistsError as exc:  # the store's own wording is the API's (resume=True)
         raise ValueError(f"{run_dir} already holds a run store; continue it with --resume {run_dir}") from exc
-    except Exception:
+    except Exception as exc:
         if not args.resume:
             remove_failed_start(run_dir, created, store_existed)
+        if isinstance(exc, SchedulerLostError) and (run_dir / STORE_NAME).exists():
+            raise SchedulerLostError(f"{exc}: hexapod-gym optimize --resume {run_dir} --executor processes") from None
         raise
     if record_config is not None:
         record_config(None)  # a resume of a complete run: no generation ran, the store was checked
