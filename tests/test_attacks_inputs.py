@@ -335,3 +335,71 @@ def test_the_throughput_benchmarks_refuse_a_budget_inside_one_generation():
         module.throughput(QuadraticProblem(3), 8, "serial", 1)
     rates = module.throughput(QuadraticProblem(3), 8, "serial", 1, popsize=4)
     assert rates["steady"] > 0
+
+
+@pytest.mark.slow
+def test_a_dask_scheduler_that_dies_mid_run_is_one_line_and_the_run_resumes(tmp_path):
+    """A scheduler and a worker in their own processes; the scheduler is killed while the run waits for its
+    evaluations: one line (exit status 2 on the command line), no traceback logged, and the store resumes."""
+    import os
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import textwrap
+    import time
+    from pathlib import Path
+
+    pytest.importorskip("distributed")
+    tests = Path(__file__).resolve().parent
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tests.parent), str(tests)])}
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                  "--port", str(port), "--dashboard-address", ":0"],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", f"tcp://127.0.0.1:{port}",
+                               "--nworkers", "1", "--nthreads", "1"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    path = tmp_path / "run.db"
+    code = textwrap.dedent(f"""
+        import sys, optimizers
+        from optimizers.executors import SchedulerLostError
+        from test_optimizers_problems import SlowQuadratic
+        try:
+            optimizers.minimize(SlowQuadratic(3, sleep_s=0.2), 400, optimizer="random", options={{"popsize": 4}},
+                                executor="dask://127.0.0.1:{port}", store={str(path)!r}, progress=False)
+        except SchedulerLostError as exc:
+            print(exc, file=sys.stderr)
+            sys.exit(2)
+    """)
+    try:
+        time.sleep(3)  # the scheduler and its worker start
+        run = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, env=env)
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and run.poll() is None:
+            time.sleep(0.5)
+            if path.exists() and _stored(path) >= 8:
+                break
+        scheduler.send_signal(signal.SIGKILL)
+        _, err = run.communicate(timeout=120)
+    finally:
+        for p in (scheduler, worker):
+            p.kill()
+            p.wait()
+    assert run.returncode == 2, err
+    assert "Traceback" not in err and err.strip().count("\n") == 0, err
+    assert "stopped answering" in err and "resume the run" in err
+    result = optimizers.resume(path, optimizers.QuadraticProblem(3), executor="serial", progress=False)
+    assert result.n_evaluations == 400
+
+
+def _stored(path) -> int:
+    """Evaluations in the store at ``path`` so far (0 while it is being created)."""
+    try:
+        with optimizers.RunStore.open(path) as store:
+            return store.count()
+    except (optimizers.store.StoreError, FileNotFoundError):
+        return 0
