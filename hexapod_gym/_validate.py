@@ -70,7 +70,10 @@ def real(name: str, value, low: float | None = None, high: float | None = None, 
     what = "a finite number" if finite else "a number"
     if (isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating))):
         raise ValueError(f"{name} must be {what} in {interval}, got {type(value).__name__} {value!r}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond the largest float (about 1.8e308)
+        raise ValueError(f"{name} must be {what} in {interval}, got an integer too large for a float") from None
     if math.isnan(v) or (finite and math.isinf(v)):
         raise ValueError(f"{name} must be {what} in {interval}, got {v!r}")
     if low is not None and (v <= low if low_open else v < low):

@@ -361,9 +361,11 @@ class RunStore:
         committed = _read_counter(probe) if no_writer else None
         # With the lock held (a writer's, or a reader's shared one, which keeps writers out while it reads) and
         # no log to replay, the file is read as it is: SQLite then creates no -wal or -shm next to it.
-        immutable = probe is not None and probe >= 0 and not wal.size
+        # Without a lock file (a copied store) there is no writer to keep out: read as it is too.
+        lock_file = fcntl is not None and Path(f"{path}-lock").exists()
+        immutable = (probe is not None and probe >= 0 or (fcntl is not None and not lock_file)) and not wal.size
         in_wal_mode = _in_wal_mode(path)
-        if not write and not immutable:
+        if not write and not (immutable and probe is not None):
             cls._unlock(probe)
             probe = None
         try:
