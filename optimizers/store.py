@@ -71,7 +71,6 @@ leaves every file byte for byte as it was; only then is the store opened for wri
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
@@ -90,6 +89,7 @@ from typing import Any
 import cloudpickle
 import numpy as np
 
+from . import integrity
 from .wal import WalState, inspect_wal
 
 try:
@@ -195,34 +195,6 @@ def _signals_deferred():
             signal.signal(sig, handler)
         for sig in dict.fromkeys(caught):
             signal.raise_signal(sig)  # delivered to the restored handler (KeyboardInterrupt for SIGINT)
-
-
-# ---------------------------------------------------------------------------------------- digests
-def _digest(values) -> str:
-    """SHA-256 of a row's values, each with its type and length (so a TEXT turned BLOB, or a REAL turned
-    INTEGER, changes it as surely as a changed digit): the checksum each row and checkpoint carries."""
-    h = hashlib.sha256()
-    for v in values:
-        data = bytes(v) if isinstance(v, (bytes, memoryview)) else repr(v).encode()
-        h.update(f"{type(v).__name__}:{len(data)}:".encode())
-        h.update(data)
-    return h.hexdigest()
-
-
-def _told_digest(db: sqlite3.Connection, n_told: int, start: int = 0, previous: str = "") -> str:
-    """SHA-256 chained over the told generations: each generation's rows (index, generation and the row's own
-    checksum, which covers all its content) hashed onto the digest of the generations before.
-    ``start``/``previous`` continue a chain from the digest of the first ``start`` evaluations (each
-    checkpoint adds one generation, so a run hashes each row once)."""
-    digest, h, current = previous, None, None
-    for row in db.execute("SELECT eval, generation, digest FROM evaluations WHERE eval >= ? AND eval < ? "
-                          "ORDER BY eval", (start, n_told)):
-        if row[1] != current:
-            if h is not None:
-                digest = h.hexdigest()
-            h, current = hashlib.sha256(digest.encode()), row[1]
-        h.update(f"{row[0]}|{row[1]}|{row[2]}\n".encode())
-    return digest if h is None else h.hexdigest()
 
 
 def _in_wal_mode(path: Path) -> bool:
@@ -460,67 +432,12 @@ class RunStore:
     def problems(self, limit: int | None = None) -> list[str]:
         """What is wrong with the store, one sentence per problem (at most ``limit``); empty if it is healthy.
 
-        Checked, in one read transaction: that it carries checksums at all; SQLite's ``quick_check``; each
-        evaluation row's checksum against its full content (``x``, parameters, objectives, fitness, flags,
-        error, attempts, times), in index order, so the first damaged row comes first; the checkpoint's
-        checksum against its generation, count and state; that every told evaluation is there; and the
-        chained digest of the told generations against the one the checkpoint recorded.
+        Checked, in one read transaction (:func:`optimizers.integrity.problems`): that it carries checksums
+        at all; SQLite's ``quick_check``; each evaluation row's checksum against its full content, in index
+        order, so the first damaged row comes first; the checkpoint's checksum; that every told evaluation
+        is there; and the chained digest of the told generations against the one the checkpoint recorded.
         """
-        found: list[str] = []
-
-        def full() -> bool:
-            return limit is not None and len(found) >= limit
-
-        db = self._db
-        try:
-            db.execute("BEGIN")
-            try:
-                columns = {t: [r[1] for r in db.execute(f"PRAGMA table_info({t})")] for t in ("evaluations",
-                                                                                              "checkpoints")}
-                if any(cols[-1:] != ["digest"] for cols in columns.values()):
-                    return ["it carries no checksums (written by an earlier hexapod-gym), so its integrity cannot "
-                            "be proved; start a new run"]
-                check = [r[0] for r in db.execute("PRAGMA quick_check")]
-                if check != ["ok"]:
-                    found.append(f"SQLite finds the file damaged ({'; '.join(check[:3])})")
-                    if full():
-                        return found
-                bad = 0
-                for row in db.execute("SELECT * FROM evaluations ORDER BY eval"):
-                    if _digest(row[:-1]) != row[-1]:
-                        bad += 1
-                        if limit is None or len(found) < limit:
-                            found.append(f"the row of evaluation {row[0]!r} (generation {row[1]!r}) does not match "
-                                         f"its checksum" + (" (the first damaged row)" if bad == 1 else ""))
-                        if full():
-                            return found
-                checkpoint = db.execute("SELECT generation, n_told, state, created_at, digest FROM checkpoints "
-                                        "ORDER BY generation DESC LIMIT 1").fetchone()
-                told = self.meta.get("told")
-                if checkpoint is None:
-                    if isinstance(told, Mapping) and told.get("n_told"):
-                        found.append(f"its checkpoint of generation {told.get('generation')} is missing")
-                    return found[:limit]
-                generation, n_told = checkpoint[0], checkpoint[1]
-                if _digest(checkpoint[:4]) != checkpoint[4]:
-                    found.append(f"its checkpoint of generation {generation!r} does not match its checksum")
-                    return found[:limit]
-                stored = db.execute("SELECT COUNT(*) FROM evaluations WHERE eval < ?", (n_told,)).fetchone()[0]
-                if stored != n_told:
-                    found.append(f"its checkpoint of generation {generation} has told {n_told} evaluations but only "
-                                 f"{stored} of them are stored")
-                elif not (isinstance(told, Mapping) and (told.get("generation"), told.get("n_told"))
-                          == (generation, n_told)):
-                    found.append(f"the digest of the evaluations told up to generation {generation} is missing "
-                                 f"or names another generation")
-                elif told.get("sha256") != _told_digest(db, n_told):
-                    found.append(f"the {n_told} evaluations told up to generation {generation} are not those "
-                                 f"its checkpoint recorded")
-            finally:
-                db.execute("COMMIT")
-        except sqlite3.DatabaseError as exc:
-            found.append(f"SQLite cannot read it ({exc})")
-        return found[:limit] if limit is not None else found
+        return integrity.problems(self._db, limit)
 
     @contextmanager
     def _transaction(self):
@@ -563,7 +480,8 @@ class RunStore:
                None if r.error is None else str(r.error), int(r.attempts), float(r.eval_time_s),
                float(r.wall_time_s), float(r.completed_at))
         with self._transaction() as db:
-            db.execute("INSERT INTO evaluations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", (*row, _digest(row)))
+            db.execute("INSERT INTO evaluations VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                       (*row, integrity.digest(row)))
         self._committed += 1
         _write_counter(self._lock_fd, self._committed)
 
@@ -586,10 +504,10 @@ class RunStore:
             if not (isinstance(told, Mapping) and isinstance(told.get("n_told"), int) and told["n_told"] <= n_told):
                 told = {"n_told": 0, "sha256": ""}  # the first checkpoint: the chain starts
             told = {"generation": generation, "n_told": n_told,
-                    "sha256": _told_digest(db, n_told, told["n_told"], told["sha256"])}
+                    "sha256": integrity.told_digest(db, n_told, told["n_told"], told["sha256"])}
             db.execute("DELETE FROM checkpoints")
             row = (int(generation), int(n_told), blob, time.time())
-            db.execute("INSERT INTO checkpoints VALUES (?, ?, ?, ?, ?)", (*row, _digest(row)))
+            db.execute("INSERT INTO checkpoints VALUES (?, ?, ?, ?, ?)", (*row, integrity.digest(row)))
             db.execute("INSERT OR REPLACE INTO meta VALUES ('told', ?)", (_json(told),))
         self._told = told
         self.fold_wal()
@@ -600,7 +518,7 @@ class RunStore:
                                "generation DESC LIMIT 1").fetchone()
         if row is None:
             return None
-        if _digest(row[:4]) != row[4]:
+        if integrity.digest(row[:4]) != row[4]:
             raise StoreError(self.path, f"run store {self.path}: the optimiser checkpoint of generation {row[0]} does "
                                         f"not match its checksum; the store is damaged")
         try:

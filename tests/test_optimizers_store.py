@@ -16,7 +16,8 @@ import pytest
 
 import optimizers
 from optimizers import TIMING_COLUMNS, QuadraticProblem, RunStore
-from optimizers.store import StoreError, _digest
+from optimizers.integrity import digest as _digest
+from optimizers.store import StoreError
 
 from stop_points import child_code, wait_for_stop
 from test_optimizers_problems import CrashingProblem, SimulatedCrash, SlowQuadratic, calls

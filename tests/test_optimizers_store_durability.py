@@ -18,12 +18,12 @@ import pytest
 
 import optimizers
 from optimizers import TIMING_COLUMNS, RunStore
+from optimizers.integrity import digest as _digest
 from optimizers.store import (
     StoreBusyError,
     StoreError,
     StoreExistsError,
     StoreRecoveryWarning,
-    _digest,
     inspect_wal,
 )
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sqlite3
+import time
 
 import pandas as pd
 import pytest
@@ -66,6 +67,7 @@ def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluati
         if len(calls) == 3:
             raise KeyboardInterrupt
         calls.append(1)
+        time.sleep(1.0)  # a first session of 3 s at least: the summary's wall time must count it
         return evaluate(self, x)
 
     run = tmp_path / "run"
@@ -84,6 +86,8 @@ def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluati
                  "--no-figures"]) == 0
     config = json.loads((run / "config.json").read_text())
     assert (config["executor"], config["workers"]) == ("batched", 2)
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["wall_time_s"] >= 3.0  # both sessions, as optimize's summary
     assert len(calls) == 6 - 3 + 7  # the 3 missing evaluations, then the 7 reference designs
     with sqlite3.connect(run / "store.sqlite") as con:
         assert con.execute("select count(distinct eval) from evaluations").fetchone()[0] == 6
