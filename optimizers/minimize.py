@@ -6,8 +6,10 @@ the fitnesses *in ask order* → checkpoint the optimiser's state → ``callback
 follow ask order, the same seed gives the same history bit for bit whatever the executor, the number of
 workers or the order in which evaluations complete.
 
-Resume (``store=path, resume=True``): the stored metadata must match the run (problem description,
-optimiser, options, seed, budget), else a ``ValueError``.  The optimiser is restored from the latest
+Resume (``store=path, resume=True``): the store must prove its integrity (every row's checksum, the
+checkpoint's, the told chain: :mod:`optimizers.store`) and its metadata must match the run (problem
+description, optimiser, options, seed, budget), else a ``StoreError``/``ValueError``; both are checked
+while the store is open read-only, so a refused resume changes no file.  The optimiser is restored from the latest
 checkpoint and asks the next generation again; the asks are checked against the evaluations already
 stored for that generation (bit for bit: a mismatch means a non-deterministic plugin and raises), the
 stored results are reused and only the missing points are evaluated.  So no completed evaluation is lost

@@ -403,3 +403,15 @@ def _stored(path) -> int:
             return store.count()
     except (optimizers.store.StoreError, FileNotFoundError):
         return 0
+
+
+@pytest.mark.parametrize("seed", [True, 1.5, "1", np.float64(2.0)])
+def test_the_vector_env_names_a_seed_of_the_wrong_type(seed):
+    from hexapod_gym.envs.vector import SzabadkaVectorEnv
+
+    env = SzabadkaVectorEnv(2, measured_cycles=1)
+    try:
+        with pytest.raises(TypeError, match="seed must be None, an int or a list of num_envs=2 seeds"):
+            env.reset(seed=seed)
+    finally:
+        env.close()

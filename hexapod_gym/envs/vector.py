@@ -98,6 +98,9 @@ class SzabadkaVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         n = self.num_envs
+        if isinstance(seed, (bool, np.bool_)) or not (seed is None or isinstance(seed, (int, np.integer, list, tuple))):
+            raise TypeError(f"seed must be None, an int or a list of num_envs={n} seeds, got {type(seed).__name__} "
+                            f"{seed!r:.60}")
         if seed is None:
             seeds = [None] * n
         elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
