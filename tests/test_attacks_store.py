@@ -252,3 +252,28 @@ def test_a_failed_start_removes_its_store_lock_and_config(tmp_path, capsys, monk
                  "--cycles", "1", "--executor", "serial", "--no-figures", "--quiet", "--out", str(run)]) == 2
     assert "executor must be" in capsys.readouterr().err
     assert not run.exists()  # store.sqlite, its -lock, config.json and the directory: all gone
+
+
+def test_a_refused_resume_of_an_edited_config_leaves_config_store_and_log_unchanged(tmp_path, capsys):
+    from hexapod_gym.app.cli import main
+
+    run = tmp_path / "run"
+    assert main(["optimize", "--optimizer", "random", "--budget", "2", "--population", "2", "--scenario", "flat",
+                 "--cycles", "1", "--executor", "serial", "--no-figures", "--quiet", "--out", str(run)]) == 0
+    store = run / "store.sqlite"
+    saved = tmp_path / "saved"
+    saved.mkdir()
+    with RunStore.open(store, write=True) as writer:  # a log with a commit in it, as a killed run leaves
+        writer.set_meta("status", "running")
+        for suffix in ("", "-wal", "-lock"):
+            shutil.copy(f"{store}{suffix}", saved / f"store.sqlite{suffix}")
+    for suffix in ("", "-wal", "-lock"):
+        shutil.copy(saved / f"store.sqlite{suffix}", f"{store}{suffix}")
+    config = json.loads((run / "config.json").read_text())
+    (run / "config.json").write_text(json.dumps({**config, "seed": 7}, indent=2))  # edited by hand
+    before = {**_files(store), "config.json": hashlib.sha256((run / "config.json").read_bytes()).hexdigest()}
+    assert Path(f"{store}-wal").stat().st_size > 0
+    assert main(["optimize", "--resume", str(run), "--executor", "serial", "--quiet", "--no-figures"]) == 2
+    assert "written for a different seed" in capsys.readouterr().err
+    after = {**_files(store), "config.json": hashlib.sha256((run / "config.json").read_bytes()).hexdigest()}
+    assert after == before  # the log neither folded into the main file nor removed (-shm, its index, aside)
