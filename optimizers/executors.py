@@ -100,6 +100,7 @@ SPAWN_HINT = ("with the 'spawn' start method each worker imports the main script
 class WorkersFailedError(RuntimeError):
     """The workers cannot evaluate at all (they die before starting, or every first evaluation fails)."""
 
+
 class SchedulerLostError(ConnectionError):
     """The Dask scheduler stopped answering during a run (it died, or the network went): one line; the
     evaluations completed before are stored, so the run can be resumed (on another executor, too)."""
