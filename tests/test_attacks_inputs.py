@@ -298,7 +298,7 @@ def test_pareto_resume_of_an_optimize_run_or_a_config_without_objectives_is_one_
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["optimize", "--population", "100000000"], ("--population 100000000 is larger than the budget",)),
+    (["optimize", "--population", "100000000"], ("argument --population: must be an integer in [2, 120000]",)),
     (["optimize", "--inner", "nsga2"], ("--inner nsga2 is a multi-objective optimiser",)),
     (["optimize", "--optimizer", "nsga2"], ("multi-objective optimiser", "hexapod-gym pareto --optimizer nsga2")),
 ])

@@ -15,7 +15,7 @@ from pathlib import Path
 from optimizers.store import RunStore
 
 from .._validate import INTEGER_LITERAL, parse_real
-from .config import DEFAULT_BUDGET, DEFAULT_EXECUTOR, DEFAULT_POPULATION, SEED_MAX as _SEED_MAX
+from .config import DEFAULT_BUDGET, DEFAULT_EXECUTOR, DEFAULT_POPULATION, MAX_POPULATION, SEED_MAX as _SEED_MAX
 
 __all__ = ["main", "build_parser"]
 
@@ -266,7 +266,8 @@ def _add_run_args(p: argparse.ArgumentParser, *, budget: str, population: str, o
     directory and resume, scenario set, protocol, output.  ``budget``, ``population``: their defaults, as
     help text; ``out``: the default run directory's name between the time and the seed."""
     p.add_argument("--budget", type=_int_in(1), help=f"number of evaluations (default {budget})")
-    p.add_argument("--population", type=_int_in(2), help=f"population / swarm size (default {population})")
+    p.add_argument("--population", type=_int_in(2, MAX_POPULATION),
+                   help=f"population / swarm size, 2…{MAX_POPULATION} (default {population})")
     p.add_argument("--workers", type=_int_in(1), help="parallel evaluations (default: 2; 1 with --executor serial); "
                    "may be changed on --resume")
     p.add_argument("--executor",

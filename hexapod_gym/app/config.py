@@ -11,7 +11,7 @@ from pathlib import Path
 from ..fitness import MAX_MEASURED_CYCLES
 
 __all__ = ["RunConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_EXECUTOR", "PAPER_POPULATION",
-           "PAPER_GENERATIONS", "SEED_MAX"]
+           "PAPER_GENERATIONS", "SEED_MAX", "MAX_POPULATION"]
 
 #: Default budget of ``optimize``: about 10 minutes on a 2-core machine (2 workers, ≈ 0.4 s per
 #: evaluation each including overheads; measured, see the README's performance table).
@@ -24,6 +24,9 @@ DEFAULT_EXECUTOR = "batched"
 DEFAULT_POPULATION = 40
 #: The paper's PSO settings for ``--paper`` (§5.4: 80 × 30 per step).
 PAPER_POPULATION, PAPER_GENERATIONS = 80, 30
+#: The largest population a run takes: 1000 × the paper's largest swarm (120, Table 7), whose arrays
+#: (population × 19 parameters × 8 bytes) stay near 20 MB; 10⁸ would ask NumPy for 15 GB per array.
+MAX_POPULATION = 120_000
 
 
 #: Seeds are those of numpy's generators.
@@ -77,7 +80,7 @@ class RunConfig:
             value = getattr(self, name)
             if value is not None and not (isinstance(value, str) and value):
                 raise ValueError(f"RunConfig.{name} must be a non-empty string or None, got {value!r}")
-        for name, lo, hi in (("budget", 1, None), ("population", 2, None), ("workers", 1, None),
+        for name, lo, hi in (("budget", 1, None), ("population", 2, MAX_POPULATION), ("workers", 1, None),
                              ("seed", 0, SEED_MAX), ("measured_cycles", 1, MAX_MEASURED_CYCLES)):
             value = getattr(self, name)
             if value is None:

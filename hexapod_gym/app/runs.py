@@ -91,9 +91,6 @@ def resolve_config(args: RunConfig) -> dict:
         raise ValueError(f"--budget must be a positive number of evaluations, got {budget}")
     if population < 2:
         raise ValueError(f"--population must be at least 2, got {population}")
-    if args.population is not None and population > budget:
-        raise ValueError(f"--population {population} is larger than the budget of {budget} evaluations: its first "
-                         f"generation would never be complete; give at most {budget}")
     workers = args.workers if args.workers is not None else (1 if executor == "serial" else 2)
     if workers < 1:
         raise ValueError(f"--workers must be at least 1, got {workers}")
