@@ -234,29 +234,31 @@ def test_optuna_sampler_options_are_refused_in_one_line(sampler, options, words)
 
 # ---------------------------------------------------------------------------------------------- tracebacks
 class _SometimesAString(QuadraticProblem):
-    """A user's problem whose objectives are a string for some points (``bad`` chooses which)."""
+    """A user's problem whose objective is ``bad`` (a string, a dict) for some points (``None``: never)."""
 
-    def __init__(self, bad: bool):
+    def __init__(self, bad=None):
         super().__init__(3)
         self.bad = bad
 
     def evaluate(self, x):
         ev = super().evaluate(x)
-        if self.bad and x[0] > 0.5:
-            return Evaluation(ev.fitness, {"quadratic_part": "large"})
+        if self.bad is not None and x[0] > 0.5:
+            return Evaluation(ev.fitness, {"quadratic_part": self.bad})
         return ev
 
     def describe(self):
         return {**super().describe(), "class": "QuadraticProblem"}
 
 
-def test_a_string_objective_is_refused_before_it_is_stored_and_the_store_stays_resumable(tmp_path):
+@pytest.mark.parametrize("bad, words", [("large", "= 'large' (str)"), ({"a": 1}, "= {'a': 1} (dict)")])
+def test_a_string_objective_is_refused_before_it_is_stored_and_the_store_stays_resumable(bad, words, tmp_path):
     path = tmp_path / "run.db"
-    with pytest.raises(ValueError, match="returned objective 'quadratic_part' = 'large' \\(str\\)"):
-        optimizers.minimize(_SometimesAString(True), 16, optimizer="random", options={"popsize": 4}, seed=1,
+    with pytest.raises(ValueError) as info:
+        optimizers.minimize(_SometimesAString(bad), 16, optimizer="random", options={"popsize": 4}, seed=1,
                             store=path, progress=False)
-    result = optimizers.resume(path, _SometimesAString(False), progress=False)
-    reference = optimizers.minimize(_SometimesAString(False), 16, optimizer="random", options={"popsize": 4}, seed=1,
+    assert f"returned objective 'quadratic_part' {words}" in str(info.value)
+    result = optimizers.resume(path, _SometimesAString(), progress=False)
+    reference = optimizers.minimize(_SometimesAString(), 16, optimizer="random", options={"popsize": 4}, seed=1,
                                     progress=False)
     assert result.n_evaluations == 16 and np.array_equal(result.history["fitness"], reference.history["fitness"])
 
