@@ -19,7 +19,7 @@ paper's own evidence:
   [mm] (initial and final structure), ``up40`` the initial structure's progress on 40° uphill;
 * ``t3``: the wall time of one 3-scenario evaluation [s] (median of 3; a longer cycle costs time).
 
-``python benchmarks/paper_conventions.py`` runs every variant (≈ 2 minutes on one core per 10 variants);
+``python benchmarks/paper_conventions.py`` runs every variant;
 ``--quick`` runs the defaults with one measured cycle (the smoke test); ``--variants a,b`` picks some.
 Results: ``benchmarks/results/paper_conventions/study.csv`` and a Markdown table printed and written beside it.
 """
@@ -108,7 +108,7 @@ MODIFIERS: dict[str, tuple[dict, dict, str]] = {
     "rot_nominal": ({}, dict(rotation_reference="nominal"), "f_r about the nominal orientation"),
     "torque_leg": ({}, dict(torque_units="leg"), "f_τ over all 18 leg units"),
     "step1ms": (dict(simulation=dict(timestep=0.001, cycle_period_s=1.05)), {},
-                "SPEC's 1 ms physics step with the 1.05 s cycle chosen on it (not converged: timestep_convergence.py)"),
+                "a 1 ms physics step with the 1.05 s cycle chosen on it (not converged: timestep_convergence.py)"),
 }
 BASES = {"previous": (PREVIOUS, "the model before this study"), "defaults": (DEFAULT_CONSTANTS, "the chosen defaults")}
 

@@ -27,7 +27,10 @@ and ``robot.png`` (:func:`hexapod_gym.render.snapshot`, which renders with the d
 ``hexapod-gym export --paper-optimum --out design/`` is the command.
 
 MuJoCo's viewer opens the file: ``python -m mujoco.viewer --mjcf=design/robot.xml`` (it needs a display;
-the tests load the file with ``mujoco.MjModel.from_xml_path``, which is what the viewer does with it).
+the tests load the file with ``mujoco.MjModel.from_xml_path``, which is what the viewer does with it).  The file
+holds the robot, its motors and their position controllers, but not the gait: the joint targets of every control
+period are computed in Python (:mod:`hexapod_gym.gait`).  Stepped on its own, as the viewer does, every target
+stays 0 and the robot sinks to the ground; ``hexapod-gym render`` shows it walking.
 """
 
 from __future__ import annotations
@@ -219,13 +222,16 @@ def _markdown(sheet, morphology: Morphology, scenario: Scenario) -> str:
         part = part.drop(columns="section").assign(
             value=[v if isinstance(v, str) else f"{v:.6g}" for v in part["value"]])  # 6 digits here, all in the CSV
         lines += [f"## {section}", "", part.to_markdown(index=False, colalign=("left", "right", "left", "left")), ""]
-    lines += ["Open the model: `python -m mujoco.viewer --mjcf=robot.xml`.", ""]
+    lines += ["Open the model: `python -m mujoco.viewer --mjcf=robot.xml`.  It holds no gait (the joint targets of "
+              "each control period are computed in Python), so stepped in the viewer the robot sinks to the ground; "
+              "`hexapod-gym render` shows it walking.", ""]
     return "\n".join(lines)
 
 
 def export_design(morphology, out, *, scenario: Scenario = Scenario(), constants: PhysicalConstants = DEFAULT_CONSTANTS,
-                  picture: bool = True, width: int = 640, height: int = 480) -> ExportedDesign:
-    """Write the design's files into the directory ``out`` (created if needed); see the module docstring."""
+                  picture: bool = True, width: int = 640, height: int = 480, settings=None) -> ExportedDesign:
+    """Write the design's files into the directory ``out`` (created if needed); see the module docstring.
+    ``settings``: the ``EvaluationSettings`` the picture is rendered with (default: ``constants``')."""
     m = Morphology.coerce(morphology)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -241,5 +247,9 @@ def export_design(morphology, out, *, scenario: Scenario = Scenario(), constants
     if picture:
         from .render import save_picture, snapshot
 
-        png = save_picture(out / "robot.png", snapshot(m, scenario, width=width, height=height))
+        if settings is None and constants != DEFAULT_CONSTANTS:
+            from .fitness import EvaluationSettings
+
+            settings = EvaluationSettings(constants=constants)
+        png = save_picture(out / "robot.png", snapshot(m, scenario, width=width, height=height, settings=settings))
     return ExportedDesign(mjcf, csv, md, js, png)

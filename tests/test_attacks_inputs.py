@@ -45,7 +45,7 @@ def _one_line_error(argv, capsys, *words) -> str:
     (["render", "--out", "x.png", "--at", "١"], ("argument --at: must be a decimal number written in ASCII",)),
     (["render", "--out", "x.gif", "--fps", "1_0"], ("argument --fps: must be an integer",)),
     (["evaluate", "--scenario", "slope_deg=٣٠"], ("slope_deg",)),
-    (["evaluate", "--scenario", "slope_deg=0,weight=0"], ("at least one scenario must have a weight > 0",)),
+    (["evaluate", "--scenario", "slope_deg=0,weight=0"], ("give at least one scenario a weight > 0",)),
 ])
 def test_the_command_line_reads_ascii_decimal_literals_only(argv, words, capsys):
     _one_line_error(argv, capsys, *words)

@@ -55,6 +55,7 @@ from ..objectives import flags_text
 from ..plots import pyplot
 from ..render import snapshot
 from ..scenarios import scenario_set
+from ..study import load_study
 from .mo_problem import EQ12_OBJECTIVES, MO_OBJECTIVES, HexapodMOProblem
 from .rundir import (
     STORE_NAME,
@@ -67,15 +68,15 @@ from .rundir import (
     write_config,
 )
 from .runs import RunConfig, resolve_config
+from .study import keep_study, run_study, study_problem
 
 __all__ = ["run_pareto", "write_pareto_outputs", "reference_designs", "evaluate_designs", "DEFAULT_BUDGET",
            "DEFAULT_OPTIMIZER", "REFERENCE_POINT", "TABLE7_COLUMNS"]
 
 #: Default optimiser of ``pareto``.
 DEFAULT_OPTIMIZER = "nsga2"
-#: Default budget, 30 generations of 40: about 10 minutes on 2 cores — the main job's 1200 evaluations of the
-#: same three simulations took 10 min 42 s on 2 quiet cores (README, performance table; the multi-objective
-#: bookkeeping costs milliseconds per generation).
+#: Default budget, 30 generations of 40: the main job's budget on the same three simulations per evaluation, so
+#: both runs cost about the same (the multi-objective bookkeeping costs milliseconds per generation).
 DEFAULT_BUDGET = 1200
 #: Hypervolume reference point per objective, relative to the initial structure (module docstring).
 REFERENCE_POINT = 1.1
@@ -84,12 +85,13 @@ TABLE7_COLUMNS = ("all_80x30", "all_120x40", "two_step_first_80x30", "two_step_f
                   "two_step_second_80x30", "two_step_second_120x40")
 
 
-def _config(args) -> dict:
+def _config(args, study=None) -> dict:
     asked = RunConfig(optimizer=args.optimizer or DEFAULT_OPTIMIZER,
                       budget=args.budget if args.budget is not None else DEFAULT_BUDGET,
                       population=args.population, workers=args.workers, executor=args.executor, seed=args.seed,
-                      scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles)
-    config = resolve_config(asked)  # validates optimiser, budget, population, workers, executor, scenarios
+                      scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles,
+                      study=getattr(args, "study", None))
+    config = resolve_config(asked, study)  # validates optimiser, budget, population, workers, executor, scenarios
     objectives = list(args.objective or EQ12_OBJECTIVES)
     if not _valid_objectives(objectives):
         raise ValueError(f"--objective: give two or more distinct names of {', '.join(MO_OBJECTIVES)}; "
@@ -113,17 +115,21 @@ def run_pareto(args) -> dict:
         run_dir = Path(args.resume)
         config = resume_config(run_dir, given, args.executor, args.workers)
         _check_objectives(run_dir, config)
-        problem = _problem(config)
+        study = run_study(run_dir, config, getattr(args, "study", None))
+        problem = _problem(config, study)
         created = False
     else:
-        config = _config(args)
-        problem = _problem(config)
+        study = load_study(args.study) if getattr(args, "study", None) else None
+        config = _config(args, study)
+        problem = _problem(config, study)
         run_dir = Path(args.out) if args.out else default_run_dir(f"pareto-{config['optimizer']}", config["seed"])
         if (run_dir / STORE_NAME).exists():
             raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
         created = not run_dir.exists()
         run_dir.mkdir(parents=True, exist_ok=True)
         write_config(run_dir, config, new=True)  # claims the directory: a second start with it writes nothing
+        if study is not None:
+            keep_study(run_dir, study)
     store_existed = (run_dir / STORE_NAME).exists()
     # a resume's new executor/workers go into config.json only once the store has been opened for writing
     record_config = config_writer(run_dir, config) if args.resume else None
@@ -144,7 +150,9 @@ def run_pareto(args) -> dict:
     return write_pareto_outputs(run_dir, problem, result, config, result.wall_time_s, figures=not args.no_figures)
 
 
-def _problem(config: dict) -> HexapodMOProblem:
+def _problem(config: dict, study=None) -> HexapodMOProblem:
+    if study is not None:
+        return study_problem(study, config.get("measured_cycles"), HexapodMOProblem, objectives=config["objectives"])
     return HexapodMOProblem(scenario_set(config["scenarios"]),
                             EvaluationSettings(measured_cycles=config.get("measured_cycles")),
                             objectives=config["objectives"])
@@ -205,6 +213,7 @@ def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time
         history.to_parquet(run_dir / "history.parquet")
 
     designs = reference_designs(config.get("optimum"))
+    designs["initial"] = problem.morphology(problem.space.x0)  # the initial structure, or a study's start
     reference_values = evaluate_designs(problem, designs, config["executor"], config["workers"])
     scale = reference_values["initial"]  # F_o of the initial structure: every F̂ is relative to it
     F = history[objectives].to_numpy(float)  # NaN where an evaluation failed entirely
@@ -259,6 +268,7 @@ def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time
         "references": references.to_dict(orient="records"),
         "wall_time_s": wall_time_s, "versions": versions(),
         "finished": _dt.datetime.now().isoformat(timespec="seconds"),
+        **({"study": config["study"]} if "study" in config else {}),
     }
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default))
     if figures:
