@@ -442,9 +442,7 @@ def _parse_evaluation(data, constants: PhysicalConstants, start: Morphology) -> 
     try:
         settings = EvaluationSettings(**values, constants=constants, reference_design=reference)
     except ValueError as exc:
-        raise ValueError(f"evaluation: {str(exc).splitlines()[0]}") from None
-    if not any(w > 0 for w in settings.weight_map.values()):
-        raise ValueError("evaluation.weights: every weight is 0; at least one objective must count")
+        raise ValueError(f"evaluation: {str(exc).splitlines()[0]}") from None  # all-zero weights among them
     return settings
 
 
