@@ -67,7 +67,7 @@ from .rundir import (
     versions,
     write_config,
 )
-from .runs import RunConfig, resolve_config
+from .runs import RunConfig, extended_config, resolve_config
 from .study import keep_study, run_study, study_problem
 
 __all__ = ["run_pareto", "write_pareto_outputs", "reference_designs", "evaluate_designs", "DEFAULT_BUDGET",
@@ -106,8 +106,9 @@ def _config(args, study=None) -> dict:
 
 def run_pareto(args) -> dict:
     """Run (or resume) the multi-objective optimisation ``args`` describes; write the run directory."""
+    extend = False
     if args.resume:
-        given = [flag for flag, value in (("--optimizer", args.optimizer), ("--budget", args.budget),
+        given = [flag for flag, value in (("--optimizer", args.optimizer),
                                           ("--population", args.population), ("--seed", args.seed),
                                           ("--scenario", args.scenario or None), ("--cycles", args.cycles),
                                           ("--objective", args.objective or None), ("--optimum", args.optimum),
@@ -116,6 +117,9 @@ def run_pareto(args) -> dict:
         config = resume_config(run_dir, given, args.executor, args.workers)
         _check_objectives(run_dir, config)
         study = run_study(run_dir, config, getattr(args, "study", None))
+        if args.budget is not None and args.budget != config["budget"]:
+            config = extended_config(run_dir, config, args.budget)
+            extend = True
         problem = _problem(config, study)
         created = False
     else:
@@ -136,8 +140,8 @@ def run_pareto(args) -> dict:
     try:
         result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
                           executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
-                          store=run_dir / STORE_NAME, resume=bool(args.resume), progress=not args.quiet,
-                          callback=record_config)
+                          store=run_dir / STORE_NAME, resume=bool(args.resume), extend=extend,
+                          callback=record_config, progress=not args.quiet)
     except Exception as exc:  # a start that failed before its first evaluation leaves nothing, as optimize's
         if not args.resume:
             remove_failed_start(run_dir, created, store_existed)
