@@ -6,8 +6,10 @@ the fitnesses *in ask order* → checkpoint the optimiser's state → ``callback
 follow ask order, the same seed gives the same history bit for bit whatever the executor, the number of
 workers or the order in which evaluations complete.
 
-Resume (``store=path, resume=True``): the stored metadata must match the run (problem description,
-optimiser, options, seed, budget), else a ``ValueError``.  The optimiser is restored from the latest
+Resume (``store=path, resume=True``): the store must prove its integrity (every row's checksum, the
+checkpoint's, the told chain: :mod:`optimizers.store`) and its metadata must match the run (problem
+description, optimiser, options, seed, budget), else a ``StoreError``/``ValueError``; both are checked
+while the store is open read-only, so a refused resume changes no file.  The optimiser is restored from the latest
 checkpoint and asks the next generation again; the asks are checked against the evaluations already
 stored for that generation (bit for bit: a mismatch means a non-deterministic plugin and raises), the
 stored results are reused and only the missing points are evaluated.  So no completed evaluation is lost
@@ -48,6 +50,7 @@ import platform
 import signal
 import threading
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -62,7 +65,7 @@ from .base import MAX_SEED, Optimizer, as_integer
 from .executors import EVALUATION_ERROR, SPAWN_HINT, WORKER_FAILED, WorkersFailedError, make_backend
 from .multiobjective import is_multi_objective, recorded_vector
 from .problem import Problem
-from .store import RunStore, StoredEvaluation, normalise
+from .store import RunStore, StoredEvaluation, StoreError, StoreRecoveryWarning, normalise
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -212,28 +215,29 @@ def _open_store(path, meta: dict, resume: bool, extend: str | None = None) -> tu
     path = Path(path)
     if not (resume and path.exists()):  # resume=True on a missing file starts the run (documented)
         return RunStore.create(path, meta), False, False
-    store = RunStore.open(path, write=True)
-    stored = store.meta
-    diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
-    extending = extend is not None and diffs == ["budget"]
-    if extending:
-        old, new = stored.get("budget"), meta["budget"]
-        problem = None
-        if not (isinstance(old, int) and old < new):
-            problem = f"its budget is {old!r}; an extension needs a larger budget than that, got {new}"
-        elif extend:
-            problem = f"optimizer {meta['optimizer']!r} cannot extend a run: {extend}"
-        if problem:
-            store.close()
-            raise ValueError(f"cannot extend {path} to a budget of {new}: {problem}")
-        return store, True, True
-    if diffs:
-        store.close()
-        detail = "; ".join(f"{k}: stored {stored.get(k)!r}, now {normalise(meta[k])!r}"
-                           for k in diffs if k != "problem")
-        raise ValueError(f"cannot resume {path}: it was written for a different {', '.join(diffs)}"
-                         + (f" ({detail})" if detail else " (problem.describe() differs)"))
-    return store, True, False
+    extending = []
+
+    def same_run(stored: dict) -> None:  # checked while the store is still read-only: a refusal writes nothing
+        diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
+        if extend is not None and diffs == ["budget"]:
+            old, new = stored.get("budget"), meta["budget"]
+            problem = None
+            if not (isinstance(old, int) and old < new):
+                problem = f"its budget is {old!r}; an extension needs a larger budget than that, got {new}"
+            elif extend:
+                problem = f"optimizer {meta['optimizer']!r} cannot extend a run: {extend}"
+            if problem:
+                raise ValueError(f"cannot extend {path} to a budget of {new}: {problem}")
+            extending.append(True)
+            return
+        if diffs:
+            detail = "; ".join(f"{k}: stored {stored.get(k)!r}, now {normalise(meta[k])!r}"
+                               for k in diffs if k != "problem")
+            raise ValueError(f"cannot resume {path}: it was written for a different {', '.join(diffs)}"
+                             + (f" ({detail})" if detail else " (problem.describe() differs)"))
+
+    store = RunStore.open(path, write=True, check=same_run)
+    return store, True, bool(extending)
 
 
 class _Row:
@@ -292,14 +296,24 @@ class _History:
         return pd.DataFrame(data, index=pd.Index([r.eval for r in ordered], name="eval"))
 
 
-def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: int, name: str,
+def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: int, name: str, path,
                   replaying: bool = False) -> None:
+    """The stored evaluations of the generation in flight are what the restored plugin asks again; else a
+    :class:`~optimizers.store.StoreError` (one line, the run cannot be continued exactly)."""
     for i, x in zip(indices, xs):
         if i in records and not (np.array_equal(records[i].x, x) and records[i].generation == generation):
-            raise RuntimeError(f"cannot resume: evaluation {i} in the store is not what {name} asks now "
-                               f"(is the plugin deterministic given its seed?)")
+            raise StoreError(path, f"cannot resume {path}: evaluation {i} in the store is not what {name} asks now "
+                                   f"(is the plugin deterministic given its seed?)")
     if not replaying and any(i >= indices.stop for i in records):
-        raise RuntimeError("cannot resume: the store holds evaluations beyond the generation in flight")
+        raise StoreError(path, f"cannot resume {path}: the store holds evaluations beyond the generation in flight")
+
+
+def _check_objectives(index: int, objectives: Mapping) -> None:
+    """Every objective a number (the history's columns); a string or a dict is refused, naming the evaluation."""
+    for key, value in objectives.items():
+        if not isinstance(key, str) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ValueError(f"the problem's evaluation {index} returned objective {key!r} = {value!r:.60} "
+                             f"({type(value).__name__}); Evaluation.objectives maps names to numbers")
 
 
 def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", options: Mapping[str, Any] | None = None,
@@ -344,7 +358,16 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         # (the same test as multiprocessing's own "bootstrapping phase" error), before any work
         raise WorkersFailedError(f"minimize was called while a worker process imported the main script: {SPAWN_HINT}")
     name, make = _resolve(optimizer)
+    if options is not None and not isinstance(options, Mapping):
+        raise TypeError(f"options must be a mapping of the plugin's option names to values, got "
+                        f"{type(options).__name__}")
     options = dict(options or {})
+    twice = [k for k in ("seed", "budget") if k in options]
+    if twice:
+        raise ValueError(f"{', '.join(twice)} given in options: they are minimize's own arguments "
+                         f"({', '.join(f'{k}=' for k in twice)}), set once")
+    if not isinstance(progress, (bool, np.bool_)):
+        raise ValueError(f"progress must be True or False, got {type(progress).__name__} {progress!r}")
     space = problem.space
     seed = as_integer("seed", seed, 0, MAX_SEED)
     as_integer("n_workers", n_workers, 1)
@@ -406,7 +429,7 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                 indices = range(n_told, n_told + len(xs))
                 replaying = indices.stop < replay_end
                 if verify:  # the first generation after a resume: reuse what the store already has
-                    _check_stored(records, indices, xs, generation, name, replaying)
+                    _check_stored(records, indices, xs, generation, name, store, replaying)
                     verify = replaying
                 missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
                 if extending and missing and len(missing) < len(xs) and indices.start < told_end:
@@ -424,6 +447,7 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
                 for outcome in backend.run_batches(missing):
                     ev = outcome.evaluation
                     objectives = dict(ev.objectives)
+                    _check_objectives(outcome.index, objectives)  # before it is stored: the store stays resumable
                     if vector_names and ev.values:  # the objective vector, by name (so the store keeps it)
                         if len(ev.values) != len(vector_names):
                             raise ValueError(f"the problem returned {len(ev.values)} objective values for "
@@ -480,10 +504,9 @@ def resume(path: str | Path, problem: Problem, *, optimizer=None, **kwargs) -> R
     ``optimizer`` is needed only when the run used a factory that is not registered under its name;
     ``kwargs`` go to :func:`minimize` (``executor``, ``n_workers``, ``callback``, ``progress``).
     """
-    store = RunStore.open(path, write=True)  # reports what a crash lost, once, and records it
-    try:
-        meta = store.meta
-    finally:
-        store.close()
+    with warnings.catch_warnings():  # what a crash lost is reported (and recorded) once, by minimize's open
+        warnings.simplefilter("ignore", StoreRecoveryWarning)
+        with RunStore.open(path) as store:  # read-only: a resume that is refused writes nothing
+            meta = store.meta
     return minimize(problem, meta["budget"], optimizer=optimizer or meta["optimizer"], options=meta["options"],
                     seed=meta["seed"], store=path, resume=True, **kwargs)

@@ -32,14 +32,13 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from optimizers import minimize
-from optimizers.executors import make_backend
+from optimizers.executors import SchedulerLostError, make_backend
 from optimizers.multiobjective import (
     dominates,
     hypervolume,
@@ -60,8 +59,10 @@ from ..study import load_study
 from .mo_problem import EQ12_OBJECTIVES, MO_OBJECTIVES, HexapodMOProblem
 from .rundir import (
     STORE_NAME,
+    config_writer,
     default_run_dir,
     json_default,
+    remove_failed_start,
     resume_config,
     versions,
     write_config,
@@ -92,8 +93,7 @@ def _config(args, study=None) -> dict:
                       study=getattr(args, "study", None))
     config = resolve_config(asked, study)  # validates optimiser, budget, population, workers, executor, scenarios
     objectives = list(args.objective or EQ12_OBJECTIVES)
-    bad = [o for o in objectives if o not in MO_OBJECTIVES]
-    if bad or len(objectives) < 2 or len(set(objectives)) != len(objectives):
+    if not _valid_objectives(objectives):
         raise ValueError(f"--objective: give two or more distinct names of {', '.join(MO_OBJECTIVES)}; "
                          f"got {objectives}")
     optimum = None
@@ -106,7 +106,7 @@ def _config(args, study=None) -> dict:
 
 def run_pareto(args) -> dict:
     """Run (or resume) the multi-objective optimisation ``args`` describes; write the run directory."""
-    extend, callback = False, None
+    extend = False
     if args.resume:
         given = [flag for flag, value in (("--optimizer", args.optimizer),
                                           ("--population", args.population), ("--seed", args.seed),
@@ -115,35 +115,68 @@ def run_pareto(args) -> dict:
                                           ("--out", args.out)) if value is not None]
         run_dir = Path(args.resume)
         config = resume_config(run_dir, given, args.executor, args.workers)
+        _check_objectives(run_dir, config)
         study = run_study(run_dir, config, getattr(args, "study", None))
         if args.budget is not None and args.budget != config["budget"]:
-            config, callback = extended_config(run_dir, config, args.budget)
+            config = extended_config(run_dir, config, args.budget)
             extend = True
+        problem = _problem(config, study)
+        created = False
     else:
         study = load_study(args.study) if getattr(args, "study", None) else None
         config = _config(args, study)
+        problem = _problem(config, study)
         run_dir = Path(args.out) if args.out else default_run_dir(f"pareto-{config['optimizer']}", config["seed"])
         if (run_dir / STORE_NAME).exists():
             raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
+        created = not run_dir.exists()
         run_dir.mkdir(parents=True, exist_ok=True)
-        write_config(run_dir, config)
+        write_config(run_dir, config, new=True)  # claims the directory: a second start with it writes nothing
         if study is not None:
             keep_study(run_dir, study)
+    store_existed = (run_dir / STORE_NAME).exists()
+    # a resume's new executor/workers go into config.json only once the store has been opened for writing
+    record_config = config_writer(run_dir, config) if args.resume else None
+    try:
+        result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
+                          executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
+                          store=run_dir / STORE_NAME, resume=bool(args.resume), extend=extend,
+                          callback=record_config, progress=not args.quiet)
+    except Exception as exc:  # a start that failed before its first evaluation leaves nothing, as optimize's
+        if not args.resume:
+            remove_failed_start(run_dir, created, store_existed)
+        if isinstance(exc, SchedulerLostError) and (run_dir / STORE_NAME).exists():
+            raise SchedulerLostError(f"{exc}: hexapod-gym pareto --resume {run_dir} --executor processes") from None
+        raise
+    if record_config is not None:
+        record_config(None)  # a resume of a complete run: no generation ran, the store was checked
+    # the run's time over all its sessions (the store keeps the earlier sessions'), as optimize's summary
+    return write_pareto_outputs(run_dir, problem, result, config, result.wall_time_s, figures=not args.no_figures)
 
+
+def _problem(config: dict, study=None) -> HexapodMOProblem:
     if study is not None:
-        problem = study_problem(study, config.get("measured_cycles"), HexapodMOProblem,
-                                objectives=config["objectives"])
-    else:
-        problem = HexapodMOProblem(scenario_set(config["scenarios"]),
-                                   EvaluationSettings(measured_cycles=config.get("measured_cycles")),
-                                   objectives=config["objectives"])
-    t0 = time.perf_counter()
-    result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
-                      executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
-                      store=run_dir / STORE_NAME, resume=bool(args.resume), extend=extend, callback=callback,
-                      progress=not args.quiet)
-    return write_pareto_outputs(run_dir, problem, result, config, time.perf_counter() - t0,
-                                figures=not args.no_figures)
+        return study_problem(study, config.get("measured_cycles"), HexapodMOProblem, objectives=config["objectives"])
+    return HexapodMOProblem(scenario_set(config["scenarios"]),
+                            EvaluationSettings(measured_cycles=config.get("measured_cycles")),
+                            objectives=config["objectives"])
+
+
+def _valid_objectives(objectives: list) -> bool:
+    """Two or more distinct names of :data:`MO_OBJECTIVES`."""
+    return (len(objectives) >= 2 and all(isinstance(o, str) and o in MO_OBJECTIVES for o in objectives)
+            and len(set(objectives)) == len(objectives))
+
+
+def _check_objectives(run_dir: Path, config: dict) -> None:
+    """A pareto run's config.json names its objectives; an optimize run's does not (a one-line error)."""
+    objectives = config.get("objectives")
+    if objectives is None:
+        raise ValueError(f"{run_dir / 'config.json'} names no 'objectives': {run_dir} is not a pareto run "
+                         f"(an optimize run continues with hexapod-gym optimize --resume {run_dir})")
+    if not (isinstance(objectives, list) and _valid_objectives(objectives)):
+        raise ValueError(f"{run_dir / 'config.json'}: 'objectives' must list two or more distinct names of "
+                         f"{', '.join(MO_OBJECTIVES)}, got {objectives!r}")
 
 
 def reference_designs(optimum=None) -> dict[str, Morphology]:

@@ -25,7 +25,8 @@ import warnings
 from pathlib import Path
 
 from optimizers import minimize, registry
-from optimizers.executors import check_executor
+from optimizers.executors import SchedulerLostError, check_executor
+from optimizers.multiobjective import is_multi_objective
 from optimizers.two_step import phase_of
 
 from .. import plots
@@ -48,6 +49,7 @@ from .problem import HexapodProblem
 from .rundir import (
     RESUME_MAY_CHANGE,
     STORE_NAME,
+    config_writer,
     default_run_dir,
     json_default,
     read_config,
@@ -144,7 +146,7 @@ def run_optimization(args: RunConfig) -> dict:
         args = RunConfig.from_args(args)
     if not isinstance(args, RunConfig):
         raise ValueError(f"run_optimization takes a RunConfig, got {type(args).__name__} {args!r:.80}")
-    extend, callback = False, None
+    extend = False
     if args.resume:
         given = [flag for flag, value in (("--optimizer", args.optimizer), ("--inner", args.inner),
                                           ("--population", args.population),
@@ -155,13 +157,14 @@ def run_optimization(args: RunConfig) -> dict:
         config = resume_config(run_dir, given, args.executor, args.workers)
         study = run_study(run_dir, config, args.study)
         if args.budget is not None and args.budget != config["budget"]:
-            config, callback = extended_config(run_dir, config, args.budget)
+            config = extended_config(run_dir, config, args.budget)
             extend = True
         problem = _problem(config, study)
         created = False
     else:
         study = load_study(args.study) if args.study is not None else None
         config = resolve_config(args, study)
+        _refuse_multi_objective(config)
         problem = _problem(config, study)
         _check_optimizer_options(config, problem)
         run_dir = Path(args.out) if args.out else default_run_dir(config["optimizer"], config["seed"])
@@ -169,32 +172,51 @@ def run_optimization(args: RunConfig) -> dict:
             raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
         created = not run_dir.exists()
         run_dir.mkdir(parents=True, exist_ok=True)
-        write_config(run_dir, config)
+        write_config(run_dir, config, new=True)  # claims the directory: a second start with it writes nothing
         if study is not None:
             keep_study(run_dir, study)
         # first, before the work: the directory is what --resume needs if the run is interrupted
         print(f"run directory: {run_dir}  (continue an interrupted run with --resume {run_dir})", file=sys.stderr,
               flush=True)
+    store_existed = (run_dir / STORE_NAME).exists()
+    # a resume's new executor/workers go into config.json only once the store has been opened for writing
+    record_config = config_writer(run_dir, config) if args.resume else None
     try:
         result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
                           executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
-                          store=run_dir / STORE_NAME, resume=bool(args.resume), extend=extend, callback=callback,
-                          progress=not args.quiet)
+                          store=run_dir / STORE_NAME, resume=bool(args.resume), extend=extend,
+                          callback=record_config, progress=not args.quiet)
     except FileExistsError as exc:  # the store's own wording is the API's (resume=True)
         raise ValueError(f"{run_dir} already holds a run store; continue it with --resume {run_dir}") from exc
-    except Exception:
+    except Exception as exc:
         if not args.resume:
-            remove_failed_start(run_dir, created)
+            remove_failed_start(run_dir, created, store_existed)
+        if isinstance(exc, SchedulerLostError) and (run_dir / STORE_NAME).exists():
+            raise SchedulerLostError(f"{exc}: hexapod-gym optimize --resume {run_dir} --executor processes") from None
         raise
+    if record_config is not None:
+        record_config(None)  # a resume of a complete run: no generation ran, the store was checked
     summary = write_run_outputs(run_dir, problem, result, config, result.wall_time_s,
                                 figures=args.figures, say=lambda t: _say(args, t))
     return summary
 
 
+def _refuse_multi_objective(config: dict) -> None:
+    """``optimize`` minimises one fitness (Eq. 13): a multi-objective optimiser, or one as two-step's inner
+    optimiser, is refused before anything is simulated or written (``hexapod-gym pareto`` runs those)."""
+    if is_multi_objective(registry.factory(config["optimizer"])):
+        raise ValueError(f"--optimizer {config['optimizer']} is a multi-objective optimiser and optimize minimises "
+                         f"one fitness; run it with hexapod-gym pareto --optimizer {config['optimizer']}")
+    inner = config["options"].get("inner") if config["optimizer"] == "two-step" else None
+    if inner is not None and is_multi_objective(registry.factory(inner)):
+        raise ValueError(f"--inner {inner} is a multi-objective optimiser; two-step's inner optimiser minimises "
+                         f"one fitness (pso, cmaes, ga, random, ng:<name>; hexapod-gym pareto runs {inner})")
+
+
 def extended_config(run_dir: Path, config: dict, budget: int):
     """``--resume RUN --budget N``: the run's config with the larger budget, once the optimiser allows it (its
-    ``budget_dependence`` is empty), and the ``minimize`` callback that writes it into config.json after the
-    store has been opened and the first generation replayed (a refused extension changes nothing)."""
+    ``budget_dependence`` is empty); :func:`~hexapod_gym.app.rundir.config_writer` writes it into config.json
+    after the store has been opened and the first generation replayed (a refused extension changes nothing)."""
     if budget <= config["budget"]:
         raise ValueError(f"--budget {budget} with --resume extends a run to a larger budget; {run_dir} has a budget "
                          f"of {config['budget']} already")
@@ -203,15 +225,7 @@ def extended_config(run_dir: Path, config: dict, budget: int):
     if reason:
         raise ValueError(f"--budget cannot extend {run_dir}: optimizer {config['optimizer']!r} cannot continue a run "
                          f"to a larger budget: {reason}")
-    config = {**config, "budget": int(budget)}
-    written = []
-
-    def write_once(info) -> None:
-        if not written:
-            write_config(run_dir, config)
-            written.append(True)
-
-    return config, write_once
+    return {**config, "budget": int(budget)}
 
 
 def _check_optimizer_options(config: dict, problem) -> None:
