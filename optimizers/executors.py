@@ -62,6 +62,7 @@ and tells in ask order, so results never depend on the backend.  Faults:
 
 from __future__ import annotations
 
+import asyncio
 import concurrent.futures as cf
 import logging
 import multiprocessing
@@ -69,6 +70,7 @@ import multiprocessing.connection
 import os
 import pickle
 import signal
+import socket
 import threading
 import time
 import traceback
@@ -88,7 +90,7 @@ from .problem import PENALTY_FITNESS, Evaluation, Problem
 __all__ = ["Outcome", "Backend", "SerialBackend", "BatchedBackend", "ProcessBackend", "ExecutorBackend",
            "DaskBackend", "attempt_evaluation", "attempt_evaluations", "make_backend",
            "check_executor", "warm_up",
-           "WorkersFailedError", "SPAWN_HINT"]
+           "WorkersFailedError", "SchedulerLostError", "SPAWN_HINT"]
 
 #: The usual cause of worker processes that cannot start, said where they fail.
 SPAWN_HINT = ("with the 'spawn' start method each worker imports the main script again, so a script that "
@@ -97,6 +99,22 @@ SPAWN_HINT = ("with the 'spawn' start method each worker imports the main script
 
 class WorkersFailedError(RuntimeError):
     """The workers cannot evaluate at all (they die before starting, or every first evaluation fails)."""
+
+
+class SchedulerLostError(ConnectionError):
+    """The Dask scheduler stopped answering during a run (it died, or the network went): one line; the
+    evaluations completed before are stored, so the run can be resumed (on another executor, too)."""
+
+
+class _NoLostSchedulerTracebacks(logging.Filter):
+    """Drops the Dask client's logged tracebacks of a lost connection (its reconnect attempts): the loss is
+    reported once, as a :class:`SchedulerLostError`."""
+
+    def filter(self, record):
+        kind = record.exc_info[0] if record.exc_info else None
+        return not (kind is not None and issubclass(kind, (OSError, TimeoutError, cf.CancelledError,
+                                                           asyncio.CancelledError)))
+
 
 WORKER_FAILED = "worker_failed"
 EVALUATION_ERROR = "evaluation_error"
@@ -476,7 +494,28 @@ class DaskBackend(_FuturesBackend):
         super().__init__(problem)
         self.client, self.cluster, self._owns_client = client, cluster, owns_client
         self.n_workers = max(1, sum(client.nthreads().values()))
+        self._quiet = _NoLostSchedulerTracebacks()
+        logging.getLogger("distributed.client").addFilter(self._quiet)
         self._scatter()
+
+    def _lost(self, exc: BaseException) -> SchedulerLostError | None:
+        """The scheduler's loss, in one line, if ``exc`` is one (a cancelled future, a closed connection)."""
+        if not isinstance(exc, (OSError, TimeoutError, cf.CancelledError)):
+            return None
+        address = getattr(self.client.scheduler, "address", None) or "(unknown address)"
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        return SchedulerLostError(f"the Dask scheduler at {address} stopped answering ({type(exc).__name__}: "
+                                  f"{reason}); the evaluations completed before are stored, resume the run to "
+                                  f"continue it (on another executor if the scheduler is gone)")
+
+    def _result(self, future):
+        try:
+            return super()._result(future)
+        except Exception as exc:
+            lost = self._lost(exc)
+            if lost is not None:
+                raise lost from None
+            raise
 
     def _scatter(self) -> None:
         # One copy of the problem per worker, kept there: every task on a worker gets the same object, so
@@ -500,7 +539,13 @@ class DaskBackend(_FuturesBackend):
     def _wait_first(self, futures):
         from distributed import wait
 
-        return wait(futures, return_when="FIRST_COMPLETED").done
+        try:
+            return wait(futures, return_when="FIRST_COMPLETED").done
+        except Exception as exc:
+            lost = self._lost(exc)
+            if lost is not None:
+                raise lost from None
+            raise
 
     def _is_worker_death(self, exc):
         from distributed import KilledWorker
@@ -511,10 +556,13 @@ class DaskBackend(_FuturesBackend):
         self._scatter()  # the dead worker's copy is gone; make sure every worker (and its restart) has one
 
     def close(self, cancel=False):
-        if self._owns_client:
-            self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        try:
+            if self._owns_client:
+                self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        finally:
+            logging.getLogger("distributed.client").removeFilter(self._quiet)
 
 
 def _local_dask(problem: Problem, n_workers: int) -> DaskBackend:
@@ -598,16 +646,60 @@ def make_backend(executor, n_workers: int, problem: Problem) -> Backend:
 
             address = "tcp://" + _scheduler_address(executor)
             try:
+                _expect_dask_handshake(_scheduler_address(executor), executor)
                 client = Client(address, timeout="10s")
-            except (OSError, TimeoutError) as exc:
-                raise ConnectionError(f"executor {executor!r}: no Dask scheduler answers at {address} ({exc})") from exc
-            return DaskBackend(problem, client, owns_client=True)
+            except _NoScheduler:
+                raise
+            except Exception as exc:  # nothing listens (OSError, TimeoutError), or another server answers: its
+                # bytes read as a Dask message fail anyhow (a NumPy MemoryError for a "length" of gigabytes, ...)
+                raise ConnectionError(f"executor {executor!r}: no Dask scheduler answers at {address} "
+                                      f"({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})"
+                                      ) from exc
+            try:
+                return DaskBackend(problem, client, owns_client=True)
+            except Exception as exc:
+                client.close()
+                raise ConnectionError(f"executor {executor!r}: the Dask scheduler at {address} does not serve "
+                                      f"this run ({type(exc).__name__}: {exc})") from exc
     elif isinstance(executor, cf.Executor):
         return ExecutorBackend(problem, executor, n_workers)
     elif type(executor).__module__.split(".")[0] == "distributed" and type(executor).__name__ == "Client":
         return DaskBackend(problem, executor)
     raise ValueError(f"executor must be None, {_EXECUTOR_NAMES}, a concurrent.futures.Executor or a "
                      f"distributed.Client, got {executor!r}")
+
+
+class _NoScheduler(ConnectionError):
+    """A server answers at the address, but it is not a Dask scheduler (the message says why)."""
+
+
+#: How long a scheduler may take to greet a new connection [s] (a live one does within milliseconds).
+_HANDSHAKE_TIMEOUT_S = 5.0
+
+
+def _expect_dask_handshake(host_port: str, executor: str) -> None:
+    """Connect to ``host_port`` and read the greeting a Dask scheduler sends first: one message of Dask's
+    TCP framing (an 8-byte little-endian length, then frames) holding its handshake (``pickle-protocol``).
+    A server of another kind (an HTTP server waits for a request) is told apart before the Dask client
+    reads its bytes as a message and hangs or fails deep inside (a ``ConnectionError``, one line)."""
+    host, _, port = host_port.rpartition(":")
+    where = f"executor {executor!r}: no Dask scheduler answers at tcp://{host_port}"
+    with socket.create_connection((host.strip("[]"), int(port)), timeout=_HANDSHAKE_TIMEOUT_S) as conn:
+        conn.settimeout(_HANDSHAKE_TIMEOUT_S)
+        data = b""
+        try:
+            while len(data) < 8 or len(data) < 8 + int.from_bytes(data[:8], "little"):
+                chunk = conn.recv(65536)
+                if not chunk:
+                    raise _NoScheduler(f"{where} (the server closed the connection without a Dask greeting)")
+                data += chunk
+                if len(data) >= 8 and not 0 < int.from_bytes(data[:8], "little") < 1 << 16:
+                    raise _NoScheduler(f"{where} (the server's first bytes are not a Dask message)")
+        except TimeoutError:
+            raise _NoScheduler(f"{where} (the server sent no Dask greeting within {_HANDSHAKE_TIMEOUT_S:g} s: "
+                                  f"a server of another kind?)") from None
+    if b"pickle-protocol" not in data:
+        raise _NoScheduler(f"{where} (the server's first message is not a Dask handshake)")
 
 
 def _cores() -> int:

@@ -6,8 +6,10 @@ the fitnesses *in ask order* → checkpoint the optimiser's state → ``callback
 follow ask order, the same seed gives the same history bit for bit whatever the executor, the number of
 workers or the order in which evaluations complete.
 
-Resume (``store=path, resume=True``): the stored metadata must match the run (problem description,
-optimiser, options, seed, budget), else a ``ValueError``.  The optimiser is restored from the latest
+Resume (``store=path, resume=True``): the store must prove its integrity (every row's checksum, the
+checkpoint's, the told chain: :mod:`optimizers.store`) and its metadata must match the run (problem
+description, optimiser, options, seed, budget), else a ``StoreError``/``ValueError``; both are checked
+while the store is open read-only, so a refused resume changes no file.  The optimiser is restored from the latest
 checkpoint and asks the next generation again; the asks are checked against the evaluations already
 stored for that generation (bit for bit: a mismatch means a non-deterministic plugin and raises), the
 stored results are reused and only the missing points are evaluated.  So no completed evaluation is lost
@@ -63,7 +65,7 @@ from .base import MAX_SEED, Optimizer, as_integer
 from .executors import EVALUATION_ERROR, SPAWN_HINT, WORKER_FAILED, WorkersFailedError, make_backend
 from .multiobjective import MultiObjectiveOptimizer, is_multi_objective, recorded_vector
 from .problem import Problem
-from .store import RunStore, StoredEvaluation, normalise
+from .store import RunStore, StoredEvaluation, StoreError, StoreRecoveryWarning, normalise
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -239,28 +241,29 @@ def _open_store(path, meta: dict, resume: bool, extend: str | None = None) -> tu
     path = Path(path)
     if not (resume and path.exists()):  # resume=True on a missing file starts the run (documented)
         return RunStore.create(path, meta), False, False
-    store = RunStore.open(path, write=True)
-    stored = store.meta
-    diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
-    extending = extend is not None and diffs == ["budget"]
-    if extending:
-        old, new = stored.get("budget"), meta["budget"]
-        problem = None
-        if not (isinstance(old, int) and old < new):
-            problem = f"its budget is {old!r}; an extension needs a larger budget than that, got {new}"
-        elif extend:
-            problem = f"optimizer {meta['optimizer']!r} cannot extend a run: {extend}"
-        if problem:
-            store.close()
-            raise ValueError(f"cannot extend {path} to a budget of {new}: {problem}")
-        return store, True, True
-    if diffs:
-        store.close()
-        detail = "; ".join(f"{k}: stored {stored.get(k)!r}, now {normalise(meta[k])!r}"
-                           for k in diffs if k != "problem")
-        raise ValueError(f"cannot resume {path}: it was written for a different {', '.join(diffs)}"
-                         + (f" ({detail})" if detail else " (problem.describe() differs)"))
-    return store, True, False
+    extending = []
+
+    def same_run(stored: dict) -> None:  # checked while the store is still read-only: a refusal writes nothing
+        diffs = [k for k in _IDENTITY if stored.get(k) != normalise(meta[k])]
+        if extend is not None and diffs == ["budget"]:
+            old, new = stored.get("budget"), meta["budget"]
+            problem = None
+            if not (isinstance(old, int) and old < new):
+                problem = f"its budget is {old!r}; an extension needs a larger budget than that, got {new}"
+            elif extend:
+                problem = f"optimizer {meta['optimizer']!r} cannot extend a run: {extend}"
+            if problem:
+                raise ValueError(f"cannot extend {path} to a budget of {new}: {problem}")
+            extending.append(True)
+            return
+        if diffs:
+            detail = "; ".join(f"{k}: stored {stored.get(k)!r}, now {normalise(meta[k])!r}"
+                               for k in diffs if k != "problem")
+            raise ValueError(f"cannot resume {path}: it was written for a different {', '.join(diffs)}"
+                             + (f" ({detail})" if detail else " (problem.describe() differs)"))
+
+    store = RunStore.open(path, write=True, check=same_run)
+    return store, True, bool(extending)
 
 
 class _Row:
@@ -319,14 +322,24 @@ class _History:
         return pd.DataFrame(data, index=pd.Index([r.eval for r in ordered], name="eval"))
 
 
-def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: int, name: str,
+def _check_stored(records: Mapping[int, _Row], indices: range, xs, generation: int, name: str, path,
                   replaying: bool = False) -> None:
+    """The stored evaluations of the generation in flight are what the restored plugin asks again; else a
+    :class:`~optimizers.store.StoreError` (one line, the run cannot be continued exactly)."""
     for i, x in zip(indices, xs):
         if i in records and not (np.array_equal(records[i].x, x) and records[i].generation == generation):
-            raise RuntimeError(f"cannot resume: evaluation {i} in the store is not what {name} asks now "
-                               f"(is the plugin deterministic given its seed?)")
+            raise StoreError(path, f"cannot resume {path}: evaluation {i} in the store is not what {name} asks now "
+                                   f"(is the plugin deterministic given its seed?)")
     if not replaying and any(i >= indices.stop for i in records):
-        raise RuntimeError("cannot resume: the store holds evaluations beyond the generation in flight")
+        raise StoreError(path, f"cannot resume {path}: the store holds evaluations beyond the generation in flight")
+
+
+def _check_objectives(index: int, objectives: Mapping) -> None:
+    """Every objective a number (the history's columns); a string or a dict is refused, naming the evaluation."""
+    for key, value in objectives.items():
+        if not isinstance(key, str) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ValueError(f"the problem's evaluation {index} returned objective {key!r} = {value!r:.60} "
+                             f"({type(value).__name__}); Evaluation.objectives maps names to numbers")
 
 
 def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", options: Mapping[str, Any] | None = None,
@@ -375,6 +388,15 @@ def minimize(problem: Problem, budget: int | None = None, *, optimizer="pso", op
         # a spawned worker importing the main script, which calls minimize at its top level: stop at once
         # (the same test as multiprocessing's own "bootstrapping phase" error), before any work
         raise WorkersFailedError(f"minimize was called while a worker process imported the main script: {SPAWN_HINT}")
+    if options is not None and not isinstance(options, Mapping):
+        raise TypeError(f"options must be a mapping of the plugin's option names to values, got "
+                        f"{type(options).__name__}")
+    twice = [k for k in ("seed", "budget") if k in (options or {})]
+    if twice:
+        raise ValueError(f"{', '.join(twice)} given in options: they are minimize's own arguments "
+                         f"({', '.join(f'{k}=' for k in twice)}), set once")
+    if not isinstance(progress, (bool, np.bool_)):
+        raise ValueError(f"progress must be True or False, got {type(progress).__name__} {progress!r}")
     seed = as_integer("seed", seed, 0, MAX_SEED)
     as_integer("n_workers", n_workers, 1)
     if budget is not None:
@@ -471,7 +493,7 @@ class _Run:
         indices = range(self.n_told, self.n_told + len(xs))
         replaying = indices.stop < self.replay_end
         if self.verify:  # the first generation after a resume: reuse what the store already has
-            _check_stored(records, indices, xs, self.generation, self.name, replaying)
+            _check_stored(records, indices, xs, self.generation, self.name, self.store_path, replaying)
             self.verify = replaying
         missing = [(i, x) for i, x in zip(indices, xs) if i not in records]
         if self.extending and missing and len(missing) < len(xs) and indices.start < self.told_end:
@@ -510,6 +532,7 @@ class _Run:
         """Store one outcome (once the probation admits it) and count it in the history and the bar."""
         ev = outcome.evaluation
         objectives = dict(ev.objectives)
+        _check_objectives(outcome.index, objectives)  # before it is stored: the store stays resumable
         if self.vector_names and ev.values:  # the objective vector, by name (so the store keeps it)
             if len(ev.values) != len(self.vector_names):
                 raise ValueError(f"the problem returned {len(ev.values)} objective values for "
@@ -552,10 +575,9 @@ def resume(path: str | Path, problem: Problem, *, optimizer=None, **kwargs) -> R
     ``optimizer`` is needed only when the run used a factory that is not registered under its name;
     ``kwargs`` go to :func:`minimize` (``executor``, ``n_workers``, ``callback``, ``progress``).
     """
-    store = RunStore.open(path, write=True)  # reports what a crash lost, once, and records it
-    try:
-        meta = store.meta
-    finally:
-        store.close()
+    with warnings.catch_warnings():  # what a crash lost is reported (and recorded) once, by minimize's open
+        warnings.simplefilter("ignore", StoreRecoveryWarning)
+        with RunStore.open(path) as store:  # read-only: a resume that is refused writes nothing
+            meta = store.meta
     return minimize(problem, meta["budget"], optimizer=optimizer or meta["optimizer"], options=meta["options"],
                     seed=meta["seed"], store=path, resume=True, **kwargs)

@@ -35,8 +35,7 @@ PYTHON_QUICK = {
     'gym.make("Szabadka3-Uphill30-v0")': 'gym.make("Szabadka3-Uphill30-v0", measured_cycles=1)',
     "evaluate(paper_optimum())": "evaluate(paper_optimum(), settings=EvaluationSettings(measured_cycles=1))",
     "HexapodProblem()": "HexapodProblem(settings=EvaluationSettings(measured_cycles=1))",
-    "RunConfig(budget=120, population=10, seed=1,": "RunConfig(budget=6, population=2, seed=1, measured_cycles=1, "
-                                                     "scenarios=('flat',), quiet=True,",
+    "budget=120, population=20,": "budget=8, population=4, measured_cycles=1, scenarios=('flat',), quiet=True,",
     "threads=2)": "threads=2, measured_cycles=1)",
 }
 
@@ -112,7 +111,7 @@ def test_every_readme_command_and_python_block_runs_in_its_quick_form(tmp_path):
 
 
 def test_the_readme_s_run_from_code_asks_whole_generations_of_every_phase():
-    """The ``RunConfig`` example runs without two-step's short-phase warning: every phase whole generations."""
+    """The ``RunConfig`` example runs whole generations and without a warning (two-step's short phases)."""
     import warnings
 
     from hexapod_gym.app.config import RunConfig
@@ -120,13 +119,16 @@ def test_the_readme_s_run_from_code_asks_whole_generations_of_every_phase():
     from optimizers.minimize import build_optimizer
 
     block = next(b for b in python_blocks(README) if "RunConfig(" in b)
-    call = re.search(r"RunConfig\((.*?)\)\)", block).group(1)
-    kwargs = {k: int(v) for k, v in re.findall(r"(budget|population)=(\d+)", call)}
+    call = re.search(r"RunConfig\((.*?)\)\n", block).group(1)
+    kwargs = dict(re.findall(r"(optimizer)=\"([^\"]+)\"", call))
+    kwargs.update({k: int(v) for k, v in re.findall(r"(budget|population)=(\d+)", call)})
     config = resolve_config(RunConfig(**kwargs))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        _, opt, _ = build_optimizer(_space_only(), config["optimizer"], config["options"], budget=config["budget"])
-    assert all(n % kwargs["population"] == 0 for n in opt.phase_budget.values()), opt.phase_budget
+        _, opt, budget = build_optimizer(_space_only(), config["optimizer"], config["options"],
+                                         budget=config["budget"])
+    phases = getattr(opt, "phase_budget", {"all": budget})
+    assert all(n % config["population"] == 0 for n in phases.values()), phases
 
 
 def _space_only():

@@ -111,7 +111,8 @@ BAD_STUDIES = [
     ("unknown choice", "constants:\n  simulation:\n    integrator: leapfrog\n", "SimulationConstants.integrator"),
     ("out of range (scenario)", "scenarios:\n  - {slope_deg: 60, weight: 1}\n", "scenarios[0]"),
     ("out of range (evaluation)", "evaluation:\n  measured_cycles: 1000\n", "evaluation"),
-    ("all weights zero", "evaluation:\n  weights: {energy: 0}\n", "evaluation.weights"),
+    ("all weights zero", "evaluation:\n  weights: {energy: 0}\n",
+     "evaluation: weights must give at least one objective a weight > 0"),
     ("all scenario weights zero", "scenarios:\n  - {name: flat, weight: 0}\n", "scenarios"),
     ("wrong type (string)", "constants:\n  walking:\n    swing_profile: 3\n", "constants.walking.swing_profile"),
     ("wrong type (integer)", "constants:\n  simulation:\n    warmup_cycles: 1.5\n",
@@ -142,11 +143,13 @@ def test_a_bad_study_file_is_a_one_line_error_exit_2_and_writes_nothing(tmp_path
 
 
 @pytest.mark.parametrize("command", [["evaluate"], ["validate", "--quick"], ["render", "--out", "x.png"],
-                                     ["export", "--out", "exported"]])
+                                     ["export", "--out", "exported"], ["pareto", "--out", "run"],
+                                     ["study", "check"]])
 def test_every_command_refuses_a_bad_study_file_the_same_way(tmp_path, capsys, monkeypatch, command):
     monkeypatch.chdir(tmp_path)
     study = _write(tmp_path, "constants:\n  motor:\n    gear_ration: 100\n")
-    assert main([command[0], "--study", str(study), *command[1:]]) == 2
+    argv = [*command, str(study)] if command[0] == "study" else [command[0], "--study", str(study), *command[1:]]
+    assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "constants.motor.gear_ration: unknown key" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["study.yaml"]

@@ -112,16 +112,15 @@ def test_a_refused_reset_leaves_every_sub_env_as_it_was():
     assert obs.shape == (3, 67) and all(env.simulation.periods_run == 1 for env in venv.envs)
 
 
-@pytest.mark.parametrize("seed, match", [(True, "seed must be None, a non-negative integer"),
-                                         (1.5, "seed must be None, a non-negative integer"),
-                                         ("7", "seed must be None, a non-negative integer"),
-                                         ([1, 2], "seed must be .* got 2 seeds"),
-                                         ([1, None, 2.0], r"seed\[2\] must be None or a non-negative integer"),
-                                         ([0, -1, 2], r"seed\[1\] must be None or a non-negative integer"),
-                                         (-3, "seed must be None, a non-negative integer")])
-def test_bad_seeds_are_refused_naming_seed(seed, match):
+@pytest.mark.parametrize("seed, error, match", [
+    (True, TypeError, "seed must be None, an int or a list"), (1.5, TypeError, "seed must be None, an int or a list"),
+    ("7", TypeError, "seed must be None, an int or a list"), ([1, 2], ValueError, "seed must be .* got 2 seeds"),
+    ([1, None, 2.0], TypeError, r"seed\[2\] must be None or a non-negative integer"),
+    ([0, -1, 2], ValueError, r"seed\[1\] must be None or a non-negative integer"),
+    (-3, ValueError, "seed must be None, an int or a list")])
+def test_bad_seeds_are_refused_naming_seed(seed, error, match):
     venv = SzabadkaVectorEnv(3, measured_cycles=1)
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(error, match=match):
         venv.reset(seed=seed)
     for env in venv.envs:  # nothing was built
         with pytest.raises(gym.error.ResetNeeded):

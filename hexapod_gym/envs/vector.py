@@ -205,23 +205,28 @@ class SzabadkaVectorEnv(VectorEnv):
 
 def _seeds(seed, n: int) -> list[int | None]:
     """Each sub-env's seed from ``reset``'s ``seed``: ``None``, an int (sub-env ``i`` gets ``seed + i``) or a list
-    of ``n`` ints or ``None``s; seeds are non-negative integers (numpy's generators take no other)."""
-    def whole(value) -> bool:
-        return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)) and value >= 0
+    of ``n`` ints or ``None``s; seeds are non-negative integers (numpy's generators take no other).  A seed of
+    another type is a ``TypeError``, a negative one or a list of another length a ``ValueError``."""
+    def integer(value) -> bool:
+        return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
-    what = f"None, a non-negative integer or a list of num_envs={n} of them (or None)"
+    what = f"None, an int or a list of num_envs={n} seeds (each a non-negative integer or None)"
     if seed is None:
         return [None] * n
-    if whole(seed):
+    if integer(seed):
+        if seed < 0:
+            raise ValueError(f"seed must be {what}, got {seed!r}")
         return [int(seed) + i for i in range(n)]
-    if isinstance(seed, (str, bytes, dict)) or not hasattr(seed, "__len__"):
-        raise ValueError(f"seed must be {what}, got {type(seed).__name__} {seed!r}")
+    if not isinstance(seed, (list, tuple)):
+        raise TypeError(f"seed must be {what}, got {type(seed).__name__} {seed!r:.60}")
     seeds = list(seed)
     if len(seeds) != n:
         raise ValueError(f"seed must be {what}, got {len(seeds)} seeds")
     for i, s in enumerate(seeds):
-        if s is not None and not whole(s):
-            raise ValueError(f"seed[{i}] must be None or a non-negative integer, got {type(s).__name__} {s!r}")
+        if s is not None and not integer(s):
+            raise TypeError(f"seed[{i}] must be None or a non-negative integer, got {type(s).__name__} {s!r:.60}")
+        if s is not None and s < 0:
+            raise ValueError(f"seed[{i}] must be None or a non-negative integer, got {s!r}")
     return [None if s is None else int(s) for s in seeds]
 
 

@@ -30,8 +30,9 @@ from collections.abc import Sequence
 import numpy as np
 from pymoo.core.problem import Problem as _PymooBase
 
-from ..executors import make_backend
+from ..executors import check_executor, make_backend
 from ..problem import Evaluation, Problem
+from ._points import check_point
 
 __all__ = ["PymooProblem"]
 
@@ -45,6 +46,7 @@ class PymooProblem(_PymooBase):
         self.objectives = None if objectives is None else tuple(objectives)
         if self.objectives is not None and not self.objectives:
             raise ValueError("objectives must name at least one key of Evaluation.objectives, or be None")
+        check_executor(executor, n_workers)  # "bogus", n_workers=0 or 2.0: refused here, not at the first batch
         self.executor, self.n_workers = executor, n_workers
         self._backend = None
         self.evaluations = 0
@@ -61,6 +63,16 @@ class PymooProblem(_PymooBase):
             raise ValueError(f"objective(s) {', '.join(map(repr, missing))} not in the evaluation; "
                              f"available: fitness, {', '.join(ev.objectives)}")
         return [float(ev.objectives[k]) for k in self.objectives]
+
+    def evaluate(self, X, *args, **kwargs):
+        """pymoo's ``evaluate``, after every point of ``X`` (one point, or ``n × d``) is checked: type, shape,
+        finiteness and box (a ``TypeError``/``ValueError`` naming ``X[i]``; nothing is evaluated)."""
+        if isinstance(X, (str, bytes)) or np.ndim(X) not in (1, 2):
+            raise TypeError(f"X must be a population of points (n × {self.problem.space.dim}) or one point, "
+                            f"got {type(X).__name__} {X!r:.60}")
+        for i, x in enumerate(np.atleast_2d(np.asarray(X, dtype=object) if np.ndim(X) else X)):
+            check_point(self.problem.space, np.asarray(list(x)), f"X[{i}]")
+        return super().evaluate(X, *args, **kwargs)
 
     def _evaluate(self, X, out, *args, **kwargs):
         X = np.atleast_2d(np.asarray(X, float))
