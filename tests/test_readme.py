@@ -128,7 +128,7 @@ def test_the_readme_s_run_from_code_asks_whole_generations_of_every_phase():
         _, opt, budget = build_optimizer(_space_only(), config["optimizer"], config["options"],
                                          budget=config["budget"])
     phases = getattr(opt, "phase_budget", {"all": budget})
-    assert all(n % config["population"] == 0 for n in phases.values()), phases
+    assert all(n % kwargs["population"] == 0 for n in phases.values()), phases
 
 
 def _space_only():
