@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sqlite3
+import time
 
 import pandas as pd
 import pytest
@@ -60,31 +61,35 @@ def test_pareto_writes_the_front_the_hypervolume_and_the_references(tmp_path, ca
 def test_pareto_resume_finishes_an_interrupted_run_without_repeating_an_evaluation(tmp_path, monkeypatch, capsys):
     from hexapod_gym.app.mo_problem import HexapodMOProblem
 
-    evaluate, calls = HexapodMOProblem.evaluate, []
+    batch, calls = HexapodMOProblem.evaluate_batch, []
 
-    def interrupted(self, x):
-        if len(calls) == 3:
+    def interrupted(self, points, *, threads=1):  # Ctrl-C in the second generation (a batch of 4)
+        if calls:
             raise KeyboardInterrupt
-        calls.append(1)
-        return evaluate(self, x)
+        calls.extend(points)
+        time.sleep(3.0)  # a first session of 3 s at least: the summary's wall time must count it
+        return batch(self, points, threads=threads)
 
     run = tmp_path / "run"
     argv = ["pareto", *TINY, "--no-figures", "--out", str(run)]
     monkeypatch.setattr(HexapodMOProblem, "warm_up", lambda self: None)  # only the run's evaluations are counted
-    monkeypatch.setattr(HexapodMOProblem, "evaluate", interrupted)
+    monkeypatch.setattr(HexapodMOProblem, "evaluate_batch", interrupted)
     assert main(argv) == 130
     with sqlite3.connect(run / "store.sqlite") as con:
-        assert con.execute("select count(*) from evaluations").fetchone()[0] == 3
+        assert con.execute("select count(*) from evaluations").fetchone()[0] == 4
     assert main(["pareto", "--resume", str(run), "--seed", "20"]) == 2  # --resume takes the run's config
     assert "--seed cannot be given with it (only --executor and --workers may" in capsys.readouterr().err
     calls.clear()
-    monkeypatch.setattr(HexapodMOProblem, "evaluate", lambda self, x: (calls.append(1), evaluate(self, x))[1])
+    monkeypatch.setattr(HexapodMOProblem, "evaluate_batch",
+                        lambda self, points, threads=1: (calls.extend(points), batch(self, points, threads=threads))[1])
     # where the evaluations run may change on --resume (as for optimize), and the config records it
     assert main(["pareto", "--resume", str(run), "--executor", "batched", "--workers", "2", "--quiet",
                  "--no-figures"]) == 0
     config = json.loads((run / "config.json").read_text())
     assert (config["executor"], config["workers"]) == ("batched", 2)
-    assert len(calls) == 6 - 3 + 7  # the 3 missing evaluations, then the 7 reference designs
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["wall_time_s"] >= 3.0  # both sessions, as optimize's summary
+    assert len(calls) == 6 - 4 + 7  # the 2 missing evaluations, then the 7 reference designs
     with sqlite3.connect(run / "store.sqlite") as con:
         assert con.execute("select count(distinct eval) from evaluations").fetchone()[0] == 6
     assert len(pd.read_csv(run / "front.csv")) >= 1
@@ -108,3 +113,24 @@ def test_pareto_has_help(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["pareto", "--help"])
     assert exc.value.code == 0 and "usage: hexapod-gym pareto" in capsys.readouterr().out
+
+
+def test_pareto_on_two_threads_evaluates_each_generation_as_one_batch(tmp_path, monkeypatch):
+    """The default (batched) executor hands the multi-objective problem each generation in one ``evaluate_batch``
+    call on the ``--workers`` threads, as it does the scalar problem."""
+    from hexapod_gym.app.mo_problem import HexapodMOProblem
+
+    calls = []
+    batch = HexapodMOProblem.evaluate_batch
+
+    def recording(self, points, *, threads=1):
+        calls.append((len(points), threads))
+        return batch(self, points, threads=threads)
+
+    monkeypatch.setattr(HexapodMOProblem, "evaluate_batch", recording)
+    argv = ["pareto", "--budget", "8", "--population", "4", "--scenario", "flat", "--cycles", "1", "--workers", "2",
+            "--quiet", "--no-figures", "--out", str(tmp_path / "run")]
+    assert main(argv) == 0
+    # the warm-up (the initial structure), the two generations, then the reference designs, also as one batch
+    assert calls == [(1, 1), (4, 2), (4, 2), (7, 2)], calls
+    assert len(pd.read_csv(tmp_path / "run" / "history.csv")) == 8

@@ -82,6 +82,7 @@ def test_the_readme_option_list_names_every_kind_of_optimiser():
     assert set(listed) - {"ng:<name>", "optuna:<name>"} <= set(BUILTIN)
 
 
+@pytest.mark.slow  # every command of the README, each in a process of its own
 def test_every_readme_command_and_python_block_runs_in_its_quick_form(tmp_path):
     link_repository(tmp_path)
     jobs = [(c, argv(c, tmp_path / f"out{i}")) for i, c in enumerate(commands(README)) if runnable(c)]
@@ -107,3 +108,41 @@ def test_every_readme_command_and_python_block_runs_in_its_quick_form(tmp_path):
     assert (tmp_path / "runs" / "from-code" / "history.csv").exists()  # the main job run from code
     assert (tmp_path / "walk.mp4").stat().st_size > 0 and (tmp_path / "validation" / "validation_tests.csv").exists()
     assert (tmp_path / "design" / "robot.xml").exists()
+
+
+def test_the_readme_s_run_from_code_asks_whole_generations_of_every_phase():
+    """The ``RunConfig`` example runs whole generations and without a warning (two-step's short phases)."""
+    import warnings
+
+    from hexapod_gym.app.config import RunConfig
+    from hexapod_gym.app.runs import resolve_config
+    from optimizers.minimize import build_optimizer
+
+    block = next(b for b in python_blocks(README) if "RunConfig(" in b)
+    call = re.search(r"RunConfig\((.*?)\)\n", block).group(1)
+    kwargs = dict(re.findall(r"(optimizer)=\"([^\"]+)\"", call))
+    kwargs.update({k: int(v) for k, v in re.findall(r"(budget|population)=(\d+)", call)})
+    config = resolve_config(RunConfig(**kwargs))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _, opt, budget = build_optimizer(_space_only(), config["optimizer"], config["options"],
+                                         budget=config["budget"])
+    phases = getattr(opt, "phase_budget", {"all": budget})
+    assert all(n % kwargs["population"] == 0 for n in phases.values()), phases
+
+
+def _space_only():
+    """A problem with the hexapod's parameter space (the optimiser is built on the space alone)."""
+    import numpy as np
+
+    from hexapod_gym.morphology import PARAMETERS, Morphology
+    from optimizers import ElementwiseProblem, ParameterSpace
+
+    class Space(ElementwiseProblem):
+        space = ParameterSpace(tuple(p.name for p in PARAMETERS), np.array([p.lower for p in PARAMETERS]),
+                               np.array([p.upper for p in PARAMETERS]), Morphology().to_vector())
+
+        def evaluate(self, x):
+            raise AssertionError("not evaluated")
+
+    return Space()

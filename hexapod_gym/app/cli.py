@@ -1,28 +1,55 @@
 """The ``hexapod-gym`` command: optimise, evaluate, validate, render, export, list scenarios, the Pareto front.
 
 Errors a user can make (unknown parameter, bad value, missing or malformed file, unknown scenario or
-optimiser) end with a one-line message on stderr and exit status 2, without a traceback.
+optimiser) end with a one-line message on stderr and exit status 2, without a traceback: the package refuses bad
+input with a ``ValueError`` (or :class:`UserError`) of its own, files and servers fail with an ``OSError``.  Anything
+else is a bug and keeps its traceback: other exceptions, and a ``ValueError`` raised inside a library rather than
+by this package.  Warnings (e.g. a budget too short for two-step's phases) are one line each on stderr, each text
+once.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sqlite3
 import sys
+import traceback
+import warnings
 from pathlib import Path
 
 from optimizers.store import RunStore
 
-from .config import DEFAULT_BUDGET, DEFAULT_EXECUTOR, DEFAULT_POPULATION, SEED_MAX as _SEED_MAX
+from .._validate import INTEGER_LITERAL, parse_real
+from .config import DEFAULT_BUDGET, DEFAULT_EXECUTOR, DEFAULT_POPULATION, MAX_POPULATION, SEED_MAX as _SEED_MAX
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "UserError"]
 
 EXIT_USER_ERROR = 2
+#: The packages whose own ``ValueError``s are refusals of bad input (the CLI prints them in one line).
+_OWN_PACKAGES = tuple(str(Path(__import__(name).__file__).parent) + os.sep for name in ("hexapod_gym", "optimizers"))
 
 
-class _UserError(Exception):
-    pass
+class UserError(Exception):
+    """A mistake of the command's user (printed in one line, exit status 2)."""
+
+
+def _is_user_error(exc: BaseException) -> bool:
+    """A refusal of bad input: a :class:`UserError`, an ``OSError`` or a corrupt store, or a ``ValueError`` raised by
+    this package's own code (the innermost frame of its traceback is ours; a library's ``ValueError`` is a bug)."""
+    if isinstance(exc, (UserError, OSError, sqlite3.DatabaseError)):
+        return True
+    if not isinstance(exc, ValueError):
+        return False
+    frames = traceback.extract_tb(exc.__traceback__)
+    return bool(frames) and frames[-1].filename.startswith(_OWN_PACKAGES)
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """``warnings.showwarning`` of the command: ``hexapod-gym: warning: <text>`` on stderr, no source line."""
+    text = str(message).splitlines()[0] if str(message) else category.__name__
+    print(f"hexapod-gym: warning: {text}", file=sys.stderr)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -35,16 +62,28 @@ class _Parser(argparse.ArgumentParser):
 def _int_in(lo: int, hi: int | None = None):
     """An argparse type: an integer in [lo, hi] (the message names the range; argparse names the flag)."""
     def parse(text: str) -> int:
-        try:
-            value = int(text, 10)
-        except ValueError:
-            value = None
-        if value is None or "_" in text or value < lo or (hi is not None and value > hi):
+        # ASCII digits only: int() would also read "١" or "１" (other scripts' digits), "1_0" and blanks
+        value = int(text, 10) if INTEGER_LITERAL.fullmatch(text) else None
+        if value is None or value < lo or (hi is not None and value > hi):
             raise argparse.ArgumentTypeError(f"must be an integer in [{lo}, {'inf' if hi is None else hi}], "
                                              f"got {text!r}")
         return value
 
     parse.__name__ = "integer"
+    return parse
+
+
+def _real():
+    """An argparse type: an ASCII decimal number (``float`` would also take "١", "1_0", " 1", "nan"); its range is
+    the command's to check."""
+    def parse(text: str) -> float:
+        try:
+            return parse_real("value", text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a decimal number written in ASCII digits (e.g. 0.5, 2, 1e-3), "
+                                             f"got {text!r}") from None
+
+    parse.__name__ = "number"
     return parse
 
 
@@ -323,7 +362,8 @@ def _add_run_args(p: argparse.ArgumentParser, *, budget: str, population: str, o
     directory and resume, scenario set, protocol, output.  ``budget``, ``population``: their defaults, as
     help text; ``out``: the default run directory's name between the time and the seed."""
     p.add_argument("--budget", type=_int_in(1), help=f"number of evaluations (default {budget})")
-    p.add_argument("--population", type=_int_in(2), help=f"population / swarm size (default {population})")
+    p.add_argument("--population", type=_int_in(2, MAX_POPULATION),
+                   help=f"population / swarm size, 2…{MAX_POPULATION} (default {population})")
     p.add_argument("--workers", type=_int_in(1), help="parallel evaluations (default: 2; 1 with --executor serial); "
                    "may be changed on --resume")
     p.add_argument("--executor",
@@ -383,7 +423,7 @@ def _add_study_parser(sub) -> None:
 
 
 def _add_pareto_parser(sub) -> None:
-    """``hexapod-gym pareto``: the multi-objective run (``hexapod_gym.pareto_run``)."""
+    """``hexapod-gym pareto``: the multi-objective run (``hexapod_gym.app.pareto_run``)."""
     m = sub.add_parser("pareto", help="the Pareto front of energy, rotation and torque differences",
                        description="Optimise the 19 parameters on Eq. 12's objectives as a vector (NSGA-II by "
                                    "default) and write a run directory: store, history, the non-dominated set "
@@ -399,13 +439,30 @@ def _add_pareto_parser(sub) -> None:
 
 
 # ---------------------------------------------------------------------------------------------- store-export
+def _store_path(run: str) -> Path:
+    source = Path(run)
+    return source / "store.sqlite" if source.is_dir() else source
+
+
 def cmd_store_export(args) -> int:
-    source = Path(args.run)
-    store_path = source / "store.sqlite" if source.is_dir() else source
-    with RunStore.open(store_path) as store:
+    store_path = _store_path(args.run)
+    with RunStore.open(store_path) as store:  # read-only; a damaged store is refused, naming its first problem
         out = store.export(args.out)
         n = store.count()
     print(f"exported the {n} evaluations of {store_path} to {out} (one self-contained file)")
+    return 0
+
+
+def cmd_store_check(args) -> int:
+    store_path = _store_path(args.run)
+    with RunStore.open(store_path) as store:  # read-only: checking changes nothing
+        problems = store.problems()
+        n = store.count()
+    for problem in problems:
+        print(f"{store_path}: {problem}")
+    if problems:
+        return EXIT_USER_ERROR
+    print(f"{store_path}: healthy ({n} evaluations, every row and the checkpoint match their checksums)")
     return 0
 
 
@@ -416,6 +473,13 @@ def _add_store_export(sub) -> None:
     x.add_argument("run", metavar="RUN_DIR", help="a run directory or a store file")
     x.add_argument("out", metavar="OUT", help="the file to write (must not exist)")
     x.set_defaults(func=cmd_store_export)
+    c = sub.add_parser("store-check", help="check a run's store: every row's checksum, the checkpoint, the chain",
+                       description="Read RUN_DIR/store.sqlite (or a store file) without changing it and print one "
+                                   "line per problem: SQLite's own check, each evaluation row and the checkpoint "
+                                   "against their checksums, the digest of the told generations.  Exit status 0: "
+                                   "healthy; 2: damaged (or not a run store).")
+    c.add_argument("run", metavar="RUN_DIR", help="a run directory or a store file")
+    c.set_defaults(func=cmd_store_check)
 
 
 # ---------------------------------------------------------------------------------------------- parser
@@ -474,11 +538,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", required=True, help="output file: .png/.jpg (a picture) or .mp4/.gif (a video)")
     r.add_argument("--width", type=_int_in(16, 1920), default=640)
     r.add_argument("--height", type=_int_in(16, 1080), default=480)
-    r.add_argument("--fps", type=int, default=25,
+    r.add_argument("--fps", type=_int_in(1, 100), default=25,
                    help="video frame rate, a divisor of the 100 Hz control rate (default 25)")
-    r.add_argument("--seconds", type=float, help="video length [s] (default: settle, one warm-up and one measured "
-                   "cycle)")
-    r.add_argument("--at", type=float, default=1.0, help="time of the picture [s]")
+    r.add_argument("--seconds", type=_real(), help="video length [s] (default: settle, one warm-up and one "
+                   "measured cycle)")
+    r.add_argument("--at", type=_real(), default=1.0, help="time of the picture [s]")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_render)
 
@@ -501,8 +565,17 @@ def main(argv=None) -> int:
             return EXIT_USER_ERROR
         raise
     try:
-        return args.func(args)
-    except (ValueError, OSError, sqlite3.DatabaseError, _UserError) as exc:
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            return args.func(args)
+    except MemoryError as exc:  # an allocation a bad number asked for (NumPy's names its size)
+        msg = str(exc).splitlines()[0] if str(exc) else "no detail"
+        print(f"hexapod-gym {args.command}: error: out of memory ({msg}); a smaller --population, --budget or "
+              f"--cycles needs less", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except Exception as exc:  # noqa: BLE001 - sorted into the user's mistakes and bugs
+        if not _is_user_error(exc):
+            raise  # a bug: its traceback
         # OSError: missing/unreadable files, an unreachable Dask scheduler; DatabaseError: a corrupt store
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"hexapod-gym {args.command}: error: {msg}", file=sys.stderr)

@@ -1,5 +1,5 @@
 """What a run of the main job is asked to do: :class:`RunConfig` and the defaults (imported by the command line's
-parser, so this module stays light: no optimiser is imported here)."""
+parser, so this module stays light: no optimiser plugin is imported here)."""
 
 from __future__ import annotations
 
@@ -8,26 +8,30 @@ import numbers
 from dataclasses import dataclass
 from pathlib import Path
 
+from optimizers.base import MAX_SEED
+
 from ..fitness import MAX_MEASURED_CYCLES
 
 __all__ = ["RunConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_EXECUTOR", "PAPER_POPULATION",
-           "PAPER_GENERATIONS", "SEED_MAX"]
+           "PAPER_GENERATIONS", "SEED_MAX", "MAX_POPULATION"]
 
 #: Default budget of ``optimize``: 30 generations of the default population (``benchmarks/reference/main-job/``
 #: holds a run of it, with its wall time).
 DEFAULT_BUDGET = 1200
 #: Default executor of ``optimize`` and ``pareto``: this process, each generation one ``evaluate_batch`` stepped
-#: on ``workers`` threads (measured on the main job: the same history as ``"processes"``, bit for bit,
-#: about as fast when paired, at less peak memory; ``benchmarks/reference/main_job_memory/``).
+#: on ``workers`` threads (the same history as ``"processes"``, bit for bit; its time and memory against the
+#: processes': ``benchmarks/reference/main_job_memory/``).
 DEFAULT_EXECUTOR = "batched"
 #: Default population of the inner PSO (and of population-based plugins).
 DEFAULT_POPULATION = 40
 #: The paper's PSO settings for ``--paper`` (§5.4: 80 × 30 per step).
 PAPER_POPULATION, PAPER_GENERATIONS = 80, 30
+#: The largest population a run takes: 1000 × the paper's largest swarm (120, Table 7), whose arrays
+#: (population × 19 parameters × 8 bytes) stay near 20 MB; 10⁸ would ask NumPy for 15 GB per array.
+MAX_POPULATION = 120_000
 
-
-#: Seeds are those of numpy's generators.
-SEED_MAX = 2**32 - 1
+#: The largest seed (the optimisers' bound, ``optimizers.base.MAX_SEED``).
+SEED_MAX = MAX_SEED
 
 
 @dataclass(frozen=True)
@@ -82,7 +86,7 @@ class RunConfig:
             value = getattr(self, name)
             if value is not None and not (isinstance(value, str) and value):
                 raise ValueError(f"RunConfig.{name} must be a non-empty string or None, got {value!r}")
-        for name, lo, hi in (("budget", 1, None), ("population", 2, None), ("workers", 1, None),
+        for name, lo, hi in (("budget", 1, None), ("population", 2, MAX_POPULATION), ("workers", 1, None),
                              ("seed", 0, SEED_MAX), ("measured_cycles", 1, MAX_MEASURED_CYCLES)):
             value = getattr(self, name)
             if value is None:

@@ -20,7 +20,8 @@ from gymnasium.vector.utils import batch_space
 
 from .._validate import is_whole
 from ..batch import BatchSimulation
-from .szabadka import SzabadkaEnv, checked_action
+from ..morphology import Morphology
+from .szabadka import SzabadkaEnv
 
 __all__ = ["SzabadkaVectorEnv", "make_named_vector_env"]
 
@@ -97,15 +98,10 @@ class SzabadkaVectorEnv(VectorEnv):
                 self._batch.set_member(i, sim)
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset every sub-env (class docstring).  Every argument is checked before any sub-env is touched: a
+        refused reset leaves all of them as they were."""
         n = self.num_envs
-        if seed is None:
-            seeds = [None] * n
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"seed must be None, an int or a list of num_envs={n} seeds, got {len(seeds)} seeds")
+        seeds = _seeds(seed, n)
         options = dict(options or {})
         unknown = set(options) - {"morphology"}
         if unknown:
@@ -115,6 +111,13 @@ class SzabadkaVectorEnv(VectorEnv):
             if isinstance(bodies, (dict, str)) or not hasattr(bodies, "__len__") or len(bodies) != n:
                 raise ValueError(f"options['morphology'] must be a list of num_envs={n} morphologies (one per "
                                  f"sub-env), got {type(bodies).__name__}")
+            checked = []
+            for i, body in enumerate(bodies):
+                try:
+                    checked.append(Morphology.coerce(body))
+                except ValueError as exc:
+                    raise ValueError(f"options['morphology'][{i}]: {exc}") from None
+            bodies = checked
         infos: dict[str, Any] = {}
         for i, env in enumerate(self.envs):
             opts = None if bodies is None else {"morphology": bodies[i]}
@@ -141,9 +144,12 @@ class SzabadkaVectorEnv(VectorEnv):
                 self._observations[i], reset_infos[i] = env.reset()
             else:
                 stepping.append(i)
-        ctrls, targets = self._begin_steps(a, stepping)
+        # every sub-env's action checked before any of them is touched (a refused step changes nothing)
+        ctrls, targets = [None] * self.num_envs, [None] * self.num_envs
         for i in stepping:
-            begun[i] = envs[i]._sim.periods_run
+            ctrls[i], targets[i] = envs[i].step_targets(a[i])
+        for i in stepping:
+            begun[i] = envs[i].begin_step()
         if reset_infos:
             self._sync()
         self._batch.advance(ctrls, targets, members=stepping)
@@ -154,53 +160,11 @@ class SzabadkaVectorEnv(VectorEnv):
                 step_infos.append(reset_infos[i])
             else:
                 (self._observations[i], self._rewards[i], self._terminations[i], self._truncations[i],
-                 info) = env._end_step(begun[i])
+                 info) = env.end_step(begun[i])
                 step_infos.append(info)
         np.logical_or(self._terminations, self._truncations, out=self._autoreset_envs)
         return (self._observations.copy(), self._rewards.copy(), self._terminations.copy(),
                 self._truncations.copy(), self._vector_infos(step_infos))
-
-    def _begin_steps(self, a: np.ndarray, stepping: list[int]) -> tuple[list, list]:
-        """:meth:`SzabadkaEnv._begin_step` of the sub-envs ``stepping`` at once (the same checks, messages and
-        set-points, the arithmetic on all their actions in one numpy call each): their ``ctrls`` and
-        ``joint_targets`` for the batch (``None`` for the built-in gait)."""
-        from gymnasium.error import ResetNeeded
-
-        from ..simulation import joint_to_motor
-
-        envs, n = self.envs, self.num_envs
-        ctrls, targets = [None] * n, [None] * n
-        if not stepping:
-            return ctrls, targets
-        first = envs[0]
-        for i in stepping:
-            sim = envs[i]._sim
-            if sim is None:
-                raise ResetNeeded("call reset() before using the environment")
-            if sim.done:
-                raise ResetNeeded("the episode has ended; call reset()")
-        if a.dtype.kind not in "fiu":
-            raise ValueError(f"action must be 24 real numbers (shape (24,); booleans and strings are not converted), "
-                             f"got shape {a.shape[1:]} of {a.dtype}")
-        rows = np.asarray(stepping)
-        if first.control == "residual":
-            rows = rows[np.count_nonzero(a[rows], axis=1) > 0]  # a zero action: the built-in gait exactly
-        if len(rows):
-            act = checked_action(a[rows], first.action_space, first.control)
-            act = act.reshape(len(rows), 6, 4)
-            if first.control == "residual":
-                desired = np.stack([envs[i]._sim.planned_angles[envs[i]._sim.periods_run] for i in rows.tolist()])
-                joint = desired + first.action_scale * act
-            else:
-                joint = act
-            motor = joint_to_motor(joint, first.constants)
-            for r, i in enumerate(rows.tolist()):
-                targets[i], ctrls[i] = joint[r], motor[r]
-        for i in stepping:
-            env = envs[i]
-            if env._sim.periods_run == env._measure_start and env.reward_mode == "fitness":
-                env._running.start(float(env._rot_t[0] @ env._sim.data.qpos[0:3]))
-        return ctrls, targets
 
     def _vector_infos(self, infos: list[dict]) -> dict[str, Any]:
         """Gymnasium's vector infos of the sub-envs' ``infos`` (``VectorEnv._add_info`` of each in turn); a step
@@ -237,6 +201,33 @@ class SzabadkaVectorEnv(VectorEnv):
     def close_extras(self, **kwargs) -> None:
         for env in self.envs:
             env.close()
+
+
+def _seeds(seed, n: int) -> list[int | None]:
+    """Each sub-env's seed from ``reset``'s ``seed``: ``None``, an int (sub-env ``i`` gets ``seed + i``) or a list
+    of ``n`` ints or ``None``s; seeds are non-negative integers (numpy's generators take no other).  A seed of
+    another type is a ``TypeError``, a negative one or a list of another length a ``ValueError``."""
+    def integer(value) -> bool:
+        return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+    what = f"None, an int or a list of num_envs={n} seeds (each a non-negative integer or None)"
+    if seed is None:
+        return [None] * n
+    if integer(seed):
+        if seed < 0:
+            raise ValueError(f"seed must be {what}, got {seed!r}")
+        return [int(seed) + i for i in range(n)]
+    if not isinstance(seed, (list, tuple)):
+        raise TypeError(f"seed must be {what}, got {type(seed).__name__} {seed!r:.60}")
+    seeds = list(seed)
+    if len(seeds) != n:
+        raise ValueError(f"seed must be {what}, got {len(seeds)} seeds")
+    for i, s in enumerate(seeds):
+        if s is not None and not integer(s):
+            raise TypeError(f"seed[{i}] must be None or a non-negative integer, got {type(s).__name__} {s!r:.60}")
+        if s is not None and s < 0:
+            raise ValueError(f"seed[{i}] must be None or a non-negative integer, got {s!r}")
+    return [None if s is None else int(s) for s in seeds]
 
 
 def make_named_vector_env(scenario_id: str, num_envs: int = 1, **kwargs) -> SzabadkaVectorEnv:
