@@ -34,16 +34,24 @@ REFERENCE = HERE / "reference"
 MAX_SATURATED, MIN_LIFTOFF = 0.05, 0.90
 
 
+def _name(path: Path) -> str:
+    """A path as the report names it: relative to the repository where it lies inside it."""
+    try:
+        return str(Path(path).resolve().relative_to(HERE.parent))
+    except ValueError:
+        return str(path)
+
+
 def designs(args) -> list[tuple[str, Morphology]]:
     out = [("initial structure", Morphology()), ("paper's final structure", paper_optimum())]
     for path in args.summary:
-        out.append((f"optimum of {path}", load_morphology_file(path)))
+        out.append((f"optimum of {_name(path)}", load_morphology_file(path)))
     for path in args.front:
         front = pd.read_csv(path)
         names = [p.name for p in PARAMETERS]
         rows = front.head(3) if args.quick else front
         for i, row in rows.iterrows():
-            out.append((f"{path} point {i}", Morphology(**{n: float(row[n]) for n in names})))
+            out.append((f"{_name(path)} point {i}", Morphology(**{n: float(row[n]) for n in names})))
     for folder in args.comparison:
         for best in sorted(Path(folder).glob("runs/*/best.json")):
             out.append((f"best of {best.parent.name}", Morphology.from_mapping(json.loads(best.read_text())

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import gymnasium as gym
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -59,6 +61,26 @@ def test_a_drive_at_its_limit_costs_fitness_through_the_dexterity_objective():
     a, b = both.objectives["uphill30"], ik_only.objectives["uphill30"]
     assert a.saturated > 0.5 and a.dexterity > 0 and b.dexterity == 0
     assert both.fitness["uphill30"] - ik_only.fitness["uphill30"] == pytest.approx(a.dexterity, rel=1e-9)
+
+
+def test_the_vector_env_counts_a_saturated_leg_step_for_step_as_the_env_does():
+    """A design whose drives saturate: the native vector env's rewards equal the single env's, step for step, and
+    their sum is minus the fitness with its dexterity term (the saturated legs)."""
+    s, m = EvaluationSettings(measured_cycles=1), Morphology(trajectory_height=0.09)
+    env = gym.make("Szabadka3-Uphill30-v0", settings=s, trace_in_info=False)
+    env.reset(seed=0, options={"morphology": m})
+    single, done = [], False
+    while not done:
+        _, r, terminated, truncated, info = env.step(np.zeros(24))
+        single.append(r)
+        done = terminated or truncated
+    venv = gym.make_vec("Szabadka3-Uphill30-v0", num_envs=2, vectorization_mode="vector_entry_point", settings=s,
+                        trace_in_info=False)
+    venv.reset(seed=0, options={"morphology": [m, Morphology()]})
+    vector = [venv.step(np.zeros((2, 24)))[1][0] for _ in single]
+    assert vector == single
+    assert info["objectives"]["dexterity"] > 0 and "saturated" in info["flags"]
+    assert sum(single) == pytest.approx(-info["fitness"], rel=1e-12)
 
 
 @pytest.mark.slow
