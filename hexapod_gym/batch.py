@@ -309,6 +309,10 @@ def simulate_batch(cases: Sequence[tuple], *, threads: int = 1, constants: Physi
 
     Each trace equals ``simulate(morphology, scenario, …)`` with the same keyword arguments, bit for bit.
     """
+    cases = list(cases)
+    for i, case in enumerate(cases):
+        if not (isinstance(case, tuple) and len(case) == 2):
+            raise TypeError(f"cases[{i}] must be a (morphology, scenario) pair, got {type(case).__name__} {case!r:.60}")
     sims = [Simulation(m, sc, constants=constants, cycle_period_s=cycle_period_s, measured_cycles=measured_cycles,
                        driver=driver, stop_on_fall=stop_on_fall) for m, sc in cases]
     return BatchSimulation(sims, threads=threads).run()

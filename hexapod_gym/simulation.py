@@ -83,6 +83,9 @@ class Simulation:
         if cycle_period_s is not None and not (math.isfinite(cycle_period_s) and cycle_period_s > 0):
             raise ValueError(f"cycle_period_s must be a positive number of seconds, got {cycle_period_s!r}")
         self.morphology = Morphology.coerce(morphology)
+        if not isinstance(scenario, Scenario):
+            raise TypeError(f"scenario must be a hexapod_gym.Scenario, got {type(scenario).__name__} {scenario!r:.60} "
+                            "(a name or an id: hexapod_gym.scenarios.scenario_by_name / scenario_by_id)")
         self.scenario = scenario
         self.constants = constants
         self.driver = driver

@@ -417,3 +417,15 @@ def test_the_vector_env_names_a_seed_of_the_wrong_type(seed):
             env.reset(seed=seed)
     finally:
         env.close()
+
+
+def test_a_scenario_given_by_name_to_the_simulation_is_a_type_error_naming_it():
+    """``simulate_batch`` and ``Simulation`` take ``Scenario`` objects; a name is refused in one line (not an
+    AttributeError from deep inside the model builder), and so is a case that is not a pair."""
+    from hexapod_gym.batch import simulate_batch
+    from hexapod_gym.morphology import Morphology
+
+    with pytest.raises(TypeError, match="scenario must be a hexapod_gym.Scenario, got str 'flat'"):
+        simulate_batch([(Morphology(), "flat")])
+    with pytest.raises(TypeError, match=r"cases\[0\] must be a \(morphology, scenario\) pair"):
+        simulate_batch([Morphology()])
