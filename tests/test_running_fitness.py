@@ -95,7 +95,8 @@ def _run_kernel(w, s: EvaluationSettings, ref, robot_mass: float, gains_scale=No
     return np.array(returns), shares
 
 
-_weights = st.fixed_dictionaries({}, optional={o: st.sampled_from([0.5, 1.0, 2.5]) for o in RUNNING})
+# at least one weighted objective: a fitness of nothing is refused (EvaluationSettings)
+_weights = st.fixed_dictionaries({}, optional={o: st.sampled_from([0.5, 1.0, 2.5]) for o in RUNNING}).filter(bool)
 # the kernel sees the torques it is handed; which torques those are (units or joints) is the env's part, checked on
 # env episodes below
 _settings = st.builds(EvaluationSettings, weights=_weights, torque_units=st.sampled_from(["differential", "leg"]),

@@ -286,9 +286,14 @@ evaluation:
   cycle_period_s: null
   # Battery current model: "linear" (I_sum = Σ|i|, the paper's Eq. 4 reading) or "pwm".
   driver: "linear"
-  # Units whose torques enter f_τ (paper §5.2): "differential" (the 12 units of the differential
-  # joints) or "leg" (all 18 leg units).
-  torque_units: "differential"
+  # Which torques f_τ spreads over (objectives.TORQUE_READINGS): "joints" (the 12 swing and lift
+  # joint torques, paper Eq. 10 and Table 1), "leg_joints" (with the knees), "differential" (the 12
+  # differential motor units, §5.2) or "leg" (all 18 leg units).
+  torque_units: "joints"
+  # What f_d counts as a failed position (objectives.DEXTERITY_COUNTS): "ik+saturation" (out of
+  # reach, or a drive of the leg at its voltage limit: the foot cannot follow its trajectory, paper
+  # §4.4) or "ik" (Eq. 5 alone).
+  dexterity_counts: "ik+saturation"
   # Vibration objective: "peak" (paper Eq. 8) or "rms" (Eq. 9).
   vibration_kind: "peak"
   # f_r about the measured window's "mean" orientation or the slope-aligned "nominal" one
