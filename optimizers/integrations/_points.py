@@ -15,8 +15,9 @@ from ..problem import ParameterSpace
 __all__ = ["check_point", "check_params"]
 
 
-def check_point(space: ParameterSpace, x, name: str = "x") -> np.ndarray:
-    """``x`` as a float vector of ``space``: ``space.dim`` finite real numbers inside ``[lower, upper]``."""
+def check_point(space: ParameterSpace, x, name: str = "x", *, box: bool = True) -> np.ndarray:
+    """``x`` as a float vector of ``space``: ``space.dim`` finite real numbers inside ``[lower, upper]`` (the box
+    is not checked with ``box=False``: a point already evaluated, logged as it was)."""
     what = f"{name} must be a sequence of {space.dim} real numbers ({', '.join(space.names[:2])}, …)"
     if isinstance(x, (str, bytes, Mapping)):
         raise TypeError(f"{what}, got {type(x).__name__} {x!r:.60}")
@@ -33,8 +34,8 @@ def check_point(space: ParameterSpace, x, name: str = "x") -> np.ndarray:
     if bad.size:
         i = int(bad[0])
         raise ValueError(f"{name}[{i}] ({space.names[i]}) must be finite, got {float(arr[i])!r}")
-    outside = np.flatnonzero((arr < space.lower) | (arr > space.upper))
-    if outside.size:
+    outside = np.flatnonzero((arr < space.lower) | (arr > space.upper)) if box else ()
+    if len(outside):
         i = int(outside[0])
         raise ValueError(f"{name}[{i}] ({space.names[i]}) = {float(arr[i])!r} is outside the box "
                          f"[{float(space.lower[i])!r}, {float(space.upper[i])!r}]")

@@ -107,8 +107,10 @@ class IOHProblem:
         self.ioh.attach_logger(logger)
 
     def feed(self, x, fitness: float) -> float:
-        """Pass ``x`` with its known ``fitness`` through the ioh problem (logged, not evaluated again)."""
-        x = check_point(self.problem.space, x)
+        """Pass ``x`` with its known ``fitness`` through the ioh problem (logged, not evaluated again).  ``x`` is
+        checked for its type, shape and finiteness, not the box: a recorded run may have evaluated its start outside
+        it (the initial structure)."""
+        x = check_point(self.problem.space, x, box=False)
         self._known[x.tobytes()] = float(fitness)
         return self.ioh(x)
 
