@@ -24,7 +24,7 @@ from scipy.stats import spearmanr
 
 from hexapod_gym import electromechanics as em
 from hexapod_gym.constants import DEFAULT_CONSTANTS as C, GRAVITY
-from hexapod_gym.diagnostics import liftoff_fraction, saturated_fraction
+from hexapod_gym.diagnostics import MAX_SATURATED, MIN_LIFTOFF, liftoff_fraction, saturated_fraction
 from hexapod_gym.evaluate import evaluate
 from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.model import UNIT_KINDS
@@ -228,7 +228,7 @@ def main(argv=None) -> pd.DataFrame:
             rows.append(_row(f"our optimum follows its gait on {w.name}: drives at the limit ≤ 5 % of the window, "
                              "feet off the ground ≥ 90 % of the swing", "§4.4, §6",
                              "follows the trajectory without error", f"saturated {100 * sat:.1f} %, lift-off "
-                             f"{100 * lift:.1f} %", bool(sat <= 0.05 and lift >= 0.90)))
+                             f"{100 * lift:.1f} %", bool(sat <= MAX_SATURATED and lift >= MIN_LIFTOFF)))
 
     table = pd.DataFrame(rows)
     args.out.mkdir(parents=True, exist_ok=True)

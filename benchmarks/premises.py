@@ -21,7 +21,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from hexapod_gym.diagnostics import foot_tracking_error, liftoff_fraction, saturated_fraction
+from hexapod_gym.diagnostics import (
+    MAX_SATURATED,
+    MIN_LIFTOFF,
+    foot_tracking_error,
+    liftoff_fraction,
+    saturated_fraction,
+)
 from hexapod_gym.morphology import PARAMETERS, Morphology, paper_optimum
 from hexapod_gym.morphology_io import load_morphology_file
 from hexapod_gym.scenarios import PAPER_SET
@@ -31,7 +37,6 @@ from provenance import header
 
 HERE = Path(__file__).parent
 REFERENCE = HERE / "reference"
-MAX_SATURATED, MIN_LIFTOFF = 0.05, 0.90
 
 
 def _name(path: Path) -> str:

@@ -29,7 +29,16 @@ from .scenario import Scenario
 from .simulation import Simulation
 from .trace import Trace
 
-__all__ = ["saturated_fraction", "liftoff_fraction", "foot_tracking_error", "StanceSlip", "stance_slip"]
+__all__ = ["saturated_fraction", "liftoff_fraction", "foot_tracking_error", "StanceSlip", "stance_slip",
+           "MAX_SATURATED", "MIN_LIFTOFF"]
+
+#: The premises a design reported as optimal must hold on every optimisation scenario (the paper's robot follows
+#: its foot trajectory, §4.4): no drive at its voltage limit for more than this fraction of the window, and the
+#: feet off the ground for at least ``MIN_LIFTOFF`` of the planned swing.  Looser than the cycle-period rule's 1 %
+#: and 95 % for the initial structure (``benchmarks/choose_cycle_period.py``), which fixes the period itself; an
+#: optimised design may lower its step (the paper's own steps are 11–13 mm) and lift a little less.
+MAX_SATURATED = 0.05
+MIN_LIFTOFF = 0.90
 
 
 def saturated_fraction(trace: Trace) -> float:

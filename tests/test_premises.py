@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from hexapod_gym.diagnostics import MAX_SATURATED, MIN_LIFTOFF
 from hexapod_gym.evaluate import evaluate
 from hexapod_gym.fitness import EvaluationSettings
 from hexapod_gym.morphology import Morphology
@@ -20,9 +21,6 @@ from hexapod_gym.scenarios import PAPER_SET
 
 ROOT = Path(__file__).resolve().parents[1]
 MAIN_JOB = ROOT / "benchmarks" / "reference" / "main-job"
-#: The premises a reported optimum must hold on every optimisation scenario: no drive at its voltage limit for more
-#: than 5 % of the window, the feet off the ground for at least 90 % of the planned swing.
-MAX_SATURATED, MIN_LIFTOFF = 0.05, 0.90
 
 
 def test_the_shipped_main_job_optimum_follows_its_gait_on_every_optimisation_scenario():
