@@ -131,10 +131,6 @@ def test_a_quoted_report_moves_its_headings_and_figures_and_a_missing_one_is_ref
     assert text.startswith("### Optimiser comparison")  # "#" under the page's "##"
     assert "![fixed budget](reference/benchmarks/reference/optimizer_comparison/fixed_budget.png)" in text
     assert "*Quoted from `benchmarks/reference/optimizer_comparison/report.md`.*" in text
-    # a figure the repository does not ship becomes a note, not a broken link
-    assert "validation.png" in hooks.expand("<!-- quote: benchmarks/reference/paper_reproduction/report.md -->")
-    assert "](reference/benchmarks/reference/paper_reproduction/validation.png)" not in hooks.expand(
-        "<!-- quote: benchmarks/reference/paper_reproduction/report.md -->")
     with pytest.raises(FileNotFoundError, match="no such report"):
         hooks.expand("<!-- quote: benchmarks/reference/nothing/report.md -->")
     assert "not in this version" in hooks.expand("<!-- quote-optional: benchmarks/reference/nothing/ -->")
@@ -144,6 +140,10 @@ def test_a_quoted_report_moves_its_headings_and_figures_and_a_missing_one_is_ref
     (folder / "table.md").write_text("# Claims\n\n| a |\n|---|\n| 1 |\n")
     monkeypatch.setattr(hooks, "ROOT", tmp_path)
     assert hooks.expand("<!-- quote-optional: claims/ -->").startswith("### Claims")
+    # a figure the report names but the repository does not ship becomes a note, not a broken link
+    (folder / "report.md").write_text("# Claims\n\n![validation](validation.png)\n")
+    text = hooks.expand("<!-- quote: claims/report.md -->")
+    assert "validation.png" in text and "](reference/claims/validation.png)" not in text
 
 
 def test_a_csv_directive_quotes_the_file_and_its_named_columns():
