@@ -337,7 +337,8 @@ class SimulationConstants:
     warmup_cycles: int = 1
     #: Measured gait cycles (default).
     measured_cycles: int = 3
-    #: MuJoCo integrator: implicit in velocity, so the stiff, heavily damped feet stay stable.
+    #: MuJoCo integrator: implicit in velocity, so the stiff, heavily damped feet stay stable.  ``"discrete"``
+    #: (MuJoCo ≥ 4.2) is the cheaper levels' integrator (``hexapod_gym.fidelity``).
     integrator: str = "implicitfast"
     #: Friction cone.  Elliptic is Coulomb's circular cone; MuJoCo's default pyramidal approximation
     #: with its soft constraints lets a standing robot creep down a 30° slope at 52 mm/s (measured).
@@ -378,7 +379,7 @@ class SimulationConstants:
             raise ValueError("warmup_cycles must be ≥ 0 and measured_cycles ≥ 1")
         _check(self, positive=("cycle_period_s", "impratio", "solver_iterations", "fall_tilt_rad"),
                nonnegative=("noslip_iterations",),
-               choices={"integrator": ("Euler", "RK4", "implicit", "implicitfast"),
+               choices={"integrator": ("Euler", "RK4", "implicit", "implicitfast", "discrete"),
                         "friction_cone": ("pyramidal", "elliptic"), "jacobian": ("dense", "sparse", "auto")})
 
     @property

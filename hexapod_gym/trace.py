@@ -126,6 +126,12 @@ class Trace:
         return self.termination == ""
 
     @property
+    def physics_steps(self) -> int:
+        """The physics steps simulated (every recorded control period's substeps): the run's cost, the same on any
+        host; a run that falls or diverges ends early and costs less."""
+        return self.n_samples * self.constants.simulation.substeps
+
+    @property
     def window(self) -> slice:
         return slice(self.measure_start, self.measure_stop)
 

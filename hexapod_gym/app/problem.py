@@ -21,6 +21,7 @@ from optimizers.problem import Evaluation, ParameterSpace, Problem
 from .. import __version__
 from .._validate import is_whole
 from ..batch import BatchSimulation
+from ..fidelity import fidelity_level
 from ..fitness import (
     EvaluationSettings,
     reference_objectives,
@@ -41,9 +42,12 @@ class HexapodProblem(Problem):
     anything :func:`hexapod_gym.scenarios.as_weighted_scenarios` accepts.  ``parameters``: the optimised
     names (default all 19, in ``PARAMETER_NAMES`` order), searched within the paper's limits (or
     ``bounds={name: (lo, hi)}``); the others are held at ``fixed`` values (default: the initial structure).
-    ``settings``: the evaluation settings (objective weights, measured cycles, ...).  ``max_batch``: the
-    most simulations (points × scenarios) stepped together by ``evaluate_batch`` (each holds its own model,
-    data and record; a larger batch is run in consecutive chunks).
+    ``settings``: the evaluation settings (objective weights, measured cycles, ...).  ``fidelity``: a named level
+    (:data:`hexapod_gym.fidelity.FIDELITIES`, or a :class:`~hexapod_gym.fidelity.Fidelity`): its integrator, step,
+    measured cycles and scenarios; ``scenarios`` or ``settings`` that set one of those otherwise are refused.
+    ``max_batch``: the most simulations (points × scenarios) stepped together by ``evaluate_batch`` (each holds
+    its own model, data and record; a larger batch is run in consecutive chunks).  Each evaluation records the
+    physics steps it simulated, ``objectives["physics_steps"]`` (its host-independent cost).
     """
 
     #: No design scores below 0: each scenario's fitness (paper Eq. 12) is a sum of non-negative ratios
@@ -51,14 +55,14 @@ class HexapodProblem(Problem):
     #: energy), and Eq. 13's weights are non-negative.  The bound cannot be reached.
     fitness_lower_bound = 0.0
 
-    def __init__(self, scenarios=PAPER_SET, settings: EvaluationSettings = EvaluationSettings(), *,
+    def __init__(self, scenarios=None, settings: EvaluationSettings = EvaluationSettings(), *,
                  parameters: Sequence[str] | None = None, fixed: Mapping[str, float] | None = None,
-                 bounds: Mapping[str, tuple[float, float]] | None = None, max_batch: int = 24):
+                 bounds: Mapping[str, tuple[float, float]] | None = None, max_batch: int = 24, fidelity=None):
         if not is_whole(max_batch, minimum=1):
             raise ValueError(f"max_batch must be an integer in [1, inf), got {max_batch!r}")
         self.max_batch = int(max_batch)
-        self.scenarios = as_weighted_scenarios(scenarios)
-        self.settings = settings
+        self.fidelity = None if fidelity is None else fidelity_level(fidelity)
+        self.scenarios, self.settings = self._at_fidelity(scenarios, settings)
         names = tuple(parameters) if parameters is not None else PARAMETER_NAMES
         unknown = [n for n in names if n not in PARAMETER_NAMES]
         if unknown:
@@ -84,6 +88,17 @@ class HexapodProblem(Problem):
         # scenario the initial structure cannot complete raises here instead of failing every evaluation.
         for ws in self.scenarios:
             reference_objectives(ws.scenario, settings)
+
+    def _at_fidelity(self, scenarios, settings):
+        """The scenario set and settings, at ``self.fidelity`` if one is named (a conflict with it is refused)."""
+        if self.fidelity is None:
+            return as_weighted_scenarios(PAPER_SET if scenarios is None else scenarios), settings
+        level = self.fidelity
+        if scenarios is not None and as_weighted_scenarios(scenarios) != level.scenarios:
+            names = ", ".join(ws.name for ws in level.scenarios)
+            raise ValueError(f"fidelity {level.name!r} sets the scenarios ({names}); scenarios={scenarios!r:.80} "
+                             f"conflicts with it (give one of them)")
+        return level.scenarios, level.settings(settings)
 
     def morphology(self, x) -> Morphology:
         """The design at ``x`` (one value per optimised parameter, in ``space.names`` order)."""
@@ -112,9 +127,9 @@ class HexapodProblem(Problem):
         cases = [(m, ws) for m in morphologies for ws in self.scenarios]
         kwargs = self.settings.simulation_kwargs()
 
-        def chunk_scores(chunk) -> list:  # a ScenarioResult per case; the chunk's records dropped once scored
+        def chunk_scores(chunk) -> list:  # (ScenarioResult, physics steps) per case; records dropped once scored
             sims = [Simulation(m, ws.scenario, **kwargs) for m, ws in chunk]
-            return [score_trace(trace, ws.scenario, self.settings)
+            return [(score_trace(trace, ws.scenario, self.settings), trace.physics_steps)
                     for (_, ws), trace in zip(chunk, BatchSimulation(sims, threads=1).run())]
 
         threads = max(1, min(int(threads), len(cases)))
@@ -138,8 +153,9 @@ class HexapodProblem(Problem):
                 scored = [sc for part in pool.map(chunk_scores, chunks) for sc in part]
         out, per_point = [], len(self.scenarios)
         for p in range(len(morphologies)):
-            results = dict(zip((ws.name for ws in self.scenarios), scored[p * per_point:(p + 1) * per_point]))
-            objectives, flags = {}, []
+            own = scored[p * per_point:(p + 1) * per_point]
+            results = dict(zip((ws.name for ws in self.scenarios), (result for result, _ in own)))
+            objectives, flags = {"physics_steps": float(sum(steps for _, steps in own))}, []
             for name, result in results.items():
                 objectives.update(result.record(name))
                 flags.extend(result.qualified_flags(name))
@@ -160,4 +176,6 @@ class HexapodProblem(Problem):
                 {"reference_design": self.settings.reference_design.to_dict()}),
             version=__version__,
         )
+        if self.fidelity is not None:
+            d["fidelity"] = self.fidelity.describe()
         return d
