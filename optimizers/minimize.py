@@ -173,7 +173,10 @@ def build_optimizer(problem: Problem, optimizer, options: Mapping[str, Any] | No
         if budget is None:
             raise ValueError(f"budget is required for optimizer {name!r} (it has no default budget)")
     budget = as_integer("budget", budget, 1)
-    return name, make(problem.space, seed, budget=budget, **options), budget
+    opt = make(problem.space, seed, budget=budget, **options)
+    if hasattr(opt, "bind_problem"):  # a plugin that evaluates the problem's cheaper levels itself (multi-fidelity)
+        opt.bind_problem(problem)
+    return name, opt, budget
 
 
 class Terminated(KeyboardInterrupt):

@@ -132,6 +132,16 @@ class Problem(ABC):
     #: A value no evaluation's ``fitness`` can go below, if the problem knows one (e.g. a sum of
     #: non-negative terms: 0); ``-inf`` when unknown.  Adapters that want an optimum bound read it (ioh).
     fitness_lower_bound: float = -math.inf
+    #: The problem's fidelity levels by name, the cheapest first and its own last (empty: it has one level); a
+    #: multi-fidelity optimiser evaluates a cheaper one through :meth:`at_fidelity`.
+    fidelities: tuple[str, ...] = ()
+
+    def at_fidelity(self, name: str) -> Problem:
+        """The same problem (space, parameters) evaluated at the fidelity level ``name`` (one of :attr:`fidelities`)."""
+        if name not in self.fidelities:
+            valid = ", ".join(map(repr, self.fidelities)) or "none: the problem has one level"
+            raise ValueError(f"fidelity {name!r} is not a level of {type(self).__name__}; valid: {valid}")
+        raise NotImplementedError(f"{type(self).__name__} names fidelity levels but does not define at_fidelity")
 
     @property
     def n_objectives(self) -> int:
@@ -262,6 +272,14 @@ class SubspaceProblem(Problem):
     @property
     def evaluates_batches(self) -> bool:
         return self.base.evaluates_batches
+
+    @property
+    def fidelities(self) -> tuple[str, ...]:
+        return self.base.fidelities
+
+    def at_fidelity(self, name: str) -> SubspaceProblem:
+        return SubspaceProblem(self.base.at_fidelity(name), self.space.names, self.fixed,
+                               self.space.as_dict(self.space.x0))
 
     def warm_up(self) -> None:
         warm_up = getattr(self.base, "warm_up", None)

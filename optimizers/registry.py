@@ -31,7 +31,8 @@ Factory = Callable[..., Optimizer]
 #: The built-in plugins as ``"module:attribute"``, imported when first looked up (``optimizers.<attribute>``
 #: reaches the same classes).
 BUILTIN = {"pso": "optimizers.pso:PSO", "cmaes": "optimizers.cmaes:CMAES", "ga": "optimizers.ga:GA",
-            "random": "optimizers.random_search:RandomSearch", "two-step": "optimizers.two_step:TwoStep"}
+            "random": "optimizers.random_search:RandomSearch", "two-step": "optimizers.two_step:TwoStep",
+            "mf-halving": "optimizers.multi_fidelity:SuccessiveHalving"}
 #: Multi-objective built-ins (``optimizers.multiobjective``): they need a problem with two or more objectives.
 BUILTIN.update({"nsga2": "optimizers.mo_pymoo:NSGA2", "nsga3": "optimizers.mo_pymoo:NSGA3",
                  "smsemoa": "optimizers.mo_pymoo:SMSEMOA", "moead": "optimizers.mo_pymoo:MOEAD",

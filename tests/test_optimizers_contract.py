@@ -56,8 +56,10 @@ PROBLEMS = {
 def test_every_registered_builtin_is_in_the_contract():
     from optimizers.multiobjective import is_multi_objective
 
-    # the multi-objective plugins keep theirs on multi-objective problems (tests/test_multiobjective.py)
-    single = {n for n in optimizers.available() if not is_multi_objective(optimizers.registry.factory(n))}
+    # the multi-objective plugins keep theirs on multi-objective problems (tests/test_multiobjective.py), the
+    # multi-fidelity ones on problems with fidelity levels (tests/test_multi_fidelity.py)
+    single = {n for n in optimizers.available() if not is_multi_objective(optimizers.registry.factory(n))
+              and not hasattr(optimizers.registry.factory(n), "bind_problem")}
     assert single <= set(PLUGINS)
 
 

@@ -22,6 +22,7 @@ from pathlib import Path
 from optimizers.store import RunStore
 
 from .._validate import INTEGER_LITERAL, parse_real
+from ..fidelity import FIDELITIES
 from .config import DEFAULT_BUDGET, DEFAULT_EXECUTOR, DEFAULT_POPULATION, MAX_POPULATION, SEED_MAX as _SEED_MAX
 
 __all__ = ["main", "build_parser", "UserError"]
@@ -502,6 +503,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_args(o, budget=f"{DEFAULT_BUDGET}",
                   population=f"{DEFAULT_POPULATION}, --paper 80; cmaes: its own 4 + 3 ln d unless given",
                   out="<optimizer>")
+    o.add_argument("--fidelity", metavar="NAME", help=f"a named fidelity level: {', '.join(FIDELITIES)} (default: "
+                   "the converged settings; each level an integrator, step, measured cycles and scenario set); "
+                   "--cycles and --scenario may not set otherwise what it sets")
     o.add_argument("--paper", action="store_true",
                    help="the paper's settings: PSO 80 particles × 30 generations per step")
     o.set_defaults(func=cmd_optimize)

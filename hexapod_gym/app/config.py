@@ -10,6 +10,7 @@ from pathlib import Path
 
 from optimizers.base import MAX_SEED
 
+from ..fidelity import fidelity_level
 from ..fitness import MAX_MEASURED_CYCLES
 
 __all__ = ["RunConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_EXECUTOR", "PAPER_POPULATION",
@@ -56,6 +57,9 @@ class RunConfig:
     ``scenarios``           scenario words (names, ids, ``slope_deg=…,payload_kg=…[,weight=…]``); default
                             ``()``: the paper's Eq. 13 set
     ``measured_cycles``     measured gait cycles per evaluation, 1 … ``MAX_MEASURED_CYCLES`` (default 3)
+    ``fidelity``            a named fidelity level (:data:`hexapod_gym.fidelity.FIDELITIES`; default: the
+                            problem's own settings, the ``"converged"`` level); ``scenarios`` and
+                            ``measured_cycles`` may not set otherwise what it sets, nor may a ``study`` be given
     ``paper``               the paper's PSO settings (80 particles × 30 generations per step)
     ``quiet``               no progress bar or progress lines
     ``figures``             write the figures and renders
@@ -75,6 +79,7 @@ class RunConfig:
     scenarios: tuple[str, ...] = ()
     measured_cycles: int | None = None
     paper: bool = False
+    fidelity: str | None = None
     out: str | Path | None = None
     resume: str | Path | None = None
     quiet: bool = False
@@ -96,6 +101,8 @@ class RunConfig:
                 raise ValueError(f"RunConfig.{name} must be an integer in [{lo}, {'inf' if hi is None else hi}] "
                                  f"or None, got {value!r}")
             object.__setattr__(self, name, int(value))
+        if self.fidelity is not None:
+            fidelity_level(self.fidelity if isinstance(self.fidelity, str) else repr(self.fidelity))
         scenarios = self.scenarios
         if isinstance(scenarios, str) or not isinstance(scenarios, (tuple, list)) or not all(
                 isinstance(s, str) for s in scenarios):
@@ -116,5 +123,6 @@ class RunConfig:
         return cls(optimizer=args.optimizer, inner=args.inner, budget=args.budget, population=args.population,
                    workers=args.workers, executor=args.executor, seed=args.seed,
                    scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles, paper=bool(args.paper),
+                   fidelity=getattr(args, "fidelity", None),
                    out=args.out, resume=args.resume, quiet=bool(args.quiet), figures=not args.no_figures,
                    study=getattr(args, "study", None))

@@ -11,8 +11,10 @@ fitness bit for bit.  It equals the zero-action episode's ``info["fitness"]`` in
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 
 import numpy as np
 
@@ -21,7 +23,8 @@ from optimizers.problem import Evaluation, ParameterSpace, Problem
 from .. import __version__
 from .._validate import is_whole
 from ..batch import BatchSimulation
-from ..fidelity import fidelity_level
+from ..constants import DEFAULT_CONSTANTS
+from ..fidelity import DEFAULT_FIDELITY, FIDELITIES, fidelity_level
 from ..fitness import (
     EvaluationSettings,
     reference_objectives,
@@ -91,6 +94,10 @@ class HexapodProblem(Problem):
 
     def _at_fidelity(self, scenarios, settings):
         """The scenario set and settings, at ``self.fidelity`` if one is named (a conflict with it is refused)."""
+        sim = DEFAULT_CONSTANTS.simulation  # the settings without what a level sets, for at_fidelity
+        self._free_settings = replace(settings, measured_cycles=None, constants=replace(
+            settings.constants, simulation=replace(settings.constants.simulation, integrator=sim.integrator,
+                                                   timestep=sim.timestep)))
         if self.fidelity is None:
             return as_weighted_scenarios(PAPER_SET if scenarios is None else scenarios), settings
         level = self.fidelity
@@ -99,6 +106,30 @@ class HexapodProblem(Problem):
             raise ValueError(f"fidelity {level.name!r} sets the scenarios ({names}); scenarios={scenarios!r:.80} "
                              f"conflicts with it (give one of them)")
         return level.scenarios, level.settings(settings)
+
+    @property
+    def fidelities(self) -> tuple[str, ...]:
+        """The named levels from the cheapest up to this problem's own (:data:`~hexapod_gym.fidelity.FIDELITIES`);
+        empty where its settings are no named level (a scenario set or a step of its own)."""
+        own = self.fidelity.name if self.fidelity is not None else DEFAULT_FIDELITY
+        level = FIDELITIES.get(own)
+        if level is None or level != self.fidelity and (self.scenarios != level.scenarios or self.settings not in (
+                self._free_settings, level.settings(self._free_settings))):
+            return ()
+        names = list(FIDELITIES)  # finest first
+        return tuple(reversed(names[names.index(own):]))
+
+    def at_fidelity(self, name: str) -> HexapodProblem:
+        """This problem (parameters, fixed values, bounds, settings) at the named level ``name``, one of
+        :attr:`fidelities`."""
+        if name not in self.fidelities:
+            super().at_fidelity(name)  # the error naming the valid levels
+        other = copy.copy(self)
+        other.fidelity = FIDELITIES[name]
+        other.scenarios, other.settings = other._at_fidelity(None, self._free_settings)
+        for ws in other.scenarios:  # the normalisation, now (as the constructor does)
+            reference_objectives(ws.scenario, other.settings)
+        return other
 
     def morphology(self, x) -> Morphology:
         """The design at ``x`` (one value per optimised parameter, in ``space.names`` order)."""

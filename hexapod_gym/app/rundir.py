@@ -51,6 +51,8 @@ def read_config(run_dir: Path) -> dict:
     cycles = config.get("measured_cycles")
     if cycles is not None and (isinstance(cycles, bool) or not isinstance(cycles, int)):
         raise ValueError(f"{cfg_path}: 'measured_cycles' must be an integer or null, got {cycles!r}")
+    if not isinstance(config.get("fidelity", ""), str):
+        raise ValueError(f"{cfg_path}: 'fidelity' must be a fidelity level's name, got {config['fidelity']!r}")
     if not all(isinstance(s, str) for s in config["scenarios"]):
         raise ValueError(f"{cfg_path}: 'scenarios' must be a list of scenario words, got {config['scenarios']!r}")
     return config

@@ -71,6 +71,8 @@ def resolve_config(args: RunConfig, study=None) -> dict:
         raise ValueError(f"resolve_config takes a RunConfig, got {type(args).__name__} {args!r:.80}")
     if args.study is not None and args.scenarios:
         raise ValueError("--scenario cannot be given with --study: the study file's scenarios section is the set")
+    if args.study is not None and args.fidelity is not None:
+        raise ValueError("--fidelity cannot be given with --study: the study file's settings are the evaluation's")
     if args.study is not None and study is None:
         study = load_study(args.study)
     optimizer = args.optimizer if args.optimizer is not None else "two-step"
@@ -115,6 +117,8 @@ def resolve_config(args: RunConfig, study=None) -> dict:
     config = dict(optimizer=optimizer, options=options, budget=int(budget), seed=int(seed),
                   workers=int(workers), executor=executor, scenarios=scenarios,
                   measured_cycles=args.measured_cycles, paper=bool(args.paper))
+    if args.fidelity is not None:
+        config["fidelity"] = args.fidelity
     if study is not None:
         config["study"] = {**study.record(), "source": str(args.study)}  # the path as given
     return config
@@ -129,8 +133,9 @@ def _say(args: RunConfig, text: str) -> None:
 def _problem(config: dict, study=None) -> HexapodProblem:
     if study is not None:
         return study_problem(study, config.get("measured_cycles"))
-    return HexapodProblem(scenario_set(config["scenarios"]),
-                          EvaluationSettings(measured_cycles=config.get("measured_cycles")))
+    return HexapodProblem(scenario_set(config["scenarios"]) if config["scenarios"] else None,
+                          EvaluationSettings(measured_cycles=config.get("measured_cycles")),
+                          fidelity=config.get("fidelity"))
 
 
 def run_optimization(args: RunConfig) -> dict:
@@ -147,6 +152,7 @@ def run_optimization(args: RunConfig) -> dict:
                                           ("--population", args.population),
                                           ("--seed", args.seed), ("--scenario", args.scenarios or None),
                                           ("--cycles", args.measured_cycles), ("--out", args.out),
+                                          ("--fidelity", args.fidelity),
                                           ("--paper", args.paper or None)) if value is not None]
         run_dir = Path(args.resume)
         config = resume_config(run_dir, given, args.executor, args.workers)
@@ -270,6 +276,10 @@ def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s:
         "objectives_before": before.to_frame().drop(columns=["flags"]).to_dict(orient="records"),
         "objectives_after": after.to_frame().drop(columns=["flags"]).to_dict(orient="records"),
         "flags_after": after.flags,
+        **({"fidelity": problem.fidelity.describe()} if getattr(problem, "fidelity", None) is not None else {}),
+        **({"physics_steps": int(history["physics_steps"].sum())
+                              + int(result.extra.get("screening", {}).get("physics_steps", 0))}
+           if "physics_steps" in history else {}),
         **({"study": config["study"]} if "study" in config else {}),
         "wall_time_s": wall_time_s,
         "versions": versions(),
