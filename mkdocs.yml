@@ -56,6 +56,7 @@ nav:
   - Optimisation:
       - Optimisers and plugins: optimizers.md
       - The two-step strategy: two-step.md
+      - Fidelity levels: fidelity.md
       - Pareto front: pareto.md
       - Integrations: integrations.md
   - Reinforcement learning: rl.md

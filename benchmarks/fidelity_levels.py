@@ -21,6 +21,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import shlex
+import sys
 import time
 from pathlib import Path
 
@@ -143,6 +146,21 @@ def report(summary: pd.DataFrame, df: pd.DataFrame, head: str, spread: float, re
     return "\n".join(lines) + "\n"
 
 
+def retable(source: Path, out: Path, spread: float) -> int:
+    df = pd.read_csv(source / "designs.csv", keep_default_na=False)
+    made = [line for line in (source / "report.md").read_text().splitlines()[:6] if line.startswith("- ")]
+    command = " ".join(shlex.quote(a) for a in [os.path.relpath(sys.argv[0]), *sys.argv[1:]])
+    head = "\n".join([*made, f"- tables re-made from its designs.csv: `python {command}`"]) + "\n"
+    candidates = [c for c in CANDIDATES if c.name in set(df.level)]
+    summary = summarise(df, candidates)
+    out.mkdir(parents=True, exist_ok=True)
+    if out.resolve() != source.resolve():
+        df.to_csv(out / "designs.csv", index=False)
+    summary.to_csv(out / "summary.csv", index=False)
+    (out / "report.md").write_text(report(summary, df, head, spread, REFERENCE))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--random", type=int, default=16, help="designs uniform in the search box")
@@ -152,7 +170,11 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--quick", action="store_true", help="3 designs, flat ground, 1 measured cycle, 3 levels")
+    ap.add_argument("--tables-from", type=Path, metavar="DIR", help="re-make summary.csv and report.md from DIR's "
+                    "designs.csv (no simulation; its report's provenance kept), the levels named by today's table")
     args = ap.parse_args(argv)
+    if args.tables_from is not None:
+        return retable(args.tables_from, args.out, args.spread)
     if args.random < 0 or args.good < 2 or not 0 < args.spread <= 1:
         ap.error("--random must be ≥ 0, --good ≥ 2 and --spread in (0, 1]")
     points = designs(args.random, args.good, args.spread, args.seed)

@@ -114,7 +114,8 @@ def optimizers_table() -> str:
     rows = ["| name | class | kind |", "|---|---|---|"]
     for name, target in BUILTIN.items():
         module, attr = target.split(":")
-        kind = "multi-objective" if module.startswith("optimizers.mo_") else "single-objective"
+        kind = ("multi-objective" if module.startswith("optimizers.mo_") else
+                "single-objective, multi-fidelity" if module == "optimizers.multi_fidelity" else "single-objective")
         rows.append(f"| `{name}` | `{module}.{attr}` | {kind} |")
     rows.append("| `ng:<name>` | any optimiser of nevergrad's registry | single-objective |")
     rows.append("| `optuna:<SamplerName>` | any sampler class of the installed Optuna (`optuna` extra) | both |")

@@ -71,12 +71,15 @@ class Fidelity:
 #: (30 designs, Eq. 13, against ``implicitfast`` at 0.125 ms).
 FIDELITIES: dict[str, Fidelity] = {f.name: f for f in (
     Fidelity("converged", "implicitfast", 0.0005, 3, PAPER_SET,
-             "the protocol's own settings (SimulationConstants): the step chosen by convergence, the paper's 3 "
-             "measured cycles and Eq. 13's set"),
-    Fidelity("medium", "discrete", 0.001, 3, PAPER_SET,
-             "MuJoCo's discrete integrator at twice the step: half the physics steps, the same cycles and set"),
-    Fidelity("low", "discrete", 0.002, 1, PAPER_SET,
-             "discrete at 2 ms and one measured cycle: a screening level"),
+             "the protocol's own settings (SimulationConstants: the step chosen by convergence, the paper's 3 "
+             "measured cycles, Eq. 13's set): median deviation 0.059, ρ 0.991 over all designs, 0.667 over the good "
+             "ones; 27,900 physics steps"),
+    Fidelity("medium", "implicitfast", 0.0005, 1, PAPER_SET,
+             "the cheapest candidate as close to the reference as the converged level: one measured cycle, median "
+             "deviation 0.062, ρ 0.993 over all designs, 0.762 over the good ones; 14,700 physics steps (0.53×)"),
+    Fidelity("low", "discrete", 0.002, 1, FLAT_AS_SET,
+             "the cheapest candidate that still ranks all designs with ρ ≥ 0.9 (0.909; median deviation 0.654), for "
+             "screening only: over the good designs its ρ is −0.071; 1,225 physics steps (0.044×)"),
 )}
 
 #: The level ``HexapodProblem`` evaluates at when none is named (its default settings).

@@ -191,3 +191,26 @@ def test_behaviour_hashes_quick_hashes_what_it_says(tmp_path):
     assert a == b and len(a) >= 6 and all(len(v) == 64 and int(v, 16) >= 0 for v in a.values())
     assert a["trace/initial/flat"] == behaviour_hashes.trace_digest(simulate(measured_cycles=1))
     assert a["trace/initial/flat"] != behaviour_hashes.trace_digest(simulate(measured_cycles=1, driver="pwm"))
+
+
+def test_fidelity_levels_quick(tmp_path):
+    """The quick table: each level against the reference on the same designs; a completed flat run at a step costs
+    its protocol's time over the step, so the steps' ratio to the reference is the steps' ratio."""
+    _run("fidelity_levels.py", "--quick", "--out", str(tmp_path / "fid"), cwd=tmp_path)
+    summary = pd.read_csv(tmp_path / "fid" / "summary.csv").set_index("level")
+    designs = pd.read_csv(tmp_path / "fid" / "designs.csv")
+    assert list(summary.index) == ["discrete 1 ms", "discrete 2 ms"]
+    assert designs.groupby("level").design.nunique().eq(4).all()
+    for level, step_ms in (("discrete 1 ms", 1.0), ("discrete 2 ms", 2.0)):
+        assert summary.loc[level, "steps_ratio_to_reference"] == pytest.approx(0.25 / step_ms)
+        assert -1 <= summary.loc[level, "spearman_all"] <= 1 and summary.loc[level, "median_abs_deviation"] > 0
+    assert "| discrete 2 ms |" in (tmp_path / "fid" / "report.md").read_text()
+
+
+def test_multi_fidelity_quick(tmp_path):
+    """The quick comparison: each strategy's run, its physics steps the history's and the screening's."""
+    _run("multi_fidelity.py", "--quick", "--out", str(tmp_path / "mf"), cwd=tmp_path)
+    runs = pd.read_csv(tmp_path / "mf" / "runs.csv").set_index("strategy")
+    assert set(runs.index) == {"main-job", "mf-halving"}
+    assert runs.loc["main-job", "screening_physics_steps"] == 0 < runs.loc["mf-halving", "screening_physics_steps"]
+    assert (runs.physics_steps > runs.screening_physics_steps).all() and (runs.evaluations == 5).all()

@@ -1,0 +1,161 @@
+"""Does screening at cheaper fidelity levels pay?  Physics steps and wall time to the main job's final fitness.
+
+Each strategy runs on the hexapod problem at the default level (``HexapodProblem()``: Eq. 13, the converged step) for
+each seed, and after every generation the run's best fitness (at the default level: the history holds that level
+only) is compared with the target, the main job's final fitness (``benchmarks/reference/main-job/summary.json``).
+The cost to the target is counted in simulated physics steps (the history's and, for ``mf-halving``, its screening
+evaluations' at the cheaper levels) and in wall time; a run that does not reach it within ``--budget`` reports what it
+spent and the best it reached.  Strategies: ``main-job``, the main job's own optimiser and options (its
+``config.json``: two-step with a PSO inside), and ``mf-halving`` (:mod:`optimizers.multi_fidelity`) over the named
+levels.
+
+Outputs (``--out``): ``generations.csv`` (one row per strategy, seed and generation), ``runs.csv`` and ``report.md``.
+``python benchmarks/multi_fidelity.py`` (5 seeds, the main job's budget: hours of CPU), ``--seeds``, ``--budget``
+(evaluations at the default level, per run), ``--strategies``; ``--quick``: one seed, the ``medium`` level as the
+problem's own (``low`` screens it), tiny budgets — a test that the table is made, not a measurement.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from hexapod_gym.app.problem import HexapodProblem
+from optimizers import minimize
+
+from provenance import header
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results" / "multi_fidelity"
+MAIN_JOB = ROOT / "benchmarks" / "reference" / "main-job"
+#: mf-halving's options: 27 candidates a generation, the best third kept at each level (low → medium → converged).
+MF_OPTIONS = {"popsize": 27, "eta": 3}
+
+
+def strategies(quick: bool) -> dict[str, tuple[str, dict]]:
+    config = json.loads((MAIN_JOB / "config.json").read_text())
+    main_job = (config["optimizer"], config["options"])
+    if quick:
+        main_job = ("two-step", {"inner": "pso", "inner_options": {"popsize": 2}, "top_k": 2})
+    return {"main-job": main_job, "mf-halving": ("mf-halving", {"popsize": 3, "eta": 3} if quick else MF_OPTIONS)}
+
+
+def one_run(problem, name: str, optimizer: str, options: dict, budget: int, seed: int, target: float,
+            progress=lambda rows: None) -> list[dict]:
+    """One run, stopped at the target: a row per generation (evaluations, best, physics steps and wall time so far);
+    ``progress(rows)`` after each generation."""
+    rows, start = [], time.perf_counter()
+
+    def record(info) -> bool:
+        rows.append({"strategy": name, "seed": seed, "generation": info.generation, "evaluations": info.n_evaluations,
+                     "best": info.best_fitness, "wall_s": time.perf_counter() - start,
+                     "screening_physics_steps": int(info.optimizer.report().get("screening", {}).get(
+                         "physics_steps", 0))})
+        progress(rows)
+        return info.best_fitness <= target  # reached: the run stops
+
+    result = minimize(problem, budget, optimizer=optimizer, options=options, seed=seed, executor="batched",
+                      n_workers=1, progress=False, callback=record)
+    own = result.history.groupby("generation")["physics_steps"].sum().cumsum()
+    for row in rows:
+        row["history_physics_steps"] = int(own.loc[row["generation"]])
+        row["physics_steps"] = row["history_physics_steps"] + row["screening_physics_steps"]
+    return rows
+
+
+def shipped_run(path: Path, target: float) -> dict:
+    """The main job's own run from its shipped history (seed 0): the evaluations and wall time to the target; its
+    physics steps where the history records them (a history made before the column: NaN)."""
+    history = pd.read_csv(path)
+    best = history["fitness"].cummin()
+    hit = best[best <= target]
+    at = int(hit.index[0]) if len(hit) else len(history) - 1
+    steps = history["physics_steps"].iloc[: at + 1].sum() if "physics_steps" in history else float("nan")
+    return {"strategy": "main-job (shipped history)", "seed": 0, "reached": bool(len(hit)), "evaluations": at + 1,
+            "physics_steps": steps, "screening_physics_steps": 0, "wall_s": float(history["wall_time_s"].iloc[at]),
+            "best": float(best.iloc[at])}
+
+
+def runs_table(gens: pd.DataFrame, target: float) -> pd.DataFrame:
+    out = []
+    for (name, seed), g in gens.groupby(["strategy", "seed"], sort=False):
+        hit = g[g.best <= target]
+        row = hit.iloc[0] if len(hit) else g.iloc[-1]
+        out.append({"strategy": name, "seed": seed, "reached": bool(len(hit)), "evaluations": int(row.evaluations),
+                    "physics_steps": int(row.physics_steps),
+                    "screening_physics_steps": int(row.screening_physics_steps),
+                    "wall_s": float(row.wall_s), "best": float(g.best.min())})
+    return pd.DataFrame(out)
+
+
+def report(runs: pd.DataFrame, head: str, target: float, budget: int, problem_text: str) -> str:
+    lines = [f"# Multi-fidelity: physics steps and wall time to the main job's final fitness {target:.4f}", "", head,
+             f"Problem: {problem_text}; each run stops at the target or at {budget} evaluations at that level.  "
+             "Physics steps: the history's and the screening's (mf-halving's evaluations at the cheaper levels); "
+             "wall time on this (loaded, shared) host.  A run that did not reach the target shows what it spent "
+             "and the best it reached.", "",
+             "| strategy | seed | reached | evaluations | physics steps | of which screening | wall s | best |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in runs.itertuples():
+        steps = "not recorded" if pd.isna(r.physics_steps) else f"{int(r.physics_steps):,}"
+        lines.append(f"| {r.strategy} | {r.seed} | {'yes' if r.reached else 'no'} | {r.evaluations} | "
+                     f"{steps} | {r.screening_physics_steps:,} | {r.wall_s:.0f} | {r.best:.4f} |")
+    lines += ["", "| strategy | runs reaching the target | median physics steps (those runs) | median wall s |",
+              "|---|---|---|---|"]
+    for name, g in runs.groupby("strategy", sort=False):
+        hit = g[g.reached]
+        steps = hit.physics_steps.dropna()
+        lines.append(f"| {name} | {len(hit)} of {len(g)} | "
+                     f"{f'{steps.median():,.0f}' if len(steps) else '—'} | "
+                     f"{f'{hit.wall_s.median():.0f}' if len(hit) else '—'} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    ap.add_argument("--budget", type=int, help="evaluations at the problem's level per run (default: the main job's)")
+    ap.add_argument("--strategies", nargs="+", choices=("main-job", "mf-halving"), default=["main-job", "mf-halving"])
+    ap.add_argument("--shipped", action="store_true", help="add the main job's own run (seed 0) from its shipped "
+                                                              "history (benchmarks/reference/main-job/history.csv)")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--quick", action="store_true", help="one seed, the medium level as the problem's, tiny budgets")
+    args = ap.parse_args(argv)
+    summary = json.loads((MAIN_JOB / "summary.json").read_text())
+    target = float(summary["best_fitness"])
+    budget = args.budget if args.budget is not None else (5 if args.quick else int(summary["budget"]))
+    if budget < 1:
+        ap.error("--budget must be ≥ 1")
+    seeds = args.seeds[:1] if args.quick else args.seeds
+    problem = HexapodProblem(fidelity="medium") if args.quick else HexapodProblem()
+    problem_text = ("the medium level (quick: not the main job's problem)" if args.quick else
+                    "HexapodProblem() at its default level, converged (implicitfast 0.5 ms, 3 measured cycles, "
+                    "Eq. 13's set)")
+    table = strategies(args.quick)
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for seed in seeds:
+        for name in args.strategies:
+            optimizer, options = table[name]
+            done = list(rows)
+            rows += one_run(problem, name, optimizer, options, budget, seed, target,  # the run's rows so far kept
+                            lambda own, done=done: pd.DataFrame(done + own).to_csv(args.out / "partial.csv",
+                                                                                   index=False))
+            pd.DataFrame(rows).to_csv(args.out / "generations.csv", index=False)  # kept as each run ends
+            print(f"{name} seed {seed}: done", flush=True)
+    runs = runs_table(pd.DataFrame(rows), target) if rows else pd.DataFrame()
+    if args.shipped:
+        runs = pd.concat([pd.DataFrame([shipped_run(MAIN_JOB / "history.csv", target)]), runs], ignore_index=True)
+    runs.to_csv(args.out / "runs.csv", index=False)
+    text = report(runs, header(), target, budget, problem_text)
+    (args.out / "report.md").write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
