@@ -25,7 +25,7 @@ from pathlib import Path
 import pandas as pd
 
 from hexapod_gym.app.problem import HexapodProblem
-from optimizers import minimize
+from optimizers import Problem, minimize
 
 from provenance import header
 
@@ -48,23 +48,45 @@ def one_run(problem, name: str, optimizer: str, options: dict, budget: int, seed
             progress=lambda rows: None) -> list[dict]:
     """One run, stopped at the target: a row per generation (evaluations, best, physics steps and wall time so far);
     ``progress(rows)`` after each generation."""
-    rows, start = [], time.perf_counter()
+    rows, start, counted = [], time.perf_counter(), Counted(problem)
 
     def record(info) -> bool:
+        screening = int(info.optimizer.report().get("screening", {}).get("physics_steps", 0))
         rows.append({"strategy": name, "seed": seed, "generation": info.generation, "evaluations": info.n_evaluations,
                      "best": info.best_fitness, "wall_s": time.perf_counter() - start,
-                     "screening_physics_steps": int(info.optimizer.report().get("screening", {}).get(
-                         "physics_steps", 0))})
+                     "history_physics_steps": counted.steps, "screening_physics_steps": screening,
+                     "physics_steps": counted.steps + screening})
         progress(rows)
         return info.best_fitness <= target  # reached: the run stops
 
-    result = minimize(problem, budget, optimizer=optimizer, options=options, seed=seed, executor="batched",
-                      n_workers=1, progress=False, callback=record)
-    own = result.history.groupby("generation")["physics_steps"].sum().cumsum()
-    for row in rows:
-        row["history_physics_steps"] = int(own.loc[row["generation"]])
-        row["physics_steps"] = row["history_physics_steps"] + row["screening_physics_steps"]
+    minimize(counted, budget, optimizer=optimizer, options=options, seed=seed, executor="batched", n_workers=1,
+             progress=False, callback=record)
     return rows
+
+
+class Counted(Problem):
+    """``base`` as it is, counting the physics steps of the evaluations ``minimize`` asks of it."""
+
+    def __init__(self, base):
+        self.base, self.space, self.steps = base, base.space, 0
+
+    def evaluate_batch(self, points, *, threads: int = 1):
+        out = self.base.evaluate_batch(points, threads=threads)
+        self.steps += int(sum(ev.objectives["physics_steps"] for ev in out))
+        return out
+
+    @property
+    def fidelities(self):
+        return self.base.fidelities
+
+    def at_fidelity(self, name):
+        return self.base.at_fidelity(name)  # the screening's steps: counted by the plugin
+
+    def parameters(self, x):
+        return self.base.parameters(x)
+
+    def describe(self):
+        return self.base.describe()
 
 
 def shipped_run(path: Path, target: float) -> dict:
@@ -80,6 +102,29 @@ def shipped_run(path: Path, target: float) -> dict:
             "best": float(best.iloc[at])}
 
 
+def planned_steps(problem) -> int:
+    """The physics steps of one evaluation of ``problem`` whose every scenario completes (a fall costs less)."""
+    sim = problem.settings.constants.simulation
+    cycles = problem.settings.measured_cycles or sim.measured_cycles
+    return len(problem.scenarios) * round((sim.settle_s + (sim.warmup_cycles + cycles) * sim.cycle_period_s)
+                                          / sim.timestep)
+
+
+def at_equal_steps(runs: pd.DataFrame, path: Path, per_evaluation: int) -> list[str]:
+    """For each run, the main job's best (shipped history) after the evaluations its physics steps bought at least:
+    an evaluation costs at most ``per_evaluation`` steps, so within those steps it had made ⌊steps / per⌋ or more."""
+    best = pd.read_csv(path)["fitness"].cummin()
+    lines = []
+    for r in runs[runs.strategy != "main-job (shipped history)"].itertuples():
+        n = int(r.physics_steps // per_evaluation)
+        at = min(n, len(best))
+        if n >= 1:
+            lines.append(f"- {r.strategy} seed {r.seed}: best {r.best:.4f} after {int(r.physics_steps):,} physics "
+                         f"steps; within as many steps the main job had made at least {n} evaluations "
+                         f"(≤ {per_evaluation:,} steps each), its best after {at}: {best.iloc[at - 1]:.4f}")
+    return lines
+
+
 def runs_table(gens: pd.DataFrame, target: float) -> pd.DataFrame:
     out = []
     for (name, seed), g in gens.groupby(["strategy", "seed"], sort=False):
@@ -92,7 +137,7 @@ def runs_table(gens: pd.DataFrame, target: float) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def report(runs: pd.DataFrame, head: str, target: float, budget: int, problem_text: str) -> str:
+def report(runs: pd.DataFrame, head: str, target: float, budget: int, problem_text: str, extra=()) -> str:
     lines = [f"# Multi-fidelity: physics steps and wall time to the main job's final fitness {target:.4f}", "", head,
              f"Problem: {problem_text}; each run stops at the target or at {budget} evaluations at that level.  "
              "Physics steps: the history's and the screening's (mf-halving's evaluations at the cheaper levels); "
@@ -112,6 +157,8 @@ def report(runs: pd.DataFrame, head: str, target: float, budget: int, problem_te
         lines.append(f"| {name} | {len(hit)} of {len(g)} | "
                      f"{f'{steps.median():,.0f}' if len(steps) else '—'} | "
                      f"{f'{hit.wall_s.median():.0f}' if len(hit) else '—'} |")
+    if extra:
+        lines += ["", "At equal physics steps:", "", *extra]
     return "\n".join(lines) + "\n"
 
 
@@ -124,6 +171,9 @@ def main(argv=None) -> int:
                                                               "history (benchmarks/reference/main-job/history.csv)")
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--quick", action="store_true", help="one seed, the medium level as the problem's, tiny budgets")
+    ap.add_argument("--report-from", type=Path, metavar="CSV", help="make runs.csv and report.md from the "
+                    "per-generation record of runs (generations.csv, or partial.csv of a run that was stopped), "
+                    "no simulation")
     args = ap.parse_args(argv)
     summary = json.loads((MAIN_JOB / "summary.json").read_text())
     target = float(summary["best_fitness"])
@@ -138,6 +188,12 @@ def main(argv=None) -> int:
     table = strategies(args.quick)
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
+    head = header()
+    if args.report_from is not None:
+        rows = pd.read_csv(args.report_from).to_dict("records")
+        seeds = []
+        head += (f"- made from the per-generation record `{args.report_from.name}` "
+                 f"({len(rows)} generations, the last of each run as recorded)\n")
     for seed in seeds:
         for name in args.strategies:
             optimizer, options = table[name]
@@ -151,7 +207,8 @@ def main(argv=None) -> int:
     if args.shipped:
         runs = pd.concat([pd.DataFrame([shipped_run(MAIN_JOB / "history.csv", target)]), runs], ignore_index=True)
     runs.to_csv(args.out / "runs.csv", index=False)
-    text = report(runs, header(), target, budget, problem_text)
+    extra = at_equal_steps(runs, MAIN_JOB / "history.csv", planned_steps(HexapodProblem())) if args.shipped else ()
+    text = report(runs, head, target, budget, problem_text, extra)
     (args.out / "report.md").write_text(text)
     print(text)
     return 0
