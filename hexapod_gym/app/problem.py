@@ -90,7 +90,7 @@ class HexapodProblem(Problem):
         # The normalisation (the initial structure in each scenario) now, not at the first evaluation: a
         # scenario the initial structure cannot complete raises here instead of failing every evaluation.
         for ws in self.scenarios:
-            reference_objectives(ws.scenario, settings)
+            reference_objectives(ws.scenario, self.settings)
 
     def _at_fidelity(self, scenarios, settings):
         """The scenario set and settings, at ``self.fidelity`` if one is named (a conflict with it is refused)."""
