@@ -16,7 +16,9 @@ one result, bit for bit (arrays by dtype, shape and bytes; floats by their IEEE-
   problem;
 * ``validate``: a validation on a small grid;
 * ``main_job``: a 60-evaluation main job (``RunConfig(budget=60, population=10, measured_cycles=1)``):
-  its history without the timing columns, and its summary without times, paths and versions.
+  its history without the timing columns and without the constraint columns (hashed apart, as
+  ``main_job/constraints``, so that the history's own hash compares with a history recorded before there were
+  constraint columns), and its summary without times, paths and versions.
 
 ``--quick``: a few of these (the test suite runs it).  Everything runs at one measured cycle except where
 the default protocol is the point; the whole run takes a few minutes of CPU.
@@ -326,6 +328,11 @@ def main_job_hashes(out: dict, quick: bool) -> None:
     from hexapod_gym.app.runs import run_optimization
     from optimizers.minimize import TIMING_COLUMNS
 
+    try:
+        from optimizers.minimize import FEASIBLE_COLUMN
+    except ImportError:  # a version without constraint columns
+        FEASIBLE_COLUMN = "feasible"
+
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(tmp) / "run"
         summary = run_optimization(RunConfig(budget=60, population=10, measured_cycles=1, figures=False,
@@ -334,6 +341,10 @@ def main_job_hashes(out: dict, quick: bool) -> None:
 
         history = pd.read_csv(run_dir / "history.csv", index_col=0).drop(columns=list(TIMING_COLUMNS))
         config = json.loads((run_dir / "config.json").read_text())
+    constraint_columns = [c for c in history.columns if ".g_" in c or c == FEASIBLE_COLUMN]
+    if constraint_columns:
+        out["main_job/constraints"] = digest(history[constraint_columns])
+        history = history.drop(columns=constraint_columns)
     for key in ("run_dir", "wall_time_s", "versions", "finished"):
         summary.pop(key, None)
     out["main_job/history"] = digest(history)

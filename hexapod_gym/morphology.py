@@ -25,7 +25,8 @@ import numpy as np
 
 from .constants import DEFAULT_CONSTANTS
 
-__all__ = ["ParameterSpec", "PARAMETERS", "PARAMETER_NAMES", "Morphology", "paper_optimum", "widened_box"]
+__all__ = ["ParameterSpec", "PARAMETERS", "PARAMETER_NAMES", "Morphology", "paper_optimum", "paper_optimised",
+           "widened_box"]
 
 _G = DEFAULT_CONSTANTS.geometry
 _INF = math.inf
@@ -330,17 +331,30 @@ def widened_box(widen: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
     return np.array(lo), np.array(hi)
 
 
+def _table7(column: str) -> dict[str, dict[str, str]]:
+    text = resources.files(__package__).joinpath("data/paper_table7.csv").read_text()
+    rows = {r["name"]: r for r in csv.DictReader(text.splitlines())}
+    columns = [c for c in next(iter(rows.values())) if c != "name"]
+    if column not in columns:
+        raise ValueError(f"unknown Table 7 column {column!r}; valid: {', '.join(columns)}")
+    return rows
+
+
+def paper_optimised(column: str) -> tuple[str, ...]:
+    """The parameters a column of the paper's Table 7 lists (those its run optimised), in ``PARAMETER_NAMES``
+    order: all 19 for ``all_*``, step 1's 10 for ``two_step_first_*``, step 2's 11 (the 9 step 1 left and the
+    two it carried over, body height and inner Y offset) for ``two_step_second_*``."""
+    rows = _table7(column)
+    return tuple(n for n in PARAMETER_NAMES if rows[n][column] != "")
+
+
 def paper_optimum(column: str = "two_step_second_120x40") -> Morphology:
     """A parameter set of the paper's Table 7, filled the way the paper describes.
 
     ``all_80x30`` / ``all_120x40`` are complete.  A first-step column leaves unoptimised parameters
     at their initial values; a second-step column takes them from its first step.
     """
-    text = resources.files(__package__).joinpath("data/paper_table7.csv").read_text()
-    rows = {r["name"]: r for r in csv.DictReader(text.splitlines())}
-    columns = [c for c in next(iter(rows.values())) if c != "name"]
-    if column not in columns:
-        raise ValueError(f"unknown Table 7 column {column!r}; valid: {', '.join(columns)}")
+    rows = _table7(column)
 
     def col(c: str) -> dict[str, float]:
         return {n: float(rows[n][c]) for n in PARAMETER_NAMES if rows[n][c] != ""}

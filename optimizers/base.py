@@ -140,9 +140,13 @@ class Optimizer(ABC):
     #: and continue exactly as a run started with it.  A plugin that does not say otherwise is assumed to.
     budget_dependence: ClassVar[str] = "it does not declare its asks independent of the budget (budget_dependence)"
     libraries: ClassVar[tuple[str, ...]] = ()
+    #: Whether the plugin reads the problem's constraint values (``Problem.constraint_names``, ≤ 0 feasible):
+    #: ``minimize`` then passes them to :meth:`tell` and refuses a problem without constraints.  A plugin may
+    #: set it per instance from an option (``optuna:*``'s ``constraints``).
+    constrained: bool = False
 
     #: Instance attributes that are configuration, not state (not part of :meth:`state_dict`).
-    _CONFIG: ClassVar[tuple[str, ...]] = ("space", "seed", "budget", "config")
+    _CONFIG: ClassVar[tuple[str, ...]] = ("space", "seed", "budget", "config", "constrained", "told_constraints")
 
     def __init__(self, space: ParameterSpace, seed: int = 0, *, budget: int | None = None, **options):
         self.space = space
@@ -210,8 +214,11 @@ class Optimizer(ABC):
         self._asked = np.clip(units, 0.0, 1.0)
         return [np.clip(self.space.from_unit(u), self.space.lower, self.space.upper) for u in self._asked]
 
-    def tell(self, xs: Sequence[np.ndarray], fitnesses: Sequence[float]) -> None:
-        """Learn the fitness of the last asked points; ``xs`` must be those points in order, or a prefix."""
+    def tell(self, xs: Sequence[np.ndarray], fitnesses: Sequence[float], constraints=None) -> None:
+        """Learn the fitness of the last asked points; ``xs`` must be those points in order, or a prefix.
+
+        ``constraints``: a constrained plugin's (:attr:`constrained`) ``len(xs)`` × m finite constraint values
+        (≤ 0 feasible), which its ``_tell`` reads as ``self.told_constraints``; others take none."""
         if self._asked is None:
             raise RuntimeError(f"{self.name}: tell() without a preceding ask()")
         n = len(xs)
@@ -224,12 +231,27 @@ class Optimizer(ABC):
         f = np.asarray(fitnesses, dtype=float)
         if not np.all(np.isfinite(f)):
             raise ValueError(f"{self.name}: fitnesses must be finite")
+        if self.constrained:
+            G = np.asarray(constraints if constraints is not None else np.empty((0, 0)), dtype=float)
+            if constraints is None or G.ndim != 2 or len(G) != n or G.shape[1] == 0 or not np.all(np.isfinite(G)):
+                raise ValueError(f"{self.name}: a constrained optimiser's tell() needs {n} rows of finite constraint "
+                                 f"values (one column per constraint), got "
+                                 f"{'none' if constraints is None else f'shape {G.shape}'}")
+        elif constraints is not None:
+            raise ValueError(f"{self.name}: this optimiser does not read constraints; tell() takes none")
         units, self._asked = self._asked[:n], None
         i = int(np.argmin(f))
         if f[i] < self.best_fitness:
             self.best_fitness, self.best_u = float(f[i]), units[i].copy()
         self.n_told += n
-        self._tell(units, f)
+        if not self.constrained:
+            self._tell(units, f)
+            return
+        self.told_constraints = G
+        try:
+            self._tell(units, f)
+        finally:
+            self.told_constraints = None
 
     def recommend(self) -> np.ndarray:
         """The best point told so far (in the parameter box)."""

@@ -6,6 +6,11 @@ ask-and-tell interface (``algorithm.ask()``, ``Evaluator().eval(StaticProblem(�
 individual replaced by ``space.x0_in_box()`` (``start_at_x0``); later generations are ``popsize``
 offspring of binary-tournament parents, and survival keeps the best ``popsize`` of parents + offspring.
 
+``cga`` (:class:`ConstrainedGA`) is the same GA told the problem's constraint values as pymoo's ``G``
+(``n_ieq_constr`` of them, ≤ 0 feasible): pymoo's survival and tournament then rank by constraint violation first
+and by fitness among the feasible (Deb's feasibility rules), so a penalty-free feasible design beats any
+infeasible one, whatever their fitnesses.
+
 Duplicate elimination can leave a generation with fewer than ``popsize`` offspring (a shorter batch);
 should mating produce none at all, the batch is filled with uniform random points from the plugin's seeded
 generator.  Partial last generation: the evaluated prefix is told (pymoo merges whatever it is given).
@@ -25,7 +30,7 @@ from pymoo.problems.static import StaticProblem
 
 from .base import Optimizer, Option
 
-__all__ = ["GA", "pymoo_ask", "pymoo_tell"]
+__all__ = ["GA", "ConstrainedGA", "pymoo_ask", "pymoo_tell"]
 
 
 class GA(Optimizer):
@@ -58,7 +63,14 @@ class GA(Optimizer):
         return pymoo_ask(self)
 
     def _tell(self, units: np.ndarray, fitnesses: np.ndarray) -> None:
-        pymoo_tell(self, len(units), fitnesses[:, None])
+        pymoo_tell(self, len(units), fitnesses[:, None], self.told_constraints if self.constrained else None)
+
+
+class ConstrainedGA(GA):
+    """:class:`GA` with the problem's constraints as pymoo's ``G`` (module docstring)."""
+
+    name = "cga"
+    constrained = True
 
 
 def pymoo_ask(opt) -> np.ndarray:
@@ -76,9 +88,15 @@ def pymoo_ask(opt) -> np.ndarray:
     return np.array(pop.get("X"), dtype=float)
 
 
-def pymoo_tell(opt, n: int, F: np.ndarray) -> None:
-    """Tell the pymoo algorithm the objective values ``F`` (n × objectives) of the first ``n`` asked points."""
+def pymoo_tell(opt, n: int, F: np.ndarray, G: np.ndarray | None = None) -> None:
+    """Tell the pymoo algorithm the objective values ``F`` (n × objectives) of the first ``n`` asked points, and
+    their constraint values ``G`` (n × constraints, ≤ 0 feasible), if any: the pymoo problem's ``n_ieq_constr``
+    is their number (known at the first tell)."""
     pop = opt._pending[:n]
-    Evaluator().eval(StaticProblem(opt.problem, F=F), pop)
+    if G is None:
+        Evaluator().eval(StaticProblem(opt.problem, F=F), pop)
+    else:
+        opt.problem.n_ieq_constr = G.shape[1]
+        Evaluator().eval(StaticProblem(opt.problem, F=F, G=G), pop)
     opt.algorithm.tell(infills=pop)
     opt._pending = None

@@ -29,6 +29,10 @@ evaluation's objective vector is recorded among its objectives under those names
 store's objectives JSON); a multi-objective plugin is built with the problem's ``n_objectives`` and told
 the vectors, any other plugin minimises the scalar ``fitness``.
 
+Constrained problems (``problem.constraint_names``): each evaluation's constraint values are recorded the same
+way, under those names, with a ``feasible`` column (1 when every value is ≤ 0, else 0); a plugin that reads
+constraints (``optimizer.constrained``) is told them with the fitnesses, the others see the fitness alone.
+
 Ctrl-C (``KeyboardInterrupt``) or SIGTERM (how ``timeout``, SLURM and ``kill`` stop a job; raised as
 :class:`Terminated`, a ``KeyboardInterrupt``, when SIGTERM has no handler of the caller's): the store write
 in progress is finished, the store is marked ``interrupted`` and closed, the worker processes are ended,
@@ -70,10 +74,12 @@ from .store import RunStore, StoredEvaluation, StoreError, StoreRecoveryWarning,
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS", "Terminated"]
+__all__ = ["minimize", "resume", "Result", "GenerationInfo", "TIMING_COLUMNS", "FEASIBLE_COLUMN", "Terminated"]
 
 #: History columns that measure time (they differ between runs; everything else is reproducible).
 TIMING_COLUMNS = ("wall_time_s", "eval_time_s")
+#: The history column of a constrained problem's evaluations: 1.0 when every constraint value is ≤ 0, else 0.0.
+FEASIBLE_COLUMN = "feasible"
 
 #: Metadata that must match for a store to be resumed.
 _IDENTITY = ("problem", "optimizer", "options", "seed", "budget")
@@ -173,7 +179,11 @@ def build_optimizer(problem: Problem, optimizer, options: Mapping[str, Any] | No
         if budget is None:
             raise ValueError(f"budget is required for optimizer {name!r} (it has no default budget)")
     budget = as_integer("budget", budget, 1)
-    return name, make(problem.space, seed, budget=budget, **options), budget
+    opt = make(problem.space, seed, budget=budget, **options)
+    if opt.constrained and not problem.constraint_names:
+        raise ValueError(f"optimizer {name!r} reads constraints; the problem has none (give it constraint_names, "
+                         f"e.g. hexapod_gym.app.problem.HexapodProblem)")
+    return name, opt, budget
 
 
 class Terminated(KeyboardInterrupt):
@@ -444,6 +454,7 @@ class _Run:
         # an extension (module docstring): the stored run is replayed with the fresh optimiser, then continued
         self.extending, self.store_path, self.told_end, self.replay_end = extending, store_path, 0, 0
         self.vector_names = tuple(problem.objective_names)
+        self.constraint_names = tuple(problem.constraint_names)
         self.multi = isinstance(opt, MultiObjectiveOptimizer)
         self.history = _History()
         self.generation, self.n_told, self.offset_s = 0, 0, 0.0
@@ -513,10 +524,14 @@ class _Run:
         for outcome in backend.run_batches(missing):
             self._record(outcome)
         fitnesses = np.array([records[i].fitness for i in indices])
+        told = {}
+        if opt.constrained:  # a failed evaluation, with none recorded, is told PENALTY_FITNESS on each
+            told["constraints"] = [recorded_vector(records[i].objectives(), self.constraint_names) for i in indices]
         if self.multi:
-            opt.tell(xs, fitnesses, [recorded_vector(records[i].objectives(), self.vector_names) for i in indices])
+            opt.tell(xs, fitnesses, [recorded_vector(records[i].objectives(), self.vector_names) for i in indices],
+                     **told)
         else:
-            opt.tell(xs, fitnesses)
+            opt.tell(xs, fitnesses, **told)
         self.n_told += len(xs)
         if self.store is not None and not (self.extending and not missing):  # a replayed generation has its
             self.store.write_checkpoint(self.generation, self.n_told, opt.state_dict())  # checkpoint already
@@ -538,6 +553,12 @@ class _Run:
                 raise ValueError(f"the problem returned {len(ev.values)} objective values for "
                                  f"{len(self.vector_names)} objective_names")
             objectives.update(zip(self.vector_names, ev.values))
+        if self.constraint_names and ev.constraints:  # the constraint values by name, and whether all hold
+            if len(ev.constraints) != len(self.constraint_names):
+                raise ValueError(f"the problem returned {len(ev.constraints)} constraint values for "
+                                 f"{len(self.constraint_names)} constraint_names")
+            objectives.update(zip(self.constraint_names, ev.constraints))
+            objectives[FEASIBLE_COLUMN] = float(ev.feasible)
         new_record = StoredEvaluation(outcome.index, self.generation, outcome.x, self.problem.parameters(outcome.x),
                                       objectives, ev.fitness, ev.flags, outcome.error, outcome.attempts,
                                       outcome.eval_time_s, self.elapsed_s(), time.time())

@@ -14,6 +14,9 @@ replaced by ``space.x0_in_box()`` (``start_at_x0``; for the hexapod, the paper's
   ask, one per subproblem, so that it evaluates in parallel); its population is the number of
   Das–Dennis directions (the most that fit in ``popsize``), Tchebycheff (2 objectives) or PBI decomposition.
 
+``constraints=True``: the problem's constraint values are told as pymoo's ``G`` (≤ 0 feasible): its survival
+ranks the feasible designs by dominance and the infeasible ones after them, by their constraint violation.
+
 Duplicate elimination can shorten a batch; should mating produce none at all, the batch is filled with
 uniform random points from the plugin's seeded generator.  Partial last generation: the evaluated prefix
 is told (pymoo's survival merges whatever it is given; MOEA/D replaces only the told subproblems).
@@ -42,6 +45,7 @@ _COMMON = {
     "crossover_eta": Option(15.0, "SBX distribution index (larger: children closer to parents)", float, 1.0, 100.0),
     "mutation_eta": Option(20.0, "PM distribution index (larger: smaller mutations)", float, 1.0, 100.0),
     "start_at_x0": Option(True, "put the problem's x0 (projected onto the box) in generation 0", bool),
+    "constraints": Option(False, "tell pymoo the problem's constraint values as G (feasibility first)", bool),
 }
 
 
@@ -74,6 +78,7 @@ class _PymooMultiObjective(MultiObjectiveOptimizer):
         raise NotImplementedError
 
     def _setup(self) -> None:
+        self.constrained = self.config["constraints"]
         d = self.space.dim
         self.rng = np.random.default_rng(self.seed)
         self.problem = PymooProblem(n_var=d, n_obj=self.n_objectives, xl=np.zeros(d), xu=np.ones(d))
@@ -86,7 +91,7 @@ class _PymooMultiObjective(MultiObjectiveOptimizer):
         return pymoo_ask(self)
 
     def _tell_vectors(self, units: np.ndarray, values: np.ndarray) -> None:
-        pymoo_tell(self, len(units), values)
+        pymoo_tell(self, len(units), values, self.told_constraints if self.constrained else None)
 
 
 class NSGA2(_PymooMultiObjective):

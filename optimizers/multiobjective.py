@@ -166,9 +166,9 @@ class MultiObjectiveOptimizer(Optimizer):
     def _tell_vectors(self, units: np.ndarray, values: np.ndarray) -> None:
         """Learn the objective vectors (``len(units)`` × ``n_objectives``) of a prefix of the last ask."""
 
-    def tell(self, xs: Sequence[np.ndarray], fitnesses: Sequence[float], values=None) -> None:
+    def tell(self, xs: Sequence[np.ndarray], fitnesses: Sequence[float], values=None, constraints=None) -> None:
         """Learn the scalar fitnesses and the objective vectors (``len(xs)`` × ``n_objectives``) of the
-        last asked points (or a prefix), in order."""
+        last asked points (or a prefix), in order (and a constrained plugin's constraint values)."""
         if values is None:
             raise ValueError(f"{self.name}: a multi-objective optimiser's tell() needs the objective vectors")
         V = np.asarray(values, dtype=float)
@@ -177,7 +177,7 @@ class MultiObjectiveOptimizer(Optimizer):
                              f"values, got shape {V.shape}")
         self._told_values = V
         try:
-            super().tell(xs, fitnesses)
+            super().tell(xs, fitnesses, constraints)
         finally:
             self._told_values = None
 

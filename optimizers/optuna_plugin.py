@@ -11,7 +11,13 @@ ignore failed trials, and no trial is left ``RUNNING``).
 Not supported (a one-line error says why): ``BruteForceSampler`` (discrete spaces only), ``GridSampler``
 (it ends the study with ``Study.stop``) and ``PartialFixedSampler`` (use a ``SubspaceProblem``).
 
-Options: ``popsize`` (the batch size) and every constructor argument of the sampler class, passed
+Constraints (``constraints=True``, for the samplers that handle constraints: those that take a
+``constraints_func``, TPE, NSGA-II, NSGA-III, GP): the problem's constraint values are set on each trial with
+``Trial.set_constraint`` (keys ``"0"``, ``"1"``, … in the problem's ``constraint_names`` order) before it is
+told; the sampler reads them from the trial (≤ 0 feasible, Optuna's convention; Optuna 5 replaced the
+``constraints_func`` argument by this).
+
+Options: ``popsize`` (the batch size), ``constraints`` and every constructor argument of the sampler class, passed
 through unchanged (an unknown name is a one-line error listing the sampler's arguments).  Arguments
 that are parameter values (``CmaEsSampler``'s ``x0``) are in the unit cube.  ``popsize`` ``None`` is
 the sampler's own population where it has one (``CmaEsSampler``: its ``popsize`` or cma's
@@ -114,6 +120,8 @@ class OptunaOptimizer(Optimizer):
         "sampler": Option("TPESampler", "class name in optuna.samplers", str),
         "popsize": Option(None, "trials asked per batch (None: the sampler's population, else 8)", int, 1,
                           allow_none=True),
+        "constraints": Option(False, "give the sampler the problem's constraint values (Trial.set_constraint)",
+                              bool),
     }
     _CONFIG = (*Optimizer._CONFIG, "_sampler_cls")
 
@@ -131,6 +139,13 @@ class OptunaOptimizer(Optimizer):
         if unknown:
             raise ValueError(f"optuna:{config['sampler']}: unknown option(s) {', '.join(map(repr, unknown))}; valid: "
                              f"popsize, {', '.join(a for a in allowed if a != 'seed')}")
+        if config["constraints"] and "constraints_func" not in allowed:
+            takes = sorted(n for n, c in sampler_classes().items()
+                           if n not in _UNSUPPORTED and "constraints_func" in _constructor_args(c))
+            raise ValueError(f"optuna:{config['sampler']}: option 'constraints' needs a sampler that handles "
+                             f"constraints; valid: {', '.join(takes)}")
+        if config["constraints"] and "constraints_func" in extra:
+            raise ValueError(f"optuna:{config['sampler']}: give option 'constraints' or 'constraints_func', not both")
         params = inspect.signature(sampler_cls).parameters
         for k, v in extra.items():  # an option whose default is a number or a bool takes one of those, or None
             default = params[k].default
@@ -173,6 +188,7 @@ class OptunaOptimizer(Optimizer):
             kwargs[arg] = self.popsize
         if "seed" in _constructor_args(self._sampler_cls):
             kwargs["seed"] = self.seed
+        self.constrained = self.config["constraints"]
         name = f"optuna:{self.config['sampler']}"
         if kwargs.get("x0") is not None:
             self._check_x0(name, kwargs["x0"])
@@ -216,7 +232,10 @@ class OptunaOptimizer(Optimizer):
         from optuna.trial import TrialState
 
         pending, self._pending = self._pending, []
-        for trial, f in zip(pending, fitnesses.tolist()):
+        constraints = self.told_constraints.tolist() if self.constrained else None
+        for j, (trial, f) in enumerate(zip(pending, fitnesses.tolist())):
+            for key, value in enumerate(constraints[j] if constraints is not None else ()):
+                trial.set_constraint(str(key), value)
             self._study.tell(trial, f)
         for trial in pending[len(units):]:
             self._study.tell(trial, state=TrialState.FAIL)

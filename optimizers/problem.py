@@ -94,13 +94,16 @@ class Evaluation:
     went wrong, if anything (``"fall"``, ``"diverged"``, ``"ik_failure"``, ``"worker_failed"``), so that a
     penalty never hides.  ``values`` is the objective vector of a multi-objective problem, one finite
     number per ``problem.objective_names`` (empty for a single-objective problem; see
-    :mod:`optimizers.multiobjective`).
+    :mod:`optimizers.multiobjective`).  ``constraints``: one finite value per ``problem.constraint_names``, each
+    ≤ 0 where the point is feasible (empty for an unconstrained problem); ``fitness`` keeps whatever penalties
+    the problem folds in, for the optimisers that do not read constraints.
     """
 
     fitness: float
     objectives: dict[str, float] = field(default_factory=dict)
     flags: tuple[str, ...] = ()
     values: tuple[float, ...] = ()
+    constraints: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         self.fitness = float(self.fitness)
@@ -110,10 +113,18 @@ class Evaluation:
         self.values = tuple(float(v) for v in self.values)
         if not all(math.isfinite(v) for v in self.values):
             raise ValueError(f"objective values must be finite, got {self.values}")
+        self.constraints = tuple(float(v) for v in self.constraints)
+        if not all(math.isfinite(v) for v in self.constraints):
+            raise ValueError(f"constraint values must be finite, got {self.constraints}")
 
     @property
     def penalised(self) -> bool:
         return bool(self.flags)
+
+    @property
+    def feasible(self) -> bool:
+        """Every constraint value ≤ 0 (True for an unconstrained problem)."""
+        return all(v <= 0 for v in self.constraints)
 
 
 class Problem(ABC):
@@ -125,10 +136,15 @@ class Problem(ABC):
 
     A multi-objective problem names its objectives in ``objective_names`` (two or more) and returns
     their values in ``Evaluation.values``, in that order; ``fitness`` stays a scalar summary of them.
+
+    A constrained problem names its constraints in ``constraint_names`` and returns their values (≤ 0:
+    feasible) in ``Evaluation.constraints``, in that order; ``minimize`` records them in the history under those
+    names, with a ``feasible`` column, and tells them to a plugin that reads constraints.
     """
 
     space: ParameterSpace
     objective_names: tuple[str, ...] = ()
+    constraint_names: tuple[str, ...] = ()
     #: A value no evaluation's ``fitness`` can go below, if the problem knows one (e.g. a sum of
     #: non-negative terms: 0); ``-inf`` when unknown.  Adapters that want an optimum bound read it (ioh).
     fitness_lower_bound: float = -math.inf
@@ -200,10 +216,14 @@ class QuadraticProblem(ElementwiseProblem):
 
     ``f(x) = offset + Σ_i w_i·((x_i − x*_i)/(upper_i − lower_i))²``; ``x0`` (default: the box corner
     ``lower``) is a deliberately poor start.  Cheap: microseconds per evaluation.
+
+    ``first_at_least``: a constrained stand-in, one constraint ``"first_at_least"`` with the value
+    ``first_at_least − u_0`` (``u_0``: the first coordinate scaled to [0, 1] by the box; ≤ 0 feasible); above the
+    unconstrained optimum's 0.3 it moves the constrained optimum to ``u_0 = first_at_least``.
     """
 
     def __init__(self, dim: int = 5, *, weights=None, optimum=None, x0=None, offset: float = 1.0,
-                 names: Sequence[str] | None = None, lower=None, upper=None):
+                 names: Sequence[str] | None = None, lower=None, upper=None, first_at_least: float | None = None):
         names = tuple(names) if names is not None else tuple(f"x{i}" for i in range(dim))
         dim = len(names)
         lower = np.zeros(dim) if lower is None else np.asarray(lower, float)
@@ -212,15 +232,22 @@ class QuadraticProblem(ElementwiseProblem):
         self.optimum = (lower + 0.3 * (upper - lower)) if optimum is None else np.asarray(optimum, float)
         self.offset = float(offset)
         self.space = ParameterSpace(names, lower, upper, lower.copy() if x0 is None else np.asarray(x0, float))
+        if first_at_least is not None and not (isinstance(first_at_least, (int, float)) and 0 <= first_at_least <= 1):
+            raise ValueError(f"first_at_least must be a number in [0, 1] or None, got {first_at_least!r}")
+        self.first_at_least = None if first_at_least is None else float(first_at_least)
+        self.constraint_names = () if first_at_least is None else ("first_at_least",)
 
     def evaluate(self, x) -> Evaluation:
         z = (np.asarray(x, dtype=float) - self.optimum) / (self.space.upper - self.space.lower)
         terms = self.weights * z**2
-        return Evaluation(self.offset + float(terms.sum()), {"quadratic_part": float(terms.sum())})
+        g = () if self.first_at_least is None else (self.first_at_least - float(self.space.to_unit(x)[0]),)
+        return Evaluation(self.offset + float(terms.sum()), {"quadratic_part": float(terms.sum())}, constraints=g)
 
     def describe(self) -> dict:
         d = super().describe()
         d.update(weights=self.weights.tolist(), optimum=self.optimum.tolist(), offset=self.offset)
+        if self.first_at_least is not None:
+            d["first_at_least"] = self.first_at_least
         return d
 
 
@@ -244,6 +271,7 @@ class SubspaceProblem(Problem):
             raise ValueError(f"the parameters not optimised need fixed values: {', '.join(missing)}")
         self.base = base
         self.objective_names = base.objective_names
+        self.constraint_names = base.constraint_names
         self.fixed = {n: float(fixed[n]) for n in rest}
         start = base.space.x0[idx] if x0 is None else np.array([float(x0[n]) for n in names])
         self.space = ParameterSpace(names, base.space.lower[idx], base.space.upper[idx], start)

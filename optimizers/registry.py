@@ -32,6 +32,8 @@ Factory = Callable[..., Optimizer]
 #: reaches the same classes).
 BUILTIN = {"pso": "optimizers.pso:PSO", "cmaes": "optimizers.cmaes:CMAES", "ga": "optimizers.ga:GA",
             "random": "optimizers.random_search:RandomSearch", "two-step": "optimizers.two_step:TwoStep"}
+#: Constrained built-ins (``Optimizer.constrained``): they need a problem with constraint_names.
+BUILTIN["cga"] = "optimizers.ga:ConstrainedGA"
 #: Multi-objective built-ins (``optimizers.multiobjective``): they need a problem with two or more objectives.
 BUILTIN.update({"nsga2": "optimizers.mo_pymoo:NSGA2", "nsga3": "optimizers.mo_pymoo:NSGA3",
                  "smsemoa": "optimizers.mo_pymoo:SMSEMOA", "moead": "optimizers.mo_pymoo:MOEAD",

@@ -56,8 +56,10 @@ PROBLEMS = {
 def test_every_registered_builtin_is_in_the_contract():
     from optimizers.multiobjective import is_multi_objective
 
-    # the multi-objective plugins keep theirs on multi-objective problems (tests/test_multiobjective.py)
-    single = {n for n in optimizers.available() if not is_multi_objective(optimizers.registry.factory(n))}
+    # the multi-objective plugins keep theirs on multi-objective problems (tests/test_multiobjective.py), the
+    # constrained ones on constrained problems (tests/test_constraints.py)
+    single = {n for n in optimizers.available() if not is_multi_objective(optimizers.registry.factory(n))
+              and not getattr(optimizers.registry.factory(n), "constrained", False)}
     assert single <= set(PLUGINS)
 
 

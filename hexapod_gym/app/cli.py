@@ -347,6 +347,41 @@ def _add_export_command(sub) -> None:
     x.set_defaults(func=cmd_export)
 
 
+def cmd_instances(args) -> int:
+    from ..instances import instances
+
+    for inst in instances().values():
+        scenarios = " + ".join(f"{w.weight:g}·{w.name}" if w.weight != 1 else w.name for w in inst.scenarios)
+        print(f"{inst.id:18s} {inst.dimension:2d} parameters  {scenarios}")
+    return 0
+
+
+def cmd_verify(args) -> int:
+    from .best_known import verify
+
+    verdicts = verify(args.file)
+    for v in verdicts:
+        print(v.text())
+    refuted = sum(not v.confirmed for v in verdicts)
+    print(f"{len(verdicts) - refuted} of {len(verdicts)} claims confirmed"
+          + (f", {refuted} refuted" if refuted else ""))
+    return 1 if refuted else 0
+
+
+def _add_benchmark_commands(sub) -> None:
+    """``hexapod-gym instances`` and ``hexapod-gym verify``: the benchmark instances and best-known values."""
+    i = sub.add_parser("instances", help="the benchmark instances (parameters × scenario set) by id",
+                       description="List every benchmark instance: its id, the number of parameters it optimises "
+                                   "(the others at the initial structure) and its weighted scenario set.")
+    i.set_defaults(func=cmd_instances)
+    v = sub.add_parser("verify", help="re-evaluate a best-known file's designs and check each claimed fitness",
+                       description="Evaluate each row's design on its instance at its fidelity and confirm or refute "
+                                   "the claimed fitness to the last bit; one line per row.  Exit status 1 when any "
+                                   "claim is refuted.")
+    v.add_argument("file", metavar="FILE", help="a best-known CSV (e.g. benchmarks/reference/best_known.csv)")
+    v.set_defaults(func=cmd_verify)
+
+
 def cmd_pareto(args) -> int:
     from .pareto_run import run_pareto
 
@@ -381,6 +416,8 @@ def _add_run_args(p: argparse.ArgumentParser, *, budget: str, population: str, o
     p.add_argument("--study", metavar="FILE", help=_STUDY_HELP + " (with --resume: must be the run's own)")
     p.add_argument("--scenario", action="append", metavar="SCENARIO",
                    help="scenario set (repeatable; default: the paper's 2·flat + uphill30 + downhill30)")
+    p.add_argument("--instance", metavar="ID", help="a benchmark instance: its parameters (the others at the initial "
+                   "structure) and scenario set, e.g. step1-eq13, pair-flat (`hexapod-gym instances` lists them)")
     p.add_argument("--cycles", type=_cycles_type(), help=_cycles_help())
     p.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
     p.add_argument("--no-figures", action="store_true", help="skip the figures and renders")
@@ -433,6 +470,8 @@ def _add_pareto_parser(sub) -> None:
     _add_run_args(m, budget="30 generations of the population", population="40", out="pareto-<optimizer>")
     m.add_argument("--objective", action="append", metavar="NAME",
                    help="an objective (repeatable; default: energy, rotation, torque — Eq. 12's)")
+    m.add_argument("--constraints", action="store_true", help="tell the optimiser the premises as constraints "
+                   "(nsga2, nsga3, smsemoa, moead: feasibility first) and take the front of the feasible designs")
     m.add_argument("--optimum", metavar="SUMMARY_JSON", help="mark this design (e.g. an optimize run's "
                    "summary.json: the scalar Eq. 12 optimum) on the front")
     m.set_defaults(func=cmd_pareto)
@@ -553,6 +592,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_scenarios)
     _add_export_command(sub)
     _add_store_export(sub)
+    _add_benchmark_commands(sub)
     return p
 
 

@@ -59,6 +59,8 @@ class RunConfig:
     ``paper``               the paper's PSO settings (80 particles × 30 generations per step)
     ``quiet``               no progress bar or progress lines
     ``figures``             write the figures and renders
+    ``instance``            a benchmark instance id (:mod:`hexapod_gym.instances`, e.g. ``"step1-eq13"``): its
+                            parameters and scenario set (then ``scenarios`` and ``study`` cannot be given)
     ``study``               a design study file (:mod:`hexapod_gym.study`): the robot's constants, search space,
                             scenarios and evaluation settings (then ``scenarios`` cannot be given;
                             ``measured_cycles`` overrides the study's)
@@ -80,9 +82,10 @@ class RunConfig:
     quiet: bool = False
     figures: bool = True
     study: str | Path | None = None
+    instance: str | None = None
 
     def __post_init__(self) -> None:
-        for name in ("optimizer", "inner", "executor"):
+        for name in ("optimizer", "inner", "executor", "instance"):
             value = getattr(self, name)
             if value is not None and not (isinstance(value, str) and value):
                 raise ValueError(f"RunConfig.{name} must be a non-empty string or None, got {value!r}")
@@ -117,4 +120,4 @@ class RunConfig:
                    workers=args.workers, executor=args.executor, seed=args.seed,
                    scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles, paper=bool(args.paper),
                    out=args.out, resume=args.resume, quiet=bool(args.quiet), figures=not args.no_figures,
-                   study=getattr(args, "study", None))
+                   study=getattr(args, "study", None), instance=getattr(args, "instance", None))

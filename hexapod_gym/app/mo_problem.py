@@ -84,4 +84,4 @@ class HexapodMOProblem(HexapodProblem):
                                  self._dexterity_weight)
             objectives.update({f"{name}.{o}_normalised": float(v) for o, v in zip(self.objective_names, g)})
             values += ws.weight * g
-        return Evaluation(ev.fitness, objectives, ev.flags, tuple(values.tolist()))
+        return Evaluation(ev.fitness, objectives, ev.flags, tuple(values.tolist()), ev.constraints)

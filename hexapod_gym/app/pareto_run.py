@@ -37,8 +37,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from optimizers import minimize
+from optimizers import minimize, registry
 from optimizers.executors import SchedulerLostError, make_backend
+from optimizers.minimize import FEASIBLE_COLUMN
 from optimizers.multiobjective import (
     dominates,
     hypervolume,
@@ -90,7 +91,7 @@ def _config(args, study=None) -> dict:
                       budget=args.budget if args.budget is not None else DEFAULT_BUDGET,
                       population=args.population, workers=args.workers, executor=args.executor, seed=args.seed,
                       scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles,
-                      study=getattr(args, "study", None))
+                      study=getattr(args, "study", None), instance=getattr(args, "instance", None))
     config = resolve_config(asked, study)  # validates optimiser, budget, population, workers, executor, scenarios
     objectives = list(args.objective or EQ12_OBJECTIVES)
     if not _valid_objectives(objectives):
@@ -101,6 +102,12 @@ def _config(args, study=None) -> dict:
         load_morphology_file(args.optimum)  # a bad file fails now, not after the run
         optimum = str(Path(args.optimum).resolve())
     config.pop("paper", None)
+    if getattr(args, "constraints", False):
+        takes = getattr(registry.factory(config["optimizer"]), "options", {})
+        if "constraints" not in takes:
+            raise ValueError(f"--constraints: optimizer {config['optimizer']!r} does not read constraints; valid: "
+                             f"nsga2, nsga3, smsemoa, moead")
+        config["options"] = {**config["options"], "constraints": True}
     return {**config, "objectives": objectives, "optimum": optimum}
 
 
@@ -112,6 +119,7 @@ def run_pareto(args) -> dict:
                                           ("--population", args.population), ("--seed", args.seed),
                                           ("--scenario", args.scenario or None), ("--cycles", args.cycles),
                                           ("--objective", args.objective or None), ("--optimum", args.optimum),
+                                          ("--instance", getattr(args, "instance", None)),
                                           ("--out", args.out)) if value is not None]
         run_dir = Path(args.resume)
         config = resume_config(run_dir, given, args.executor, args.workers)
@@ -157,6 +165,10 @@ def run_pareto(args) -> dict:
 def _problem(config: dict, study=None) -> HexapodMOProblem:
     if study is not None:
         return study_problem(study, config.get("measured_cycles"), HexapodMOProblem, objectives=config["objectives"])
+    if config.get("instance") is not None:
+        return HexapodMOProblem.from_instance(config["instance"],
+                                              EvaluationSettings(measured_cycles=config.get("measured_cycles")),
+                                              objectives=config["objectives"])
     return HexapodMOProblem(scenario_set(config["scenarios"]),
                             EvaluationSettings(measured_cycles=config.get("measured_cycles")),
                             objectives=config["objectives"])
@@ -211,6 +223,8 @@ def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time
     run_dir = Path(run_dir)
     objectives = list(problem.objective_names)
     history = result.history.copy()
+    if FEASIBLE_COLUMN not in history:  # a run stored before constraints were recorded
+        history[FEASIBLE_COLUMN] = np.nan
     history["flags"] = [flags_text(f) for f in history["flags"]]
     parquet = _has_pyarrow()
     history.to_csv(run_dir / "history.csv")
@@ -227,9 +241,12 @@ def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time
     ref_point = np.full(len(objectives), REFERENCE_POINT)
 
     finite = np.all(np.isfinite(rel), axis=1)
+    constrained = bool(config["options"].get("constraints"))
+    if constrained:  # the front of the designs that hold every premise (FEASIBLE_COLUMN)
+        finite &= history[FEASIBLE_COLUMN].to_numpy(float) == 1.0
     mask = np.zeros(len(rel), bool)
     mask[np.flatnonzero(finite)[non_dominated(rel[finite])]] = True
-    front = history.loc[mask, ["generation", *PARAMETER_NAMES, *objectives, "fitness", "flags"]].copy()
+    front = history.loc[mask, ["generation", *PARAMETER_NAMES, *objectives, "fitness", "flags", FEASIBLE_COLUMN]].copy()
     for o, col in zip(objectives, rel[mask].T):
         front[f"{o}_relative"] = col
     front.to_csv(run_dir / "front.csv")
@@ -269,6 +286,8 @@ def write_pareto_outputs(run_dir: Path, problem, result, config: dict, wall_time
         "objectives": objectives, "initial_objectives": dict(zip(objectives, scale.tolist())),
         "normalisation": "F_o / F_o(initial structure)", "reference_point": ref_point.tolist(),
         "front_size": int(mask.sum()), "hypervolume": float(hypervolume(front_rel, ref_point)),
+        "n_feasible": int((history[FEASIBLE_COLUMN] == 1.0).sum()), "front_of": "feasible evaluations" if constrained
+        else "all evaluations",
         "picked": picked, "knee_definition": "front point nearest the ideal point after min-max scaling over the front",
         "references": references.to_dict(orient="records"),
         "wall_time_s": wall_time_s, "versions": versions(),

@@ -21,6 +21,7 @@ from optimizers.problem import Evaluation, ParameterSpace, Problem
 from .. import __version__
 from .._validate import is_whole
 from ..batch import BatchSimulation
+from ..constraints import CONSTRAINTS, constraint_column, constraint_values
 from ..fitness import (
     EvaluationSettings,
     reference_objectives,
@@ -80,10 +81,24 @@ class HexapodProblem(Problem):
         hi = np.array([bounds.get(n, (None, Morphology.spec(n).upper))[1] for n in names], dtype=float)
         x0 = np.array([base.to_dict()[n] for n in names])
         self.space = ParameterSpace(names, lo, hi, x0)
+        #: Each scenario's premises as constraint values (≤ 0 feasible; :mod:`hexapod_gym.constraints`).
+        self.constraint_names = tuple(constraint_column(ws.name, c) for ws in self.scenarios for c in CONSTRAINTS)
         # The normalisation (the initial structure in each scenario) now, not at the first evaluation: a
         # scenario the initial structure cannot complete raises here instead of failing every evaluation.
         for ws in self.scenarios:
             reference_objectives(ws.scenario, settings)
+
+    @classmethod
+    def from_instance(cls, instance_id: str, settings: EvaluationSettings = EvaluationSettings(), **kwargs):
+        """The problem of a benchmark instance (:mod:`hexapod_gym.instances`: ``"full19-eq13"``, ``"pair-flat"``,
+        …): its parameters optimised, the others at the initial structure, on its scenario set.  ``kwargs``: the
+        constructor's other arguments (``max_batch``, …)."""
+        from ..instances import instance
+
+        inst = instance(instance_id)
+        problem = cls(inst.scenarios, settings, parameters=inst.parameters, **kwargs)
+        problem.instance_id = inst.id
+        return problem
 
     def morphology(self, x) -> Morphology:
         """The design at ``x`` (one value per optimised parameter, in ``space.names`` order)."""
@@ -139,16 +154,22 @@ class HexapodProblem(Problem):
         out, per_point = [], len(self.scenarios)
         for p in range(len(morphologies)):
             results = dict(zip((ws.name for ws in self.scenarios), scored[p * per_point:(p + 1) * per_point]))
-            objectives, flags = {}, []
+            objectives, flags, constraints = {}, [], []
             for name, result in results.items():
                 objectives.update(result.record(name))
                 flags.extend(result.qualified_flags(name))
+                constraints.extend(constraint_values(result.objectives, self.settings.min_progress).values())
             fitness = weighted_fitness(self.scenarios, {name: r.fitness for name, r in results.items()})
-            out.append(Evaluation(fitness, objectives, tuple(flags)))
+            out.append(Evaluation(fitness, objectives, tuple(flags), constraints=tuple(constraints)))
         return out
+
+    #: The benchmark instance this problem is (``from_instance``), or ``None``.
+    instance_id: str | None = None
 
     def describe(self) -> dict:
         d = super().describe()
+        if self.instance_id is not None:
+            d["instance"] = self.instance_id
         d.update(
             scenarios=[dict(name=w.name, slope_deg=w.scenario.slope_deg, payload_kg=w.scenario.payload_kg,
                             friction=w.scenario.friction, gait=w.scenario.gait, weight=w.weight)

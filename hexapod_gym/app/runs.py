@@ -32,6 +32,7 @@ from optimizers.two_step import phase_of
 from .. import plots
 from ..evaluate import evaluate
 from ..fitness import EvaluationSettings
+from ..instances import instance
 from ..morphology import PARAMETERS, Morphology
 from ..objectives import flags_text
 from ..render import snapshot
@@ -71,6 +72,11 @@ def resolve_config(args: RunConfig, study=None) -> dict:
         raise ValueError(f"resolve_config takes a RunConfig, got {type(args).__name__} {args!r:.80}")
     if args.study is not None and args.scenarios:
         raise ValueError("--scenario cannot be given with --study: the study file's scenarios section is the set")
+    if args.instance is not None:
+        if args.scenarios or args.study is not None:
+            raise ValueError("--instance cannot be given with --scenario or --study: the instance fixes its parameters "
+                             "and scenario set")
+        instance(args.instance)  # an unknown id fails here, naming the valid ones
     if args.study is not None and study is None:
         study = load_study(args.study)
     optimizer = args.optimizer if args.optimizer is not None else "two-step"
@@ -117,6 +123,8 @@ def resolve_config(args: RunConfig, study=None) -> dict:
                   measured_cycles=args.measured_cycles, paper=bool(args.paper))
     if study is not None:
         config["study"] = {**study.record(), "source": str(args.study)}  # the path as given
+    if args.instance is not None:
+        config["instance"] = args.instance
     return config
 
 
@@ -129,6 +137,9 @@ def _say(args: RunConfig, text: str) -> None:
 def _problem(config: dict, study=None) -> HexapodProblem:
     if study is not None:
         return study_problem(study, config.get("measured_cycles"))
+    if config.get("instance") is not None:
+        return HexapodProblem.from_instance(config["instance"],
+                                            EvaluationSettings(measured_cycles=config.get("measured_cycles")))
     return HexapodProblem(scenario_set(config["scenarios"]),
                           EvaluationSettings(measured_cycles=config.get("measured_cycles")))
 
@@ -147,7 +158,8 @@ def run_optimization(args: RunConfig) -> dict:
                                           ("--population", args.population),
                                           ("--seed", args.seed), ("--scenario", args.scenarios or None),
                                           ("--cycles", args.measured_cycles), ("--out", args.out),
-                                          ("--paper", args.paper or None)) if value is not None]
+                                          ("--paper", args.paper or None), ("--instance", args.instance))
+                 if value is not None]
         run_dir = Path(args.resume)
         config = resume_config(run_dir, given, args.executor, args.workers)
         study = run_study(run_dir, config, args.study)

@@ -17,6 +17,11 @@ Our problems' optima are unknown, so ``x*`` is NaN and ``y*`` is, unless ``optim
 * any other problem: its ``fitness_lower_bound`` (``-inf``, ioh's own default for an unknown optimum, unless
   the problem knows a bound: the hexapod problem's is 0.0, which cannot be reached).
 
+Constraints (``constraints=True``, for a problem with ``constraint_names``): each is added to the ioh problem as
+an ``ioh.RealConstraint`` named after it, its violation ``max(g, 0)``, enforced ``HIDDEN`` (ioh's: computed for
+its loggers, not added to ``y``), so the logged ``y`` stays the fitness.  ioh asks a point's constraints before
+its objective; the point is evaluated once, at the first of them.
+
 Snippet (one run of PSO on the cheap stand-in problem, logged for IOHanalyzer)::
 
     import ioh
@@ -39,7 +44,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..executors import make_backend
-from ..problem import Problem, QuadraticProblem
+from ..problem import PENALTY_FITNESS, Problem, QuadraticProblem
 from ._deps import require
 from ._points import check_point
 
@@ -69,11 +74,12 @@ class IOHProblem:
     """``problem`` as an ioh problem (``self.ioh``), named ``name`` (default ``hexapod_gym_<class>``).
 
     ``optimum``: ``(x*, y*)`` to give ioh instead of :func:`optimum_placeholder`.  ``instance``: ioh's
-    instance id (1); our problems have no instances, so it is only a label in the logs.
+    instance id (1), a label in the logs (a hexapod instance's id is its ``name``).  ``constraints``: add the
+    problem's constraints to the ioh problem (module docstring).
     """
 
     def __init__(self, problem: Problem, *, name: str | None = None, instance: int = 1,
-                 optimum: tuple[Any, float] | None = None):
+                 optimum: tuple[Any, float] | None = None, constraints: bool = False):
         ioh = _ioh()
         self.problem = problem
         space = problem.space
@@ -82,7 +88,13 @@ class IOHProblem:
         if x_opt.shape != (space.dim,):
             raise ValueError(f"optimum x must have {space.dim} values, one per parameter, got shape {x_opt.shape}")
         self.name = name or f"hexapod_gym_{type(problem).__name__}"
-        self._known: dict[bytes, float] = {}
+        self._known: dict[bytes, tuple[float, tuple[float, ...]]] = {}
+        if not isinstance(constraints, bool):
+            raise ValueError(f"constraints must be True or False, got {constraints!r}")
+        if constraints and not problem.constraint_names:
+            raise ValueError(f"constraints=True needs a problem with constraint_names; "
+                             f"{type(problem).__name__} has none")
+        self.constraints = constraints
         self.ioh = ioh.wrap_problem(
             self._objective, self.name, ioh.ProblemClass.REAL, dimension=space.dim, instance=int(instance),
             optimization_type=ioh.OptimizationType.MIN, lb=0.0, ub=1.0,
@@ -90,12 +102,24 @@ class IOHProblem:
         # wrap_problem takes scalar bounds; the box's own bounds are set per component
         self.ioh.bounds.lb = space.lower.copy()
         self.ioh.bounds.ub = space.upper.copy()
+        if constraints:
+            for j, cname in enumerate(problem.constraint_names):
+                self.ioh.add_constraint(ioh.RealConstraint(
+                    lambda x, j=j: max(self._outcome(x)[1][j], 0.0), enforced=ioh.ConstraintEnforcement.HIDDEN,
+                    name=cname))
+
+    def _outcome(self, x) -> tuple[float, tuple[float, ...]]:
+        """``(fitness, constraint values)`` at ``x``: fed or evaluated once, kept until the objective reads it."""
+        key = np.asarray(x, float).tobytes()
+        if key not in self._known:
+            ev = self.problem.evaluate(check_point(self.problem.space, x))
+            self._known[key] = (float(ev.fitness), ev.constraints)
+        return self._known[key]
 
     def _objective(self, x) -> float:
-        key = np.asarray(x, float).tobytes()
-        if key in self._known:
-            return self._known.pop(key)
-        return float(self.problem.evaluate(check_point(self.problem.space, x)).fitness)
+        fitness = self._outcome(x)[0]
+        del self._known[np.asarray(x, float).tobytes()]
+        return fitness
 
     def __call__(self, x) -> float:
         """The logged fitness at ``x``, checked first (type, shape, finiteness, box: a ``TypeError`` or
@@ -106,19 +130,25 @@ class IOHProblem:
         """Attach an ioh logger (``ioh.logger.Analyzer(...)``); it sees every later evaluation."""
         self.ioh.attach_logger(logger)
 
-    def feed(self, x, fitness: float) -> float:
-        """Pass ``x`` with its known ``fitness`` through the ioh problem (logged, not evaluated again).  ``x`` is
-        checked for its type, shape and finiteness, not the box: a recorded run may have evaluated its start outside
-        it (the initial structure)."""
+    def feed(self, x, fitness: float, constraints=()) -> float:
+        """Pass ``x`` with its known ``fitness`` (and constraint values, with ``constraints=True``) through the ioh
+        problem (logged, not evaluated again).  ``x`` is checked for its type, shape and finiteness, not the box: a
+        recorded run may have evaluated its start outside it (the initial structure)."""
         x = check_point(self.problem.space, x, box=False)
-        self._known[x.tobytes()] = float(fitness)
+        constraints = tuple(float(v) for v in constraints)
+        if self.constraints and len(constraints) != len(self.problem.constraint_names):
+            raise ValueError(f"feed needs {len(self.problem.constraint_names)} constraint values "
+                             f"({', '.join(self.problem.constraint_names)}), got {len(constraints)}")
+        self._known[x.tobytes()] = (float(fitness), constraints)
         return self.ioh(x)
 
     def replay(self, history, *, reset: bool = True) -> None:
         """Log a finished run: every row of ``history`` (``Result.history``), in evaluation order."""
         names = list(self.problem.space.names)
-        for x, f in zip(history[names].to_numpy(float), history["fitness"].to_numpy(float)):
-            self.feed(x, f)
+        g = (history[list(self.problem.constraint_names)].to_numpy(float) if self.constraints
+             else np.empty((len(history), 0)))
+        for x, f, c in zip(history[names].to_numpy(float), history["fitness"].to_numpy(float), g):
+            self.feed(x, f, c)
         if reset:
             self.ioh.reset()
 
@@ -138,9 +168,14 @@ class IOHProblem:
         with make_backend(executor, n_workers, self.problem) as backend:
             while n < budget:
                 xs = opt.ask()[: budget - n]
-                results = {o.index: o.evaluation.fitness for o in backend.run(list(enumerate(xs)))}
-                fitnesses = [self.feed(x, results[i]) for i, x in enumerate(xs)]
-                opt.tell(xs, fitnesses)
+                results = {o.index: o.evaluation for o in backend.run(list(enumerate(xs)))}
+                fitnesses = [self.feed(x, results[i].fitness, results[i].constraints if self.constraints else ())
+                             for i, x in enumerate(xs)]
+                told = {}
+                if opt.constrained:  # a failed evaluation (no constraint values) is told infeasible
+                    m = len(self.problem.constraint_names)
+                    told["constraints"] = [results[i].constraints or (PENALTY_FITNESS,) * m for i in range(len(xs))]
+                opt.tell(xs, fitnesses, **told)
                 n += len(xs)
         best = opt.recommend(), float(opt.best_fitness)
         if reset:

@@ -6,7 +6,9 @@ the box in SI units), ``directions``, ``evaluate(params: dict)`` and ``__call__(
 ``study.optimize(problem, n_trials=…)`` runs it, and so does any tool written for OptunaHub benchmarks.
 optunahub itself is not needed; when it is installed the class is registered as a virtual subclass of
 its ``BaseProblem``.  ``__call__`` stores the evaluation's objectives and flags as the trial's user
-attributes.
+attributes; with ``constraints=True`` (a problem with ``constraint_names``) also the constraint values, as the
+trial's constraints by name (``Trial.set_constraint``, ≤ 0 feasible), which Optuna's constrained samplers (TPE,
+NSGA-II, GP) read; ``evaluate_constraints`` gives them for a point.
 
 ``objectives``: ``None`` (one objective: the fitness, minimised); or a sequence of keys of
 ``Evaluation.objectives`` (e.g. ``("flat.energy", "flat.rotation")`` of ``HexapodProblem``) for a
@@ -46,9 +48,15 @@ def _optuna():
 class OptunaProblem:
     """``problem`` as an OptunaHub-style benchmark problem (see the module docstring)."""
 
-    def __init__(self, problem: Problem, *, objectives: Sequence[str] | None = None):
+    def __init__(self, problem: Problem, *, objectives: Sequence[str] | None = None, constraints: bool = False):
         optuna = _optuna()
         self.problem = problem
+        if not isinstance(constraints, bool):
+            raise ValueError(f"constraints must be True or False, got {constraints!r}")
+        if constraints and not problem.constraint_names:
+            raise ValueError(f"constraints=True needs a problem with constraint_names; "
+                             f"{type(problem).__name__} has none")
+        self.constraints = constraints
         self.objectives = None if objectives is None else tuple(objectives)
         if self.objectives is not None and not self.objectives:
             raise ValueError("objectives must name at least one key of Evaluation.objectives, or be None")
@@ -86,12 +94,20 @@ class OptunaProblem:
         """The objective value(s) at ``params`` (``optunahub.benchmarks.BaseProblem.evaluate``)."""
         return self.values(self.evaluation(params))
 
+    def evaluate_constraints(self, params: Mapping[str, float]) -> list[float]:
+        """The constraint values at ``params`` (``problem.constraint_names`` order; empty for an unconstrained
+        problem); each ≤ 0 where the point is feasible."""
+        return list(self.evaluation(params).constraints)
+
     def __call__(self, trial) -> float | list[float]:
         params = {name: trial.suggest_float(name, d.low, d.high) for name, d in self._search_space.items()}
         ev = self.evaluation(params)
         for key, value in ev.objectives.items():
             trial.set_user_attr(key, value)
         trial.set_user_attr("flags", list(ev.flags))
+        if self.constraints:
+            for key, value in zip(self.problem.constraint_names, ev.constraints):
+                trial.set_constraint(key, value)
         return self.values(ev)
 
 

@@ -8,7 +8,9 @@ termination, callbacks, checkpoints and display work unchanged.  Use it as a con
 
 ``objectives``: ``None`` minimises the fitness (one objective); a sequence of keys of
 ``Evaluation.objectives`` makes a multi-objective problem with one column of ``F`` per key (all
-minimised), for NSGA-II and the like.  ``evaluations`` counts what was evaluated; ``history`` keeps
+minimised), for NSGA-II and the like.  ``constraints=True`` (a problem with ``constraint_names``): pymoo's
+``G``, one column per name (``n_ieq_constr``; ≤ 0 feasible), which its algorithms rank by feasibility first;
+a failed evaluation is given ``PENALTY_FITNESS`` in each.  ``evaluations`` counts what was evaluated; ``history`` keeps
 every ``(x, Evaluation)`` in evaluation order.
 
 Snippet (pymoo's GA for 60 evaluations on the cheap stand-in problem)::
@@ -31,7 +33,7 @@ import numpy as np
 from pymoo.core.problem import Problem as _PymooBase
 
 from ..executors import check_executor, make_backend
-from ..problem import Evaluation, Problem
+from ..problem import PENALTY_FITNESS, Evaluation, Problem
 from ._points import check_point
 
 __all__ = ["PymooProblem"]
@@ -41,8 +43,14 @@ class PymooProblem(_PymooBase):
     """``problem`` as a pymoo problem over its box; populations are evaluated on ``executor``."""
 
     def __init__(self, problem: Problem, *, objectives: Sequence[str] | None = None, executor=None,
-                 n_workers: int = 1):
+                 n_workers: int = 1, constraints: bool = False):
         self.problem = problem
+        if not isinstance(constraints, bool):
+            raise ValueError(f"constraints must be True or False, got {constraints!r}")
+        if constraints and not problem.constraint_names:
+            raise ValueError(f"constraints=True needs a problem with constraint_names; "
+                             f"{type(problem).__name__} has none")
+        self.constraints = constraints
         self.objectives = None if objectives is None else tuple(objectives)
         if self.objectives is not None and not self.objectives:
             raise ValueError("objectives must name at least one key of Evaluation.objectives, or be None")
@@ -53,6 +61,7 @@ class PymooProblem(_PymooBase):
         self.history: list[tuple[np.ndarray, Evaluation]] = []
         space = problem.space
         super().__init__(n_var=space.dim, n_obj=1 if self.objectives is None else len(self.objectives),
+                         n_ieq_constr=len(problem.constraint_names) if constraints else 0,
                          xl=space.lower.copy(), xu=space.upper.copy())
 
     def _values(self, ev: Evaluation) -> list[float]:
@@ -80,12 +89,17 @@ class PymooProblem(_PymooBase):
             self._backend = make_backend(self.executor, self.n_workers, self.problem).__enter__()
         done = {o.index: o for o in self._backend.run(list(enumerate(X)))}
         F = np.empty((len(X), self.n_obj))
+        G = np.full((len(X), self.n_ieq_constr), PENALTY_FITNESS)
         for i, x in enumerate(X):
             ev = done[i].evaluation
             self.history.append((x.copy(), ev))
             F[i] = self._values(ev) if not done[i].error else [ev.fitness] * self.n_obj
+            if self.n_ieq_constr and ev.constraints:
+                G[i] = ev.constraints
         self.evaluations += len(X)
         out["F"] = F
+        if self.n_ieq_constr:
+            out["G"] = G
 
     def close(self) -> None:
         """Release the executor's workers (a new evaluation starts them again)."""
