@@ -94,10 +94,13 @@ class OptunaProblem:
         """The objective value(s) at ``params`` (``optunahub.benchmarks.BaseProblem.evaluate``)."""
         return self.values(self.evaluation(params))
 
-    def evaluate_constraints(self, params: Mapping[str, float]) -> list[float]:
-        """The constraint values at ``params`` (``problem.constraint_names`` order; empty for an unconstrained
-        problem); each ≤ 0 where the point is feasible."""
-        return list(self.evaluation(params).constraints)
+    def evaluate_constraints(self, params: Mapping[str, float]) -> dict[str, float]:
+        """The constraint values at ``params`` by name (``problem.constraint_names``; empty without
+        ``constraints=True``), each ≤ 0 where the point is feasible: ``optunahub.benchmarks.BaseProblem``'s
+        ``evaluate_constraints``."""
+        if not self.constraints:
+            return {}
+        return dict(zip(self.problem.constraint_names, self.evaluation(params).constraints))
 
     def __call__(self, trial) -> float | list[float]:
         params = {name: trial.suggest_float(name, d.low, d.high) for name, d in self._search_space.items()}

@@ -1,0 +1,3 @@
+from ._hexapod import Problem
+
+__all__ = ["Problem"]
