@@ -57,6 +57,7 @@ nav:
       - Optimisers and plugins: optimizers.md
       - The two-step strategy: two-step.md
       - Pareto front: pareto.md
+      - "The benchmark problem: instances, constraints, best-known values": benchmark-problem.md
       - Integrations: integrations.md
   - Reinforcement learning: rl.md
   - Export: export.md

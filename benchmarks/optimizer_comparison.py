@@ -15,6 +15,10 @@ benchmark continues where it stopped.  Outputs (in ``--out``):
   matrix, the table of final fitness (median, IQR) and, for two-step against PSO, the spread of the best
   parameters across seeds (paper §5.3's claim).
 
+Constrained optimisers (:data:`CONSTRAINED_OPTIMIZERS`, not in the default list: ``--optimizers … cga``) are told
+the premises as constraint values (``HexapodProblem.constraint_names``) and rank feasible designs first;
+``runs.csv``'s ``feasible`` column says for every evaluation of every run whether it held them all.
+
 ``python benchmarks/optimizer_comparison.py`` (full: budget 600, 5 seeds, 2 workers per run) or
 ``--quick`` (a tiny smoke run on one scenario with one measured cycle).
 """
@@ -42,10 +46,13 @@ from optimizers import minimize
 RESULTS = Path(__file__).parent / "results" / "optimizer_comparison"
 DEFAULT_OPTIMIZERS = ("pso", "cmaes", "ga", "two-step", "random", "ng:NGOpt", "ng:DE", "optuna:TPESampler",
                       "optuna:CmaEsSampler")
+#: Optimisers that read the problem's constraints (``--optimizers`` takes them besides the defaults): pymoo's GA
+#: with the premises as ``G``.
+CONSTRAINED_OPTIMIZERS = ("cga",)
 
 
 def options_for(name: str, popsize: int) -> dict:
-    if name in ("pso", "ga", "random"):
+    if name in ("pso", "ga", "random", "cga"):
         return {"popsize": popsize}
     if name == "two-step":
         return {"inner": "pso", "inner_options": {"popsize": popsize}}
@@ -71,7 +78,9 @@ def run_all(optimizers, seeds, budget, popsize, workers, executor, out: Path, pr
             if positions is not None:
                 positions[(name, seed)] = res.history[list(problem.space.names)].to_numpy(float)
             rows.append(pd.DataFrame({"optimizer": name, "seed": seed, "evaluation": np.arange(1, len(f) + 1),
-                                      "fitness": f, "best_so_far": np.minimum.accumulate(f)}))
+                                      "fitness": f, "best_so_far": np.minimum.accumulate(f),
+                                      "feasible": (res.history["feasible"].to_numpy(float) if "feasible" in
+                                                   res.history else np.nan)}))
             best = dict(res.best_parameters)
             (run_dir / "best.json").write_text(json.dumps({"best_fitness": res.best_fitness, "best_parameters": best,
                                                            "report": res.extra}, indent=1, default=float))
@@ -277,7 +286,8 @@ def report(runs: pd.DataFrame, out: Path, budget: int, config: dict) -> str:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--optimizers", nargs="+", default=list(DEFAULT_OPTIMIZERS), metavar="NAME",
-                    help="registered optimisers to compare (default: " + " ".join(DEFAULT_OPTIMIZERS) + ")")
+                    help="registered optimisers to compare (default: " + " ".join(DEFAULT_OPTIMIZERS)
+                         + "; constrained: " + " ".join(CONSTRAINED_OPTIMIZERS) + ")")
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--budget", type=int, default=600)
     ap.add_argument("--popsize", type=int, default=20)

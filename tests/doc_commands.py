@@ -9,8 +9,9 @@ form of a command is the first row of ``QUICK_FORMS`` whose pattern matches it: 
 their own test — which test runs the script in its quick mode.  Every other line of a shell
 block must be in ``NOT_RUN`` with the reason it is not run here.
 
-Commands run in a temporary directory with ``benchmarks`` and ``examples`` linked to the repository's, so every
-file a command reads comes from the repository and every output stays in the temporary directory.
+Commands run in a temporary directory with ``benchmarks``, ``examples`` and ``integrations`` linked to the
+repository's, so every file a command reads comes from the repository and every output stays in the temporary
+directory.
 """
 
 from __future__ import annotations
@@ -34,13 +35,18 @@ QUICK_FORMS: list[tuple[str, tuple]] = [
       {"dask://HOST:8786": "dask-local", "--workers 16": "--workers 1"})),
     # a study file fixes the scenarios (--scenario is refused with --study); a resumed run keeps its config
     (r"^hexapod-gym optimize --study\b", ("run", "--budget 8 --cycles 1 --no-figures --quiet --out {out}", {})),
+    # an instance fixes its scenarios (--scenario is refused with --instance): its flat-ground form
+    (r"^hexapod-gym optimize --instance\b", ("run", "--budget 8 --cycles 1 --no-figures --quiet --out {out}",
+                                             {"-eq13": "-flat"})),
     (r"^hexapod-gym optimize --resume run1 --budget 32$", ("run", "--quiet", {"--budget 32": "--budget 12"})),
     (r"^hexapod-gym optimize --resume\b", ("run", "--quiet", {})),
     (r"^hexapod-gym optimize\b", ("run", "--budget 8 --cycles 1 --scenario flat --no-figures --quiet --out {out}", {})),
     (r"^hexapod-gym evaluate\b", ("run", "--cycles 1", {})),
     (r"^hexapod-gym validate\b", ("run", "--quick --workers 1", {})),
     (r"^hexapod-gym render\b", ("run", "--seconds 0.2 --width 64 --height 48 --quiet", {})),
-    (r"^hexapod-gym (scenarios|--version|--help)$", ("run", "", {})),
+    (r"^hexapod-gym (scenarios|instances|--version|--help)$", ("run", "", {})),
+    (r"^hexapod-gym verify\b", ("run", "", {})),  # a few designs: the shipped file as it is
+    (r"^python benchmarks/best_known\.py$", ("run", "--out {out}", {})),
     (r"^hexapod-gym export\b", ("run", "--width 64 --height 48", {})),
     (r"^hexapod-gym pareto --resume\b", ("run", "--quiet --no-figures", {})),
     (r"^hexapod-gym pareto --study\b", ("run", "--budget 6 --population 4 --cycles 1 --executor serial --quiet "
@@ -234,7 +240,7 @@ def runnable(command: str) -> bool:
 
 
 def link_repository(tmp: Path) -> None:
-    for name in ("benchmarks", "examples"):
+    for name in ("benchmarks", "examples", "integrations"):
         (tmp / name).symlink_to(ROOT / name)
 
 
