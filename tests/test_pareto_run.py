@@ -134,3 +134,30 @@ def test_pareto_on_two_threads_evaluates_each_generation_as_one_batch(tmp_path, 
     # the warm-up (the initial structure), the two generations, then the reference designs, also as one batch
     assert calls == [(1, 1), (4, 2), (4, 2), (7, 2)], calls
     assert len(pd.read_csv(tmp_path / "run" / "history.csv")) == 8
+
+
+def test_the_pareto_command_line_parses_into_the_config_code_builds(tmp_path):
+    from hexapod_gym.app.cli import build_parser
+    from hexapod_gym.app.config import ParetoConfig
+    from hexapod_gym.app.pareto_run import run_pareto
+
+    argv = ["--budget", "6", "--population", "4", "--scenario", "flat", "--cycles", "1", "--objective", "energy",
+            "--objective", "rotation", "--optimum", "x.json", "--quiet", "--no-figures"]
+    args = build_parser().parse_args(["pareto", *argv])
+    assert ParetoConfig.from_args(args) == ParetoConfig(budget=6, population=4, scenarios=("flat",),
+                                                        measured_cycles=1, objectives=("energy", "rotation"),
+                                                        optimum="x.json", quiet=True, figures=False)
+    with pytest.raises(ValueError, match="run_pareto takes a ParetoConfig, got Namespace"):
+        run_pareto(args)
+    with pytest.raises(ValueError, match="ParetoConfig.objectives must be a sequence of objective names"):
+        ParetoConfig(objectives="energy")
+
+
+def test_a_pareto_start_that_fails_leaves_no_run_directory(tmp_path, capsys):
+    """The shared run-directory flow: a start whose optimiser fails before its first evaluation removes the
+    directory it made (here two-step's budget, too small for its phases)."""
+    out = tmp_path / "run"
+    code = main(["pareto", "--optimizer", "two-step", "--budget", "3", "--population", "2", "--scenario", "flat",
+                 "--cycles", "1", "--executor", "serial", "--quiet", "--no-figures", "--out", str(out)])
+    assert code == 2 and "budget 3 is too small" in capsys.readouterr().err
+    assert not out.exists()

@@ -348,9 +348,10 @@ def _add_export_command(sub) -> None:
 
 
 def cmd_pareto(args) -> int:
+    from .config import ParetoConfig
     from .pareto_run import run_pareto
 
-    summary = run_pareto(args)
+    summary = run_pareto(ParetoConfig.from_args(args))
     print(f"non-dominated designs: {summary['front_size']} of {summary['n_evaluations']} evaluations; hypervolume "
           f"{summary['hypervolume']:.4g} (objectives / initial, reference {summary['reference_point'][0]:g}); "
           f"run directory: {summary['run_dir']}")

@@ -12,7 +12,7 @@ from optimizers.base import MAX_SEED
 
 from ..fitness import MAX_MEASURED_CYCLES
 
-__all__ = ["RunConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_EXECUTOR", "PAPER_POPULATION",
+__all__ = ["RunConfig", "ParetoConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_EXECUTOR", "PAPER_POPULATION",
            "PAPER_GENERATIONS", "SEED_MAX", "MAX_POPULATION"]
 
 #: Default budget of ``optimize``: 30 generations of the default population (``benchmarks/reference/main-job/``
@@ -118,3 +118,41 @@ class RunConfig:
                    scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles, paper=bool(args.paper),
                    out=args.out, resume=args.resume, quiet=bool(args.quiet), figures=not args.no_figures,
                    study=getattr(args, "study", None))
+
+
+@dataclass(frozen=True)
+class ParetoConfig(RunConfig):
+    """What one multi-objective run (``hexapod-gym pareto``) is asked to do: a :class:`RunConfig` (its ``optimizer``
+    default is ``"nsga2"``, its ``budget`` default 1200) and
+
+    ======================  ==============================================================================
+    ``objectives``          the objectives' names (two or more, distinct); default ``()``: Eq. 12's energy,
+                            rotation and torque
+    ``optimum``             a design file (e.g. an ``optimize`` run's summary.json) to mark on the front
+    ======================  ==============================================================================
+
+    Pass it to :func:`hexapod_gym.app.pareto_run.run_pareto`.
+    """
+
+    objectives: tuple[str, ...] = ()
+    optimum: str | Path | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        objectives = self.objectives
+        if isinstance(objectives, str) or not isinstance(objectives, (tuple, list)) or not all(
+                isinstance(o, str) for o in objectives):
+            raise ValueError(f"ParetoConfig.objectives must be a sequence of objective names (e.g. ('energy', "
+                             f"'rotation')), got {objectives!r}")
+        object.__setattr__(self, "objectives", tuple(objectives))
+        if self.optimum is not None and not (isinstance(self.optimum, (str, Path)) and str(self.optimum)):
+            raise ValueError(f"ParetoConfig.optimum must be a path or None, got {self.optimum!r}")
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> ParetoConfig:
+        """The run ``hexapod-gym pareto`` was asked for (its parsed arguments)."""
+        return cls(optimizer=args.optimizer, budget=args.budget, population=args.population, workers=args.workers,
+                   executor=args.executor, seed=args.seed, scenarios=tuple(args.scenario or ()),
+                   measured_cycles=args.cycles, out=args.out, resume=args.resume, quiet=bool(args.quiet),
+                   figures=not args.no_figures, study=getattr(args, "study", None),
+                   objectives=tuple(args.objective or ()), optimum=args.optimum)

@@ -30,6 +30,7 @@ Parquet files are written when ``pyarrow`` is importable.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import json
 from pathlib import Path
@@ -37,8 +38,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from optimizers import minimize
-from optimizers.executors import SchedulerLostError, make_backend
+from optimizers.executors import make_backend
 from optimizers.multiobjective import (
     dominates,
     hypervolume,
@@ -56,19 +56,14 @@ from ..plots import pyplot
 from ..render import snapshot
 from ..scenarios import scenario_set
 from ..study import load_study
+from .config import ParetoConfig
 from .mo_problem import EQ12_OBJECTIVES, MO_OBJECTIVES, HexapodMOProblem
 from .rundir import (
-    STORE_NAME,
-    config_writer,
-    default_run_dir,
     json_default,
-    remove_failed_start,
-    resume_config,
     versions,
-    write_config,
 )
-from .runs import RunConfig, extended_config, resolve_config
-from .study import keep_study, run_study, study_problem
+from .runs import claim_run_dir, minimize_in_run_dir, resolve_config, resumed_run
+from .study import study_problem
 
 __all__ = ["run_pareto", "write_pareto_outputs", "reference_designs", "evaluate_designs", "DEFAULT_BUDGET",
            "DEFAULT_OPTIMIZER", "REFERENCE_POINT", "TABLE7_COLUMNS"]
@@ -85,14 +80,11 @@ TABLE7_COLUMNS = ("all_80x30", "all_120x40", "two_step_first_80x30", "two_step_f
                   "two_step_second_80x30", "two_step_second_120x40")
 
 
-def _config(args, study=None) -> dict:
-    asked = RunConfig(optimizer=args.optimizer or DEFAULT_OPTIMIZER,
-                      budget=args.budget if args.budget is not None else DEFAULT_BUDGET,
-                      population=args.population, workers=args.workers, executor=args.executor, seed=args.seed,
-                      scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles,
-                      study=getattr(args, "study", None))
+def _config(args: ParetoConfig, study=None) -> dict:
+    asked = dataclasses.replace(args, optimizer=args.optimizer or DEFAULT_OPTIMIZER,
+                                budget=args.budget if args.budget is not None else DEFAULT_BUDGET)
     config = resolve_config(asked, study)  # validates optimiser, budget, population, workers, executor, scenarios
-    objectives = list(args.objective or EQ12_OBJECTIVES)
+    objectives = list(args.objectives or EQ12_OBJECTIVES)
     if not _valid_objectives(objectives):
         raise ValueError(f"--objective: give two or more distinct names of {', '.join(MO_OBJECTIVES)}; "
                          f"got {objectives}")
@@ -104,54 +96,32 @@ def _config(args, study=None) -> dict:
     return {**config, "objectives": objectives, "optimum": optimum}
 
 
-def run_pareto(args) -> dict:
-    """Run (or resume) the multi-objective optimisation ``args`` describes; write the run directory."""
-    extend = False
+def run_pareto(args: ParetoConfig) -> dict:
+    """Run (or resume) the multi-objective optimisation ``args`` describes; write the run directory; return the
+    summary.  Everything is checked before the run directory is made; a start that fails before its first
+    evaluation leaves nothing behind."""
+    if not isinstance(args, ParetoConfig):
+        raise ValueError(f"run_pareto takes a ParetoConfig, got {type(args).__name__} {args!r:.80}")
     if args.resume:
-        given = [flag for flag, value in (("--optimizer", args.optimizer),
+        given = [flag for flag, value in (("--optimizer", args.optimizer), ("--inner", args.inner),
                                           ("--population", args.population), ("--seed", args.seed),
-                                          ("--scenario", args.scenario or None), ("--cycles", args.cycles),
-                                          ("--objective", args.objective or None), ("--optimum", args.optimum),
+                                          ("--scenario", args.scenarios or None), ("--cycles", args.measured_cycles),
+                                          ("--objective", args.objectives or None), ("--optimum", args.optimum),
                                           ("--out", args.out)) if value is not None]
-        run_dir = Path(args.resume)
-        config = resume_config(run_dir, given, args.executor, args.workers)
+        run_dir, config, study, extend = resumed_run(args, given)
         _check_objectives(run_dir, config)
-        study = run_study(run_dir, config, getattr(args, "study", None))
-        if args.budget is not None and args.budget != config["budget"]:
-            config = extended_config(run_dir, config, args.budget)
-            extend = True
         problem = _problem(config, study)
         created = False
     else:
-        study = load_study(args.study) if getattr(args, "study", None) else None
+        study = load_study(args.study) if args.study is not None else None
         config = _config(args, study)
         problem = _problem(config, study)
-        run_dir = Path(args.out) if args.out else default_run_dir(f"pareto-{config['optimizer']}", config["seed"])
-        if (run_dir / STORE_NAME).exists():
-            raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
-        created = not run_dir.exists()
-        run_dir.mkdir(parents=True, exist_ok=True)
-        write_config(run_dir, config, new=True)  # claims the directory: a second start with it writes nothing
-        if study is not None:
-            keep_study(run_dir, study)
-    store_existed = (run_dir / STORE_NAME).exists()
-    # a resume's new executor/workers go into config.json only once the store has been opened for writing
-    record_config = config_writer(run_dir, config) if args.resume else None
-    try:
-        result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
-                          executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
-                          store=run_dir / STORE_NAME, resume=bool(args.resume), extend=extend,
-                          callback=record_config, progress=not args.quiet)
-    except Exception as exc:  # a start that failed before its first evaluation leaves nothing, as optimize's
-        if not args.resume:
-            remove_failed_start(run_dir, created, store_existed)
-        if isinstance(exc, SchedulerLostError) and (run_dir / STORE_NAME).exists():
-            raise SchedulerLostError(f"{exc}: hexapod-gym pareto --resume {run_dir} --executor processes") from None
-        raise
-    if record_config is not None:
-        record_config(None)  # a resume of a complete run: no generation ran, the store was checked
+        run_dir, created = claim_run_dir(args.out, f"pareto-{config['optimizer']}", config, study)
+        extend = False
+    result = minimize_in_run_dir("pareto", run_dir, problem, config, resume=bool(args.resume), extend=extend,
+                                 created=created, progress=not args.quiet)
     # the run's time over all its sessions (the store keeps the earlier sessions'), as optimize's summary
-    return write_pareto_outputs(run_dir, problem, result, config, result.wall_time_s, figures=not args.no_figures)
+    return write_pareto_outputs(run_dir, problem, result, config, result.wall_time_s, figures=args.figures)
 
 
 def _problem(config: dict, study=None) -> HexapodMOProblem:

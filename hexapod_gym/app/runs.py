@@ -148,12 +148,7 @@ def run_optimization(args: RunConfig) -> dict:
                                           ("--seed", args.seed), ("--scenario", args.scenarios or None),
                                           ("--cycles", args.measured_cycles), ("--out", args.out),
                                           ("--paper", args.paper or None)) if value is not None]
-        run_dir = Path(args.resume)
-        config = resume_config(run_dir, given, args.executor, args.workers)
-        study = run_study(run_dir, config, args.study)
-        if args.budget is not None and args.budget != config["budget"]:
-            config = extended_config(run_dir, config, args.budget)
-            extend = True
+        run_dir, config, study, extend = resumed_run(args, given)
         problem = _problem(config, study)
         created = False
     else:
@@ -162,38 +157,71 @@ def run_optimization(args: RunConfig) -> dict:
         _refuse_multi_objective(config)
         problem = _problem(config, study)
         _check_optimizer_options(config, problem)
-        run_dir = Path(args.out) if args.out else default_run_dir(config["optimizer"], config["seed"])
-        if (run_dir / STORE_NAME).exists():
-            raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
-        created = not run_dir.exists()
-        run_dir.mkdir(parents=True, exist_ok=True)
-        write_config(run_dir, config, new=True)  # claims the directory: a second start with it writes nothing
-        if study is not None:
-            keep_study(run_dir, study)
-        # first, before the work: the directory is what --resume needs if the run is interrupted
-        print(f"run directory: {run_dir}  (continue an interrupted run with --resume {run_dir})", file=sys.stderr,
-              flush=True)
-    store_existed = (run_dir / STORE_NAME).exists()
-    # a resume's new executor/workers go into config.json only once the store has been opened for writing
-    record_config = config_writer(run_dir, config) if args.resume else None
-    try:
-        result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
-                          executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
-                          store=run_dir / STORE_NAME, resume=bool(args.resume), extend=extend,
-                          callback=record_config, progress=not args.quiet)
-    except FileExistsError as exc:  # the store's own wording is the API's (resume=True)
-        raise ValueError(f"{run_dir} already holds a run store; continue it with --resume {run_dir}") from exc
-    except Exception as exc:
-        if not args.resume:
-            remove_failed_start(run_dir, created, store_existed)
-        if isinstance(exc, SchedulerLostError) and (run_dir / STORE_NAME).exists():
-            raise SchedulerLostError(f"{exc}: hexapod-gym optimize --resume {run_dir} --executor processes") from None
-        raise
-    if record_config is not None:
-        record_config(None)  # a resume of a complete run: no generation ran, the store was checked
+        run_dir, created = claim_run_dir(args.out, config["optimizer"], config, study)
+    result = minimize_in_run_dir("optimize", run_dir, problem, config, resume=bool(args.resume), extend=extend,
+                                 created=created, progress=not args.quiet)
     summary = write_run_outputs(run_dir, problem, result, config, result.wall_time_s,
                                 figures=args.figures, say=lambda t: _say(args, t))
     return summary
+
+
+def resumed_run(args: RunConfig, given: list[str]) -> tuple[Path, dict, object, bool]:
+    """``--resume RUN``: its directory, its config (with ``args``' executor and workers, and a larger ``--budget``
+    where its optimiser can extend), its study and whether the budget was extended; ``given``: the other flags
+    given with it (each refused)."""
+    run_dir = Path(args.resume)
+    config = resume_config(run_dir, given, args.executor, args.workers)
+    study = run_study(run_dir, config, args.study)
+    extend = args.budget is not None and args.budget != config["budget"]
+    if extend:
+        config = extended_config(run_dir, config, args.budget)
+    return run_dir, config, study, extend
+
+
+def claim_run_dir(out, label: str, config: dict, study=None) -> tuple[Path, bool]:
+    """A new run's directory (``out``, or ``runs/<time>-<label>-seed<seed>``): refused if it holds a run already;
+    ``config.json`` is written first, which claims it (a second start with it writes nothing), then the study
+    file's copy; where it is goes to stderr before the work starts, since it is what ``--resume`` needs if the run
+    is interrupted.  Returns the directory and whether it was created."""
+    run_dir = Path(out) if out else default_run_dir(label, config["seed"])
+    if (run_dir / STORE_NAME).exists():
+        raise ValueError(f"{str(run_dir)!r} already holds a run; use --resume {run_dir} to continue it")
+    created = not run_dir.exists()
+    run_dir.mkdir(parents=True, exist_ok=True)
+    write_config(run_dir, config, new=True)
+    if study is not None:
+        keep_study(run_dir, study)
+    print(f"run directory: {run_dir}  (continue an interrupted run with --resume {run_dir})", file=sys.stderr,
+          flush=True)
+    return run_dir, created
+
+
+def minimize_in_run_dir(command: str, run_dir: Path, problem, config: dict, *, resume: bool, extend: bool,
+                        created: bool, progress: bool):
+    """``minimize`` on ``config`` with the run directory's store; returns its result.
+
+    A start that fails before its first evaluation leaves nothing behind; a resume's new executor and workers go
+    into config.json only once the store has been opened for writing; a lost Dask scheduler's error says how to
+    continue (``hexapod-gym <command> --resume``)."""
+    store_existed = (run_dir / STORE_NAME).exists()
+    record_config = config_writer(run_dir, config) if resume else None
+    try:
+        result = minimize(problem, config["budget"], optimizer=config["optimizer"], options=config["options"],
+                          executor=config["executor"], n_workers=config["workers"], seed=config["seed"],
+                          store=run_dir / STORE_NAME, resume=resume, extend=extend, callback=record_config,
+                          progress=progress)
+    except FileExistsError as exc:  # the store's own wording is the API's (resume=True)
+        raise ValueError(f"{run_dir} already holds a run store; continue it with --resume {run_dir}") from exc
+    except Exception as exc:
+        if not resume:
+            remove_failed_start(run_dir, created, store_existed)
+        if isinstance(exc, SchedulerLostError) and (run_dir / STORE_NAME).exists():
+            raise SchedulerLostError(f"{exc}: hexapod-gym {command} --resume {run_dir} --executor processes") from None
+        raise
+    if record_config is not None:
+        record_config(None)  # a resume of a complete run: no generation ran, the store was checked
+    return result
+
 
 
 def _refuse_multi_objective(config: dict) -> None:
