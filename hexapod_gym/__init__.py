@@ -4,16 +4,8 @@ Importing the package registers the Gymnasium ids (``gym.make("Szabadka3-Uphill3
 reachable without an import as ``gym.make("hexapod_gym:Szabadka3-Flat-v0")``.
 """
 
-import os as _os
-import sys as _sys
-
-# Headless Linux (no display): render offscreen with EGL unless the user chose a GL backend.  MuJoCo
-# reads MUJOCO_GL when it is first imported, so this must come before it.
-if _sys.platform.startswith("linux") and not (_os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")):
-    _os.environ.setdefault("MUJOCO_GL", "egl")
-
-from .batch import BatchSimulation, simulate_batch  # noqa: E402
-from .constants import DEFAULT_CONSTANTS, PhysicalConstants  # noqa: E402
+from .batch import BatchSimulation, simulate_batch
+from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .envs import ENV_IDS, SzabadkaEnv, register_envs
 from .evaluate import ScenarioSetResult, evaluate
 from .fitness import EvaluationSettings

@@ -9,6 +9,7 @@ import numpy as np
 
 from .constants import DEFAULT_CONSTANTS
 from .envs.szabadka import SzabadkaEnv
+from .headless import use_headless_gl
 from .morphology import Morphology
 from .scenario import Scenario
 
@@ -140,6 +141,7 @@ def snapshot(morphology=None, scenario: Scenario = Scenario(), *, width: int = 6
             return env.render()
         import mujoco
 
+        use_headless_gl()
         model, data = env.unwrapped.model, env.unwrapped.data
         with mujoco.Renderer(model, height, width) as renderer:
             renderer.update_scene(data, camera=framing_camera(model, data, width, height))

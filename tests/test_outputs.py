@@ -1,6 +1,7 @@
 """What the commands and figures show: footers, marks, figure ranges and framing, progress on stderr."""
 
 import dataclasses
+import os
 
 import mujoco
 import numpy as np
@@ -83,3 +84,24 @@ def test_render_and_validate_show_progress_on_stderr(tmp_path, capsys):
     validate(None, scenarios=[Scenario()], settings=__import__("hexapod_gym").EvaluationSettings(measured_cycles=1),
              progress=True)
     assert "validate" in capsys.readouterr().err
+
+
+def test_importing_the_package_leaves_the_environment_alone_and_rendering_still_works_headless(tmp_path):
+    """No display, no MUJOCO_GL: the import sets nothing; a snapshot and an env's rgb_array frame render (EGL,
+    chosen where rendering starts)."""
+    import subprocess
+    import sys
+
+    code = ("import os, numpy as np, gymnasium as gym, hexapod_gym\n"
+            "assert 'MUJOCO_GL' not in os.environ, os.environ.get('MUJOCO_GL')\n"
+            "from hexapod_gym.render import snapshot\n"
+            "frame = snapshot(width=64, height=48, at_s=0.0)\n"
+            "assert frame.shape == (48, 64, 3) and frame.std() > 0\n"
+            "assert os.environ['MUJOCO_GL'] == 'egl'\n"
+            "env = gym.make('Szabadka3-Flat-v0', render_mode='rgb_array', width=64, height=48)\n"
+            "env.reset(seed=0)\n"
+            "assert env.render().std() > 0\n"
+            "print('ok')\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr[-2000:]

@@ -528,13 +528,12 @@ class SzabadkaEnv(gym.Env):
             return None
         sim = self.simulation
         if self._renderer is None:
-            import os
-            import sys
+            from ..headless import headless, use_headless_gl
 
-            if self.render_mode == "human" and sys.platform.startswith("linux") and not (
-                    os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            if self.render_mode == "human" and headless():
                 raise RuntimeError("render_mode='human' needs a display (DISPLAY is not set); on a headless "
-                                   "machine use render_mode='rgb_array' with MUJOCO_GL=egl")
+                                   "machine use render_mode='rgb_array'")
+            use_headless_gl()
             from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
 
             camera = dict(camera_id=self.camera_id) if self.camera_id is not None else dict(
