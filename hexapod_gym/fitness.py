@@ -38,6 +38,7 @@ from .morphology import Morphology
 from .objectives import (
     DEFAULT_TORQUE_UNITS,
     DEXTERITY_COUNTS,
+    DEXTERITY_PENALTY,
     MIN_DISPLACEMENT_M,
     MIN_PROGRESS,
     OBJECTIVE_NAMES,
@@ -124,8 +125,8 @@ class EvaluationSettings:
     vibration_kind: str = "peak"
     #: f_r about the measured window's "mean" orientation or the slope-aligned "nominal" one (objectives).
     rotation_reference: str = "mean"
-    #: Dexterity penalty per IK failure (paper Eq. 5: 10).
-    dexterity_penalty: float = 10.0
+    #: Dexterity penalty (objectives.DEXTERITY_PENALTY; paper Eq. 5: 10).
+    dexterity_penalty: float = DEXTERITY_PENALTY
     #: Score of a failed run per scenario, at least this and at most twice it (hexapod_gym.fitness's docstring).
     fall_penalty: float = 10.0
     #: Displacement floor of the energy objective [m] (objectives.MIN_DISPLACEMENT_M).

@@ -29,20 +29,9 @@ from .constants import PhysicalConstants
 from .kinematics import leg_fk, leg_ik
 from .layout import LegLayout
 from .morphology import Morphology
-from .scenario import GAITS, Scenario
+from .scenario import GAITS, SWING_START, Scenario
 
 __all__ = ["SWING_START", "GaitPlan", "foot_trajectory", "plan_gait", "commanded_speed"]
-
-#: Phase (fraction of the cycle) at which each leg's swing starts, legs in ``LEG_NAMES`` order
-#: (L1 L2 L3 R1 R2 R3).  Ripple: on each side rear → middle → front, one leg of each side in the air,
-#: the right side half a cycle behind the left (paper §4.4: four feet on the ground, two in the air, one
-#: per side).  Tripod: {L1, R2, L3} and {R1, L2, R3} alternate.  Wave: one leg at a time, L3 L2 L1 R3 R2 R1.
-SWING_START: dict[str, np.ndarray] = {
-    "ripple": np.array([2 / 3, 1 / 3, 0.0, 1 / 6, 5 / 6, 1 / 2]),
-    "tripod": np.array([0.0, 1 / 2, 0.0, 1 / 2, 0.0, 1 / 2]),
-    "wave": np.array([2 / 6, 1 / 6, 0.0, 5 / 6, 4 / 6, 3 / 6]),
-}
-
 
 def commanded_speed(m: Morphology, scenario: Scenario, period_s: float) -> float:
     """Body speed the gait commands along its walking direction: ``L / (duty·T)`` [m/s]."""

@@ -26,6 +26,7 @@ __all__ = [
     "OBJECTIVE_NAMES",
     "MIN_DISPLACEMENT_M",
     "MIN_PROGRESS",
+    "DEXTERITY_PENALTY",
     "energy_per_metre",
     "cost_of_transport",
     "dexterity",
@@ -67,6 +68,10 @@ MIN_DISPLACEMENT_M = 1e-3
 #: ``no_progress`` and scored like a fall (``fitness.py``), so creeping is never rewarded over walking.
 MIN_PROGRESS = 0.25
 
+#: The dexterity penalty: f_d's value when every position of the window failed (paper Eq. 5: 10 per failure,
+#: here graded by the fraction of (sample, leg) evaluations that failed).
+DEXTERITY_PENALTY = 10.0
+
 
 def energy_per_metre(power, dt: float, displacement: float, min_displacement: float = MIN_DISPLACEMENT_M) -> float:
     """f_E = E / Δx [J/m] (paper Eq. 2), ``E = Σ U_bat·I_sum·Δt``.
@@ -84,7 +89,7 @@ def cost_of_transport(power, dt: float, displacement: float, mass: float,
     return energy_per_metre(power, dt, displacement, min_displacement) / (mass * GRAVITY)
 
 
-def dexterity(ik_failed, penalty: float = 10.0) -> float:
+def dexterity(ik_failed, penalty: float = DEXTERITY_PENALTY) -> float:
     """f_d = penalty × fraction of the (sample, leg) evaluations that failed [-] (paper Eq. 5, graded).
 
     ``ik_failed``: (n, 6) bool, what counts as a failure is :func:`dexterity_failures`'s.  0 when every commanded
@@ -317,7 +322,7 @@ def flags_text(flags) -> str:
     return FLAG_SEPARATOR.join(flags)
 
 
-def objectives_from_trace(trace, *, dexterity_penalty: float = 10.0, vibration_kind: str = "peak",
+def objectives_from_trace(trace, *, dexterity_penalty: float = DEXTERITY_PENALTY, vibration_kind: str = "peak",
                           torque_units: str = DEFAULT_TORQUE_UNITS, min_displacement: float = MIN_DISPLACEMENT_M,
                           min_progress: float = MIN_PROGRESS, rotation_reference: str = "mean",
                           dexterity_counts: str = "ik+saturation") -> Objectives:

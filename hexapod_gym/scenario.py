@@ -5,12 +5,23 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from .constants import DEFAULT_CONSTANTS
 
-__all__ = ["GAITS", "Scenario"]
+__all__ = ["GAITS", "SWING_START", "Scenario"]
 
 #: Gaits of the walking algorithm (paper §3): name → duty factor (fraction of the cycle on the ground).
 GAITS: dict[str, float] = {"ripple": 2.0 / 3.0, "tripod": 1.0 / 2.0, "wave": 5.0 / 6.0}
+#: Phase (fraction of the cycle) at which each leg's swing starts, legs in ``LEG_NAMES`` order
+#: (L1 L2 L3 R1 R2 R3).  Ripple: on each side rear → middle → front, one leg of each side in the air,
+#: the right side half a cycle behind the left (paper §4.4: four feet on the ground, two in the air, one
+#: per side).  Tripod: {L1, R2, L3} and {R1, L2, R3} alternate.  Wave: one leg at a time, L3 L2 L1 R3 R2 R1.
+SWING_START: dict[str, np.ndarray] = {
+    "ripple": np.array([2 / 3, 1 / 3, 0.0, 1 / 6, 5 / 6, 1 / 2]),
+    "tripod": np.array([0.0, 1 / 2, 0.0, 1 / 2, 0.0, 1 / 2]),
+    "wave": np.array([2 / 6, 1 / 6, 0.0, 5 / 6, 4 / 6, 3 / 6]),
+}
 
 #: Slopes beyond this cannot be walked by a 4-DOF leg whose body joint is limited to ±45° [deg].
 MAX_SLOPE_DEG = 45.0

@@ -14,6 +14,8 @@ import math
 import numpy as np
 from numba import njit as _njit
 
+from .szabadka import N_POSITION  # the observe buffer's layout
+
 
 def njit(cache: bool = True):
     """``numba.njit``, cached on disk; without a writable cache directory (a read-only install and no
@@ -33,7 +35,6 @@ S_SIZE = S_TR + 9  # Σt, Σt², Σx, Σx², Σtx, Σ(y−y0)², Σz, Σz², y0
 (P_N, P_DT, P_FLOOR, P_GEAR2, P_K_ENERGY, P_K_ROTATION, P_K_TORQUE, P_K_DEXTERITY, P_MASS_TERM, P_K_TRANSLATION,
  P_N_UNITS, P_ROT_NOMINAL) = range(12)
 P_SIZE = 12  # P_ROT_NOMINAL: 1 if f_r is taken about the nominal orientation, 0 about the window's mean
-N_POSITION = 3  # the observe buffer starts with the slope-frame body position, then the observation
 
 
 @njit(cache=True)

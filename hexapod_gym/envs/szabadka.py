@@ -44,7 +44,8 @@ def checked_action(a: np.ndarray, space: spaces.Box, control: str) -> np.ndarray
 
 _N_OBS = 67
 _N_LINEAR = 59  # observations 0–58: a linear map of (qpos, qvel)
-_N_POS = 3  # the slope-frame body position, computed with them
+#: The observe buffer starts with the slope-frame body position, computed with them (the kernels read it).
+N_POSITION = 3
 
 
 class SzabadkaEnv(gym.Env):
@@ -301,8 +302,8 @@ class SzabadkaEnv(gym.Env):
         self._joint_torques = self.settings.torque_units in JOINT_READINGS
         # The slope-frame body position (the fitness reward's) and observations 0–58 are linear in
         # (qpos, qvel): one matrix, applied each step to the state the simulation recorded.
-        nq, o = m.nq, _N_POS
-        A = np.zeros((_N_POS + _N_LINEAR, nq + m.nv))
+        nq, o = m.nq, N_POSITION
+        A = np.zeros((N_POSITION + _N_LINEAR, nq + m.nv))
         A[0:3, 0:3] = self._rot_t
         A[o + 0, 0:3] = self._normal
         w0, x0, y0, z0 = r.torso_quat0 * np.array([1.0, -1.0, -1.0, -1.0])  # conj(q0) ⊗ q, as a matrix on q
@@ -316,9 +317,9 @@ class SzabadkaEnv(gym.Env):
         from ._kernels import observe  # numba, imported with the first env rather than with the package
 
         self._observe = observe
-        if A.shape[0] + len(self._touch) + 2 != _N_POS + _N_OBS:  # observe writes exactly the buffer
+        if A.shape[0] + len(self._touch) + 2 != N_POSITION + _N_OBS:  # observe writes exactly the buffer
             raise RuntimeError(f"the observation map has {A.shape[0] + len(self._touch) + 2} rows for a buffer of "
-                               f"{_N_POS + _N_OBS}")
+                               f"{N_POSITION + _N_OBS}")
         rows, cols = np.nonzero(A)  # the same map in CSR form, for the compiled observe kernel
         self._csr = (np.r_[0, np.cumsum(np.bincount(rows, minlength=A.shape[0]))].astype(np.int64),
                      cols.astype(np.int64), A[rows, cols].copy())
@@ -343,10 +344,10 @@ class SzabadkaEnv(gym.Env):
         else:  # the initial state (after any reset noise)
             mujoco.mj_getState(sim.model, sim.data, self._state, sim.state_spec)
             state, sensors = self._state, sim.data.sensordata
-        buf = self._buf = np.empty(_N_POS + _N_OBS)
+        buf = self._buf = np.empty(N_POSITION + _N_OBS)
         ptr, idx, val = self._csr
         self._observe(ptr, idx, val, state, sensors, self._touch, self._phase_obs[k], buf)
-        return buf[_N_POS:]
+        return buf[N_POSITION:]
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
