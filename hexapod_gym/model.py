@@ -73,6 +73,9 @@ class RobotModel:
     #: Unit vector of the walking direction along the slope, and the ground normal (world frame).
     walk_dir: np.ndarray
     ground_normal: np.ndarray
+    #: The slope frame's axes in the world frame, as the columns of a rotation (walking direction, lateral,
+    #: ground normal): the rotation of ``torso_quat0``.
+    slope_rotation: np.ndarray
 
     @property
     def total_mass(self) -> float:
@@ -127,7 +130,7 @@ def build_spec(morphology: Morphology, scenario: Scenario,
     _solver_options(spec, constants)
     _visuals(spec)
     ground_q = _ground(spec, scenario, constants)
-    pos0 = _rotation(ground_q)[:, 2] * morphology.body_height  # the torso starts body_height above the ground
+    pos0 = _torso_start(ground_q, morphology.body_height)
     torso = _body(spec, morphology, scenario, lay, constants, pos0, ground_q)
     for i, leg in enumerate(LEG_NAMES):
         _leg(torso, i, leg, morphology, scenario, lay, constants)
@@ -294,6 +297,11 @@ def _rotation(quat: np.ndarray) -> np.ndarray:
     return mat.reshape(3, 3)
 
 
+def _torso_start(ground_q: np.ndarray, body_height: float) -> np.ndarray:
+    """Where the torso starts: ``body_height`` above the ground along its normal (world frame)."""
+    return _rotation(ground_q)[:, 2] * body_height
+
+
 def build_model(morphology: Morphology, scenario: Scenario, constants: PhysicalConstants) -> RobotModel:
     """Compile the model of ``morphology`` on ``scenario``."""
     spec, lay = build_spec(morphology, scenario, constants)
@@ -327,8 +335,9 @@ def build_model(morphology: Morphology, scenario: Scenario, constants: PhysicalC
         sensor_actuator_force=int(model.sensor_adr[model.sensor(f"{LEG_NAMES[0]}_{UNIT_KINDS[0]}_force").id]),
         sensor_actuator_velocity=int(model.sensor_adr[model.sensor(f"{LEG_NAMES[0]}_{UNIT_KINDS[0]}_velocity").id]),
         torso_body=model.body("torso").id,
-        torso_pos0=rot[:, 2] * morphology.body_height,
+        torso_pos0=_torso_start(ground_q, morphology.body_height),
         torso_quat0=ground_q,
         walk_dir=rot[:, 0].copy(),
         ground_normal=rot[:, 2].copy(),
+        slope_rotation=rot,
     )

@@ -368,8 +368,6 @@ class Simulation:
             cnt = self.data.warning[getattr(mujoco.mjtWarning, f"mjWARN_{nm}")].number
             if cnt:
                 warnings[nm] = int(cnt)
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, r.torso_quat0)
         return Trace(
             morphology=self.morphology, scenario=self.scenario, constants=self.constants, driver=self.driver,
             time=p.time[:k], measure_start=p.measure_start, measure_stop=min(p.measure_stop, k),
@@ -379,7 +377,7 @@ class Simulation:
             qvel_initial=self._qvel0, drive_voltage_limit=rec.voltage_limit[:k], period_power=self.period_power,
             desired_angles=rec.targets[:k], ik_failed=p.ik_failed[:k], stance=p.stance[:k],
             total_mass=r.total_mass, commanded_speed=p.commanded_speed,
-            slope_rotation=rot.reshape(3, 3), nominal_quat=r.torso_quat0.copy(),
+            slope_rotation=r.slope_rotation.copy(), nominal_quat=r.torso_quat0.copy(),
             qpos_joint_index=np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1),
             qpos_foot_index=r.qpos_foot.copy(),
             sensor_foot_touch=r.sensor_foot_touch.copy(), sensor_body_contact=r.sensor_body_contact,

@@ -292,9 +292,7 @@ class SzabadkaEnv(gym.Env):
         r = self._sim.robot
         m = self._sim.model
         self._walk, self._normal = r.walk_dir, r.ground_normal
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, r.torso_quat0)
-        self._rot_t = rot.reshape(3, 3).T.copy()  # world → slope frame
+        self._rot_t = r.slope_rotation.T.copy()  # world → slope frame
         self._qidx = np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1).ravel()
         self._vidx = r.qvel_joints.ravel()
         self._touch = np.ascontiguousarray(r.sensor_foot_touch, dtype=np.int64)
