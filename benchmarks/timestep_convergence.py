@@ -31,15 +31,13 @@ from hexapod_gym.constants import DEFAULT_CONSTANTS
 from hexapod_gym.diagnostics import stance_slip
 from hexapod_gym.evaluate import evaluate
 from hexapod_gym.fitness import EvaluationSettings
-from hexapod_gym.morphology import PARAMETERS, Morphology, paper_optimum
+from hexapod_gym.morphology import PARAMETERS, TABLE7_COLUMNS, Morphology, paper_optimum
 from hexapod_gym.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "timestep_convergence"
 MAIN_JOB = ROOT / "benchmarks" / "reference" / "main-job" / "summary.json"
 #: The paper's Table 7 columns (``paper_optimum``).
-TABLE7_COLUMNS = ("all_80x30", "all_120x40", "two_step_first_80x30", "two_step_first_120x40",
-                  "two_step_second_80x30", "two_step_second_120x40")
 
 
 def constants_at(dt: float):

@@ -25,7 +25,8 @@ import numpy as np
 
 from .constants import DEFAULT_CONSTANTS
 
-__all__ = ["ParameterSpec", "PARAMETERS", "PARAMETER_NAMES", "Morphology", "paper_optimum", "widened_box"]
+__all__ = ["ParameterSpec", "PARAMETERS", "PARAMETER_NAMES", "Morphology", "paper_optimum", "widened_box",
+           "TABLE7_COLUMNS", "PAPER_FINAL_COLUMN"]
 
 _G = DEFAULT_CONSTANTS.geometry
 _INF = math.inf
@@ -330,17 +331,29 @@ def widened_box(widen: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
     return np.array(lo), np.array(hi)
 
 
-def paper_optimum(column: str = "two_step_second_120x40") -> Morphology:
-    """A parameter set of the paper's Table 7, filled the way the paper describes.
+@functools.cache
+def _table7() -> dict[str, dict[str, str]]:
+    text = resources.files(__package__).joinpath("data/paper_table7.csv").read_text()
+    return {r["name"]: r for r in csv.DictReader(text.splitlines())}
+
+
+#: The paper's Table 7 columns (``data/paper_table7.csv``'s header): full-parameter runs and the two-step
+#: strategy's steps, each with 80 × 30 and 120 × 40 particles × generations.
+TABLE7_COLUMNS: tuple[str, ...] = tuple(c for c in next(iter(_table7().values())) if c != "name")
+#: The paper's final structure: the second step of its two-step run with 120 particles × 40 generations.
+PAPER_FINAL_COLUMN = "two_step_second_120x40"
+
+
+def paper_optimum(column: str = PAPER_FINAL_COLUMN) -> Morphology:
+    """A parameter set of the paper's Table 7 (a column of :data:`TABLE7_COLUMNS`), filled the way the paper
+    describes.
 
     ``all_80x30`` / ``all_120x40`` are complete.  A first-step column leaves unoptimised parameters
     at their initial values; a second-step column takes them from its first step.
     """
-    text = resources.files(__package__).joinpath("data/paper_table7.csv").read_text()
-    rows = {r["name"]: r for r in csv.DictReader(text.splitlines())}
-    columns = [c for c in next(iter(rows.values())) if c != "name"]
-    if column not in columns:
-        raise ValueError(f"unknown Table 7 column {column!r}; valid: {', '.join(columns)}")
+    rows = _table7()
+    if column not in TABLE7_COLUMNS:
+        raise ValueError(f"unknown Table 7 column {column!r}; valid: {', '.join(TABLE7_COLUMNS)}")
 
     def col(c: str) -> dict[str, float]:
         return {n: float(rows[n][c]) for n in PARAMETER_NAMES if rows[n][c] != ""}

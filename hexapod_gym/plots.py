@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import csv
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from .morphology import PARAMETERS, Morphology, paper_optimum
+from .morphology import PAPER_FINAL_COLUMN, PARAMETERS, TABLE7_COLUMNS, Morphology, paper_optimum
 
 __all__ = ["plot_convergence", "plot_objectives_before_after", "plot_parameters", "parameters_figure",
            "plot_before_after_images"]
@@ -99,9 +97,7 @@ def plot_objectives_before_after(before, after, path, objectives=("energy", "rot
 
 
 def _paper_columns() -> dict[str, dict[str, float]]:
-    text = resources.files("hexapod_gym").joinpath("data/paper_table7.csv").read_text()
-    cols = [c for c in next(csv.reader(text.splitlines()))[1:]]
-    return {c: paper_optimum(c).to_dict() for c in cols}
+    return {c: paper_optimum(c).to_dict() for c in TABLE7_COLUMNS}
 
 
 #: The widest span of ``plot_parameters``'s axis, in search-box widths; a value beyond it is drawn at the edge
@@ -110,7 +106,7 @@ PARAMETER_AXIS_LIMITS = (-3.0, 4.0)
 
 
 def plot_parameters(best: dict[str, float], path, *, title: str = "Parameters against their search limits",
-                    paper_column: str = "two_step_second_120x40") -> Path:
+                    paper_column: str = PAPER_FINAL_COLUMN) -> Path:
     """Each parameter scaled to its search box [0, 1]: initial, ours and the paper's Table 7 result.
 
     The axis extends to every value shown (the initial structure lies outside the box for three parameters);
@@ -125,7 +121,7 @@ def plot_parameters(best: dict[str, float], path, *, title: str = "Parameters ag
 
 
 def parameters_figure(best: dict[str, float], *, title: str = "Parameters against their search limits",
-                      paper_column: str = "two_step_second_120x40"):
+                      paper_column: str = PAPER_FINAL_COLUMN):
     """The figure of :func:`plot_parameters` (a matplotlib ``Figure``, for inspection)."""
     plt = pyplot()
     paper = _paper_columns()[paper_column]

@@ -214,22 +214,30 @@ class Optimizer(ABC):
         """Learn the fitness of the last asked points; ``xs`` must be those points in order, or a prefix."""
         if self._asked is None:
             raise RuntimeError(f"{self.name}: tell() without a preceding ask()")
-        n = len(xs)
-        if n == 0 or n > len(self._asked) or len(fitnesses) != n:
-            raise ValueError(f"{self.name}: tell() needs 1..{len(self._asked)} points and as many fitnesses, "
-                             f"got {n} points and {len(fitnesses)} fitnesses")
-        expected = [np.clip(self.space.from_unit(u), self.space.lower, self.space.upper) for u in self._asked[:n]]
-        if not all(np.array_equal(np.asarray(x, float), e) for x, e in zip(xs, expected)):
-            raise ValueError(f"{self.name}: tell() expects the points of the last ask(), in order")
-        f = np.asarray(fitnesses, dtype=float)
-        if not np.all(np.isfinite(f)):
-            raise ValueError(f"{self.name}: fitnesses must be finite")
+        expected = [np.clip(self.space.from_unit(u), self.space.lower, self.space.upper) for u in self._asked]
+        f = self._checked_tell(xs, fitnesses, expected)
+        n = len(f)
         units, self._asked = self._asked[:n], None
         i = int(np.argmin(f))
         if f[i] < self.best_fitness:
             self.best_fitness, self.best_u = float(f[i]), units[i].copy()
         self.n_told += n
         self._tell(units, f)
+
+    def _checked_tell(self, xs: Sequence[np.ndarray], fitnesses: Sequence[float],
+                      expected: Sequence[np.ndarray]) -> np.ndarray:
+        """The protocol's rule for a ``tell``: ``xs`` are the last asked points ``expected``, in order, or a
+        prefix, with one finite fitness each; returns the fitnesses as an array."""
+        n = len(xs)
+        if n == 0 or n > len(expected) or len(fitnesses) != n:
+            raise ValueError(f"{self.name}: tell() needs 1..{len(expected)} points and as many fitnesses, "
+                             f"got {n} points and {len(fitnesses)} fitnesses")
+        if not all(np.array_equal(np.asarray(x, float), e) for x, e in zip(xs, expected)):
+            raise ValueError(f"{self.name}: tell() expects the points of the last ask(), in order")
+        f = np.asarray(fitnesses, dtype=float)
+        if not np.all(np.isfinite(f)):
+            raise ValueError(f"{self.name}: fitnesses must be finite")
+        return f
 
     def recommend(self) -> np.ndarray:
         """The best point told so far (in the parameter box)."""

@@ -223,14 +223,8 @@ class TwoStep(Optimizer):
     def tell(self, xs, fitnesses) -> None:
         if self._asked_full is None:
             raise RuntimeError("two-step: tell() without a preceding ask()")
-        n = len(xs)
-        if n == 0 or n > len(self._asked_full) or len(fitnesses) != n:
-            raise ValueError(f"two-step: tell() needs 1..{len(self._asked_full)} points and as many fitnesses")
-        if not all(np.array_equal(np.asarray(x, float), e) for x, e in zip(xs, self._asked_full[:n])):
-            raise ValueError("two-step: tell() expects the points of the last ask(), in order")
-        f = np.asarray(fitnesses, dtype=float)
-        if not np.all(np.isfinite(f)):
-            raise ValueError("two-step: fitnesses must be finite")
+        f = self._checked_tell(xs, fitnesses, self._asked_full)
+        n = len(f)
         full, sub = self._asked_full[:n], self._asked_sub[:n]
         self._asked_full = None
         self.inner.tell(sub, f)

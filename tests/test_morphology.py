@@ -126,3 +126,17 @@ def test_paper_optimum_second_step_is_filled_from_first_step():
     assert first.body_height == pytest.approx(0.08672)
     with pytest.raises(ValueError, match="unknown Table 7 column"):
         paper_optimum("best")
+
+
+def test_table7_columns_are_the_shipped_table_s_and_the_final_structure_is_one_of_them():
+    from importlib import resources
+
+    import pandas as pd
+
+    from hexapod_gym.morphology import PAPER_FINAL_COLUMN, TABLE7_COLUMNS
+
+    with resources.files("hexapod_gym").joinpath("data/paper_table7.csv").open() as f:
+        header = list(pd.read_csv(f).columns)
+    assert TABLE7_COLUMNS == tuple(header[1:]) and header[0] == "name"
+    assert PAPER_FINAL_COLUMN in TABLE7_COLUMNS
+    assert paper_optimum() == paper_optimum(PAPER_FINAL_COLUMN)

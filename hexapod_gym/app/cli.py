@@ -22,6 +22,7 @@ from pathlib import Path
 from optimizers.store import RunStore
 
 from .._validate import INTEGER_LITERAL, parse_real
+from ..morphology import PAPER_FINAL_COLUMN
 from .config import DEFAULT_BUDGET, DEFAULT_EXECUTOR, DEFAULT_POPULATION, MAX_POPULATION, SEED_MAX as _SEED_MAX
 
 __all__ = ["main", "build_parser", "UserError"]
@@ -105,8 +106,8 @@ def _cycles_help() -> str:
 def _add_morphology_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("morphology (default: the paper's initial structure)")
     g.add_argument("--initial", action="store_true", help="the paper's initial structure (Table 2)")
-    g.add_argument("--paper-optimum", nargs="?", const="two_step_second_120x40", metavar="COLUMN",
-                   help="a parameter set of the paper's Table 7 (default column: two_step_second_120x40)")
+    g.add_argument("--paper-optimum", nargs="?", const=PAPER_FINAL_COLUMN, metavar="COLUMN",
+                   help=f"a parameter set of the paper's Table 7 (default column: {PAPER_FINAL_COLUMN})")
     g.add_argument("--file", metavar="PATH",
                    help="a JSON/YAML mapping of parameter names to values, or a run's summary.json")
     g.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",

@@ -49,7 +49,7 @@ from optimizers.multiobjective import (
 )
 
 from ..fitness import EvaluationSettings
-from ..morphology import PARAMETER_NAMES, Morphology, paper_optimum
+from ..morphology import PARAMETER_NAMES, TABLE7_COLUMNS, Morphology, paper_optimum
 from ..morphology_io import load_morphology_file
 from ..objectives import flags_text
 from ..plots import pyplot
@@ -66,7 +66,7 @@ from .runs import claim_run_dir, minimize_in_run_dir, resolve_config, resumed_ru
 from .study import study_problem
 
 __all__ = ["run_pareto", "write_pareto_outputs", "reference_designs", "evaluate_designs", "DEFAULT_BUDGET",
-           "DEFAULT_OPTIMIZER", "REFERENCE_POINT", "TABLE7_COLUMNS"]
+           "DEFAULT_OPTIMIZER", "REFERENCE_POINT"]
 
 #: Default optimiser of ``pareto``.
 DEFAULT_OPTIMIZER = "nsga2"
@@ -75,9 +75,6 @@ DEFAULT_OPTIMIZER = "nsga2"
 DEFAULT_BUDGET = 1200
 #: Hypervolume reference point per objective, relative to the initial structure (module docstring).
 REFERENCE_POINT = 1.1
-#: The paper's Table 7 columns (``hexapod_gym.paper_optimum``).
-TABLE7_COLUMNS = ("all_80x30", "all_120x40", "two_step_first_80x30", "two_step_first_120x40",
-                  "two_step_second_80x30", "two_step_second_120x40")
 
 
 def _config(args: ParetoConfig, study=None) -> dict:
