@@ -40,7 +40,7 @@ from .failures import WARNING_INDEX, BatchFailureRules
 from .simulation import Simulation
 from .trace import Trace
 
-__all__ = ["BatchSimulation", "simulate_batch", "release_freed_memory"]
+__all__ = ["BatchSimulation", "simulate_batch", "release_freed_memory", "contiguous_bounds"]
 
 
 def _malloc_trim():
@@ -291,15 +291,21 @@ class BatchSimulation:
         else:
             from concurrent.futures import ThreadPoolExecutor
 
-            k = min(self.threads, n)
-            bounds = [n * t // k for t in range(k + 1)]
+            bounds = contiguous_bounds(n, min(self.threads, n))
             shares = [BatchSimulation(self.members[a:b], threads=1) for a, b in zip(bounds[:-1], bounds[1:])]
-            with ThreadPoolExecutor(k, thread_name_prefix="hexapod-batch") as pool:
+            with ThreadPoolExecutor(len(shares), thread_name_prefix="hexapod-batch") as pool:
                 for future in [pool.submit(share._step_to_end) for share in shares]:
                     future.result()
         traces = [s.trace() for s in self.members]
         release_freed_memory()  # the batch's MuJoCo data, freed as it went, back to the OS (module docstring)
         return traces
+
+
+def contiguous_bounds(n: int, k: int) -> list[int]:
+    """Bounds of ``k`` contiguous shares of ``n`` items in order, of sizes differing by at most one (share ``i``
+    is ``items[bounds[i]:bounds[i + 1]]``; ``k`` ≤ ``n`` leaves no share empty).  The optimiser layer's executors
+    split a generation by the same sizes (``optimizers.executors``; a test ties the two)."""
+    return [n * t // k for t in range(k + 1)]
 
 
 def simulate_batch(cases: Sequence[tuple], *, threads: int = 1, constants: PhysicalConstants = DEFAULT_CONSTANTS,

@@ -200,10 +200,10 @@ def attempt_evaluations(problem: Problem, xs, threads: int = 1) -> list[tuple[Ev
 
 
 def _shares(items: list, n: int) -> list[list]:
-    """``items`` in ``n`` contiguous shares (ask order) of sizes differing by at most one; no empty share."""
+    """``items`` in ``n`` contiguous shares (ask order) of sizes differing by at most one; no empty share (the
+    bounds of ``hexapod_gym.batch.contiguous_bounds``, which the robot's batches use; a test ties the two)."""
     n = max(1, min(n, len(items)))
-    size, extra = divmod(len(items), n)
-    bounds = np.cumsum([0] + [size + (i < extra) for i in range(n)])
+    bounds = [len(items) * t // n for t in range(n + 1)]
     return [items[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
 
 

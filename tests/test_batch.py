@@ -208,3 +208,15 @@ def test_freed_memory_goes_back_to_the_system_after_a_batch(monkeypatch):
     before = resident()
     assert batch.release_freed_memory()
     assert before - resident() > 100e6
+
+
+def test_the_batch_and_the_executors_split_work_into_the_same_contiguous_shares():
+    from hexapod_gym.batch import contiguous_bounds
+    from optimizers.executors import _shares
+
+    for n in range(1, 30):
+        for k in range(1, n + 1):
+            bounds = contiguous_bounds(n, k)
+            sizes = np.diff(bounds)
+            assert bounds[0] == 0 and bounds[-1] == n and sizes.min() >= 1 and sizes.max() - sizes.min() <= 1
+            assert [len(s) for s in _shares(list(range(n)), k)] == sizes.tolist()

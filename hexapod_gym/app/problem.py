@@ -20,7 +20,7 @@ from optimizers.problem import Evaluation, ParameterSpace, Problem
 
 from .. import __version__
 from .._validate import is_whole
-from ..batch import BatchSimulation
+from ..batch import BatchSimulation, contiguous_bounds
 from ..fitness import (
     EvaluationSettings,
     reference_objectives,
@@ -132,7 +132,7 @@ class HexapodProblem(Problem):
             # chunk while the others idle (60 cases on 2 threads: 6 chunks of 10, not 5 of 12)
             cap = max(1, self.max_batch // threads)
             n_chunks = threads * -(-len(cases) // (threads * cap))
-            bounds = [len(cases) * c // n_chunks for c in range(n_chunks + 1)]
+            bounds = contiguous_bounds(len(cases), n_chunks)
             chunks = [cases[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
             with ThreadPoolExecutor(threads, thread_name_prefix="hexapod-evaluate") as pool:
                 scored = [sc for part in pool.map(chunk_scores, chunks) for sc in part]
