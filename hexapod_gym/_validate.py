@@ -12,37 +12,23 @@ The rule for numbers:
 
 Each raises a one-line ``ValueError`` naming the argument and the valid range.  (The optimiser package,
 which cannot import this one, applies the same rule in ``optimizers.base.as_integer``/``as_real``;
-``tests/test_attacks_numbers.py`` checks that the two agree.)
+``tests/test_attacks_inputs.py`` checks that the two agree.)
 """
 
 from __future__ import annotations
 
 import math
-import numbers
 import re
 
 import numpy as np
 
-__all__ = ["is_whole", "integer", "real", "parse_integer", "parse_real", "INTEGER_LITERAL", "REAL_LITERAL"]
+__all__ = ["integer", "real", "parse_integer", "parse_real", "INTEGER_LITERAL", "REAL_LITERAL"]
 
 #: An integer as written on a command line: an optional sign and ASCII digits.
 INTEGER_LITERAL = re.compile(r"[+-]?[0-9]+")
 #: A decimal number as written on a command line: optional sign, ASCII digits with an optional fraction, optional
 #: exponent (``[0-9]``, not ``\d``, which matches any script's digits).
 REAL_LITERAL = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?")
-
-
-def is_whole(value, *, minimum: int | None = None) -> bool:
-    """``value`` is a whole number (an ``int``, or a finite float with no fraction; not a bool) ≥ ``minimum``.
-
-    Never raises: ``inf``, ``nan``, strings and other objects are simply not whole numbers.
-    """
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        return False
-    if not isinstance(value, numbers.Integral):
-        if not math.isfinite(value) or not float(value).is_integer():
-            return False
-    return minimum is None or value >= minimum
 
 
 def _interval(low, high, low_open=False, high_open=False) -> str:

@@ -34,7 +34,7 @@ import numpy as np
 from mujoco import batch as mj_batch
 
 from . import electromechanics as em
-from ._validate import is_whole
+from ._validate import integer
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .failures import WARNING_INDEX, BatchFailureRules
 from .simulation import Simulation
@@ -83,8 +83,7 @@ class BatchSimulation:
             raise ValueError("simulations must hold at least one Simulation")
         if not isinstance(sims[0], Simulation):
             raise ValueError(f"simulations[0] is a {type(sims[0]).__name__}, not a Simulation")
-        if not is_whole(threads, minimum=1):
-            raise ValueError(f"threads must be an integer in [1, inf), got {threads!r}")
+        threads = integer("threads", threads, 1)
         first = sims[0].model
         self._signature = self._sizes(sims[0])
         for i, s in enumerate(sims):

@@ -31,7 +31,7 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields, replace
 
-from ._validate import is_whole, real
+from ._validate import integer, real
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .electromechanics import DRIVERS
 from .morphology import Morphology
@@ -158,10 +158,9 @@ class EvaluationSettings:
             raise ValueError(f"vibration_kind {self.vibration_kind!r} is unknown; valid: 'peak', 'rms'")
         for name in ("dexterity_penalty", "fall_penalty", "min_displacement", "min_progress"):
             object.__setattr__(self, name, real(name, getattr(self, name), 0, low_open=True))
-        if self.measured_cycles is not None and not (
-                is_whole(self.measured_cycles, minimum=1) and self.measured_cycles <= MAX_MEASURED_CYCLES):
-            raise ValueError(f"measured_cycles must be an integer in [1, {MAX_MEASURED_CYCLES}] (the bound: memory and "
-                             f"time grow with it, see fitness.MAX_MEASURED_CYCLES), got {self.measured_cycles!r}")
+        if self.measured_cycles is not None:  # the bound: memory and time grow with it (MAX_MEASURED_CYCLES)
+            object.__setattr__(self, "measured_cycles", integer("measured_cycles", self.measured_cycles, 1,
+                                                                MAX_MEASURED_CYCLES))
         if self.measured_cycles is not None:
             object.__setattr__(self, "measured_cycles", int(self.measured_cycles))
         if self.cycle_period_s is not None:

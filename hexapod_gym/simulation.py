@@ -35,7 +35,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from . import electromechanics as em, mujoco_warnings
-from ._validate import is_whole
+from ._validate import integer
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .failures import WARNINGS, FailureRules, tilt_cosine
 from .gait import GaitPlan, plan_gait
@@ -78,8 +78,8 @@ class Simulation:
         mujoco_warnings.install()  # MuJoCo's warnings through Python's warnings; no MUJOCO_LOG.TXT in the cwd
         #: the battery and drivers (it checks ``driver``, before the model is built)
         self.supply = em.Supply(constants, driver)
-        if measured_cycles is not None and not is_whole(measured_cycles, minimum=1):
-            raise ValueError(f"measured_cycles must be a positive integer, got {measured_cycles!r}")
+        if measured_cycles is not None:
+            measured_cycles = integer("measured_cycles", measured_cycles, 1)
         if cycle_period_s is not None and not (math.isfinite(cycle_period_s) and cycle_period_s > 0):
             raise ValueError(f"cycle_period_s must be a positive number of seconds, got {cycle_period_s!r}")
         self.morphology = Morphology.coerce(morphology)

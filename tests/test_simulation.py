@@ -109,7 +109,7 @@ def test_random_valid_morphologies_build_and_simulate(u, slope):
 def test_bad_settings_are_named():
     with pytest.raises(ValueError, match="driver 'x' is unknown"):
         simulate(None, driver="x")
-    with pytest.raises(ValueError, match="measured_cycles must be a positive integer"):
+    with pytest.raises(ValueError, match=r"measured_cycles must be an integer in \[1, inf\), got 0"):
         simulate(None, measured_cycles=0)
     with pytest.raises(ValueError, match="cycle_period_s must be a positive"):
         simulate(None, cycle_period_s=-1.0)
@@ -189,3 +189,25 @@ def test_the_public_read_api_shows_the_record_and_cannot_change_it():
     clamp = sim.drive_voltage_limit
     sim.advance()
     assert sim.trace().drive_voltage_limit[5] == clamp  # and the trace records it as period 5's clamp
+
+
+def test_whole_floats_are_refused_where_an_integer_is_asked():
+    """The one rule for numbers: 2.0 is not an integer (never rounded), wherever a count is asked."""
+    import gymnasium as gym
+
+    from hexapod_gym import EvaluationSettings
+    from hexapod_gym.app.problem import HexapodProblem
+    from hexapod_gym.batch import BatchSimulation
+    from hexapod_gym.simulation import Simulation
+
+    with pytest.raises(ValueError, match=r"measured_cycles must be an integer in \[1, inf\), got float 2.0"):
+        simulate(None, measured_cycles=2.0)
+    with pytest.raises(ValueError, match=r"measured_cycles must be an integer in \[1, \d+\], got float 2.0"):
+        EvaluationSettings(measured_cycles=2.0)
+    assert type(EvaluationSettings(measured_cycles=np.int64(2)).measured_cycles) is int
+    with pytest.raises(ValueError, match=r"threads must be an integer in \[1, inf\), got float 2.0"):
+        BatchSimulation([Simulation(None, measured_cycles=1)], threads=2.0)
+    with pytest.raises(ValueError, match=r"max_batch must be an integer in \[1, inf\), got float 4.0"):
+        HexapodProblem(["flat"], max_batch=4.0)
+    with pytest.raises(ValueError, match=r"num_envs must be an integer in \[1, inf\), got float 2.0"):
+        gym.make_vec("Szabadka3-Flat-v0", num_envs=2.0, vectorization_mode="vector_entry_point")

@@ -19,7 +19,7 @@ import numpy as np
 from optimizers.problem import Evaluation, ParameterSpace, Problem
 
 from .. import __version__
-from .._validate import is_whole
+from .._validate import integer
 from ..batch import BatchSimulation, contiguous_bounds
 from ..fitness import (
     EvaluationSettings,
@@ -54,9 +54,7 @@ class HexapodProblem(Problem):
     def __init__(self, scenarios=PAPER_SET, settings: EvaluationSettings = EvaluationSettings(), *,
                  parameters: Sequence[str] | None = None, fixed: Mapping[str, float] | None = None,
                  bounds: Mapping[str, tuple[float, float]] | None = None, max_batch: int = 24):
-        if not is_whole(max_batch, minimum=1):
-            raise ValueError(f"max_batch must be an integer in [1, inf), got {max_batch!r}")
-        self.max_batch = int(max_batch)
+        self.max_batch = integer("max_batch", max_batch, 1)
         self.scenarios = as_weighted_scenarios(scenarios)
         self.settings = settings
         names = tuple(parameters) if parameters is not None else PARAMETER_NAMES

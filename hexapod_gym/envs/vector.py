@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .._validate import is_whole
+from .._validate import integer
 from ..batch import BatchSimulation
 from ..morphology import Morphology
 from .szabadka import SzabadkaEnv
@@ -54,10 +54,7 @@ class SzabadkaVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, *, threads: int = 1, scenario_id: str | None = None,
                  max_episode_steps: int | None = None, **env_kwargs):
-        if not is_whole(num_envs, minimum=1):
-            raise ValueError(f"num_envs must be an integer in [1, inf), got {num_envs!r}")
-        if not is_whole(threads, minimum=1):
-            raise ValueError(f"threads must be an integer in [1, inf), got {threads!r}")
+        num_envs, threads = integer("num_envs", num_envs, 1), integer("threads", threads, 1)
         if env_kwargs.get("render_mode") not in (None, "rgb_array"):
             raise ValueError(f"render_mode {env_kwargs['render_mode']!r} is not offered by the vector env; valid: "
                              "None, 'rgb_array'")
