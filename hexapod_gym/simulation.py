@@ -35,7 +35,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from . import electromechanics as em, mujoco_warnings
-from ._validate import is_whole
+from ._validate import integer
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .failures import WARNINGS, FailureRules, tilt_cosine
 from .gait import GaitPlan, plan_gait
@@ -78,8 +78,8 @@ class Simulation:
         mujoco_warnings.install()  # MuJoCo's warnings through Python's warnings; no MUJOCO_LOG.TXT in the cwd
         #: the battery and drivers (it checks ``driver``, before the model is built)
         self.supply = em.Supply(constants, driver)
-        if measured_cycles is not None and not is_whole(measured_cycles, minimum=1):
-            raise ValueError(f"measured_cycles must be a positive integer, got {measured_cycles!r}")
+        if measured_cycles is not None:
+            measured_cycles = integer("measured_cycles", measured_cycles, 1)
         if cycle_period_s is not None and not (math.isfinite(cycle_period_s) and cycle_period_s > 0):
             raise ValueError(f"cycle_period_s must be a positive number of seconds, got {cycle_period_s!r}")
         self.morphology = Morphology.coerce(morphology)
@@ -368,8 +368,6 @@ class Simulation:
             cnt = self.data.warning[getattr(mujoco.mjtWarning, f"mjWARN_{nm}")].number
             if cnt:
                 warnings[nm] = int(cnt)
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, r.torso_quat0)
         return Trace(
             morphology=self.morphology, scenario=self.scenario, constants=self.constants, driver=self.driver,
             time=p.time[:k], measure_start=p.measure_start, measure_stop=min(p.measure_stop, k),
@@ -379,7 +377,7 @@ class Simulation:
             qvel_initial=self._qvel0, drive_voltage_limit=rec.voltage_limit[:k], period_power=self.period_power,
             desired_angles=rec.targets[:k], ik_failed=p.ik_failed[:k], stance=p.stance[:k],
             total_mass=r.total_mass, commanded_speed=p.commanded_speed,
-            slope_rotation=rot.reshape(3, 3), nominal_quat=r.torso_quat0.copy(),
+            slope_rotation=r.slope_rotation.copy(), nominal_quat=r.torso_quat0.copy(),
             qpos_joint_index=np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1),
             qpos_foot_index=r.qpos_foot.copy(),
             sensor_foot_touch=r.sensor_foot_touch.copy(), sensor_body_contact=r.sensor_body_contact,

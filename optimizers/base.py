@@ -221,24 +221,10 @@ class Optimizer(ABC):
         (≤ 0 feasible), which its ``_tell`` reads as ``self.told_constraints``; others take none."""
         if self._asked is None:
             raise RuntimeError(f"{self.name}: tell() without a preceding ask()")
-        n = len(xs)
-        if n == 0 or n > len(self._asked) or len(fitnesses) != n:
-            raise ValueError(f"{self.name}: tell() needs 1..{len(self._asked)} points and as many fitnesses, "
-                             f"got {n} points and {len(fitnesses)} fitnesses")
-        expected = [np.clip(self.space.from_unit(u), self.space.lower, self.space.upper) for u in self._asked[:n]]
-        if not all(np.array_equal(np.asarray(x, float), e) for x, e in zip(xs, expected)):
-            raise ValueError(f"{self.name}: tell() expects the points of the last ask(), in order")
-        f = np.asarray(fitnesses, dtype=float)
-        if not np.all(np.isfinite(f)):
-            raise ValueError(f"{self.name}: fitnesses must be finite")
-        if self.constrained:
-            G = np.asarray(constraints if constraints is not None else np.empty((0, 0)), dtype=float)
-            if constraints is None or G.ndim != 2 or len(G) != n or G.shape[1] == 0 or not np.all(np.isfinite(G)):
-                raise ValueError(f"{self.name}: a constrained optimiser's tell() needs {n} rows of finite constraint "
-                                 f"values (one column per constraint), got "
-                                 f"{'none' if constraints is None else f'shape {G.shape}'}")
-        elif constraints is not None:
-            raise ValueError(f"{self.name}: this optimiser does not read constraints; tell() takes none")
+        expected = [np.clip(self.space.from_unit(u), self.space.lower, self.space.upper) for u in self._asked]
+        f = self._checked_tell(xs, fitnesses, expected)
+        n = len(f)
+        G = self._checked_constraints(n, constraints)
         units, self._asked = self._asked[:n], None
         i = int(np.argmin(f))
         if f[i] < self.best_fitness:
@@ -252,6 +238,35 @@ class Optimizer(ABC):
             self._tell(units, f)
         finally:
             self.told_constraints = None
+
+    def _checked_tell(self, xs: Sequence[np.ndarray], fitnesses: Sequence[float],
+                      expected: Sequence[np.ndarray]) -> np.ndarray:
+        """The protocol's rule for a ``tell``: ``xs`` are the last asked points ``expected``, in order, or a
+        prefix, with one finite fitness each; returns the fitnesses as an array."""
+        n = len(xs)
+        if n == 0 or n > len(expected) or len(fitnesses) != n:
+            raise ValueError(f"{self.name}: tell() needs 1..{len(expected)} points and as many fitnesses, "
+                             f"got {n} points and {len(fitnesses)} fitnesses")
+        if not all(np.array_equal(np.asarray(x, float), e) for x, e in zip(xs, expected)):
+            raise ValueError(f"{self.name}: tell() expects the points of the last ask(), in order")
+        f = np.asarray(fitnesses, dtype=float)
+        if not np.all(np.isfinite(f)):
+            raise ValueError(f"{self.name}: fitnesses must be finite")
+        return f
+
+    def _checked_constraints(self, n: int, constraints) -> np.ndarray | None:
+        """A constrained plugin's ``n`` rows of finite constraint values as an array; ``None`` for a plugin that
+        does not read constraints (and was given none)."""
+        if not self.constrained:
+            if constraints is not None:
+                raise ValueError(f"{self.name}: this optimiser does not read constraints; tell() takes none")
+            return None
+        G = np.asarray(constraints if constraints is not None else np.empty((0, 0)), dtype=float)
+        if constraints is None or G.ndim != 2 or len(G) != n or G.shape[1] == 0 or not np.all(np.isfinite(G)):
+            raise ValueError(f"{self.name}: a constrained optimiser's tell() needs {n} rows of finite constraint "
+                             f"values (one column per constraint), got "
+                             f"{'none' if constraints is None else f'shape {G.shape}'}")
+        return G
 
     def recommend(self) -> np.ndarray:
         """The best point told so far (in the parameter box)."""

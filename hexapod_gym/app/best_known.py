@@ -28,7 +28,6 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from .._validate import is_whole
 from ..fitness import MAX_MEASURED_CYCLES, EvaluationSettings
 from ..instances import instance
 from ..morphology import PARAMETER_NAMES
@@ -46,8 +45,7 @@ def fidelity_settings(fidelity: str) -> EvaluationSettings:
     if fidelity == "default":
         return EvaluationSettings()
     key, _, value = fidelity.partition("=")
-    if key == "measured_cycles" and value.isascii() and value.isdigit() and is_whole(int(value), minimum=1) \
-            and int(value) <= MAX_MEASURED_CYCLES:
+    if key == "measured_cycles" and value.isascii() and value.isdigit() and 1 <= int(value) <= MAX_MEASURED_CYCLES:
         return EvaluationSettings(measured_cycles=int(value))
     raise ValueError(f"fidelity {fidelity!r} is unknown; valid: default, measured_cycles=N with N in "
                      f"[1, {MAX_MEASURED_CYCLES}]")

@@ -19,8 +19,8 @@ import numpy as np
 from optimizers.problem import Evaluation, ParameterSpace, Problem
 
 from .. import __version__
-from .._validate import is_whole
-from ..batch import BatchSimulation
+from .._validate import integer
+from ..batch import BatchSimulation, contiguous_bounds
 from ..constraints import CONSTRAINTS, constraint_column, constraint_values
 from ..fitness import (
     EvaluationSettings,
@@ -55,9 +55,7 @@ class HexapodProblem(Problem):
     def __init__(self, scenarios=PAPER_SET, settings: EvaluationSettings = EvaluationSettings(), *,
                  parameters: Sequence[str] | None = None, fixed: Mapping[str, float] | None = None,
                  bounds: Mapping[str, tuple[float, float]] | None = None, max_batch: int = 24):
-        if not is_whole(max_batch, minimum=1):
-            raise ValueError(f"max_batch must be an integer in [1, inf), got {max_batch!r}")
-        self.max_batch = int(max_batch)
+        self.max_batch = integer("max_batch", max_batch, 1)
         self.scenarios = as_weighted_scenarios(scenarios)
         self.settings = settings
         names = tuple(parameters) if parameters is not None else PARAMETER_NAMES
@@ -147,7 +145,7 @@ class HexapodProblem(Problem):
             # chunk while the others idle (60 cases on 2 threads: 6 chunks of 10, not 5 of 12)
             cap = max(1, self.max_batch // threads)
             n_chunks = threads * -(-len(cases) // (threads * cap))
-            bounds = [len(cases) * c // n_chunks for c in range(n_chunks + 1)]
+            bounds = contiguous_bounds(len(cases), n_chunks)
             chunks = [cases[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
             with ThreadPoolExecutor(threads, thread_name_prefix="hexapod-evaluate") as pool:
                 scored = [sc for part in pool.map(chunk_scores, chunks) for sc in part]
