@@ -126,3 +126,31 @@ def test_optuna_adapter_constraints_by_name():
     study.optimize(problem, n_trials=4)
     assert all(set(t.constraints) == {"first_at_least"} for t in study.trials)
     assert problem.evaluate_constraints({"x0": 0.7, "x1": 0.2}) == {"first_at_least": pytest.approx(0.6 - 0.7)}
+
+
+def test_pareto_constraints_need_an_optimiser_that_reads_them(tmp_path, capsys):
+    from hexapod_gym.app.cli import main
+
+    assert main(["pareto", "--constraints", "--optimizer", "mo-random", "--budget", "4", "--out",
+                 str(tmp_path / "run")]) == 2
+    assert "--constraints: optimizer 'mo-random' does not read constraints; valid: nsga2" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.slow
+def test_constrained_pareto_front_holds_only_feasible_designs(tmp_path):
+    import json
+
+    import pandas as pd
+
+    from hexapod_gym.app.cli import main
+
+    out = tmp_path / "run"
+    assert main(["pareto", "--constraints", "--budget", "8", "--population", "4", "--scenario", "flat", "--cycles",
+                 "1", "--executor", "serial", "--quiet", "--no-figures", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["options"]["constraints"] is True and summary["front_of"] == "feasible evaluations"
+    history = pd.read_csv(out / "history.csv", index_col=0)
+    assert summary["n_feasible"] == int((history["feasible"] == 1).sum())
+    front = pd.read_csv(out / "front.csv", index_col=0)
+    assert len(front) and (front["feasible"] == 1).all()

@@ -43,6 +43,12 @@ def test_from_instance_holds_the_rest_at_the_initial_structure():
     assert p.evaluate(p.space.x0).fitness == 3.0  # the initial structure scores 3 per scenario (Eq. 12)
 
 
+def test_adapters_name_the_instance():
+    from optimizers.integrations.ioh import IOHProblem
+
+    assert IOHProblem(HexapodProblem.from_instance("step2-flat", CHEAP)).name == "hexapod_gym_step2-flat"
+
+
 def test_cli_instance_refuses_scenario(capsys):
     assert main(["optimize", "--instance", "pair-flat", "--scenario", "flat", "--budget", "2"]) == 2
     assert "--instance cannot be given with --scenario" in capsys.readouterr().err

@@ -71,7 +71,8 @@ def optimum_placeholder(problem: Problem) -> tuple[np.ndarray, float]:
 
 
 class IOHProblem:
-    """``problem`` as an ioh problem (``self.ioh``), named ``name`` (default ``hexapod_gym_<class>``).
+    """``problem`` as an ioh problem (``self.ioh``), named ``name`` (default ``hexapod_gym_<instance id>`` for a
+    problem with an ``instance_id``, else ``hexapod_gym_<class>``).
 
     ``optimum``: ``(x*, y*)`` to give ioh instead of :func:`optimum_placeholder`.  ``instance``: ioh's
     instance id (1), a label in the logs (a hexapod instance's id is its ``name``).  ``constraints``: add the
@@ -87,7 +88,8 @@ class IOHProblem:
         x_opt = np.asarray(x_opt, float)
         if x_opt.shape != (space.dim,):
             raise ValueError(f"optimum x must have {space.dim} values, one per parameter, got shape {x_opt.shape}")
-        self.name = name or f"hexapod_gym_{type(problem).__name__}"
+        instance_id = getattr(problem, "instance_id", None)  # a benchmark instance's id names it in the logs
+        self.name = name or f"hexapod_gym_{instance_id or type(problem).__name__}"
         self._known: dict[bytes, tuple[float, tuple[float, ...]]] = {}
         if not isinstance(constraints, bool):
             raise ValueError(f"constraints must be True or False, got {constraints!r}")
