@@ -37,7 +37,7 @@ from . import electromechanics as em
 from ._validate import integer
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .failures import WARNING_INDEX, BatchFailureRules
-from .simulation import Simulation
+from .simulation import Simulation, hold_ramp
 from .trace import Trace
 
 __all__ = ["BatchSimulation", "simulate_batch", "release_freed_memory", "contiguous_bounds"]
@@ -225,8 +225,7 @@ class BatchSimulation:
             start[row], target[row], _ = sims[i].start_period(None if ctrls is None else ctrls[i],
                                                               None if joint_targets is None else joint_targets[i])
         control = self._control[:j]
-        np.multiply(self._w, (target - start)[:, None, :], out=control)
-        np.add(start[:, None, :], control, out=control)
+        hold_ramp(start, target, self._w, out=control)
         self._last[sel] = control[:, -1]
         self._warning_number[sel] = 0  # each period's warnings, as rollout counts them
         failed: dict[int, str] = {}
@@ -247,7 +246,7 @@ class BatchSimulation:
                     rec, k = sims[i].record, sims[i].periods_run
                     rec.step_sensors[k] = fine[row]
                     sims[i].supply.step_current(rec.force[k], rec.velocity[k], out=i_fine[row])
-        i_mean = np.add.reduce(i_fine, axis=1) / self._ns
+        i_mean = em.period_mean_current(i_fine)
         vmax = em.drive_voltage_limit(i_mean, self._u_open[sel], self._r_int[sel])
         self._step_current[sel] = i_fine
         # the failure rules (Simulation._check), for all members at once

@@ -22,7 +22,8 @@ import numpy as np
 
 from .constants import PhysicalConstants
 
-__all__ = ["DRIVERS", "motor_current", "motor_voltage", "unit_torque", "joint_torque", "saturated", "battery_current",
+__all__ = ["DRIVERS", "period_mean_current",
+           "motor_current", "motor_voltage", "unit_torque", "joint_torque", "saturated", "battery_current",
            "battery_voltage", "drive_voltage_limit", "linear_step_current", "Supply"]
 
 DRIVERS = ("linear", "pwm")
@@ -82,6 +83,12 @@ def battery_current(current, voltage, c: PhysicalConstants, driver: str = "linea
 def battery_voltage(i_sum, c: PhysicalConstants) -> np.ndarray:
     """Terminal voltage ``U_bat = U₀ − R_int·I_sum`` [V] (paper Table 2: 12 V, 0.2 Ω)."""
     return c.battery.open_circuit_voltage - c.battery.internal_resistance_ohm * np.asarray(i_sum)
+
+
+def period_mean_current(step_current: np.ndarray) -> np.ndarray:
+    """A period's mean battery current [A] from its current after each physics step (last axis: the steps; one
+    row per simulation of a batch), with the same bits for one simulation and for a batch's rows."""
+    return np.add.reduce(step_current, axis=-1) / step_current.shape[-1]
 
 
 def drive_voltage_limit(i_mean, u_open, r_int):

@@ -50,6 +50,17 @@ __all__ = ["Simulation", "simulate", "joint_to_motor", "tilt_cosine"]
 _FULLPHYSICS = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
 
+def hold_ramp(start: np.ndarray, target: np.ndarray, weights: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """The first-order hold: a period's set-points after each physics step, ``start + w_j·(target − start)``.
+
+    ``start``, ``target``: (…, nu), one period's or many (a batch's members, a plan's periods); ``weights``: the
+    hold's weights (substeps, 1) (``Simulation.hold_weights``); the result (…, substeps, nu), into ``out`` if given.
+    The one formula of the set-point ramps (a simulation's, its plan's and a batch's: the same bits).
+    """
+    out = np.multiply(weights, np.subtract(target, start)[..., None, :], out=out)
+    return np.add(np.asarray(start)[..., None, :], out, out=out)
+
+
 def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarray:
     """Motor-shaft angle set-points ``(…, 24)`` from joint angles ``(…, 6, 4)`` [rad].
 
@@ -201,7 +212,7 @@ class Simulation:
         on first use (n × substeps × 24 floats; a ``BatchSimulation`` ramps its members itself)."""
         if self._ramp_plan is None:
             previous = np.vstack([self.ctrl_plan[:1], self.ctrl_plan[:-1]])
-            ramp = previous[:, None, :] + self.hold_weights * (self.ctrl_plan - previous)[:, None, :]
+            ramp = hold_ramp(previous, self.ctrl_plan, self.hold_weights)
             # rollout reads its controls only if they are C-contiguous float64 (else it copies them)
             if not (ramp[0].flags.c_contiguous and ramp.dtype == np.float64):
                 raise RuntimeError("the ramp plan must be C-contiguous float64 rows (rollout would copy them)")
@@ -288,7 +299,7 @@ class Simulation:
         """:meth:`start_period`, and the period's set-points after each physics step (substeps × nu)."""
         k = self.periods_run
         start, target, planned = self.start_period(ctrl, joint_targets)
-        ramp = self.ramp_plan[k] if planned else start + self.hold_weights * (target - start)
+        ramp = self.ramp_plan[k] if planned else hold_ramp(start, target, self.hold_weights)
         self._last_ctrl = ramp[-1]
         return ramp
 
@@ -300,7 +311,7 @@ class Simulation:
         # Battery voltage of the next period: U₀ − R·(mean battery current of this one), in place
         i_fine = self.supply.step_current(rec.force[k], rec.velocity[k], out=self._step_current,
                                           work=self._abs_torque)
-        i_mean = float(np.add.reduce(i_fine)) / self.substeps
+        i_mean = float(em.period_mean_current(i_fine))
         self.finish_period(i_fine, i_mean, self.supply.voltage_limit(i_mean), self._last_ctrl)
 
     def _physics(self, ramp: np.ndarray, fine: np.ndarray) -> None:
