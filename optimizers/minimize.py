@@ -261,6 +261,12 @@ def _open_store(path, meta: dict, resume: bool, extend: str | None = None) -> tu
                                for k in diffs if k != "problem")
             raise ValueError(f"cannot resume {path}: it was written for a different {', '.join(diffs)}"
                              + (f" ({detail})" if detail else " (problem.describe() differs)"))
+        was, now = stored.get("versions") or {}, meta.get("versions") or {}
+        changed = [f"{k} {was[k]} → {now.get(k)}" for k in was if now.get(k) != was[k]]
+        if changed:  # the run's bits may depend on them (an optimiser's state is unpickled as it was stored)
+            warnings.warn(f"resuming {path} with other versions than it was recorded with ({', '.join(changed)}): "
+                          "the rest of the run may differ from an uninterrupted run on the recorded versions",
+                          RuntimeWarning, stacklevel=4)
 
     store = RunStore.open(path, write=True, check=same_run)
     return store, True, bool(extending)

@@ -43,6 +43,9 @@ from .problem import ParameterSpace
 __all__ = ["TwoStep"]
 
 _PHASES = ("pilot", "step1", "step2")
+#: Each phase's inner seed is ``seed · stride + phase index``: a prime stride keeps the phases' streams apart
+#: for every run seed (any stride above the number of phases would; the value fixes the recorded runs' bits).
+_PHASE_SEED_STRIDE = 7919
 #: The fewest pilot evaluations a convergence rate can be computed from (the hard minimum).
 _MIN_PILOT = 3
 #: Fewer inner generations than this in a phase give a warning: the phase is then little more than the
@@ -180,7 +183,7 @@ class TwoStep(Optimizer):
         self.dims = np.array(idx, dtype=int)
         self.fixed = np.asarray(fixed, dtype=float).copy()
         sub = ParameterSpace(tuple(sp.names[i] for i in idx), sp.lower[idx], sp.upper[idx], np.asarray(start)[idx])
-        seed = self.seed * 7919 + _PHASES.index(phase)  # distinct, reproducible stream per phase
+        seed = self.seed * _PHASE_SEED_STRIDE + _PHASES.index(phase)  # distinct, reproducible stream per phase
         self.inner = registry.create(self.config["inner"], sub, seed, budget=self.phase_budget[phase],
                                      **self.config["inner_options"])
         self.phase_told = 0

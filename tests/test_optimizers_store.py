@@ -263,3 +263,23 @@ def _ctrl_c_during_a_write(tmp_path, monkeypatch):
     monkeypatch.undo()
     assert store.count() == 1  # committed before the KeyboardInterrupt was raised
     store.close()
+
+
+def test_resuming_with_other_library_versions_warns_and_names_them(tmp_path, monkeypatch):
+    import warnings
+
+    mz = sys.modules["optimizers.minimize"]  # the module (the package's ``minimize`` is the function)
+    path, _ = _stored_run(tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the same versions: no warning
+        optimizers.minimize(_problem(), BUDGET, optimizer="pso", options={"popsize": 6}, seed=3, store=path,
+                            resume=True, progress=False)
+    recorded = mz.versions
+
+    def newer(distributions):
+        return {k: ("99.0" if k == "numpy" else v) for k, v in recorded(distributions).items()}
+
+    monkeypatch.setattr(mz, "versions", newer)
+    with pytest.warns(RuntimeWarning, match=r"other versions than it was recorded with \(numpy .* → 99\.0\)"):
+        optimizers.minimize(_problem(), BUDGET, optimizer="pso", options={"popsize": 6}, seed=3, store=path,
+                            resume=True, progress=False)

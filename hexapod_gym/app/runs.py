@@ -95,13 +95,7 @@ def resolve_config(args: RunConfig, study=None) -> dict:
         budget = (3 if two_step else 1) * PAPER_POPULATION * PAPER_GENERATIONS
     else:
         budget = DEFAULT_BUDGET
-    if budget < 1:
-        raise ValueError(f"--budget must be a positive number of evaluations, got {budget}")
-    if population < 2:
-        raise ValueError(f"--population must be at least 2, got {population}")
     workers = args.workers if args.workers is not None else (1 if executor == "serial" else 2)
-    if workers < 1:
-        raise ValueError(f"--workers must be at least 1, got {workers}")
     check_executor(executor, workers)  # a bad executor fails here too, not after the store is made
     scenarios = list(args.scenarios)
     scenario_set(scenarios)
