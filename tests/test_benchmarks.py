@@ -191,3 +191,13 @@ def test_behaviour_hashes_quick_hashes_what_it_says(tmp_path):
     assert a == b and len(a) >= 6 and all(len(v) == 64 and int(v, 16) >= 0 for v in a.values())
     assert a["trace/initial/flat"] == behaviour_hashes.trace_digest(simulate(measured_cycles=1))
     assert a["trace/initial/flat"] != behaviour_hashes.trace_digest(simulate(measured_cycles=1, driver="pwm"))
+
+
+def test_pareto_speed_quick_times_both_problems_on_the_same_generation(tmp_path):
+    import json
+
+    _run("pareto_speed.py", "--quick", "--out", str(tmp_path), cwd=tmp_path)
+    summary = json.loads((tmp_path / "pareto_speed.json").read_text())
+    assert summary["same_fitness"] is True and len(summary["ratios"]) == 1
+    assert len(summary["times_s"]["scalar"]) == len(summary["times_s"]["vector"]) == 2
+    assert "raw `mj_step` rate" in (tmp_path / "report.md").read_text()
