@@ -81,7 +81,8 @@ def main(argv: list[str] | None = None) -> dict:
     }
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "pareto_speed.json").write_text(json.dumps(summary, indent=1) + "\n")
-    lines = ["# The multi-objective problem's speed against the scalar problem's", "", header(None if argv is None else [sys.argv[0], *argv]),
+    made = header(None if argv is None else [sys.argv[0], *argv])
+    lines = ["# The multi-objective problem's speed against the scalar problem's", "", made,
              f"One generation of {args.points} seeded random designs on {', '.join(summary['scenarios'])}, "
              f"`evaluate_batch` on {args.threads} threads; {args.repeats} paired repeats (scalar, vector, vector, "
              "scalar).", "",
