@@ -311,16 +311,16 @@ def test_optimize_refuses_before_a_run_directory_or_a_simulation(argv, words, tm
 
 
 def test_a_failed_pareto_start_leaves_nothing(tmp_path, capsys, monkeypatch):
-    import hexapod_gym.app.pareto_run as pareto_run
+    import hexapod_gym.app.runs as runs  # the run-directory flow pareto shares with optimize
 
-    minimize = pareto_run.minimize  # the store is created, then the backend refuses
-    monkeypatch.setattr(pareto_run, "minimize", lambda *a, **k: minimize(*a, **{**k, "executor": object()}))
+    minimize = runs.minimize  # the store is created, then the backend refuses
+    monkeypatch.setattr(runs, "minimize", lambda *a, **k: minimize(*a, **{**k, "executor": object()}))
     run = tmp_path / "run"
     argv = ["pareto", "--budget", "4", "--population", "4", "--scenario", "flat", "--cycles", "1", "--executor",
             "serial", "--quiet", "--no-figures", "--out", str(run)]
     _one_line_error(argv, capsys, "executor must be")
     assert not run.exists()
-    monkeypatch.setattr(pareto_run, "minimize", minimize)
+    monkeypatch.setattr(runs, "minimize", minimize)
     _one_line_error([*argv, "--objective", "energy"], capsys, "--objective")  # and the same command says so
     assert not run.exists()
 
