@@ -318,7 +318,9 @@ def test_a_failed_pareto_start_leaves_nothing(tmp_path, capsys, monkeypatch):
     run = tmp_path / "run"
     argv = ["pareto", "--budget", "4", "--population", "4", "--scenario", "flat", "--cycles", "1", "--executor",
             "serial", "--quiet", "--no-figures", "--out", str(run)]
-    _one_line_error(argv, capsys, "executor must be")
+    assert main(argv) == 2
+    said, error = capsys.readouterr().err.splitlines()  # where the run was going to be, then the one-line error
+    assert said.startswith("run directory:") and "executor must be" in error and "Traceback" not in error
     assert not run.exists()
     monkeypatch.setattr(runs, "minimize", minimize)
     _one_line_error([*argv, "--objective", "energy"], capsys, "--objective")  # and the same command says so
