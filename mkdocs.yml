@@ -58,6 +58,7 @@ nav:
       - The two-step strategy: two-step.md
       - Fidelity levels: fidelity.md
       - Pareto front: pareto.md
+      - "The benchmark problem: instances, constraints, best-known values": benchmark-problem.md
       - Integrations: integrations.md
   - Reinforcement learning: rl.md
   - Export: export.md

@@ -32,7 +32,7 @@ import pandas as pd
 
 from hexapod_gym.app.problem import HexapodProblem
 from hexapod_gym.fidelity import FIDELITIES, FLAT_AS_SET, Fidelity
-from hexapod_gym.morphology import PARAMETERS, Morphology, paper_optimum
+from hexapod_gym.morphology import PARAMETERS, TABLE7_COLUMNS, Morphology, paper_optimum
 from hexapod_gym.scenarios import PAPER_SET
 
 from provenance import header
@@ -40,9 +40,6 @@ from provenance import header
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "fidelity"
 MAIN_JOB = ROOT / "benchmarks" / "reference" / "main-job" / "summary.json"
-#: The paper's Table 7 columns (``paper_optimum``).
-TABLE7_COLUMNS = ("all_80x30", "all_120x40", "two_step_first_80x30", "two_step_first_120x40",
-                  "two_step_second_80x30", "two_step_second_120x40")
 
 REFERENCE = Fidelity("reference", "implicitfast", 0.000125, 3, PAPER_SET)
 CANDIDATES = (

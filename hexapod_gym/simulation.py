@@ -35,7 +35,7 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from . import electromechanics as em, mujoco_warnings
-from ._validate import is_whole
+from ._validate import integer
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .failures import WARNINGS, FailureRules, tilt_cosine
 from .gait import GaitPlan, plan_gait
@@ -48,6 +48,17 @@ from .trace import Trace
 __all__ = ["Simulation", "simulate", "joint_to_motor", "tilt_cosine"]
 
 _FULLPHYSICS = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+
+
+def hold_ramp(start: np.ndarray, target: np.ndarray, weights: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """The first-order hold: a period's set-points after each physics step, ``start + w_j·(target − start)``.
+
+    ``start``, ``target``: (…, nu), one period's or many (a batch's members, a plan's periods); ``weights``: the
+    hold's weights (substeps, 1) (``Simulation.hold_weights``); the result (…, substeps, nu), into ``out`` if given.
+    The one formula of the set-point ramps (a simulation's, its plan's and a batch's: the same bits).
+    """
+    out = np.multiply(weights, np.subtract(target, start)[..., None, :], out=out)
+    return np.add(np.asarray(start)[..., None, :], out, out=out)
 
 
 def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarray:
@@ -78,8 +89,8 @@ class Simulation:
         mujoco_warnings.install()  # MuJoCo's warnings through Python's warnings; no MUJOCO_LOG.TXT in the cwd
         #: the battery and drivers (it checks ``driver``, before the model is built)
         self.supply = em.Supply(constants, driver)
-        if measured_cycles is not None and not is_whole(measured_cycles, minimum=1):
-            raise ValueError(f"measured_cycles must be a positive integer, got {measured_cycles!r}")
+        if measured_cycles is not None:
+            measured_cycles = integer("measured_cycles", measured_cycles, 1)
         if cycle_period_s is not None and not (math.isfinite(cycle_period_s) and cycle_period_s > 0):
             raise ValueError(f"cycle_period_s must be a positive number of seconds, got {cycle_period_s!r}")
         self.morphology = Morphology.coerce(morphology)
@@ -201,7 +212,7 @@ class Simulation:
         on first use (n × substeps × 24 floats; a ``BatchSimulation`` ramps its members itself)."""
         if self._ramp_plan is None:
             previous = np.vstack([self.ctrl_plan[:1], self.ctrl_plan[:-1]])
-            ramp = previous[:, None, :] + self.hold_weights * (self.ctrl_plan - previous)[:, None, :]
+            ramp = hold_ramp(previous, self.ctrl_plan, self.hold_weights)
             # rollout reads its controls only if they are C-contiguous float64 (else it copies them)
             if not (ramp[0].flags.c_contiguous and ramp.dtype == np.float64):
                 raise RuntimeError("the ramp plan must be C-contiguous float64 rows (rollout would copy them)")
@@ -288,7 +299,7 @@ class Simulation:
         """:meth:`start_period`, and the period's set-points after each physics step (substeps × nu)."""
         k = self.periods_run
         start, target, planned = self.start_period(ctrl, joint_targets)
-        ramp = self.ramp_plan[k] if planned else start + self.hold_weights * (target - start)
+        ramp = self.ramp_plan[k] if planned else hold_ramp(start, target, self.hold_weights)
         self._last_ctrl = ramp[-1]
         return ramp
 
@@ -300,7 +311,7 @@ class Simulation:
         # Battery voltage of the next period: U₀ − R·(mean battery current of this one), in place
         i_fine = self.supply.step_current(rec.force[k], rec.velocity[k], out=self._step_current,
                                           work=self._abs_torque)
-        i_mean = float(np.add.reduce(i_fine)) / self.substeps
+        i_mean = float(em.period_mean_current(i_fine))
         self.finish_period(i_fine, i_mean, self.supply.voltage_limit(i_mean), self._last_ctrl)
 
     def _physics(self, ramp: np.ndarray, fine: np.ndarray) -> None:
@@ -368,8 +379,6 @@ class Simulation:
             cnt = self.data.warning[getattr(mujoco.mjtWarning, f"mjWARN_{nm}")].number
             if cnt:
                 warnings[nm] = int(cnt)
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, r.torso_quat0)
         return Trace(
             morphology=self.morphology, scenario=self.scenario, constants=self.constants, driver=self.driver,
             time=p.time[:k], measure_start=p.measure_start, measure_stop=min(p.measure_stop, k),
@@ -379,7 +388,7 @@ class Simulation:
             qvel_initial=self._qvel0, drive_voltage_limit=rec.voltage_limit[:k], period_power=self.period_power,
             desired_angles=rec.targets[:k], ik_failed=p.ik_failed[:k], stance=p.stance[:k],
             total_mass=r.total_mass, commanded_speed=p.commanded_speed,
-            slope_rotation=rot.reshape(3, 3), nominal_quat=r.torso_quat0.copy(),
+            slope_rotation=r.slope_rotation.copy(), nominal_quat=r.torso_quat0.copy(),
             qpos_joint_index=np.stack([r.qpos_body_module, r.qpos_swing, r.qpos_lift, r.qpos_knee], axis=-1),
             qpos_foot_index=r.qpos_foot.copy(),
             sensor_foot_touch=r.sensor_foot_touch.copy(), sensor_body_contact=r.sensor_body_contact,

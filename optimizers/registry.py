@@ -33,6 +33,8 @@ Factory = Callable[..., Optimizer]
 BUILTIN = {"pso": "optimizers.pso:PSO", "cmaes": "optimizers.cmaes:CMAES", "ga": "optimizers.ga:GA",
             "random": "optimizers.random_search:RandomSearch", "two-step": "optimizers.two_step:TwoStep",
             "mf-halving": "optimizers.multi_fidelity:SuccessiveHalving"}
+#: Constrained built-ins (``Optimizer.constrained``): they need a problem with constraint_names.
+BUILTIN["cga"] = "optimizers.ga:ConstrainedGA"
 #: Multi-objective built-ins (``optimizers.multiobjective``): they need a problem with two or more objectives.
 BUILTIN.update({"nsga2": "optimizers.mo_pymoo:NSGA2", "nsga3": "optimizers.mo_pymoo:NSGA3",
                  "smsemoa": "optimizers.mo_pymoo:SMSEMOA", "moead": "optimizers.mo_pymoo:MOEAD",

@@ -21,9 +21,10 @@ import numpy as np
 from optimizers.problem import Evaluation, ParameterSpace, Problem
 
 from .. import __version__
-from .._validate import is_whole
-from ..batch import BatchSimulation
+from .._validate import integer
+from ..batch import BatchSimulation, contiguous_bounds
 from ..constants import DEFAULT_CONSTANTS
+from ..constraints import CONSTRAINTS, constraint_column, constraint_values
 from ..fidelity import DEFAULT_FIDELITY, FIDELITIES, fidelity_level
 from ..fitness import (
     EvaluationSettings,
@@ -61,9 +62,7 @@ class HexapodProblem(Problem):
     def __init__(self, scenarios=None, settings: EvaluationSettings = EvaluationSettings(), *,
                  parameters: Sequence[str] | None = None, fixed: Mapping[str, float] | None = None,
                  bounds: Mapping[str, tuple[float, float]] | None = None, max_batch: int = 24, fidelity=None):
-        if not is_whole(max_batch, minimum=1):
-            raise ValueError(f"max_batch must be an integer in [1, inf), got {max_batch!r}")
-        self.max_batch = int(max_batch)
+        self.max_batch = integer("max_batch", max_batch, 1)
         self.fidelity = None if fidelity is None else fidelity_level(fidelity)
         self.scenarios, self.settings = self._at_fidelity(scenarios, settings)
         names = tuple(parameters) if parameters is not None else PARAMETER_NAMES
@@ -87,10 +86,15 @@ class HexapodProblem(Problem):
         hi = np.array([bounds.get(n, (None, Morphology.spec(n).upper))[1] for n in names], dtype=float)
         x0 = np.array([base.to_dict()[n] for n in names])
         self.space = ParameterSpace(names, lo, hi, x0)
+        #: Each scenario's premises as constraint values (≤ 0 feasible; :mod:`hexapod_gym.constraints`).
+        self.constraint_names = self._named_constraints()
         # The normalisation (the initial structure in each scenario) now, not at the first evaluation: a
         # scenario the initial structure cannot complete raises here instead of failing every evaluation.
         for ws in self.scenarios:
             reference_objectives(ws.scenario, self.settings)
+
+    def _named_constraints(self) -> tuple[str, ...]:
+        return tuple(constraint_column(ws.name, c) for ws in self.scenarios for c in CONSTRAINTS)
 
     def _at_fidelity(self, scenarios, settings):
         """The scenario set and settings, at ``self.fidelity`` if one is named (a conflict with it is refused)."""
@@ -127,9 +131,22 @@ class HexapodProblem(Problem):
         other = copy.copy(self)
         other.fidelity = FIDELITIES[name]
         other.scenarios, other.settings = other._at_fidelity(None, self._free_settings)
+        other.constraint_names = other._named_constraints()
         for ws in other.scenarios:  # the normalisation, now (as the constructor does)
             reference_objectives(ws.scenario, other.settings)
         return other
+
+    @classmethod
+    def from_instance(cls, instance_id: str, settings: EvaluationSettings = EvaluationSettings(), **kwargs):
+        """The problem of a benchmark instance (:mod:`hexapod_gym.instances`: ``"full19-eq13"``, ``"pair-flat"``,
+        …): its parameters optimised, the others at the initial structure, on its scenario set.  ``kwargs``: the
+        constructor's other arguments (``max_batch``, …)."""
+        from ..instances import instance
+
+        inst = instance(instance_id)
+        problem = cls(inst.scenarios, settings, parameters=inst.parameters, **kwargs)
+        problem.instance_id = inst.id
+        return problem
 
     def morphology(self, x) -> Morphology:
         """The design at ``x`` (one value per optimised parameter, in ``space.names`` order)."""
@@ -178,7 +195,7 @@ class HexapodProblem(Problem):
             # chunk while the others idle (60 cases on 2 threads: 6 chunks of 10, not 5 of 12)
             cap = max(1, self.max_batch // threads)
             n_chunks = threads * -(-len(cases) // (threads * cap))
-            bounds = [len(cases) * c // n_chunks for c in range(n_chunks + 1)]
+            bounds = contiguous_bounds(len(cases), n_chunks)
             chunks = [cases[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
             with ThreadPoolExecutor(threads, thread_name_prefix="hexapod-evaluate") as pool:
                 scored = [sc for part in pool.map(chunk_scores, chunks) for sc in part]
@@ -186,16 +203,22 @@ class HexapodProblem(Problem):
         for p in range(len(morphologies)):
             own = scored[p * per_point:(p + 1) * per_point]
             results = dict(zip((ws.name for ws in self.scenarios), (result for result, _ in own)))
-            objectives, flags = {"physics_steps": float(sum(steps for _, steps in own))}, []
+            objectives, flags, constraints = {"physics_steps": float(sum(steps for _, steps in own))}, [], []
             for name, result in results.items():
                 objectives.update(result.record(name))
                 flags.extend(result.qualified_flags(name))
+                constraints.extend(constraint_values(result.objectives, self.settings.min_progress).values())
             fitness = weighted_fitness(self.scenarios, {name: r.fitness for name, r in results.items()})
-            out.append(Evaluation(fitness, objectives, tuple(flags)))
+            out.append(Evaluation(fitness, objectives, tuple(flags), constraints=tuple(constraints)))
         return out
+
+    #: The benchmark instance this problem is (``from_instance``), or ``None``.
+    instance_id: str | None = None
 
     def describe(self) -> dict:
         d = super().describe()
+        if self.instance_id is not None:
+            d["instance"] = self.instance_id
         d.update(
             scenarios=[dict(name=w.name, slope_deg=w.scenario.slope_deg, payload_kg=w.scenario.payload_kg,
                             friction=w.scenario.friction, gait=w.scenario.gait, weight=w.weight)
