@@ -19,6 +19,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import shlex
+import sys
 import time
 from pathlib import Path
 
@@ -137,12 +140,13 @@ def runs_table(gens: pd.DataFrame, target: float) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def report(runs: pd.DataFrame, head: str, target: float, budget: int, problem_text: str, extra=()) -> str:
+def report(runs: pd.DataFrame, head: str, target: float, budget: int, problem_text: str, extra=(),
+           reduced=()) -> str:
     lines = [f"# Multi-fidelity: physics steps and wall time to the main job's final fitness {target:.4f}", "", head,
              f"Problem: {problem_text}; each run stops at the target or at {budget} evaluations at that level.  "
              "Physics steps: the history's and the screening's (mf-halving's evaluations at the cheaper levels); "
              "wall time on this (loaded, shared) host.  A run that did not reach the target shows what it spent "
-             "and the best it reached.", "",
+             "and the best it reached.", *([""] + [f"**Reduced run**: {'; '.join(reduced)}."] if reduced else []), "",
              "| strategy | seed | reached | evaluations | physics steps | of which screening | wall s | best |",
              "|---|---|---|---|---|---|---|---|"]
     for r in runs.itertuples():
@@ -188,12 +192,24 @@ def main(argv=None) -> int:
     table = strategies(args.quick)
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
-    head = header()
-    if args.report_from is not None:
-        rows = pd.read_csv(args.report_from).to_dict("records")
-        seeds = []
-        head += (f"- made from the per-generation record `{args.report_from.name}` "
-                 f"({len(rows)} generations, the last of each run as recorded)\n")
+    if args.report_from is not None:  # the run's own provenance, where its report is beside the record
+        rows, seeds = pd.read_csv(args.report_from).to_dict("records"), []
+        old = args.report_from.parent / "report.md"
+        made = [line for line in old.read_text().splitlines()[:6] if line.startswith("- ")] if old.exists() else []
+        head = "\n".join(made) + "\n" if made else header()
+        command = " ".join(shlex.quote(a) for a in [os.path.relpath(sys.argv[0]), *sys.argv[1:]])
+        head += (f"- report re-made from the per-generation record `{args.report_from.name}` ({len(rows)} "
+                 f"generations): `python {command}`\n")
+    else:
+        head = header()
+    full = int(summary["budget"])
+    reduced = [text for text, applies in (
+        (f"{len(args.seeds)} seed(s) ({', '.join(map(str, args.seeds))}) of the protocol's 5", len(args.seeds) < 5),
+        (f"a budget of {budget} evaluations, not the main job's {full}", budget < full),
+        ("the main job's optimiser not re-run" + (": its shipped seed-0 run stands for it (its wall time that of its "
+                                                  "own run, batched on 2 threads), and its history predates the "
+                                                  "physics-step column" if args.shipped else ""),
+         "main-job" not in args.strategies)) if applies and not args.quick]
     for seed in seeds:
         for name in args.strategies:
             optimizer, options = table[name]
@@ -208,7 +224,7 @@ def main(argv=None) -> int:
         runs = pd.concat([pd.DataFrame([shipped_run(MAIN_JOB / "history.csv", target)]), runs], ignore_index=True)
     runs.to_csv(args.out / "runs.csv", index=False)
     extra = at_equal_steps(runs, MAIN_JOB / "history.csv", planned_steps(HexapodProblem())) if args.shipped else ()
-    text = report(runs, head, target, budget, problem_text, extra)
+    text = report(runs, head, target, budget, problem_text, extra, reduced)
     (args.out / "report.md").write_text(text)
     print(text)
     return 0
