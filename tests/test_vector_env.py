@@ -125,3 +125,91 @@ def test_bad_seeds_are_refused_naming_seed(seed, error, match):
     for env in venv.envs:  # nothing was built
         with pytest.raises(gym.error.ResetNeeded):
             _ = env.simulation
+
+
+def assert_same_infos(got, want, where=""):
+    """Gymnasium vector infos equal key for key, value for value (nested dicts, object arrays of arrays)."""
+    assert got.keys() == want.keys(), (where, sorted(got.keys() ^ want.keys()))
+    for key, a in got.items():
+        b = want[key]
+        if isinstance(b, dict):
+            assert_same_infos(a, b, f"{where}/{key}")
+        elif b.dtype == object:
+            assert a.dtype == object and len(a) == len(b), (where, key)
+            for x, y in zip(a, b):
+                assert (x is None and y is None) or _same(np.asarray(x), np.asarray(y)), (where, key)
+        else:
+            assert a.dtype == b.dtype and _same(a, b), (where, key)
+
+
+def _same(a, b) -> bool:
+    return np.array_equal(a, b, equal_nan=a.dtype.kind == "f" and b.dtype.kind == "f")
+
+
+@pytest.mark.parametrize("mode", list(gym.vector.AutoresetMode))
+def test_every_autoreset_mode_steps_like_sync_vector_env(mode):
+    """NEXT_STEP, SAME_STEP and DISABLED: observations, rewards, terminations, truncations and infos (the final
+    observation and info of SAME_STEP included) equal SyncVectorEnv's of the same envs, step for step, across
+    resets (one body falls at once, again and again; the others end their one-cycle episode)."""
+    kwargs = dict(measured_cycles=1, trace_in_info=False)
+    native = gym.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", autoreset_mode=mode,
+                          **kwargs)
+    assert native.metadata["autoreset_mode"] == mode
+    sync = gym.vector.SyncVectorEnv([lambda m=m: gym.make(ENV_ID, morphology=m, **kwargs) for m in BODIES],
+                                    autoreset_mode=mode)
+    got, want = native.reset(seed=7, options={"morphology": BODIES}), sync.reset(seed=7)
+    assert np.array_equal(got[0], want[0])
+    assert_same_infos(got[1], want[1])
+    rng = np.random.default_rng(1)
+    ended = np.zeros(3, int)
+    for step in range(EPISODE_STEPS + 5):
+        actions = rng.uniform(-0.1, 0.1, native.action_space.shape).astype(np.float32)
+        got, want = native.step(actions), sync.step(actions)
+        for a, b in zip(got[:4], want[:4]):
+            assert a.dtype == b.dtype and np.array_equal(a, b), step
+        assert_same_infos(got[4], want[4], f"step {step}")
+        done = got[2] | got[3]
+        ended += done
+        if mode == gym.vector.AutoresetMode.SAME_STEP and done.any():
+            assert got[4]["_final_obs"].tolist() == done.tolist()
+        if mode == gym.vector.AutoresetMode.DISABLED and done.any():
+            with pytest.raises(gym.error.ResetNeeded, match=r"sub-env\(s\) \[.*\] have ended.*reset_mask"):
+                native.step(actions)
+            got, want = native.reset(options={"reset_mask": done}), sync.reset(options={"reset_mask": done})
+            assert np.array_equal(got[0], want[0])
+            assert_same_infos(got[1], want[1], f"reset at {step}")
+    assert ended[0] == 1 and ended[2] == 1 and ended[1] > 100
+    native.close()
+    sync.close()
+
+
+def test_a_body_sampler_draws_per_sub_env_from_the_reset_seed_as_sync_vector_env_does():
+    """Each sub-env draws its own body at every reset (autoresets too) from its generator, seeded by reset(seed):
+    the same bodies, observations and rewards as SyncVectorEnv's, and the same again for the same seed."""
+    kwargs = dict(measured_cycles=1, trace_in_info=False, morphology_sampler="uniform", observe_morphology=True)
+    native = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make(ENV_ID, **kwargs) for _ in range(2)])
+    assert native.single_observation_space.shape == (86,) == sync.single_observation_space.shape
+    first, _ = native.reset(seed=11)
+    assert np.array_equal(first, sync.reset(seed=11)[0])
+    assert not np.array_equal(first[0, 67:], first[1, 67:])  # two sub-envs, two bodies
+    bodies = [set() for _ in range(2)]
+    for step in range(EPISODE_STEPS + 2):
+        got, want = native.step(np.zeros((2, 24), np.float32)), sync.step(np.zeros((2, 24), np.float32))
+        for a, b in zip(got[:4], want[:4]):
+            assert np.array_equal(a, b), step
+        for i in range(2):
+            bodies[i].add(tuple(got[0][i, 67:]))
+    assert all(len(b) == 2 for b in bodies)  # every sub-env ended its episode and drew a new body
+    assert np.array_equal(native.reset(seed=11)[0], first)
+    native.close()
+    sync.close()
+
+
+def test_autoreset_mode_and_reset_mask_are_checked():
+    with pytest.raises(ValueError, match=r"autoreset_mode must be an AutoresetMode or one of .*'SAME_STEP'"):
+        SzabadkaVectorEnv(2, autoreset_mode="sometimes")
+    venv = SzabadkaVectorEnv(2, measured_cycles=1, autoreset_mode="DISABLED")
+    for bad in ([True, False], np.array([1, 0]), np.zeros(3, bool), np.zeros(2, bool)):
+        with pytest.raises(ValueError, match=r"options\['reset_mask'\] must be a numpy bool array of shape \(2,\)"):
+            venv.reset(options={"reset_mask": bad})

@@ -35,27 +35,53 @@ class SzabadkaVectorEnv(VectorEnv):
     observation; ``action_space``: ``Box(…, (num_envs, 24), float32)``, each row the single env's action.
 
     ## Reset
-    ``reset(seed=…, options={"morphology": [m_1, …, m_N]})``: ``seed`` an int (sub-env ``i`` gets
-    ``seed + i``, as in ``SyncVectorEnv``), a list of N seeds or ``None``; the morphology list has one item
-    per sub-env (without it every sub-env keeps its body).  ``infos`` are Gymnasium's vector infos: each key
-    an array over the sub-envs with its ``_key`` mask.
+    ``reset(seed=…, options={"morphology": [m_1, …, m_N], "reset_mask": mask})``: ``seed`` an int (sub-env
+    ``i`` gets ``seed + i``, as in ``SyncVectorEnv``), a list of N seeds or ``None``; the morphology list has one
+    item per sub-env (without it every sub-env keeps its body, or draws one from its ``morphology_sampler``).
+    ``reset_mask``, a boolean array of shape ``(num_envs,)`` with at least one ``True`` (Gymnasium's option):
+    only those sub-envs are reset (the others keep their state and observation row; the seeds and bodies of
+    the others are not used).  ``infos`` are Gymnasium's vector infos: each key an array over the sub-envs with
+    its ``_key`` mask.
 
     ## Autoreset
-    ``AutoresetMode.NEXT_STEP`` (``metadata["autoreset_mode"]``, Gymnasium 1.x's default): after a sub-env's
-    episode ends, its next ``step`` ignores its action and resets it (same body), returning the first
-    observation, reward 0, not terminated, not truncated and the reset's info.
+    ``autoreset_mode`` (``gym.make_vec(..., autoreset_mode=…)``; an ``AutoresetMode``, its name or value, default
+    ``NEXT_STEP``; the one in use is ``metadata["autoreset_mode"]``), Gymnasium 1.x's three modes, as
+    ``SyncVectorEnv`` has them:
+
+    * ``NEXT_STEP``: after a sub-env's episode ends, its next ``step`` ignores its action and resets it,
+      returning the first observation, reward 0, not terminated, not truncated and the reset's info;
+    * ``SAME_STEP``: the step that ends an episode resets the sub-env at once: it returns the new episode's
+      first observation with the ending step's reward, termination and truncation; the last observation and the
+      ending step's info are in ``infos["final_obs"]`` and ``infos["final_info"]``, the reset's info at the top;
+    * ``DISABLED``: nothing resets by itself; a sub-env whose episode ended is reset with
+      ``reset(options={"reset_mask": mask})`` before it steps again (stepping it is a ``ResetNeeded`` error).
+
+    A reset without a seed (every autoreset) continues the sub-env's random generator: a body sampler draws the
+    next body from it, so the sequence of bodies follows from the first ``reset(seed=…)``.
 
     ## Arguments
-    ``num_envs`` (≥ 1), ``threads``: threads of the physics call (default 1: the calling thread), and every
-    argument of ``SzabadkaEnv`` (``scenario_id`` for a named id; the registered ids pass it).
+    ``num_envs`` (≥ 1), ``threads``: threads of the physics call (default 1: the calling thread),
+    ``autoreset_mode`` (above), and every argument of ``SzabadkaEnv`` (``scenario_id`` for a named id; the
+    registered ids pass it).
     """
 
+    #: the autoreset modes offered (``autoreset_mode=``)
+    AUTORESET_MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED)
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(self, num_envs: int = 1, *, threads: int = 1, scenario_id: str | None = None,
-                 max_episode_steps: int | None = None, **env_kwargs):
+                 max_episode_steps: int | None = None, autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+                 **env_kwargs):
         if not is_whole(num_envs, minimum=1):
             raise ValueError(f"num_envs must be an integer in [1, inf), got {num_envs!r}")
+        by_text = {m.value: m for m in self.AUTORESET_MODES} | {m.name: m for m in self.AUTORESET_MODES}
+        if isinstance(autoreset_mode, AutoresetMode):
+            mode = autoreset_mode
+        elif isinstance(autoreset_mode, str) and autoreset_mode in by_text:
+            mode = by_text[autoreset_mode]
+        else:
+            raise ValueError(f"autoreset_mode must be an AutoresetMode or one of {sorted(by_text)}, got "
+                             f"{autoreset_mode!r}")
         if not is_whole(threads, minimum=1):
             raise ValueError(f"threads must be an integer in [1, inf), got {threads!r}")
         if env_kwargs.get("render_mode") not in (None, "rgb_array"):
@@ -79,7 +105,8 @@ class SzabadkaVectorEnv(VectorEnv):
         self.observation_space = batch_space(first.observation_space, self.num_envs)
         self.action_space = batch_space(first.action_space, self.num_envs)
         self.render_mode = first.render_mode
-        self.metadata = dict(self.metadata)
+        self.metadata = dict(self.metadata, autoreset_mode=mode)
+        self.autoreset_mode = mode
         self._batch: BatchSimulation | None = None
         self._observations = np.zeros((self.num_envs, first.observation_space.shape[0]))
         self._rewards = np.zeros(self.num_envs)
@@ -103,9 +130,10 @@ class SzabadkaVectorEnv(VectorEnv):
         n = self.num_envs
         seeds = _seeds(seed, n)
         options = dict(options or {})
-        unknown = set(options) - {"morphology"}
+        unknown = set(options) - {"morphology", "reset_mask"}
         if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid: 'morphology'")
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid: 'morphology', 'reset_mask'")
+        mask = _reset_mask(options.get("reset_mask"), n)
         bodies = options.get("morphology")
         if bodies is not None:
             if isinstance(bodies, (dict, str)) or not hasattr(bodies, "__len__") or len(bodies) != n:
@@ -120,10 +148,12 @@ class SzabadkaVectorEnv(VectorEnv):
             bodies = checked
         infos: dict[str, Any] = {}
         for i, env in enumerate(self.envs):
+            if not mask[i]:
+                continue
             opts = None if bodies is None else {"morphology": bodies[i]}
             self._observations[i], info = env.reset(seed=seeds[i], options=opts)
             infos = self._add_info(infos, info, i)
-        self._terminations[:] = self._truncations[:] = self._autoreset_envs[:] = False
+        self._terminations[mask] = self._truncations[mask] = self._autoreset_envs[mask] = False
         self._sync()
         return self._observations.copy(), infos
 
@@ -139,8 +169,15 @@ class SzabadkaVectorEnv(VectorEnv):
         envs = self.envs
         reset_infos, begun = {}, {}
         stepping = []
+        mode = self.autoreset_mode
+        if mode == AutoresetMode.DISABLED and self._autoreset_envs.any():
+            from gymnasium.error import ResetNeeded
+
+            ended = np.flatnonzero(self._autoreset_envs).tolist()
+            raise ResetNeeded(f"the episodes of sub-env(s) {ended} have ended; with autoreset_mode=DISABLED reset "
+                              f"them with reset(options={{'reset_mask': mask}}) before stepping")
         for i, env in enumerate(envs):
-            if self._autoreset_envs[i]:
+            if self._autoreset_envs[i] and mode == AutoresetMode.NEXT_STEP:
                 self._observations[i], reset_infos[i] = env.reset()
             else:
                 stepping.append(i)
@@ -150,10 +187,10 @@ class SzabadkaVectorEnv(VectorEnv):
             ctrls[i], targets[i] = envs[i].step_targets(a[i])
         for i in stepping:
             begun[i] = envs[i].begin_step()
-        if reset_infos:
+        if reset_infos:  # a reset may have drawn a new body
             self._sync()
         self._batch.advance(ctrls, targets, members=stepping)
-        step_infos = []
+        step_infos, same_step_resets = [], 0
         for i, env in enumerate(envs):
             if i in reset_infos:
                 self._rewards[i], self._terminations[i], self._truncations[i] = 0.0, False, False
@@ -161,7 +198,14 @@ class SzabadkaVectorEnv(VectorEnv):
             else:
                 (self._observations[i], self._rewards[i], self._terminations[i], self._truncations[i],
                  info) = env.end_step(begun[i])
+                if mode == AutoresetMode.SAME_STEP and (self._terminations[i] or self._truncations[i]):
+                    final = {"final_obs": self._observations[i].copy(), "final_info": info}
+                    self._observations[i], info = env.reset()
+                    info = {**final, **info}
+                    same_step_resets += 1
                 step_infos.append(info)
+        if same_step_resets:
+            self._sync()  # a reset may have drawn a new body
         np.logical_or(self._terminations, self._truncations, out=self._autoreset_envs)
         return (self._observations.copy(), self._rewards.copy(), self._terminations.copy(),
                 self._truncations.copy(), self._vector_infos(step_infos))
@@ -201,6 +245,18 @@ class SzabadkaVectorEnv(VectorEnv):
     def close_extras(self, **kwargs) -> None:
         for env in self.envs:
             env.close()
+
+
+def _reset_mask(mask, n: int) -> np.ndarray:
+    """``options["reset_mask"]`` checked as ``SyncVectorEnv`` checks it (``None``: every sub-env)."""
+    if mask is None:
+        return np.ones(n, dtype=np.bool_)
+    if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,) or not mask.any():
+        got = f"shape {mask.shape} of {mask.dtype}" if isinstance(mask, np.ndarray) else type(mask).__name__
+        raise ValueError(f"options['reset_mask'] must be a numpy bool array of shape ({n},) with at least one True, "
+                         f"got {got}" + (" with no True" if isinstance(mask, np.ndarray) and mask.shape == (n,)
+                                         and mask.dtype == np.bool_ else ""))
+    return mask
 
 
 def _seeds(seed, n: int) -> list[int | None]:
