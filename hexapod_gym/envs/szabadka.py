@@ -23,7 +23,7 @@ from ..fitness import (
     trace_objectives,
 )
 from ..gait import protocol_steps
-from ..morphology import Morphology
+from ..morphology import PARAMETER_NAMES, Morphology
 from ..objectives import JOINT_READINGS, Objectives, selected_units
 from ..scenario import Scenario
 from ..simulation import Simulation, joint_to_motor
@@ -86,6 +86,11 @@ class SzabadkaEnv(gym.Env):
     | 59–64 | foot contact (1 if the foot presses on the ground, else 0), legs | -     |
     | 65–66 | gait phase φ as (sin 2πφ, cos 2πφ); φ = 0 while settling         | -     |
 
+    With ``observe_morphology=True`` the observation is ``Box(-inf, inf, (86,), float64)``: observations 67–85 are
+    the body's 19 parameters in ``PARAMETER_NAMES`` order, mapped linearly from the paper's search box to
+    ``[-1, 1]`` (lower limit −1, upper +1; a value outside the box maps outside, unclipped —
+    ``envs.bodies.normalised_morphology``).
+
     ## Rewards
     ``reward="fitness"`` (default): per-step terms whose sum over the episode is **−fitness** of the
     scenario (paper Eq. 12; objective set and weights configurable, Eq. 11).  Steps before the measured
@@ -108,6 +113,11 @@ class SzabadkaEnv(gym.Env):
     With ``reset_noise_scale`` = s > 0 (Ant-v5's argument), ``reset`` adds ``U(−s, s)`` [rad] to the 24 joint angles
     and ``s·N(0, 1)`` [rad/s] to the 24 joint speeds, drawn from the env's ``np_random`` (seeded by
     ``reset(seed=…)``); the default 0 keeps the paper's deterministic protocol, so that the return is the fitness.
+
+    The body of an episode, in this order of precedence: ``reset(options={"morphology": m})`` (this reset only);
+    else, with ``morphology_sampler``, a body drawn from ``np_random`` at every reset (``"uniform"`` over the
+    search box, ``"near-initial"`` within ±10 % of each box width around the initial structure, or a callable
+    ``(np_random) -> morphology``: the same ``reset(seed=…)`` draws the same bodies); else the current body.
 
     ## Episode End
     Truncated after the last measured sample; terminated when the body touches the ground, tilts more
@@ -153,6 +163,8 @@ class SzabadkaEnv(gym.Env):
     | ``camera_id``        | None          | camera index (``-1``: free camera); not with ``camera_name`` |
     | ``camera_name``      | ``"track"``   | a camera of the model: ``track`` (follows the body)          |
     | ``trace_in_info``    | True          | put the episode's ``Trace`` in the final ``info``            |
+    | ``observe_morphology``| False        | append the normalised 19 parameters to the observation       |
+    | ``morphology_sampler``| None         | ``"uniform"``, ``"near-initial"`` or a callable: a body per reset |
     """
 
     metadata = {"render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"], "render_fps": 100}
@@ -164,7 +176,7 @@ class SzabadkaEnv(gym.Env):
                  reward: str = "fitness", dense_weights: Mapping[str, float] | None = None,
                  reset_noise_scale: float = 0.0, render_mode: str | None = None, width: int = 480,
                  height: int = 360, trace_in_info: bool = True, camera_id: int | None = None,
-                 camera_name: str | None = None):
+                 camera_name: str | None = None, observe_morphology: bool = False, morphology_sampler=None):
         # the constructor's arguments, for pickling (EzPickle-style; see __getstate__)
         self._init_kwargs = dict(slope_deg=slope_deg, payload_kg=payload_kg, friction=friction, gait=gait,
                                  morphology=morphology, measured_cycles=measured_cycles,
@@ -172,7 +184,8 @@ class SzabadkaEnv(gym.Env):
                                  action_scale=action_scale, reward=reward, dense_weights=dense_weights,
                                  reset_noise_scale=reset_noise_scale, render_mode=render_mode, width=width,
                                  height=height, trace_in_info=trace_in_info, camera_id=camera_id,
-                                 camera_name=camera_name)
+                                 camera_name=camera_name, observe_morphology=observe_morphology,
+                                 morphology_sampler=morphology_sampler)
         scen_kw = dict(slope_deg=slope_deg, payload_kg=payload_kg, gait=gait)
         if friction is not None:
             scen_kw["friction"] = friction
@@ -231,7 +244,15 @@ class SzabadkaEnv(gym.Env):
             lo = np.tile([lim.body_module[0], lim.swing[0], lim.lift[0], lim.knee[0]], 6)
             hi = np.tile([lim.body_module[1], lim.swing[1], lim.lift[1], lim.knee[1]], 6)
             self.action_space = spaces.Box(lo.astype(np.float32), hi.astype(np.float32), dtype=np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(_N_OBS,), dtype=np.float64)
+        if not isinstance(observe_morphology, bool):
+            raise ValueError(f"observe_morphology must be True or False, got {observe_morphology!r}")
+        from .bodies import morphology_sampler as as_sampler
+
+        self.observe_morphology = observe_morphology
+        self.morphology_sampler = as_sampler(morphology_sampler)
+        n_obs = _N_OBS + (len(PARAMETER_NAMES) if observe_morphology else 0)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
+        self._morphology_obs = np.zeros(0)
 
         self.morphology = Morphology.coerce(morphology)
         self._sim: Simulation | None = None
@@ -346,6 +367,8 @@ class SzabadkaEnv(gym.Env):
         buf = self._buf = np.empty(_N_POS + _N_OBS)
         ptr, idx, val = self._csr
         self._observe(ptr, idx, val, state, sensors, self._touch, self._phase_obs[k], buf)
+        if self.observe_morphology:
+            return np.concatenate([buf[_N_POS:], self._morphology_obs])
         return buf[_N_POS:]
 
     # ------------------------------------------------------------------ API
@@ -357,13 +380,25 @@ class SzabadkaEnv(gym.Env):
         unknown = set(options) - {"morphology"}
         if unknown:
             raise ValueError(f"unknown reset option(s) {sorted(unknown)}; valid: 'morphology'")
-        if "morphology" in options:
+        new = None
+        if "morphology" in options:  # an explicit body wins over the sampler (this reset only)
             new = Morphology.coerce(options["morphology"])
+        elif self.morphology_sampler is not None:
+            drawn = self.morphology_sampler(self.np_random)
+            try:
+                new = Morphology.coerce(drawn)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"morphology_sampler returned an invalid morphology: {exc}") from None
+        if new is not None:
             if new != self.morphology or self._sim is None:
                 self.morphology = new
                 self._sim = None
         if self._sim is None:
             self._build()
+            if self.observe_morphology:
+                from .bodies import normalised_morphology
+
+                self._morphology_obs = normalised_morphology(self.morphology)
         else:
             self._sim.reset()
         sim = self._sim
