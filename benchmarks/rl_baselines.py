@@ -35,6 +35,9 @@ OUT = HERE / "reference" / "rl"
 SCENARIOS = {"flat": "Szabadka3-Flat-v0", "uphill30": "Szabadka3-Uphill30-v0"}
 ALGOS = ("ppo", "sac")
 ENV_KWARGS = dict(measured_cycles=1, action_scale=0.05, trace_in_info=False)
+#: undiscounted: the rewards of an episode of fixed length telescope to −fitness, and a discount would let a policy
+#: trade the running estimate's early terms against its late ones, which the fitness does not
+GAMMA = 1.0
 MORPH_CURVE_BODIES = 4  # the morphology-conditioned run's curve: the mean return over the first train bodies
 
 
@@ -59,7 +62,10 @@ def bootstrap_ci(tasks: list, *, reps: int = 10_000, level: float = 0.95, seed: 
 
 # ---------------------------------------------------------------------------------------------- training
 def make_env(env_id: str, **extra):
-    return gym.make(env_id, **ENV_KWARGS, **extra)
+    """The env every run learns and is evaluated on: one measured cycle, the fitness reward, and the time in the
+    episode appended to the observation (``TimeAwareObservation``): with one warm-up and one measured cycle the gait
+    phase repeats, and only the time tells a warm-up step (reward 0) from a measured one."""
+    return gym.wrappers.TimeAwareObservation(gym.make(env_id, **ENV_KWARGS, **extra), normalize_time=True)
 
 
 def episode_return(model, env, options=None) -> float:
@@ -77,10 +83,10 @@ def make_model(algo: str, env, seed: int, quick: bool):
     from stable_baselines3 import PPO, SAC
 
     if algo == "ppo":
-        return PPO("MlpPolicy", env, n_steps=128 if quick else 512, batch_size=64, learning_rate=3e-4,
+        return PPO("MlpPolicy", env, n_steps=128 if quick else 512, batch_size=64, learning_rate=3e-4, gamma=GAMMA,
                    policy_kwargs={"log_std_init": -2.0}, seed=seed, device="cpu", verbose=0)
     return SAC("MlpPolicy", env, learning_starts=50 if quick else 490, batch_size=128, buffer_size=200_000,
-               policy_kwargs={"net_arch": [64, 64]}, seed=seed, device="cpu", verbose=0)
+               gamma=GAMMA, policy_kwargs={"net_arch": [64, 64]}, seed=seed, device="cpu", verbose=0)
 
 
 def train(algo: str, env_id: str, seed: int, steps: int, eval_every: int, quick: bool, *, env_extra=None,
@@ -279,11 +285,11 @@ def main(argv=None) -> str:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--algos", nargs="+", choices=ALGOS, default=list(ALGOS))
     ap.add_argument("--scenarios", nargs="+", choices=list(SCENARIOS), default=list(SCENARIOS))
-    ap.add_argument("--ppo-steps", type=int, default=24_576)
-    ap.add_argument("--sac-steps", type=int, default=6_000)
-    ap.add_argument("--morph-steps", type=int, default=49_152, help="0: no morphology-conditioned run")
+    ap.add_argument("--ppo-steps", type=int, default=16_384)
+    ap.add_argument("--sac-steps", type=int, default=2_940)
+    ap.add_argument("--morph-steps", type=int, default=32_768, help="0: no morphology-conditioned run")
     ap.add_argument("--ppo-eval-every", type=int, default=2048)
-    ap.add_argument("--sac-eval-every", type=int, default=1000)
+    ap.add_argument("--sac-eval-every", type=int, default=490)
     ap.add_argument("--fresh", action="store_true", help="run again the runs already finished")
     ap.add_argument("--report-only", action="store_true")
     ap.add_argument("--quick", action="store_true", help="two seeds of a few hundred steps (checks the pipeline)")
