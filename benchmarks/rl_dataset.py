@@ -4,7 +4,9 @@ morphology-conditioned policy over the same bodies.
 One episode per train body (``hexapod_gym.envs.bodies.body_set("train")``, in its order, the bodies that cannot
 walk included: their episodes end in a fall or walk badly, which is data too) of ``Szabadka3-Flat-v0`` with
 ``observe_morphology=True`` (observations 67–85: the body, normalised to [-1, 1] over the search box), one
-measured cycle and the fitness reward (an episode's return is −fitness), ``action_scale=0.05`` rad.  The body
+measured cycle and the fitness reward (an episode's return is −fitness), ``action_scale=0.05`` rad: the env of
+``rl_baselines.py``, whose policies also see the time in the episode (not stored: the dataset's observations are
+the env's 86).  The body
 of episode ``i`` is given at its reset, ``options={"morphology": body_i}``, with ``seed=i``.
 
     python benchmarks/rl_dataset.py                         # szabadka3/flat/built-in-gait-v0, 100 episodes
@@ -14,7 +16,7 @@ of episode ``i`` is given at its reset, ``options={"morphology": body_i}``, with
 The datasets go to Minari's directory (``MINARI_DATASETS_PATH``, default ``~/.minari/datasets``, or
 ``--datasets-path``); ``minari.load_dataset("szabadka3/flat/built-in-gait-v0")`` loads one.  An existing dataset
 of the same id is replaced.  ``--policy``: a stable-baselines3 PPO or SAC ``.zip`` whose observation is the
-86-value morphology-conditioned one (``benchmarks/rl_baselines.py --models DIR`` saves it as
+morphology-conditioned one with the time (87 values) (``benchmarks/rl_baselines.py --models DIR`` saves it as
 ``ppo-morphology_flat_s0.zip``).
 """
 
@@ -24,13 +26,11 @@ import argparse
 import os
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 
 import hexapod_gym  # noqa: F401  (registers the ids)
 
 ENV_ID = "Szabadka3-Flat-v0"
-ENV_KWARGS = dict(measured_cycles=1, action_scale=0.05, trace_in_info=False, observe_morphology=True)
 BUILT_IN_ID = "szabadka3/flat/built-in-gait-v0"
 POLICY_ID = "szabadka3/flat/ppo-morphology-v0"
 
@@ -43,17 +43,20 @@ def collect(dataset_id: str, bodies, policy=None, *, description: str, algorithm
 
     if dataset_id in minari.list_local_datasets():
         minari.delete_dataset(dataset_id)
-    env = gym.make(ENV_ID, **ENV_KWARGS)
+    from rl_baselines import make_env  # the baselines' env: the policies saw the time as well
+
+    env = make_env(ENV_ID, observe_morphology=True)
+    n_obs = env.unwrapped.observation_space.shape[0]  # the env's own observation, without the time
     zero = np.zeros(env.action_space.shape, np.float32)
     episodes = []
     for i, body in enumerate(bodies):
         obs, _ = env.reset(seed=i, options={"morphology": body})
-        observations, actions, rewards, terminations, truncations = [obs], [], [], [], []
+        observations, actions, rewards, terminations, truncations = [obs[:n_obs]], [], [], [], []
         done = False
         while not done:
             a = zero if policy is None else np.clip(policy.predict(obs, deterministic=True)[0], -1.0, 1.0)
             obs, r, terminated, truncated, _ = env.step(a)
-            observations.append(obs)
+            observations.append(obs[:n_obs])
             actions.append(np.asarray(a, np.float32))
             rewards.append(r)
             terminations.append(terminated)
@@ -63,8 +66,8 @@ def collect(dataset_id: str, bodies, policy=None, *, description: str, algorithm
                                       actions=np.array(actions), rewards=rewards, terminations=terminations,
                                       truncations=truncations))
     dataset = minari.create_dataset_from_buffers(
-        dataset_id, episodes, env=env, eval_env=env.spec, algorithm_name=algorithm, author="hexapod-gym",
-        description=description, code_permalink="benchmarks/rl_dataset.py", data_format="arrow",
+        dataset_id, episodes, env=env.unwrapped.spec, eval_env=env.unwrapped.spec, algorithm_name=algorithm,
+        author="hexapod-gym", description=description, code_permalink="benchmarks/rl_dataset.py", data_format="arrow",
         requirements=[f"hexapod-gym=={hexapod_gym.__version__}"])
     env.close()
     return dataset
@@ -94,9 +97,10 @@ def main(argv=None) -> list[str]:
         from stable_baselines3 import PPO, SAC
 
         model = (SAC if "sac" in args.policy.name.lower() else PPO).load(args.policy, device="cpu")
-        if model.observation_space.shape != (86,):
+        if model.observation_space.shape != (87,):
             raise SystemExit(f"--policy {args.policy}: its observation has shape {model.observation_space.shape}; "
-                             "the dataset's env observes the body (shape (86,))")
+                             "the dataset's policy observes the body and the time (shape (87,), as the "
+                             "morphology-conditioned policy of rl_baselines.py)")
         made.append(collect(POLICY_ID, bodies, model, description=f"The policy {args.policy.name} (residual on "
                             "the built-in gait, deterministic) on each train body, flat ground, one measured cycle.",
                             algorithm=f"stable-baselines3 {type(model).__name__}, residual control"))
