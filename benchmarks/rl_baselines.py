@@ -11,7 +11,7 @@ scenario), as in Agarwal et al., "Deep RL at the edge of the statistical precipi
 
     python benchmarks/rl_baselines.py                  # the shipped set, into benchmarks/reference/rl/
     python benchmarks/rl_baselines.py --quick --out /tmp/rl   # two seeds, a few hundred steps: the pipeline
-    python benchmarks/rl_baselines.py --report-only    # the tables and figures of the finished runs
+    python benchmarks/rl_baselines.py --report-only    # the report of the finished runs (report.md)
 
 Each run's curve is written to ``OUT/runs/`` when it finishes; an existing one is not run again (``--fresh``
 runs all), so an interrupted set resumes, and ``--report-only`` reports whatever has finished.  One core: the
@@ -221,14 +221,17 @@ def report(args) -> str:
     summary.to_csv(args.out / "summary.csv", index=False)
     _figure(curves, built_in, args.out / "curves.png")
 
-    lines = ["# RL baselines: residual PPO and SAC against the built-in gait", "", header(), ""]
+    import sys
+
+    made_by = [sys.argv[0]] + [a for a in sys.argv[1:] if a != "--report-only"]  # the command of the runs
+    lines = ["# RL baselines: residual PPO and SAC against the built-in gait", "", header(made_by), ""]
     lines += [f"Budget: PPO {args.ppo_steps} and SAC {args.sac_steps} environment steps per run (one measured cycle "
               f"per episode, {make_env(SCENARIOS['flat']).unwrapped.episode_steps} steps), the morphology-conditioned"
               f" PPO {args.morph_steps}; one core.  Scores: a run's final return minus the built-in gait's on the "
               "same scenario (> 0: the learned policy walks better than the built-in gait).  "
               "`iqm_change_last_quarter`: the IQM of each run's change of return over the last quarter of its "
               "budget (near 0: the curve has flattened).", "",
-              _markdown(summary), ""]
+              _markdown(summary), "", "![Evaluation returns of every run](curves.png)", ""]
     morph = args.out / "morphology.csv"
     if morph.exists():
         m = pd.read_csv(morph)
@@ -245,7 +248,7 @@ def report(args) -> str:
         lines += ["## Morphology-conditioned PPO (Flat, trained on the train bodies)", "",
                   "IQM and interval over bodies (one policy, one seed).", "", _markdown(pd.DataFrame(rows)), ""]
     text = "\n".join(lines)
-    (args.out / "README.md").write_text(text)
+    (args.out / "report.md").write_text(text)
     return text
 
 

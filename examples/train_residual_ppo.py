@@ -5,10 +5,10 @@ so the zero policy *is* the built-in gait.  With the default fitness reward, an 
 the paper's fitness of the scenario (−3 for the initial structure's built-in gait): a policy that earns
 more than −3 walks the scenario better than the gait the paper optimised its structure for.
 
-Needs the optional extra ``rl`` (stable-baselines3 and PyTorch).  Take PyTorch's CPU build first (on Linux
-a plain install pulls the much larger CUDA build)::
+Needs the optional extra ``rl`` (stable-baselines3, PyTorch, Minari), in one of two ways::
 
-    pip install torch --index-url https://download.pytorch.org/whl/cpu && pip install -e '.[rl]'
+    pip install -e '.[rl]'        # all from PyPI: on Linux PyTorch's CUDA build, about 3 GB more
+    pip install torch --index-url https://download.pytorch.org/whl/cpu && pip install -e '.[rl]'   # CPU build first
 
     python examples/train_residual_ppo.py --timesteps 20000 --out runs/ppo
     python examples/train_residual_ppo.py --quick   # a smoke run of a few seconds
@@ -47,7 +47,8 @@ def main(argv=None) -> dict:
         from stable_baselines3 import PPO
         from stable_baselines3.common.monitor import Monitor
     except ImportError:
-        raise SystemExit("this example needs stable-baselines3 and torch: pip install torch --index-url "
+        raise SystemExit("this example needs stable-baselines3 and torch: pip install -e '.[rl]' (from PyPI), or "
+                         "PyTorch's CPU build first: pip install torch --index-url "
                          "https://download.pytorch.org/whl/cpu && pip install -e '.[rl]'") from None
 
     timesteps = 512 if args.quick else args.timesteps

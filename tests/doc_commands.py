@@ -55,6 +55,17 @@ QUICK_FORMS: list[tuple[str, tuple]] = [
      ("delegated", "tests/test_premises.py::test_paper_claims_quick_writes_its_table",
       "the paper's structures, the validation grid and the ratings even in quick mode")),
     (r"^python examples/third_party_plugin\.py$", ("run", "", {})),
+    (r"^python examples/co_design\.py\b",
+     ("optional", "stable_baselines3", "--quick --out {out}", "the rl extra (torch, stable-baselines3) is not in dev")),
+    (r"^python benchmarks/rl_baselines\.py\b",
+     ("delegated", "tests/test_rl_examples.py::test_rl_baselines_quick_writes_curves_tables_and_the_morphology_split",
+      "trains PPO and SAC on two scenarios × two seeds, even in its quick form")),
+    (r"^python benchmarks/rl_body_sets\.py\b",
+     ("delegated", "tests/test_rl_bodies.py::test_the_body_sets_command_writes_both_sets",
+      "it writes the package's body sets; its test writes three bodies of each elsewhere")),
+    (r"^python benchmarks/rl_dataset\.py\b",
+     ("delegated", "tests/test_rl_dataset.py::test_the_quick_dataset_loads_back_with_the_built_in_gait_of_each_train_"
+      "body", "a dataset in Minari's directory; its test writes the quick one to a temporary one")),
     (r"^python examples/train_residual_ppo\.py\b",
      ("optional", "stable_baselines3", "--quick --out {out}", "the rl extra (torch, stable-baselines3) is not in dev")),
     (r"^python benchmarks/simulation_speed\.py --batch$",
@@ -95,6 +106,7 @@ NOT_RUN: list[tuple[str, str]] = [
     (r"^python -m pytest -m slow$", ".ci/run runs it after the default part; these tests are part of it"),
     (r"^pip install torch --index-url https://download\.pytorch\.org/whl/cpu && pip install",
      "PyTorch's own index is not one of the package registries this machine reaches"),
+    (r"^pip install -e '\.\[rl\]'$", "3.4 GB from PyPI (PyTorch's CUDA build); the test venv has the rl extra"),
     (r"^dask (scheduler|worker)\b", "a cluster of machines; dask-local stands for it in the optimize line"),
 ]
 
