@@ -232,6 +232,13 @@ def report(args) -> str:
               "`iqm_change_last_quarter`: the IQM of each run's change of return over the last quarter of its "
               "budget (near 0: the curve has flattened).", "",
               _markdown(summary), "", "![Evaluation returns of every run](curves.png)", ""]
+    missing = [f"{a} {s} seed {k}" for a in args.algos for s in args.scenarios for k in range(args.seeds)
+               if not (runs / f"{a}_{s}_s{k}.csv").exists()]
+    if args.morph_steps and not (args.out / "morphology.csv").exists():
+        missing.append("the morphology-conditioned PPO")
+    if missing:
+        lines += [f"Not run within this budget: {', '.join(missing)}.  `python benchmarks/rl_baselines.py` runs them "
+                  "(the finished runs are kept) and reports all.", ""]
     morph = args.out / "morphology.csv"
     if morph.exists():
         m = pd.read_csv(morph)
