@@ -269,22 +269,32 @@ def _markdown(df: pd.DataFrame) -> str:
 
 
 def _figure(curves: pd.DataFrame, built_in: dict, path: Path) -> None:
+    """One panel per scenario (each algorithm's runs and their mean, the built-in gait's return), and one of the
+    morphology-conditioned run (its mean return over the curve's train bodies, and theirs with the built-in gait)."""
+    from hexapod_gym.envs.bodies import body_set_rows
     from hexapod_gym.plots import pyplot
 
     plt = pyplot()
-    panels = sorted(curves.scenario.unique())
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4), dpi=110, squeeze=False)
-    for ax, scen in zip(axes[0], panels):
-        for k, (algo, g) in enumerate(curves[curves.scenario == scen].groupby("algo")):
-            color = f"C{k}"
+    colours = {"ppo": "C0", "sac": "C2", "ppo-morphology": "C1"}
+    panels = [s for s in SCENARIOS if s in set(curves.scenario[curves.algo.isin(ALGOS)])]
+    morph = curves[~curves.algo.isin(ALGOS)]
+    n = len(panels) + (len(morph) > 0)
+    fig, axes = plt.subplots(1, n, figsize=(5.5 * n, 4), dpi=110, squeeze=False)
+    for ax, scen in zip(axes[0], panels + ["morphology"] * (len(morph) > 0)):
+        shown = morph if scen == "morphology" else curves[(curves.scenario == scen) & curves.algo.isin(ALGOS)]
+        for algo, g in shown.groupby("algo"):
             for _, run in g.groupby("seed"):
-                ax.plot(run.steps, run.eval_return, color=color, alpha=0.25, lw=0.8)
+                ax.plot(run.steps, run.eval_return, color=colours[algo], alpha=0.25, lw=0.8)
             grid = np.linspace(0, g.steps.max(), 50)
             mean = np.mean([np.interp(grid, r.steps, r.eval_return) for _, r in g.groupby("seed")], axis=0)
-            ax.plot(grid, mean, color=color, lw=2, label=f"{algo.upper()} ({g.seed.nunique()} seeds, mean)")
-        if scen in built_in:
+            ax.plot(grid, mean, color=colours[algo], lw=2, label=f"{algo.upper()} ({g.seed.nunique()} seeds, mean)")
+        if scen == "morphology":
+            ref = np.mean([float(r["flat_return"]) for r in body_set_rows("train")[:MORPH_CURVE_BODIES]])
+            ax.axhline(ref, color="k", ls="--", label=f"built-in gait ({ref:.2f})")
+            ax.set_title(f"flat, morphology-conditioned: mean of train bodies 0–{MORPH_CURVE_BODIES - 1}")
+        else:
             ax.axhline(built_in[scen], color="k", ls="--", label=f"built-in gait ({built_in[scen]:.2f})")
-        ax.set_title(scen)
+            ax.set_title(scen)
         ax.set_xlabel("environment steps (10 ms each)")
         ax.set_ylabel("evaluation return = −fitness")
         ax.grid(alpha=0.3)
