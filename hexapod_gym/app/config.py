@@ -34,6 +34,14 @@ MAX_POPULATION = 120_000
 SEED_MAX = MAX_SEED
 
 
+def _words(name: str, value, what: str, example: str) -> tuple[str, ...]:
+    """A sequence of strings as a tuple, or a one-line error naming the field (a lone string is refused: it is not
+    a sequence of words here)."""
+    if isinstance(value, str) or not isinstance(value, (tuple, list)) or not all(isinstance(v, str) for v in value):
+        raise ValueError(f"{name} must be a sequence of {what} (e.g. {example}), got {value!r}")
+    return tuple(value)
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """What one run of the main job (``hexapod-gym optimize``) is asked to do; ``None``: the default.
@@ -99,12 +107,8 @@ class RunConfig:
                 raise ValueError(f"RunConfig.{name} must be an integer in [{lo}, {'inf' if hi is None else hi}] "
                                  f"or None, got {value!r}")
             object.__setattr__(self, name, int(value))
-        scenarios = self.scenarios
-        if isinstance(scenarios, str) or not isinstance(scenarios, (tuple, list)) or not all(
-                isinstance(s, str) for s in scenarios):
-            raise ValueError(f"RunConfig.scenarios must be a sequence of scenario words (e.g. ('flat', "
-                             f"'uphill30')), got {scenarios!r}")
-        object.__setattr__(self, "scenarios", tuple(scenarios))
+        object.__setattr__(self, "scenarios", _words("RunConfig.scenarios", self.scenarios, "scenario words",
+                                                     "('flat', 'uphill30')"))
         for name in ("paper", "quiet", "figures"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"RunConfig.{name} must be True or False, got {getattr(self, name)!r}")
@@ -147,12 +151,8 @@ class ParetoConfig(RunConfig):
         super().__post_init__()
         if not isinstance(self.constraints, bool):
             raise ValueError(f"ParetoConfig.constraints must be True or False, got {self.constraints!r}")
-        objectives = self.objectives
-        if isinstance(objectives, str) or not isinstance(objectives, (tuple, list)) or not all(
-                isinstance(o, str) for o in objectives):
-            raise ValueError(f"ParetoConfig.objectives must be a sequence of objective names (e.g. ('energy', "
-                             f"'rotation')), got {objectives!r}")
-        object.__setattr__(self, "objectives", tuple(objectives))
+        object.__setattr__(self, "objectives", _words("ParetoConfig.objectives", self.objectives, "objective names",
+                                                      "('energy', 'rotation')"))
         if self.optimum is not None and not (isinstance(self.optimum, (str, Path)) and str(self.optimum)):
             raise ValueError(f"ParetoConfig.optimum must be a path or None, got {self.optimum!r}")
 

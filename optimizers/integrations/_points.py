@@ -1,4 +1,5 @@
-"""The adapters' check of a point before it is evaluated: its type, shape, finiteness and box, in one place.
+"""The adapters' checks in one place: a point before it is evaluated (its type, shape, finiteness and box), and
+the ``constraints`` switch.
 
 A library that hands an adapter a point outside the box, a short vector, a string or NaN gets a ``TypeError``
 or ``ValueError`` naming the argument (and the parameter), never a number computed from it.
@@ -12,7 +13,7 @@ import numpy as np
 
 from ..problem import ParameterSpace
 
-__all__ = ["check_point", "check_params"]
+__all__ = ["check_point", "check_params", "check_constraints"]
 
 
 def check_point(space: ParameterSpace, x, name: str = "x", *, box: bool = True) -> np.ndarray:
@@ -53,3 +54,13 @@ def check_params(space: ParameterSpace, params, name: str = "params") -> np.ndar
             unknown and f"unknown parameter(s) {', '.join(map(repr, unknown))}",
             missing and f"missing parameter(s) {', '.join(missing)}"))))
     return check_point(space, [params[k] for k in space.names], name)
+
+
+def check_constraints(problem, constraints) -> bool:
+    """The adapters' ``constraints`` argument: ``True`` tells the library the problem's constraint values (which
+    it must then have, ``problem.constraint_names``), ``False`` leaves them to the penalised fitness."""
+    if not isinstance(constraints, bool):
+        raise ValueError(f"constraints must be True or False, got {constraints!r}")
+    if constraints and not problem.constraint_names:
+        raise ValueError(f"constraints=True needs a problem with constraint_names; {type(problem).__name__} has none")
+    return constraints

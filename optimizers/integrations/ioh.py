@@ -46,7 +46,7 @@ import numpy as np
 from ..executors import make_backend
 from ..problem import PENALTY_FITNESS, Problem, QuadraticProblem
 from ._deps import require
-from ._points import check_point
+from ._points import check_constraints, check_point
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -91,12 +91,7 @@ class IOHProblem:
         instance_id = getattr(problem, "instance_id", None)  # a benchmark instance's id names it in the logs
         self.name = name or f"hexapod_gym_{instance_id or type(problem).__name__}"
         self._known: dict[bytes, tuple[float, tuple[float, ...]]] = {}
-        if not isinstance(constraints, bool):
-            raise ValueError(f"constraints must be True or False, got {constraints!r}")
-        if constraints and not problem.constraint_names:
-            raise ValueError(f"constraints=True needs a problem with constraint_names; "
-                             f"{type(problem).__name__} has none")
-        self.constraints = constraints
+        self.constraints = check_constraints(problem, constraints)
         self.ioh = ioh.wrap_problem(
             self._objective, self.name, ioh.ProblemClass.REAL, dimension=space.dim, instance=int(instance),
             optimization_type=ioh.OptimizationType.MIN, lb=0.0, ub=1.0,

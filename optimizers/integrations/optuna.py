@@ -36,7 +36,7 @@ from collections.abc import Mapping, Sequence
 
 from ..problem import Evaluation, Problem
 from ._deps import require
-from ._points import check_params
+from ._points import check_constraints, check_params
 
 __all__ = ["OptunaProblem"]
 
@@ -51,12 +51,7 @@ class OptunaProblem:
     def __init__(self, problem: Problem, *, objectives: Sequence[str] | None = None, constraints: bool = False):
         optuna = _optuna()
         self.problem = problem
-        if not isinstance(constraints, bool):
-            raise ValueError(f"constraints must be True or False, got {constraints!r}")
-        if constraints and not problem.constraint_names:
-            raise ValueError(f"constraints=True needs a problem with constraint_names; "
-                             f"{type(problem).__name__} has none")
-        self.constraints = constraints
+        self.constraints = check_constraints(problem, constraints)
         self.objectives = None if objectives is None else tuple(objectives)
         if self.objectives is not None and not self.objectives:
             raise ValueError("objectives must name at least one key of Evaluation.objectives, or be None")

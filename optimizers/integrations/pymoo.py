@@ -34,7 +34,7 @@ from pymoo.core.problem import Problem as _PymooBase
 
 from ..executors import check_executor, make_backend
 from ..problem import PENALTY_FITNESS, Evaluation, Problem
-from ._points import check_point
+from ._points import check_constraints, check_point
 
 __all__ = ["PymooProblem"]
 
@@ -45,12 +45,7 @@ class PymooProblem(_PymooBase):
     def __init__(self, problem: Problem, *, objectives: Sequence[str] | None = None, executor=None,
                  n_workers: int = 1, constraints: bool = False):
         self.problem = problem
-        if not isinstance(constraints, bool):
-            raise ValueError(f"constraints must be True or False, got {constraints!r}")
-        if constraints and not problem.constraint_names:
-            raise ValueError(f"constraints=True needs a problem with constraint_names; "
-                             f"{type(problem).__name__} has none")
-        self.constraints = constraints
+        self.constraints = check_constraints(problem, constraints)
         self.objectives = None if objectives is None else tuple(objectives)
         if self.objectives is not None and not self.objectives:
             raise ValueError("objectives must name at least one key of Evaluation.objectives, or be None")
