@@ -34,13 +34,13 @@ import numpy as np
 from mujoco import batch as mj_batch
 
 from . import electromechanics as em
-from ._validate import is_whole
+from ._validate import integer
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .failures import WARNING_INDEX, BatchFailureRules
-from .simulation import Simulation
+from .simulation import Simulation, hold_ramp
 from .trace import Trace
 
-__all__ = ["BatchSimulation", "simulate_batch", "release_freed_memory"]
+__all__ = ["BatchSimulation", "simulate_batch", "release_freed_memory", "contiguous_bounds"]
 
 
 def _malloc_trim():
@@ -83,8 +83,7 @@ class BatchSimulation:
             raise ValueError("simulations must hold at least one Simulation")
         if not isinstance(sims[0], Simulation):
             raise ValueError(f"simulations[0] is a {type(sims[0]).__name__}, not a Simulation")
-        if not is_whole(threads, minimum=1):
-            raise ValueError(f"threads must be an integer in [1, inf), got {threads!r}")
+        threads = integer("threads", threads, 1)
         first = sims[0].model
         self._signature = self._sizes(sims[0])
         for i, s in enumerate(sims):
@@ -226,8 +225,7 @@ class BatchSimulation:
             start[row], target[row], _ = sims[i].start_period(None if ctrls is None else ctrls[i],
                                                               None if joint_targets is None else joint_targets[i])
         control = self._control[:j]
-        np.multiply(self._w, (target - start)[:, None, :], out=control)
-        np.add(start[:, None, :], control, out=control)
+        hold_ramp(start, target, self._w, out=control)
         self._last[sel] = control[:, -1]
         self._warning_number[sel] = 0  # each period's warnings, as rollout counts them
         failed: dict[int, str] = {}
@@ -248,7 +246,7 @@ class BatchSimulation:
                     rec, k = sims[i].record, sims[i].periods_run
                     rec.step_sensors[k] = fine[row]
                     sims[i].supply.step_current(rec.force[k], rec.velocity[k], out=i_fine[row])
-        i_mean = np.add.reduce(i_fine, axis=1) / self._ns
+        i_mean = em.period_mean_current(i_fine)
         vmax = em.drive_voltage_limit(i_mean, self._u_open[sel], self._r_int[sel])
         self._step_current[sel] = i_fine
         # the failure rules (Simulation._check), for all members at once
@@ -291,15 +289,21 @@ class BatchSimulation:
         else:
             from concurrent.futures import ThreadPoolExecutor
 
-            k = min(self.threads, n)
-            bounds = [n * t // k for t in range(k + 1)]
+            bounds = contiguous_bounds(n, min(self.threads, n))
             shares = [BatchSimulation(self.members[a:b], threads=1) for a, b in zip(bounds[:-1], bounds[1:])]
-            with ThreadPoolExecutor(k, thread_name_prefix="hexapod-batch") as pool:
+            with ThreadPoolExecutor(len(shares), thread_name_prefix="hexapod-batch") as pool:
                 for future in [pool.submit(share._step_to_end) for share in shares]:
                     future.result()
         traces = [s.trace() for s in self.members]
         release_freed_memory()  # the batch's MuJoCo data, freed as it went, back to the OS (module docstring)
         return traces
+
+
+def contiguous_bounds(n: int, k: int) -> list[int]:
+    """Bounds of ``k`` contiguous shares of ``n`` items in order, of sizes differing by at most one (share ``i``
+    is ``items[bounds[i]:bounds[i + 1]]``; ``k`` ≤ ``n`` leaves no share empty).  The optimiser layer's executors
+    split a generation by the same sizes (``optimizers.executors``; a test ties the two)."""
+    return [n * t // k for t in range(k + 1)]
 
 
 def simulate_batch(cases: Sequence[tuple], *, threads: int = 1, constants: PhysicalConstants = DEFAULT_CONSTANTS,

@@ -31,13 +31,14 @@ import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields, replace
 
-from ._validate import is_whole, real
+from ._validate import integer, real
 from .constants import DEFAULT_CONSTANTS, PhysicalConstants
 from .electromechanics import DRIVERS
 from .morphology import Morphology
 from .objectives import (
     DEFAULT_TORQUE_UNITS,
     DEXTERITY_COUNTS,
+    DEXTERITY_PENALTY,
     MIN_DISPLACEMENT_M,
     MIN_PROGRESS,
     OBJECTIVE_NAMES,
@@ -124,8 +125,8 @@ class EvaluationSettings:
     vibration_kind: str = "peak"
     #: f_r about the measured window's "mean" orientation or the slope-aligned "nominal" one (objectives).
     rotation_reference: str = "mean"
-    #: Dexterity penalty per IK failure (paper Eq. 5: 10).
-    dexterity_penalty: float = 10.0
+    #: Dexterity penalty (objectives.DEXTERITY_PENALTY; paper Eq. 5: 10).
+    dexterity_penalty: float = DEXTERITY_PENALTY
     #: Score of a failed run per scenario, at least this and at most twice it (hexapod_gym.fitness's docstring).
     fall_penalty: float = 10.0
     #: Displacement floor of the energy objective [m] (objectives.MIN_DISPLACEMENT_M).
@@ -157,10 +158,9 @@ class EvaluationSettings:
             raise ValueError(f"vibration_kind {self.vibration_kind!r} is unknown; valid: 'peak', 'rms'")
         for name in ("dexterity_penalty", "fall_penalty", "min_displacement", "min_progress"):
             object.__setattr__(self, name, real(name, getattr(self, name), 0, low_open=True))
-        if self.measured_cycles is not None and not (
-                is_whole(self.measured_cycles, minimum=1) and self.measured_cycles <= MAX_MEASURED_CYCLES):
-            raise ValueError(f"measured_cycles must be an integer in [1, {MAX_MEASURED_CYCLES}] (the bound: memory and "
-                             f"time grow with it, see fitness.MAX_MEASURED_CYCLES), got {self.measured_cycles!r}")
+        if self.measured_cycles is not None:  # the bound: memory and time grow with it (MAX_MEASURED_CYCLES)
+            object.__setattr__(self, "measured_cycles", integer("measured_cycles", self.measured_cycles, 1,
+                                                                MAX_MEASURED_CYCLES))
         if self.measured_cycles is not None:
             object.__setattr__(self, "measured_cycles", int(self.measured_cycles))
         if self.cycle_period_s is not None:

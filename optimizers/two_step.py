@@ -43,6 +43,9 @@ from .problem import ParameterSpace
 __all__ = ["TwoStep"]
 
 _PHASES = ("pilot", "step1", "step2")
+#: Each phase's inner seed is ``seed · stride + phase index``: a prime stride keeps the phases' streams apart
+#: for every run seed (any stride above the number of phases would; the value fixes the recorded runs' bits).
+_PHASE_SEED_STRIDE = 7919
 #: The fewest pilot evaluations a convergence rate can be computed from (the hard minimum).
 _MIN_PILOT = 3
 #: Fewer inner generations than this in a phase give a warning: the phase is then little more than the
@@ -180,7 +183,7 @@ class TwoStep(Optimizer):
         self.dims = np.array(idx, dtype=int)
         self.fixed = np.asarray(fixed, dtype=float).copy()
         sub = ParameterSpace(tuple(sp.names[i] for i in idx), sp.lower[idx], sp.upper[idx], np.asarray(start)[idx])
-        seed = self.seed * 7919 + _PHASES.index(phase)  # distinct, reproducible stream per phase
+        seed = self.seed * _PHASE_SEED_STRIDE + _PHASES.index(phase)  # distinct, reproducible stream per phase
         self.inner = registry.create(self.config["inner"], sub, seed, budget=self.phase_budget[phase],
                                      **self.config["inner_options"])
         self.phase_told = 0
@@ -223,14 +226,8 @@ class TwoStep(Optimizer):
     def tell(self, xs, fitnesses) -> None:
         if self._asked_full is None:
             raise RuntimeError("two-step: tell() without a preceding ask()")
-        n = len(xs)
-        if n == 0 or n > len(self._asked_full) or len(fitnesses) != n:
-            raise ValueError(f"two-step: tell() needs 1..{len(self._asked_full)} points and as many fitnesses")
-        if not all(np.array_equal(np.asarray(x, float), e) for x, e in zip(xs, self._asked_full[:n])):
-            raise ValueError("two-step: tell() expects the points of the last ask(), in order")
-        f = np.asarray(fitnesses, dtype=float)
-        if not np.all(np.isfinite(f)):
-            raise ValueError("two-step: fitnesses must be finite")
+        f = self._checked_tell(xs, fitnesses, self._asked_full)
+        n = len(f)
         full, sub = self._asked_full[:n], self._asked_sub[:n]
         self._asked_full = None
         self.inner.tell(sub, f)

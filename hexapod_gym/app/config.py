@@ -12,7 +12,7 @@ from optimizers.base import MAX_SEED
 
 from ..fitness import MAX_MEASURED_CYCLES
 
-__all__ = ["RunConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_EXECUTOR", "PAPER_POPULATION",
+__all__ = ["RunConfig", "ParetoConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_EXECUTOR", "PAPER_POPULATION",
            "PAPER_GENERATIONS", "SEED_MAX", "MAX_POPULATION"]
 
 #: Default budget of ``optimize``: 30 generations of the default population (``benchmarks/reference/main-job/``
@@ -32,6 +32,14 @@ MAX_POPULATION = 120_000
 
 #: The largest seed (the optimisers' bound, ``optimizers.base.MAX_SEED``).
 SEED_MAX = MAX_SEED
+
+
+def _words(name: str, value, what: str, example: str) -> tuple[str, ...]:
+    """A sequence of strings as a tuple, or a one-line error naming the field (a lone string is refused: it is not
+    a sequence of words here)."""
+    if isinstance(value, str) or not isinstance(value, (tuple, list)) or not all(isinstance(v, str) for v in value):
+        raise ValueError(f"{name} must be a sequence of {what} (e.g. {example}), got {value!r}")
+    return tuple(value)
 
 
 @dataclass(frozen=True)
@@ -59,6 +67,8 @@ class RunConfig:
     ``paper``               the paper's PSO settings (80 particles × 30 generations per step)
     ``quiet``               no progress bar or progress lines
     ``figures``             write the figures and renders
+    ``instance``            a benchmark instance id (:mod:`hexapod_gym.instances`, e.g. ``"step1-eq13"``): its
+                            parameters and scenario set (then ``scenarios`` and ``study`` cannot be given)
     ``study``               a design study file (:mod:`hexapod_gym.study`): the robot's constants, search space,
                             scenarios and evaluation settings (then ``scenarios`` cannot be given;
                             ``measured_cycles`` overrides the study's)
@@ -80,9 +90,10 @@ class RunConfig:
     quiet: bool = False
     figures: bool = True
     study: str | Path | None = None
+    instance: str | None = None
 
     def __post_init__(self) -> None:
-        for name in ("optimizer", "inner", "executor"):
+        for name in ("optimizer", "inner", "executor", "instance"):
             value = getattr(self, name)
             if value is not None and not (isinstance(value, str) and value):
                 raise ValueError(f"RunConfig.{name} must be a non-empty string or None, got {value!r}")
@@ -96,12 +107,8 @@ class RunConfig:
                 raise ValueError(f"RunConfig.{name} must be an integer in [{lo}, {'inf' if hi is None else hi}] "
                                  f"or None, got {value!r}")
             object.__setattr__(self, name, int(value))
-        scenarios = self.scenarios
-        if isinstance(scenarios, str) or not isinstance(scenarios, (tuple, list)) or not all(
-                isinstance(s, str) for s in scenarios):
-            raise ValueError(f"RunConfig.scenarios must be a sequence of scenario words (e.g. ('flat', "
-                             f"'uphill30')), got {scenarios!r}")
-        object.__setattr__(self, "scenarios", tuple(scenarios))
+        object.__setattr__(self, "scenarios", _words("RunConfig.scenarios", self.scenarios, "scenario words",
+                                                     "('flat', 'uphill30')"))
         for name in ("paper", "quiet", "figures"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"RunConfig.{name} must be True or False, got {getattr(self, name)!r}")
@@ -117,4 +124,44 @@ class RunConfig:
                    workers=args.workers, executor=args.executor, seed=args.seed,
                    scenarios=tuple(args.scenario or ()), measured_cycles=args.cycles, paper=bool(args.paper),
                    out=args.out, resume=args.resume, quiet=bool(args.quiet), figures=not args.no_figures,
-                   study=getattr(args, "study", None))
+                   study=getattr(args, "study", None), instance=getattr(args, "instance", None))
+
+
+@dataclass(frozen=True)
+class ParetoConfig(RunConfig):
+    """What one multi-objective run (``hexapod-gym pareto``) is asked to do: a :class:`RunConfig` (its ``optimizer``
+    default is ``"nsga2"``, its ``budget`` default 1200) and
+
+    ======================  ==============================================================================
+    ``objectives``          the objectives' names (two or more, distinct); default ``()``: Eq. 12's energy,
+                            rotation and torque
+    ``optimum``             a design file (e.g. an ``optimize`` run's summary.json) to mark on the front
+    ``constraints``         tell the optimiser the premises as constraints and take the front of the feasible
+                            designs
+    ======================  ==============================================================================
+
+    Pass it to :func:`hexapod_gym.app.pareto_run.run_pareto`.
+    """
+
+    objectives: tuple[str, ...] = ()
+    optimum: str | Path | None = None
+    constraints: bool = False
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not isinstance(self.constraints, bool):
+            raise ValueError(f"ParetoConfig.constraints must be True or False, got {self.constraints!r}")
+        object.__setattr__(self, "objectives", _words("ParetoConfig.objectives", self.objectives, "objective names",
+                                                      "('energy', 'rotation')"))
+        if self.optimum is not None and not (isinstance(self.optimum, (str, Path)) and str(self.optimum)):
+            raise ValueError(f"ParetoConfig.optimum must be a path or None, got {self.optimum!r}")
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> ParetoConfig:
+        """The run ``hexapod-gym pareto`` was asked for (its parsed arguments)."""
+        return cls(optimizer=args.optimizer, budget=args.budget, population=args.population, workers=args.workers,
+                   executor=args.executor, seed=args.seed, scenarios=tuple(args.scenario or ()),
+                   measured_cycles=args.cycles, out=args.out, resume=args.resume, quiet=bool(args.quiet),
+                   figures=not args.no_figures, study=getattr(args, "study", None),
+                   objectives=tuple(args.objective or ()), optimum=args.optimum,
+                   instance=getattr(args, "instance", None), constraints=bool(getattr(args, "constraints", False)))

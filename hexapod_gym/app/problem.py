@@ -19,8 +19,9 @@ import numpy as np
 from optimizers.problem import Evaluation, ParameterSpace, Problem
 
 from .. import __version__
-from .._validate import is_whole
-from ..batch import BatchSimulation
+from .._validate import integer
+from ..batch import BatchSimulation, contiguous_bounds
+from ..constraints import CONSTRAINTS, constraint_column, constraint_values
 from ..fitness import (
     EvaluationSettings,
     reference_objectives,
@@ -54,9 +55,7 @@ class HexapodProblem(Problem):
     def __init__(self, scenarios=PAPER_SET, settings: EvaluationSettings = EvaluationSettings(), *,
                  parameters: Sequence[str] | None = None, fixed: Mapping[str, float] | None = None,
                  bounds: Mapping[str, tuple[float, float]] | None = None, max_batch: int = 24):
-        if not is_whole(max_batch, minimum=1):
-            raise ValueError(f"max_batch must be an integer in [1, inf), got {max_batch!r}")
-        self.max_batch = int(max_batch)
+        self.max_batch = integer("max_batch", max_batch, 1)
         self.scenarios = as_weighted_scenarios(scenarios)
         self.settings = settings
         names = tuple(parameters) if parameters is not None else PARAMETER_NAMES
@@ -80,10 +79,24 @@ class HexapodProblem(Problem):
         hi = np.array([bounds.get(n, (None, Morphology.spec(n).upper))[1] for n in names], dtype=float)
         x0 = np.array([base.to_dict()[n] for n in names])
         self.space = ParameterSpace(names, lo, hi, x0)
+        #: Each scenario's premises as constraint values (≤ 0 feasible; :mod:`hexapod_gym.constraints`).
+        self.constraint_names = tuple(constraint_column(ws.name, c) for ws in self.scenarios for c in CONSTRAINTS)
         # The normalisation (the initial structure in each scenario) now, not at the first evaluation: a
         # scenario the initial structure cannot complete raises here instead of failing every evaluation.
         for ws in self.scenarios:
             reference_objectives(ws.scenario, settings)
+
+    @classmethod
+    def from_instance(cls, instance_id: str, settings: EvaluationSettings = EvaluationSettings(), **kwargs):
+        """The problem of a benchmark instance (:mod:`hexapod_gym.instances`: ``"full19-eq13"``, ``"pair-flat"``,
+        …): its parameters optimised, the others at the initial structure, on its scenario set.  ``kwargs``: the
+        constructor's other arguments (``max_batch``, …)."""
+        from ..instances import instance
+
+        inst = instance(instance_id)
+        problem = cls(inst.scenarios, settings, parameters=inst.parameters, **kwargs)
+        problem.instance_id = inst.id
+        return problem
 
     def morphology(self, x) -> Morphology:
         """The design at ``x`` (one value per optimised parameter, in ``space.names`` order)."""
@@ -132,23 +145,29 @@ class HexapodProblem(Problem):
             # chunk while the others idle (60 cases on 2 threads: 6 chunks of 10, not 5 of 12)
             cap = max(1, self.max_batch // threads)
             n_chunks = threads * -(-len(cases) // (threads * cap))
-            bounds = [len(cases) * c // n_chunks for c in range(n_chunks + 1)]
+            bounds = contiguous_bounds(len(cases), n_chunks)
             chunks = [cases[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
             with ThreadPoolExecutor(threads, thread_name_prefix="hexapod-evaluate") as pool:
                 scored = [sc for part in pool.map(chunk_scores, chunks) for sc in part]
         out, per_point = [], len(self.scenarios)
         for p in range(len(morphologies)):
             results = dict(zip((ws.name for ws in self.scenarios), scored[p * per_point:(p + 1) * per_point]))
-            objectives, flags = {}, []
+            objectives, flags, constraints = {}, [], []
             for name, result in results.items():
                 objectives.update(result.record(name))
                 flags.extend(result.qualified_flags(name))
+                constraints.extend(constraint_values(result.objectives, self.settings.min_progress).values())
             fitness = weighted_fitness(self.scenarios, {name: r.fitness for name, r in results.items()})
-            out.append(Evaluation(fitness, objectives, tuple(flags)))
+            out.append(Evaluation(fitness, objectives, tuple(flags), constraints=tuple(constraints)))
         return out
+
+    #: The benchmark instance this problem is (``from_instance``), or ``None``.
+    instance_id: str | None = None
 
     def describe(self) -> dict:
         d = super().describe()
+        if self.instance_id is not None:
+            d["instance"] = self.instance_id
         d.update(
             scenarios=[dict(name=w.name, slope_deg=w.scenario.slope_deg, payload_kg=w.scenario.payload_kg,
                             friction=w.scenario.friction, gait=w.scenario.gait, weight=w.weight)

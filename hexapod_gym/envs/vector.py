@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .._validate import is_whole
+from .._validate import integer
 from ..batch import BatchSimulation
 from ..morphology import Morphology
 from .szabadka import SzabadkaEnv
@@ -72,8 +72,7 @@ class SzabadkaVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, *, threads: int = 1, scenario_id: str | None = None,
                  max_episode_steps: int | None = None, autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
                  **env_kwargs):
-        if not is_whole(num_envs, minimum=1):
-            raise ValueError(f"num_envs must be an integer in [1, inf), got {num_envs!r}")
+        num_envs, threads = integer("num_envs", num_envs, 1), integer("threads", threads, 1)
         by_text = {m.value: m for m in self.AUTORESET_MODES} | {m.name: m for m in self.AUTORESET_MODES}
         if isinstance(autoreset_mode, AutoresetMode):
             mode = autoreset_mode
@@ -82,8 +81,6 @@ class SzabadkaVectorEnv(VectorEnv):
         else:
             raise ValueError(f"autoreset_mode must be an AutoresetMode or one of {sorted(by_text)}, got "
                              f"{autoreset_mode!r}")
-        if not is_whole(threads, minimum=1):
-            raise ValueError(f"threads must be an integer in [1, inf), got {threads!r}")
         if env_kwargs.get("render_mode") not in (None, "rgb_array"):
             raise ValueError(f"render_mode {env_kwargs['render_mode']!r} is not offered by the vector env; valid: "
                              "None, 'rgb_array'")
