@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping, Sequence
+from collections.abc import Generator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -175,6 +175,16 @@ class Problem(ABC):
     def evaluate(self, x: Sequence[float]) -> Evaluation:
         """The evaluation of one point: the batch of one."""
         return self.evaluate_batch([x])[0]
+
+    def evaluate_stages(self, x: Sequence[float]) -> Generator[tuple[int, float, float], None, Evaluation]:
+        """The evaluation of one point in stages, for a pruner (Optuna's ``trial.report``/``should_prune``): a
+        generator that yields ``(stage, running fitness, cost so far)`` after each stage (stages 1, 2, …; the
+        running fitness: the fitness of what has run so far, comparable between points at the same stage; the
+        cost in the problem's own unit) and returns :meth:`evaluate`'s evaluation, bit for bit.  Closing it
+        early stops the evaluation.  The default: no stage before the end, the whole evaluation at once."""
+        evaluation = self.evaluate(x)
+        yield from ()
+        return evaluation
 
     @property
     def evaluates_batches(self) -> bool:

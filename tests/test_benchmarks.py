@@ -224,3 +224,12 @@ def test_multi_fidelity_quick(tmp_path):
     assert set(runs.index) == {"main-job", "mf-halving"}
     assert runs.loc["main-job", "screening_physics_steps"] == 0 < runs.loc["mf-halving", "screening_physics_steps"]
     assert (runs.physics_steps > runs.screening_physics_steps).all() and (runs.evaluations == 5).all()
+
+
+def test_optuna_pruning_quick_runs_each_pruner_and_names_its_target(tmp_path):
+    _run("optuna_pruning.py", "--quick", "--out", str(tmp_path), cwd=tmp_path)
+    summary = pd.read_csv(tmp_path / "summary.csv")
+    assert list(summary["pruner"]) == ["none", "halving", "hyperband"]
+    trials = pd.read_csv(tmp_path / "trials.csv")
+    assert (trials["physics_steps"] > 0).all() and set(trials["state"]) <= {"COMPLETE", "PRUNED"}
+    assert (summary["target"] == summary.loc[summary.pruner == "none", "best"].iloc[0]).all()

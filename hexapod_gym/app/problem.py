@@ -199,18 +199,45 @@ class HexapodProblem(Problem):
             chunks = [cases[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
             with ThreadPoolExecutor(threads, thread_name_prefix="hexapod-evaluate") as pool:
                 scored = [sc for part in pool.map(chunk_scores, chunks) for sc in part]
-        out, per_point = [], len(self.scenarios)
-        for p in range(len(morphologies)):
-            own = scored[p * per_point:(p + 1) * per_point]
-            results = dict(zip((ws.name for ws in self.scenarios), (result for result, _ in own)))
-            objectives, flags, constraints = {"physics_steps": float(sum(steps for _, steps in own))}, [], []
-            for name, result in results.items():
-                objectives.update(result.record(name))
-                flags.extend(result.qualified_flags(name))
-                constraints.extend(constraint_values(result.objectives, self.settings.min_progress).values())
-            fitness = weighted_fitness(self.scenarios, {name: r.fitness for name, r in results.items()})
-            out.append(Evaluation(fitness, objectives, tuple(flags), constraints=tuple(constraints)))
-        return out
+        per_point = len(self.scenarios)
+        return [self._evaluation(scored[p * per_point:(p + 1) * per_point]) for p in range(len(morphologies))]
+
+    def _evaluation(self, own: Sequence[tuple]) -> Evaluation:
+        """One point's evaluation from its ``(ScenarioResult, physics steps)`` per scenario, in the set's order."""
+        results = dict(zip((ws.name for ws in self.scenarios), (result for result, _ in own)))
+        objectives, flags, constraints = {"physics_steps": float(sum(steps for _, steps in own))}, [], []
+        for name, result in results.items():
+            objectives.update(result.record(name))
+            flags.extend(result.qualified_flags(name))
+            constraints.extend(constraint_values(result.objectives, self.settings.min_progress).values())
+        fitness = weighted_fitness(self.scenarios, {name: r.fitness for name, r in results.items()})
+        return Evaluation(fitness, objectives, tuple(flags), constraints=tuple(constraints))
+
+    def evaluate_stages(self, x):
+        """:meth:`evaluate` one measured cycle at a time, for a pruner: after each cycle of every scenario, the
+        Eq. 13 fitness of the measured window so far (each scenario's objectives over the cycles run, the same
+        functions as the full evaluation's) and the physics steps simulated so far; the last stage's fitness
+        and the returned evaluation are :meth:`evaluate`'s, bit for bit.  A scenario that falls ends there, with
+        its penalty, in the stage it fell."""
+        morphology = self.morphology(x)
+        kwargs = self.settings.simulation_kwargs()
+        sims = [Simulation(morphology, ws.scenario, **kwargs) for ws in self.scenarios]
+        cycles = self.settings.measured_cycles or self.settings.constants.simulation.measured_cycles
+        for stage in range(1, cycles + 1):
+            for sim in sims:
+                plan = sim.plan
+                stop = plan.measure_start + stage * (plan.measure_stop - plan.measure_start) // cycles
+                while not sim.done and sim.periods_run < stop:
+                    sim.advance()
+            traces = [sim.trace() for sim in sims]
+            own = [(score_trace(trace, ws.scenario, self.settings), trace.physics_steps)
+                   for ws, trace in zip(self.scenarios, traces)]
+            if stage == cycles:
+                evaluation = self._evaluation(own)
+                yield stage, evaluation.fitness, evaluation.objectives["physics_steps"]
+                return evaluation
+            fitness = weighted_fitness(self.scenarios, {ws.name: r.fitness for ws, (r, _) in zip(self.scenarios, own)})
+            yield stage, fitness, float(sum(steps for _, steps in own))
 
     #: The benchmark instance this problem is (``from_instance``), or ``None``.
     instance_id: str | None = None

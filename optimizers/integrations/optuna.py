@@ -10,6 +10,13 @@ attributes; with ``constraints=True`` (a problem with ``constraint_names``) also
 trial's constraints by name (``Trial.set_constraint``, ≤ 0 feasible), which Optuna's constrained samplers (TPE,
 NSGA-II, GP) read; ``evaluate_constraints`` gives them for a point.
 
+``pruning=True`` evaluates each trial in the problem's stages (:meth:`~optimizers.problem.Problem.evaluate_stages`;
+the hexapod problem's: one measured gait cycle of every scenario each), reports the running fitness after each
+(``trial.report(value, stage)``) and stops the trial when the study's pruner says so (``optuna.TrialPruned``; the
+stage and the cost spent, in the problem's unit, as the trial's user attributes ``pruned_at`` and ``cost``).  A
+trial that runs to its end gets :meth:`evaluate`'s value, bit for bit.  Pruning needs one objective (Optuna reports
+one value per step).
+
 ``objectives``: ``None`` (one objective: the fitness, minimised); or a sequence of keys of
 ``Evaluation.objectives`` (e.g. ``("flat.energy", "flat.rotation")`` of ``HexapodProblem``) for a
 multi-objective study, one direction per key, all minimised — ``directions`` then has one entry per
@@ -48,13 +55,20 @@ def _optuna():
 class OptunaProblem:
     """``problem`` as an OptunaHub-style benchmark problem (see the module docstring)."""
 
-    def __init__(self, problem: Problem, *, objectives: Sequence[str] | None = None, constraints: bool = False):
+    def __init__(self, problem: Problem, *, objectives: Sequence[str] | None = None, constraints: bool = False,
+                 pruning: bool = False):
         optuna = _optuna()
         self.problem = problem
         self.constraints = check_constraints(problem, constraints)
         self.objectives = None if objectives is None else tuple(objectives)
         if self.objectives is not None and not self.objectives:
             raise ValueError("objectives must name at least one key of Evaluation.objectives, or be None")
+        if not isinstance(pruning, bool):
+            raise ValueError(f"pruning must be True or False, got {pruning!r}")
+        if pruning and self.objectives is not None and len(self.objectives) > 1:
+            raise ValueError("pruning=True needs one objective (Optuna's pruners compare one reported value per "
+                             f"stage), got objectives={list(self.objectives)}")
+        self.pruning = pruning
         space = problem.space
         self._search_space = {n: optuna.distributions.FloatDistribution(float(lo), float(hi))
                               for n, lo, hi in zip(space.names, space.lower, space.upper)}
@@ -99,7 +113,7 @@ class OptunaProblem:
 
     def __call__(self, trial) -> float | list[float]:
         params = {name: trial.suggest_float(name, d.low, d.high) for name, d in self._search_space.items()}
-        ev = self.evaluation(params)
+        ev = self._staged(trial, params) if self.pruning else self.evaluation(params)
         for key, value in ev.objectives.items():
             trial.set_user_attr(key, value)
         trial.set_user_attr("flags", list(ev.flags))
@@ -107,6 +121,21 @@ class OptunaProblem:
             for key, value in zip(self.problem.constraint_names, ev.constraints):
                 trial.set_constraint(key, value)
         return self.values(ev)
+
+    def _staged(self, trial, params: Mapping[str, float]) -> Evaluation:
+        """The trial's evaluation stage by stage, reporting each stage's running value; pruned when the pruner says."""
+        stages = self.problem.evaluate_stages(check_params(self.problem.space, params))
+        while True:
+            try:
+                stage, fitness, cost = next(stages)
+            except StopIteration as end:
+                return end.value
+            trial.set_user_attr("cost", float(cost))
+            trial.report(float(fitness), stage)
+            if trial.should_prune():
+                stages.close()
+                trial.set_user_attr("pruned_at", int(stage))
+                raise _optuna().TrialPruned(f"pruned after stage {stage}: running fitness {fitness!r}")
 
 
 def _register_with_optunahub() -> None:
