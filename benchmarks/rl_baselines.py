@@ -225,10 +225,13 @@ def report(args) -> str:
 
     made_by = [sys.argv[0]] + [a for a in sys.argv[1:] if a != "--report-only"]  # the command of the runs
     lines = ["# RL baselines: residual PPO and SAC against the built-in gait", "", header(made_by), ""]
-    lines += [f"Budget: PPO {args.ppo_steps} and SAC {args.sac_steps} environment steps per run (one measured cycle "
-              f"per episode, {make_env(SCENARIOS['flat']).unwrapped.episode_steps} steps), the morphology-conditioned"
-              f" PPO {args.morph_steps}; one core.  Scores: a run's final return minus the built-in gait's on the "
-              "same scenario (> 0: the learned policy walks better than the built-in gait).  "
+    budget = [f"{a.upper()} {args.ppo_steps if a == 'ppo' else args.sac_steps}" for a in args.algos]
+    if args.morph_steps:
+        budget.append(f"the morphology-conditioned PPO {args.morph_steps}")
+    lines += [f"Budget: {', '.join(budget)} environment steps per run (one measured cycle per episode, "
+              f"{make_env(SCENARIOS['flat']).unwrapped.episode_steps} steps); one core.  Scores: a run's final return "
+              "minus the built-in gait's on the same scenario (> 0: the learned policy walks better than the built-in "
+              "gait).  "
               "`iqm_change_last_quarter`: the IQM of each run's change of return over the last quarter of its "
               "budget (near 0: the curve has flattened).", "",
               _markdown(summary), "", "![Evaluation returns of every run](curves.png)", ""]
