@@ -112,7 +112,8 @@ NOT_RUN: list[tuple[str, str]] = [
     (r"^python -m pytest -m slow$", ".ci/run runs it after the default part; these tests are part of it"),
     (r"^pip install torch --index-url https://download\.pytorch\.org/whl/cpu && pip install",
      "PyTorch's own index is not one of the package registries this machine reaches"),
-    (r"^pip install -e '\.\[rl\]'$", "3.4 GB of downloads from PyPI (PyTorch's CUDA build); the test venv has the rl extra"),
+    (r"^pip install -e '\.\[rl\]'$",
+     "3.4 GB of downloads from PyPI (PyTorch's CUDA build); the test venv has the rl extra"),
     (r"^dask (scheduler|worker)\b", "a cluster of machines; dask-local stands for it in the optimize line"),
 ]
 
