@@ -183,6 +183,8 @@ def build_optimizer(problem: Problem, optimizer, options: Mapping[str, Any] | No
     if opt.constrained and not problem.constraint_names:
         raise ValueError(f"optimizer {name!r} reads constraints; the problem has none (give it constraint_names, "
                          f"e.g. hexapod_gym.app.problem.HexapodProblem)")
+    if hasattr(opt, "bind_problem"):  # a plugin that evaluates the problem's cheaper levels itself (multi-fidelity)
+        opt.bind_problem(problem)
     return name, opt, budget
 
 

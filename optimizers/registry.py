@@ -31,7 +31,8 @@ Factory = Callable[..., Optimizer]
 #: The built-in plugins as ``"module:attribute"``, imported when first looked up (``optimizers.<attribute>``
 #: reaches the same classes).
 BUILTIN = {"pso": "optimizers.pso:PSO", "cmaes": "optimizers.cmaes:CMAES", "ga": "optimizers.ga:GA",
-            "random": "optimizers.random_search:RandomSearch", "two-step": "optimizers.two_step:TwoStep"}
+            "random": "optimizers.random_search:RandomSearch", "two-step": "optimizers.two_step:TwoStep",
+            "mf-halving": "optimizers.multi_fidelity:SuccessiveHalving"}
 #: Constrained built-ins (``Optimizer.constrained``): they need a problem with constraint_names.
 BUILTIN["cga"] = "optimizers.ga:ConstrainedGA"
 #: Multi-objective built-ins (``optimizers.multiobjective``): they need a problem with two or more objectives.

@@ -11,8 +11,10 @@ fitness bit for bit.  It equals the zero-action episode's ``info["fitness"]`` in
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 
 import numpy as np
 
@@ -21,7 +23,9 @@ from optimizers.problem import Evaluation, ParameterSpace, Problem
 from .. import __version__
 from .._validate import integer
 from ..batch import BatchSimulation, contiguous_bounds
+from ..constants import DEFAULT_CONSTANTS
 from ..constraints import CONSTRAINTS, constraint_column, constraint_values
+from ..fidelity import DEFAULT_FIDELITY, FIDELITIES, fidelity_level
 from ..fitness import (
     EvaluationSettings,
     reference_objectives,
@@ -42,9 +46,12 @@ class HexapodProblem(Problem):
     anything :func:`hexapod_gym.scenarios.as_weighted_scenarios` accepts.  ``parameters``: the optimised
     names (default all 19, in ``PARAMETER_NAMES`` order), searched within the paper's limits (or
     ``bounds={name: (lo, hi)}``); the others are held at ``fixed`` values (default: the initial structure).
-    ``settings``: the evaluation settings (objective weights, measured cycles, ...).  ``max_batch``: the
-    most simulations (points × scenarios) stepped together by ``evaluate_batch`` (each holds its own model,
-    data and record; a larger batch is run in consecutive chunks).
+    ``settings``: the evaluation settings (objective weights, measured cycles, ...).  ``fidelity``: a named level
+    (:data:`hexapod_gym.fidelity.FIDELITIES`, or a :class:`~hexapod_gym.fidelity.Fidelity`): its integrator, step,
+    measured cycles and scenarios; ``scenarios`` or ``settings`` that set one of those otherwise are refused.
+    ``max_batch``: the most simulations (points × scenarios) stepped together by ``evaluate_batch`` (each holds
+    its own model, data and record; a larger batch is run in consecutive chunks).  Each evaluation records the
+    physics steps it simulated, ``objectives["physics_steps"]`` (its host-independent cost).
     """
 
     #: No design scores below 0: each scenario's fitness (paper Eq. 12) is a sum of non-negative ratios
@@ -52,12 +59,12 @@ class HexapodProblem(Problem):
     #: energy), and Eq. 13's weights are non-negative.  The bound cannot be reached.
     fitness_lower_bound = 0.0
 
-    def __init__(self, scenarios=PAPER_SET, settings: EvaluationSettings = EvaluationSettings(), *,
+    def __init__(self, scenarios=None, settings: EvaluationSettings = EvaluationSettings(), *,
                  parameters: Sequence[str] | None = None, fixed: Mapping[str, float] | None = None,
-                 bounds: Mapping[str, tuple[float, float]] | None = None, max_batch: int = 24):
+                 bounds: Mapping[str, tuple[float, float]] | None = None, max_batch: int = 24, fidelity=None):
         self.max_batch = integer("max_batch", max_batch, 1)
-        self.scenarios = as_weighted_scenarios(scenarios)
-        self.settings = settings
+        self.fidelity = None if fidelity is None else fidelity_level(fidelity)
+        self.scenarios, self.settings = self._at_fidelity(scenarios, settings)
         names = tuple(parameters) if parameters is not None else PARAMETER_NAMES
         unknown = [n for n in names if n not in PARAMETER_NAMES]
         if unknown:
@@ -80,11 +87,54 @@ class HexapodProblem(Problem):
         x0 = np.array([base.to_dict()[n] for n in names])
         self.space = ParameterSpace(names, lo, hi, x0)
         #: Each scenario's premises as constraint values (≤ 0 feasible; :mod:`hexapod_gym.constraints`).
-        self.constraint_names = tuple(constraint_column(ws.name, c) for ws in self.scenarios for c in CONSTRAINTS)
+        self.constraint_names = self._named_constraints()
         # The normalisation (the initial structure in each scenario) now, not at the first evaluation: a
         # scenario the initial structure cannot complete raises here instead of failing every evaluation.
         for ws in self.scenarios:
-            reference_objectives(ws.scenario, settings)
+            reference_objectives(ws.scenario, self.settings)
+
+    def _named_constraints(self) -> tuple[str, ...]:
+        return tuple(constraint_column(ws.name, c) for ws in self.scenarios for c in CONSTRAINTS)
+
+    def _at_fidelity(self, scenarios, settings):
+        """The scenario set and settings, at ``self.fidelity`` if one is named (a conflict with it is refused)."""
+        sim = DEFAULT_CONSTANTS.simulation  # the settings without what a level sets, for at_fidelity
+        self._free_settings = replace(settings, measured_cycles=None, constants=replace(
+            settings.constants, simulation=replace(settings.constants.simulation, integrator=sim.integrator,
+                                                   timestep=sim.timestep)))
+        if self.fidelity is None:
+            return as_weighted_scenarios(PAPER_SET if scenarios is None else scenarios), settings
+        level = self.fidelity
+        if scenarios is not None and as_weighted_scenarios(scenarios) != level.scenarios:
+            names = ", ".join(ws.name for ws in level.scenarios)
+            raise ValueError(f"fidelity {level.name!r} sets the scenarios ({names}); scenarios={scenarios!r:.80} "
+                             f"conflicts with it (give one of them)")
+        return level.scenarios, level.settings(settings)
+
+    @property
+    def fidelities(self) -> tuple[str, ...]:
+        """The named levels from the cheapest up to this problem's own (:data:`~hexapod_gym.fidelity.FIDELITIES`);
+        empty where its settings are no named level (a scenario set or a step of its own)."""
+        own = self.fidelity.name if self.fidelity is not None else DEFAULT_FIDELITY
+        level = FIDELITIES.get(own)
+        if level is None or level != self.fidelity and (self.scenarios != level.scenarios or self.settings not in (
+                self._free_settings, level.settings(self._free_settings))):
+            return ()
+        names = list(FIDELITIES)  # finest first
+        return tuple(reversed(names[names.index(own):]))
+
+    def at_fidelity(self, name: str) -> HexapodProblem:
+        """This problem (parameters, fixed values, bounds, settings) at the named level ``name``, one of
+        :attr:`fidelities`."""
+        if name not in self.fidelities:
+            super().at_fidelity(name)  # the error naming the valid levels
+        other = copy.copy(self)
+        other.fidelity = FIDELITIES[name]
+        other.scenarios, other.settings = other._at_fidelity(None, self._free_settings)
+        other.constraint_names = other._named_constraints()
+        for ws in other.scenarios:  # the normalisation, now (as the constructor does)
+            reference_objectives(ws.scenario, other.settings)
+        return other
 
     @classmethod
     def from_instance(cls, instance_id: str, settings: EvaluationSettings = EvaluationSettings(), **kwargs):
@@ -125,9 +175,9 @@ class HexapodProblem(Problem):
         cases = [(m, ws) for m in morphologies for ws in self.scenarios]
         kwargs = self.settings.simulation_kwargs()
 
-        def chunk_scores(chunk) -> list:  # a ScenarioResult per case; the chunk's records dropped once scored
+        def chunk_scores(chunk) -> list:  # (ScenarioResult, physics steps) per case; records dropped once scored
             sims = [Simulation(m, ws.scenario, **kwargs) for m, ws in chunk]
-            return [score_trace(trace, ws.scenario, self.settings)
+            return [(score_trace(trace, ws.scenario, self.settings), trace.physics_steps)
                     for (_, ws), trace in zip(chunk, BatchSimulation(sims, threads=1).run())]
 
         threads = max(1, min(int(threads), len(cases)))
@@ -151,8 +201,9 @@ class HexapodProblem(Problem):
                 scored = [sc for part in pool.map(chunk_scores, chunks) for sc in part]
         out, per_point = [], len(self.scenarios)
         for p in range(len(morphologies)):
-            results = dict(zip((ws.name for ws in self.scenarios), scored[p * per_point:(p + 1) * per_point]))
-            objectives, flags, constraints = {}, [], []
+            own = scored[p * per_point:(p + 1) * per_point]
+            results = dict(zip((ws.name for ws in self.scenarios), (result for result, _ in own)))
+            objectives, flags, constraints = {"physics_steps": float(sum(steps for _, steps in own))}, [], []
             for name, result in results.items():
                 objectives.update(result.record(name))
                 flags.extend(result.qualified_flags(name))
@@ -179,4 +230,6 @@ class HexapodProblem(Problem):
                 {"reference_design": self.settings.reference_design.to_dict()}),
             version=__version__,
         )
+        if self.fidelity is not None:
+            d["fidelity"] = self.fidelity.describe()
         return d

@@ -72,6 +72,8 @@ def resolve_config(args: RunConfig, study=None) -> dict:
         raise ValueError(f"resolve_config takes a RunConfig, got {type(args).__name__} {args!r:.80}")
     if args.study is not None and args.scenarios:
         raise ValueError("--scenario cannot be given with --study: the study file's scenarios section is the set")
+    if args.study is not None and args.fidelity is not None:
+        raise ValueError("--fidelity cannot be given with --study: the study file's settings are the evaluation's")
     if args.instance is not None:
         if args.scenarios or args.study is not None:
             raise ValueError("--instance cannot be given with --scenario or --study: the instance fixes its parameters "
@@ -115,6 +117,8 @@ def resolve_config(args: RunConfig, study=None) -> dict:
     config = dict(optimizer=optimizer, options=options, budget=int(budget), seed=int(seed),
                   workers=int(workers), executor=executor, scenarios=scenarios,
                   measured_cycles=args.measured_cycles, paper=bool(args.paper))
+    if args.fidelity is not None:
+        config["fidelity"] = args.fidelity
     if study is not None:
         config["study"] = {**study.record(), "source": str(args.study)}  # the path as given
     if args.instance is not None:
@@ -133,9 +137,11 @@ def _problem(config: dict, study=None) -> HexapodProblem:
         return study_problem(study, config.get("measured_cycles"))
     if config.get("instance") is not None:
         return HexapodProblem.from_instance(config["instance"],
-                                            EvaluationSettings(measured_cycles=config.get("measured_cycles")))
-    return HexapodProblem(scenario_set(config["scenarios"]),
-                          EvaluationSettings(measured_cycles=config.get("measured_cycles")))
+                                            EvaluationSettings(measured_cycles=config.get("measured_cycles")),
+                                            fidelity=config.get("fidelity"))
+    return HexapodProblem(scenario_set(config["scenarios"]) if config["scenarios"] else None,
+                          EvaluationSettings(measured_cycles=config.get("measured_cycles")),
+                          fidelity=config.get("fidelity"))
 
 
 def run_optimization(args: RunConfig) -> dict:
@@ -152,6 +158,7 @@ def run_optimization(args: RunConfig) -> dict:
                                           ("--population", args.population),
                                           ("--seed", args.seed), ("--scenario", args.scenarios or None),
                                           ("--cycles", args.measured_cycles), ("--out", args.out),
+                                          ("--fidelity", args.fidelity),
                                           ("--paper", args.paper or None), ("--instance", args.instance))
                  if value is not None]
         run_dir, config, study, extend = resumed_run(args, given)
@@ -304,6 +311,10 @@ def write_run_outputs(run_dir: Path, problem, result, config: dict, wall_time_s:
         "objectives_before": before.to_frame().drop(columns=["flags"]).to_dict(orient="records"),
         "objectives_after": after.to_frame().drop(columns=["flags"]).to_dict(orient="records"),
         "flags_after": after.flags,
+        **({"fidelity": problem.fidelity.describe()} if getattr(problem, "fidelity", None) is not None else {}),
+        **({"physics_steps": int(history["physics_steps"].sum())
+                              + int(result.extra.get("screening", {}).get("physics_steps", 0))}
+           if "physics_steps" in history else {}),
         **({"study": config["study"]} if "study" in config else {}),
         "wall_time_s": wall_time_s,
         "versions": versions(),
