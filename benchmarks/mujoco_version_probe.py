@@ -40,6 +40,10 @@ def probe() -> dict:
     return out
 
 
+def _bits(hexfloat: str) -> str:
+    return f"{float.fromhex(hexfloat)!r} ({hexfloat})"
+
+
 def compare(python_a: str, python_b: str, repeats: int, out: Path) -> list[dict]:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(HERE.parent), str(HERE)])}
     rows = []
@@ -77,7 +81,7 @@ def compare(python_a: str, python_b: str, repeats: int, out: Path) -> list[dict]
                      f"{', '.join(f'{x:.3f}' for x in ratios[key])} |")
     lines += ["", "Fitness bits: " + "; ".join(
         f"{label} " + ("identical on both" if same[label] else "differ: " + ", ".join(
-            f"{v} {next(row[f'{label}_fitness'] for row in rows if row['mujoco'] == v)}" for v in versions))
+            f"{v} {_bits(next(row[f'{label}_fitness'] for row in rows if row['mujoco'] == v))}" for v in versions))
         for label in ("initial", "final")), ""]
     (out / "report.md").write_text("\n".join(lines))
     print("\n".join(lines))

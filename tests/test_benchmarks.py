@@ -233,3 +233,12 @@ def test_optuna_pruning_quick_runs_each_pruner_and_names_its_target(tmp_path):
     trials = pd.read_csv(tmp_path / "trials.csv")
     assert (trials["physics_steps"] > 0).all() and set(trials["state"]) <= {"COMPLETE", "PRUNED"}
     assert (summary["target"] == summary.loc[summary.pruner == "none", "best"].iloc[0]).all()
+
+
+def test_mujoco_version_probe_compares_two_interpreters_paired(tmp_path):
+    _run("mujoco_version_probe.py", "--compare", sys.executable, sys.executable, "--repeats", "1", "--out",
+         str(tmp_path), cwd=tmp_path)
+    rows = [line for line in (tmp_path / "probe.jsonl").read_text().splitlines() if line]
+    assert len(rows) == 4  # A, B, B, A
+    report = (tmp_path / "report.md").read_text()
+    assert "initial identical on both; final identical on both" in report and "raw `mj_step` rate" in report
