@@ -72,6 +72,7 @@ def test_every_docs_command_has_a_quick_form_and_every_shell_line_is_accounted_f
         assert not bad, (name, bad)
 
 
+@pytest.mark.slow  # each page's commands and code, run in their quick forms: minutes in all, as the README's
 @pytest.mark.parametrize("page", [name for name, text in TEXT.items()
                                   if python_blocks(text) or name in OWNER.values()])
 def test_every_python_block_and_command_of_the_page_runs(page, tmp_path):

@@ -142,7 +142,9 @@ def test_the_batched_hexapod_problem_gives_the_history_of_the_environments_path(
     before = optimizers.minimize(EnvPath(*args), 6, **run).history
     batched = optimizers.minimize(HexapodProblem(*args), 6, executor="batched", n_workers=2, **run).history
     assert [f.hex() for f in before["fitness"]] == [f.hex() for f in batched["fitness"]]
-    constraints = [*HexapodProblem(*args).constraint_names, "feasible"]
+    # the constraint values and the simulated cost are the problem's own records, beside what the env path scores
+    constraints = [*HexapodProblem(*args).constraint_names, "feasible", "physics_steps"]
+    assert (batched["physics_steps"] > 0).all()
     assert _bare(before).equals(_bare(batched).drop(columns=constraints))
 
 

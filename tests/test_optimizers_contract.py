@@ -74,9 +74,9 @@ def _reproducible(history):
     return history.drop(columns=list(TIMING_COLUMNS))
 
 
-#: Every plugin on every problem; on the hexapod (real simulations) the default job's plugins in the default run,
-#: the others in the slow part.
-CASES = [pytest.param(plugin, name, marks=[pytest.mark.slow] if name == "hexapod" and plugin not in ("pso", "two-step")
+#: Every plugin on every problem; on the hexapod (real simulations) the default job's plugin (two-step, PSO inside)
+#: in the default run, the others in the slow part.
+CASES = [pytest.param(plugin, name, marks=[pytest.mark.slow] if name == "hexapod" and plugin != "two-step"
                       else []) for name in PROBLEMS for plugin in PLUGINS]
 
 

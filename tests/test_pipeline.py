@@ -59,7 +59,8 @@ def test_evaluate_the_env_the_problem_and_the_validation_agree_bit_for_bit(desig
     assert res.qualified_flags == expected
     ev = HexapodProblem(scenarios, ONE_CYCLE).evaluate(np.array(list(m.to_dict().values())))
     assert ev.fitness == res.multi_fitness == weighted_fitness(scenarios, res.fitness)
-    assert ev.objectives == res.flat_record()
+    steps = ev.objectives.pop("physics_steps")  # the evaluation's cost, beside the objectives
+    assert ev.objectives == res.flat_record() and steps > 0
     assert ev.flags == res.qualified_flags
     table = validate(m, scenarios=[ws.scenario for ws in scenarios], settings=ONE_CYCLE).table
     candidate = table[table.structure == "candidate"].reset_index(drop=True)
