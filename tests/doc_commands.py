@@ -126,7 +126,7 @@ NOT_RUN: list[tuple[str, str]] = [
     (r"^python3 -m venv \.venv && \. \.venv/bin/activate && pip install -e '\.\[dev\]'$",
      ".ci/run runs exactly this install on a fresh clone"),
     (r"^python -m pytest$", ".ci/run runs it; these tests are part of it"),
-    (r"^python -m pytest -m slow$", ".ci/run runs it after the default part; these tests are part of it"),
+    (r"^python -m pytest -m slow( -n 0)?$", ".ci/run runs it after the default part; these tests are part of it"),
     (r"^pip install torch --index-url https://download\.pytorch\.org/whl/cpu && pip install",
      "PyTorch's own index is not one of the package registries this machine reaches"),
     (r"^pip install -e '\.\[rl\]'$",
