@@ -2,7 +2,7 @@
 
 Per control period (10 ms): the drives move their set-points linearly to the period's new motor
 set-points over the period's physics steps (20 of 0.5 ms; the dcmotor PD runs inside each step, in C; they are one
-call of MuJoCo's ``rollout``), and the state is copied into pre-allocated buffers: the body and joint state once
+call of MuJoCo's batched rollout), and the state is copied into pre-allocated buffers: the body and joint state once
 per period (100 Hz, paper §3), the motor torques and speeds after every physics step, so that the energy
 integrates the battery power at the physics rate and each period's peak drive voltage (the saturation flag) is
 exact.  (With the interpolated set-points the currents are smooth; with set-points stepped each period, a
@@ -19,10 +19,12 @@ finite.  It never raises for a valid morphology.
 Between periods the ``MjData`` may be read (rendering, observations) and its state changed (a push through
 ``qvel``, ``data.qfrc_applied``/``data.xfrc_applied``: periods with applied forces are stepped from Python,
 since MuJoCo's rollout would clear them); its warning counters count one period.  A ``Simulation`` cannot be
-copied or pickled (its buffers are views of the model and data): build another one.  Many simulations are
-stepped together, one MuJoCo call per period for all of them, by ``hexapod_gym.batch.BatchSimulation``
-(each member's period through the same public halves, :meth:`Simulation.start_period` and
-:meth:`Simulation.finish_period`, around one physics call for all of them).
+copied or pickled (its buffers are views of the model and data): build another one.
+
+The stepping itself is :class:`hexapod_gym.stepper.PeriodStepper`'s, the one stepping core: a ``Simulation`` is
+a stepper of one row, and ``hexapod_gym.batch.BatchSimulation`` the stepper over many (one MuJoCo call per period
+for all of them).  The stepper begins and ends each row's period through the simulation's public halves,
+:meth:`Simulation.start_period` and :meth:`Simulation.finish_period` (or :meth:`Simulation.fail_period`).
 """
 
 from __future__ import annotations
@@ -32,7 +34,6 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
-from mujoco import rollout as mj_rollout
 
 from . import electromechanics as em, mujoco_warnings
 from ._validate import integer
@@ -43,22 +44,10 @@ from .model import RobotModel, build_model, differential_matrix
 from .morphology import Morphology
 from .recording import STATE_SPEC, Record
 from .scenario import Scenario
+from .stepper import PeriodStepper, hold_ramp
 from .trace import Trace
 
 __all__ = ["Simulation", "simulate", "joint_to_motor", "tilt_cosine"]
-
-_FULLPHYSICS = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
-
-
-def hold_ramp(start: np.ndarray, target: np.ndarray, weights: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """The first-order hold: a period's set-points after each physics step, ``start + w_j·(target − start)``.
-
-    ``start``, ``target``: (…, nu), one period's or many (a batch's members, a plan's periods); ``weights``: the
-    hold's weights (substeps, 1) (``Simulation.hold_weights``); the result (…, substeps, nu), into ``out`` if given.
-    The one formula of the set-point ramps (a simulation's, its plan's and a batch's: the same bits).
-    """
-    out = np.multiply(weights, np.subtract(target, start)[..., None, :], out=out)
-    return np.add(np.asarray(start)[..., None, :], out, out=out)
 
 
 def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarray:
@@ -76,11 +65,11 @@ def joint_to_motor(angles: np.ndarray, constants: PhysicalConstants) -> np.ndarr
 class Simulation:
     """One evaluation's physics, steppable one control period at a time (used by ``simulate`` and the envs).
 
-    Its parts, each in its own module: the stepping (here: set-point ramps, MuJoCo's physics, the period's
-    bookkeeping), the battery and drivers (``electromechanics.Supply``), the record (``recording.Record``)
-    and the fall and divergence rules (``failures.FailureRules``).  Read it through ``state``,
-    ``period_sensors``, ``drive_torques``, ``period_power``, ``drive_voltage_limit``, ``periods_run``,
-    ``termination``/``error`` and ``trace()``.
+    Its parts, each in its own module: the stepping (``stepper.PeriodStepper``, of one row: set-point ramps,
+    MuJoCo's physics, the period's bookkeeping), the battery and drivers (``electromechanics.Supply``), the
+    record (``recording.Record``) and the fall and divergence rules (``failures.FailureRules``).  Read it
+    through ``state``, ``period_sensors``, ``drive_torques``, ``period_power``, ``drive_voltage_limit``,
+    ``periods_run``, ``termination``/``error`` and ``trace()``.
     """
 
     def __init__(self, morphology: Morphology, scenario: Scenario = Scenario(), *,
@@ -115,7 +104,8 @@ class Simulation:
         #: the first-order hold's weights, (substeps, 1): physics step j of a period reaches (j + 1)/substeps of the
         #: way from the period's start set-point to its target
         self.hold_weights = (np.arange(1, ns + 1) / ns)[:, None]
-        self._ramp_plan: np.ndarray | None = None  # made when first asked for (a batch never asks: it ramps itself)
+        self._ramp_plan: np.ndarray | None = None  # made when first asked for (the stepping ramps each period)
+        self._stepper: PeriodStepper | None = None  # this simulation's stepper of one row, made at its first advance
         self.model = self.robot.model
         #: the fall and divergence rules
         self.rules = FailureRules.of(self.model.nq, self.robot.ground_normal, self.robot.sensor_body_contact,
@@ -155,14 +145,8 @@ class Simulation:
         self._following_plan = True  # the last period followed the built-in plan (its precomputed ramp applies)
         self._step_current = np.zeros(ns)  # battery current of each physics step of the period [A]
         self._abs_torque = np.zeros((ns, m.nu))
-        self._warn_stats = [d.warning[int(getattr(mujoco.mjtWarning, f"mjWARN_{nm}"))] for nm in WARNINGS]
-        # MuJoCo's rollout of one period: its initial state and warm start, the model and data as it takes them
-        self._state0 = np.zeros((1, mujoco.mj_stateSize(m, _FULLPHYSICS)))
-        self._warm0 = np.zeros((1, m.nv))
-        self._models, self._datas = [m], [d]
-        self._qfrc_applied, self._xfrc_applied, self._warmstart = d.qfrc_applied, d.xfrc_applied, d.qacc_warmstart
-        if getattr(self, "_rollout", None) is None:
-            self._rollout = mj_rollout.Rollout(nthread=0)  # runs on the calling thread
+        #: MuJoCo's warning statistics of the ``WARNINGS`` in ``data`` (their ``number`` counts one period)
+        self.warning_stats = [d.warning[int(getattr(mujoco.mjtWarning, f"mjWARN_{nm}"))] for nm in WARNINGS]
 
     @property
     def state(self) -> np.ndarray:
@@ -209,7 +193,8 @@ class Simulation:
     def ramp_plan(self) -> np.ndarray:
         """Each period's per-physics-step set-points along the built-in plan (first-order hold), (n, ns, 24):
         period ``k`` goes from ``ctrl_plan[k − 1]`` (``ctrl_plan[0]`` for the first) to ``ctrl_plan[k]``.  Made
-        on first use (n × substeps × 24 floats; a ``BatchSimulation`` ramps its members itself)."""
+        on first use (n × substeps × 24 floats); the stepping computes each period's ramp with the same formula
+        (``hold_ramp``), so ``ramp_plan[k]`` is, bit for bit, what period ``k`` applies along the plan."""
         if self._ramp_plan is None:
             previous = np.vstack([self.ctrl_plan[:1], self.ctrl_plan[:-1]])
             ramp = hold_ramp(previous, self.ctrl_plan, self.hold_weights)
@@ -218,6 +203,12 @@ class Simulation:
                 raise RuntimeError("the ramp plan must be C-contiguous float64 rows (rollout would copy them)")
             self._ramp_plan = ramp
         return self._ramp_plan
+
+    def forward_positions(self) -> None:
+        """Compute the positions of the current state in ``data`` (bodies, geoms, sites, cameras: MuJoCo's
+        ``mj_fwdPosition``), for drawing it or reading where a body is between periods.  The stepping leaves
+        ``data`` with each period's end state and last sensordata and computes no more than the physics needs."""
+        mujoco.mj_fwdPosition(self.model, self.data)
 
     def __reduce_ex__(self, protocol):
         raise TypeError("a Simulation cannot be copied or pickled (its buffers are views of its MjModel and MjData); "
@@ -236,35 +227,28 @@ class Simulation:
         to the new one over the period's physics steps (first-order hold), as a servo running faster than
         its trajectory generator does.  A period that diverges is not recorded.
         """
-        ramp = self._begin_period(ctrl, joint_targets)
-        try:
-            self._physics(ramp, self.record.step_sensors[self.periods_run])
-        except (mujoco.FatalError, ValueError) as exc:  # "engine error: mj_stackAlloc: out of memory", ...
-            if isinstance(exc, ValueError) and "engine error" not in str(exc):
-                # a wrong argument, not the engine: a bug to see (with its traceback), not a design to penalise
-                raise RuntimeError(f"MuJoCo refused the period's arguments (a bug, not a design): {exc}") from exc
-            self.fail_period(str(exc))
-            return
-        self._end_period()
+        if self._stepper is None:
+            self._stepper = PeriodStepper([self])
+        self._stepper.step([self], None if ctrl is None else [ctrl],
+                           None if joint_targets is None else [joint_targets])
 
-    # A period in three parts: start_period (its set-points), the physics (here, or a batch's one call for many
-    # simulations), then finish_period or fail_period.  ``advance`` runs all three; a BatchSimulation runs the
-    # first and the last per member around the physics of all of them.
+    # A period in three parts: start_period (its set-points), the physics (a stepper's one call for all its rows),
+    # then finish_period or fail_period.  The stepper (this simulation's own, or a batch's) runs all three.
     def start_period(self, ctrl: np.ndarray | None = None,
-                     joint_targets: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, bool]:
+                     joint_targets: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Begin the next period towards ``ctrl`` (``None``: the built-in gait's set-point): record the joint
-        targets and the period's drive voltage limit; ``(start, target, planned)``, the set-points the period
-        ramps between (first-order hold: step ``j`` reaches ``start + hold_weights[j]·(target − start)``), and
-        whether that ramp is the plan's own (``ramp_plan[k]``: the last period followed the plan, and so does
-        this one).  Off the plan, the ramp starts from the last set-point applied."""
+        targets and the period's drive voltage limit; ``(start, target)``, the set-points the period ramps
+        between (first-order hold: step ``j`` reaches ``start + hold_weights[j]·(target − start)``).  Along the
+        plan the ramp is the plan's own (``ramp_plan[k]``); off the plan, it starts from the last set-point
+        applied."""
         k, rec = self.periods_run, self.record
         if joint_targets is not None:
             rec.targets[k] = joint_targets
         rec.voltage_limit[k] = self._vmax_live[0]
         if ctrl is None and self._following_plan:
-            return self.ctrl_plan[max(k - 1, 0)], self.ctrl_plan[k], True
+            return self.ctrl_plan[max(k - 1, 0)], self.ctrl_plan[k]
         self._following_plan = ctrl is None
-        return self._last_ctrl, self.ctrl_plan[k] if ctrl is None else ctrl, False
+        return self._last_ctrl, self.ctrl_plan[k] if ctrl is None else ctrl
 
     def finish_period(self, step_current: np.ndarray, mean_current: float, voltage_limit: float,
                       last_ctrl: np.ndarray, *, check: bool = True, warnings: Sequence[int] | None = None) -> None:
@@ -278,7 +262,7 @@ class Simulation:
         self._vmax_live[:] = voltage_limit
         self.periods_run = k + 1
         if warnings is not None:
-            for w, c in zip(self._warn_stats, warnings):
+            for w, c in zip(self.warning_stats, warnings):
                 w.number = c
         if check:
             self._check(self.record.state[k], self.record.step_sensors[k, -1])
@@ -295,52 +279,11 @@ class Simulation:
         self._step_current[:] = 0.0
         self._i_mean = 0.0
 
-    def _begin_period(self, ctrl: np.ndarray | None, joint_targets: np.ndarray | None) -> np.ndarray:
-        """:meth:`start_period`, and the period's set-points after each physics step (substeps × nu)."""
-        k = self.periods_run
-        start, target, planned = self.start_period(ctrl, joint_targets)
-        ramp = self.ramp_plan[k] if planned else hold_ramp(start, target, self.hold_weights)
-        self._last_ctrl = ramp[-1]
-        return ramp
-
-    def _end_period(self) -> None:
-        """:meth:`finish_period` after this simulation's own physics (its sensordata after each step in
-        ``record.step_sensors[k]``): the state recorded, the battery current computed here."""
-        k, rec = self.periods_run, self.record
-        rec.save_state(self.model, self.data, k)
-        # Battery voltage of the next period: U₀ − R·(mean battery current of this one), in place
-        i_fine = self.supply.step_current(rec.force[k], rec.velocity[k], out=self._step_current,
-                                          work=self._abs_torque)
-        i_mean = float(em.period_mean_current(i_fine))
-        self.finish_period(i_fine, i_mean, self.supply.voltage_limit(i_mean), self._last_ctrl)
-
-    def _physics(self, ramp: np.ndarray, fine: np.ndarray) -> None:
-        """The period's physics steps with the set-points ``ramp`` (substeps × nu), the sensordata after each
-        step into ``fine`` — in one call of MuJoCo's ``rollout`` (its C loop; no Python between the steps,
-        and the GIL released).  ``rollout`` clears the applied forces and its warning counters, and stops at
-        a warning; with user-applied forces (``qfrc_applied``/``xfrc_applied``) set, the same steps run from
-        Python so that the forces act.  Both give the same run, bit for bit, and end it the same way at a
-        warning (tests/test_simulation.py, tests/test_reliability.py)."""
-        d = self.data
-        if not self.use_rollout or np.count_nonzero(self._qfrc_applied) or np.count_nonzero(self._xfrc_applied):
-            for w in self._warn_stats:  # each period's warnings, as rollout counts them
-                w.number = 0
-            m, ctrl, sens, step = self.model, d.ctrl, d.sensordata, mujoco.mj_step
-            for j in range(self.substeps):
-                ctrl[:] = ramp[j]
-                step(m, d)
-                fine[j] = sens
-            return
-        mujoco.mj_getState(self.model, d, self._state0[0], _FULLPHYSICS)
-        self._warm0[0] = self._warmstart  # the step continues from this period's solver warm start
-        self._rollout.rollout(self._models, self._datas, self._state0, ramp, skip_checks=True, nstep=self.substeps,
-                              initial_warmstart=self._warm0, sensordata=fine)
-
     def _check(self, state: np.ndarray, sensors: np.ndarray) -> None:
         """Apply the failure rules to the period just recorded (``state``: its (qpos, qvel), ``sensors``: its
         last sensordata); a diverged period is dropped."""
         termination, error, drop = self.rules.judge(self.data.time, self.periods_run, state, sensors,
-                                                    self._warn_stats)
+                                                    self.warning_stats)
         if termination:
             self.termination, self.error = termination, error
             if drop:

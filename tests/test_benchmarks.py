@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -242,3 +243,14 @@ def test_mujoco_version_probe_compares_two_interpreters_paired(tmp_path):
     assert len(rows) == 4  # A, B, B, A
     report = (tmp_path / "report.md").read_text()
     assert "initial identical on both; final identical on both" in report and "raw `mj_step` rate" in report
+
+
+def test_the_probe_compares_two_checkouts_paired(tmp_path):
+    repo = Path(__file__).resolve().parent.parent
+    _run("mujoco_version_probe.py", "--checkouts", str(repo), str(repo), "--repeats", "1", "--out", str(tmp_path),
+         cwd=tmp_path)
+    rows = [json.loads(line) for line in (tmp_path / "probe.jsonl").read_text().splitlines() if line]
+    assert len(rows) == 4 and {row["package"] for row in rows} == {str(repo)}
+    assert all(row["env_episode_s"] > 0 for row in rows)
+    report = (tmp_path / "report.md").read_text()
+    assert "Two checkouts, paired" in report and "env return identical on both" in report

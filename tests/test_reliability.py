@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
-from mujoco import rollout as mj_rollout
+from mujoco import batch as mj_batch
 
 from hexapod_gym.constants import DEFAULT_CONSTANTS
 from hexapod_gym.evaluate import evaluate
@@ -84,27 +84,29 @@ def test_a_body_on_the_ground_is_a_flagged_fall():
     assert obj.fell and "fall" in res.flags["flat"] and res.fitness["flat"] >= ONE_CYCLE.fall_penalty
 
 
-def _fail_after(monkeypatch, periods, exc=None, after=None):
-    """Make MuJoCo's rollout (one call per control period) raise ``exc``, or run and then call ``after(data)``,
-    from call ``periods + 1`` on."""
-    real = mj_rollout.Rollout.rollout
+def _fail_after(monkeypatch, periods, message=None, after=None):
+    """Make MuJoCo's batched rollout (one call per control period) fail every simulation of the call with the
+    engine error ``message`` (each keeps the state it had before the call, as MuJoCo's batch does), or run and
+    then call ``after(batch)``, from call ``periods + 1`` on."""
+    real = mj_batch.Batch.rollout
     calls = {"n": 0}
 
-    def patched(self, model, data, *a, **kw):
+    def patched(self, nstep, *a, **kw):
         calls["n"] += 1
-        if calls["n"] > periods and exc is not None:
-            raise exc
-        out = real(self, model, data, *a, **kw)
+        if calls["n"] > periods and message is not None:
+            monkeypatch.setattr(mj_batch.Batch, "error", lambda self, i: message)
+            raise mj_batch.SimulationError(np.arange(self.nsim), message)
+        out = real(self, nstep, *a, **kw)
         if calls["n"] > periods and after is not None:
-            after(data[0])
+            after(self)
         return out
 
-    monkeypatch.setattr(mj_rollout.Rollout, "rollout", patched)
+    monkeypatch.setattr(mj_batch.Batch, "rollout", patched)
 
 
 def test_a_mujoco_fatal_error_ends_the_run_as_diverged(monkeypatch):
     sim = Simulation(None, Scenario(), measured_cycles=1)
-    _fail_after(monkeypatch, 50, mujoco.FatalError("mj_stackAlloc: insufficient memory"))
+    _fail_after(monkeypatch, 50, "mj_stackAlloc: insufficient memory")
     tr = sim.run()
     assert tr.termination == "diverged" and "insufficient memory" in sim.error and tr.n_samples == 50
     assert np.isfinite(tr.qpos).all()
@@ -112,13 +114,13 @@ def test_a_mujoco_fatal_error_ends_the_run_as_diverged(monkeypatch):
 
 def test_a_mujoco_engine_error_and_dropped_contacts_end_the_run_as_diverged(monkeypatch):
     sim = Simulation(None, Scenario(), measured_cycles=1)
-    _fail_after(monkeypatch, 30, ValueError("Error: engine error: mj_stackAlloc: out of memory"))
+    _fail_after(monkeypatch, 30, "engine error: mj_stackAlloc: out of memory")
     tr = sim.run()
     assert tr.termination == "diverged" and "out of memory" in sim.error
     monkeypatch.undo()
 
-    def drop_contacts(d):  # as MuJoCo does when its contact buffer overflows
-        d.warning[int(mujoco.mjtWarning.mjWARN_CONTACTFULL)].number = 1
+    def drop_contacts(b):  # as MuJoCo does when its contact buffer overflows
+        b.warning[:, int(mujoco.mjtWarning.mjWARN_CONTACTFULL), 1] = 1
 
     _fail_after(monkeypatch, 40, after=drop_contacts)
     sim = Simulation(None, Scenario(), measured_cycles=1)
@@ -163,7 +165,7 @@ def test_a_diverged_period_is_not_recorded(monkeypatch):
     sim = Simulation(None, Scenario(), measured_cycles=1)
     for _ in range(30):
         sim.advance()
-    _fail_after(monkeypatch, 0, mujoco.FatalError("boom"))
+    _fail_after(monkeypatch, 0, "boom")
     sim.advance()
     tr = sim.trace()
     assert tr.termination == "diverged" and tr.n_samples == 30 and len(tr.period_power) == 30

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import mujoco
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -234,9 +233,6 @@ class SzabadkaVectorEnv(VectorEnv):
         """Each sub-env's frame (``render_mode="rgb_array"``), as a tuple."""
         if self.render_mode is None:
             return None
-        for env in self.envs:  # the batch leaves each data's state current; its positions are computed here
-            sim = env.simulation
-            mujoco.mj_fwdPosition(sim.model, sim.data)
         return tuple(env.render() for env in self.envs)
 
     def close_extras(self, **kwargs) -> None:
