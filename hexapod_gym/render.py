@@ -143,7 +143,6 @@ def snapshot(morphology=None, scenario: Scenario = Scenario(), *, width: int = 6
 
         use_headless_gl()
         model, data = env.unwrapped.model, env.unwrapped.data
-        env.unwrapped.simulation.forward_positions()
         with mujoco.Renderer(model, height, width) as renderer:
             renderer.update_scene(data, camera=framing_camera(model, data, width, height))
             return renderer.render().copy()

@@ -204,12 +204,6 @@ class Simulation:
             self._ramp_plan = ramp
         return self._ramp_plan
 
-    def forward_positions(self) -> None:
-        """Compute the positions of the current state in ``data`` (bodies, geoms, sites, cameras: MuJoCo's
-        ``mj_fwdPosition``), for drawing it or reading where a body is between periods.  The stepping leaves
-        ``data`` with each period's end state and last sensordata and computes no more than the physics needs."""
-        mujoco.mj_fwdPosition(self.model, self.data)
-
     def __reduce_ex__(self, protocol):
         raise TypeError("a Simulation cannot be copied or pickled (its buffers are views of its MjModel and MjData); "
                         "build another one: Simulation(morphology, scenario, ...)")

@@ -10,10 +10,12 @@ and the physics of every row one call of MuJoCo's own batching, ``mujoco.batch.B
 released).  A ``Simulation`` steps through a stepper of one row; a
 :class:`~hexapod_gym.batch.BatchSimulation` is a stepper over many.
 
-Two physics paths, chosen per row and per period: MuJoCo's C loop (the default), or a Python loop of
-``mj_step`` for a simulation with ``use_rollout`` off or with applied forces set in its ``data``
-(``qfrc_applied``/``xfrc_applied``, which a rollout clears).  Both give the same bits and end a run the same
-way at a MuJoCo warning or error.
+The physics of a period: all its steps but the last for every row in one call of MuJoCo's C loop, then the last
+step of each row from Python (the same ``mj_step``), so that after a period each simulation's ``data`` is what
+``mj_step`` leaves — its end state, and the positions, contacts, forces and sensors of its last step — whether it
+was stepped alone or in a batch.  A simulation with ``use_rollout`` off or with applied forces set in its ``data``
+(``qfrc_applied``/``xfrc_applied``, which a rollout clears) has all its steps of the period from Python.  The paths
+give the same bits and end a run the same way at a MuJoCo warning or error.
 
 Why ``mujoco.batch`` rather than ``mujoco.rollout``: ``rollout`` steps its simulations on one ``MjData`` per
 *thread*, so a row's solver warm start (``qacc_warmstart``) at the end of a period would be overwritten by the
@@ -79,6 +81,9 @@ class PeriodStepper:
         self._ns = sims[0].substeps
         self._control = np.zeros((self.n, self._ns, first.nu))
         self._sensordata = np.zeros((self.n, self._ns, first.nsensordata))
+        # the C part of a period (all its steps but the last), contiguous as MuJoCo's batch takes them
+        self._c_control = np.zeros((self.n, self._ns - 1, first.nu))
+        self._c_fine = np.zeros((self.n, self._ns - 1, first.nsensordata))
         self.relayout(sims)
 
     def relayout(self, sims: Sequence) -> None:
@@ -168,20 +173,40 @@ class PeriodStepper:
         self._last[sel] = control[:, -1]
         fine = self._sensordata[:j]
         failed: dict[int, str] = {}
-        if jc:
+        # the physics: every step but the last of the C rows in one MuJoCo call, then each row's remaining steps
+        # from Python (the C rows' last one, the Python rows' all), so that each row's data is what mj_step leaves
+        # after the period (derived quantities included: positions, contacts, forces), read between periods
+        warnings = np.zeros((j, self._warning_number.shape[1]), dtype=self._warning_number.dtype)
+        nc = self._ns - 1
+        if jc and nc:
             c_ids = ids[:jc]
             self._warning_number[c_ids] = 0  # each period's warnings, as rollout counts them
+            c_fine = self._c_fine[:jc]
+            np.copyto(self._c_control[:jc], control[:jc, :nc])
             try:
-                engine.rollout(self._ns, control[:jc], record=("sensordata",),
-                               ids=None if jc == n else c_ids, out={"sensordata": fine[:jc]})
+                engine.rollout(nc, self._c_control[:jc], record=("sensordata",), ids=None if jc == n else c_ids,
+                               out={"sensordata": c_fine})
             except mj_batch.SimulationError as exc:  # those rows kept their state; the others ran to the end
                 failed = {int(i): engine.error(int(i)) for i in exc.ids}
-        for row in range(jc, j):
-            i = order[row]
-            message = _python_physics(sims[i], control[row], fine[row])
+            fine[:jc, :nc] = c_fine
+            warnings[:jc] = self._warning_number[c_ids]
+        set_state = mujoco.mj_setState
+        for row, i in enumerate(order):
+            if i in failed:
+                continue
+            s = sims[i]
+            first = 0
+            if row < jc and nc:
+                set_state(s.model, s.data, state[i], _INTEGRATION)
+                if warnings[row, WARNING_INDEX].any():  # MuJoCo's loop stopped at a warning: the period ends here
+                    continue
+                first = nc
+            message = _python_physics(s, control[row, first:], fine[row, first:])
             if message:
                 failed[i] = message
-            get_state(sims[i].model, sims[i].data, state[i], _INTEGRATION)
+                continue
+            get_state(s.model, s.data, state[i], _INTEGRATION)
+            warnings[row, WARNING_INDEX] += [w.number for w in s.warning_stats]
         # the battery: U₀ − R·(mean battery current of the period), clamped to [0, U₀]
         if self._linear:
             i_fine = em.linear_step_current(fine[:, :, self._force_cols], self._kt[sel, None], out=self._i_buf[:j],
@@ -199,16 +224,11 @@ class PeriodStepper:
         # the failure rules: a vectorised screen of every row; a flagged row's own rules decide, with its messages
         q0, nq = self._q0, self._nq
         head = state[sel, :q0 + nq + 6]  # time, qpos and the first 6 of qvel
-        if jc == j:
-            warnings = self._warning_number[sel]
-        else:  # the rows stepped from Python are judged by their own rules (below): no counts screened here
-            warnings = np.zeros((j, self._warning_number.shape[1]), dtype=self._warning_number.dtype)
-            warnings[:jc] = self._warning_number[ids[:jc]]
         flagged = self._rules.flagged(sel, ks + 1, head[:, 0], head[:, q0:q0 + nq], head[:, q0 + nq:],
                                       fine[:, -1], warnings)
         qv = slice(q0, q0 + self._nqv)
         i_means, vmaxes = i_mean.tolist(), vmax.tolist()
-        set_state, i_rows, last_rows = mujoco.mj_setState, self._step_current_rows, self._last_rows
+        i_rows, last_rows = self._step_current_rows, self._last_rows
         for row, i in enumerate(order):
             s = sims[i]
             if i in failed:
@@ -217,15 +237,8 @@ class PeriodStepper:
             k = s.periods_run
             s.record.step_sensors[k] = fine[row]
             s.record.state[k] = state[i, qv]
-            c_row = row < jc
-            if c_row:  # the data as a Python loop leaves it: the end state and the last step's sensordata
-                set_state(s.model, s.data, state[i], _INTEGRATION)
-                s.data.sensordata[:] = fine[row, -1]
-            # a row stepped from Python is judged by its own rules with its data's warnings; a flagged C row by
-            # its own rules with the period's warning counts, for its messages
-            s.finish_period(i_rows[i], i_means[row], vmaxes[row], last_rows[i], check=not c_row or flagged[row],
-                            warnings=warnings[row, WARNING_INDEX].tolist()
-                            if c_row and flagged[row] else None)
+            s.finish_period(i_rows[i], i_means[row], vmaxes[row], last_rows[i], check=flagged[row],
+                            warnings=warnings[row, WARNING_INDEX].tolist() if flagged[row] else None)
         return live
 
 

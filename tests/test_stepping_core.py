@@ -16,6 +16,9 @@ from hexapod_gym.scenario import Scenario
 from hexapod_gym.simulation import Simulation
 
 PKG = Path(hexapod_gym.__file__).parent
+#: what a reader of ``data`` between periods may use: the state and what the last step computed
+FIELDS = ("qpos", "qvel", "act", "time", "qacc_warmstart", "sensordata", "xpos", "xquat", "geom_xpos", "cvel",
+          "actuator_force", "qfrc_constraint")
 STEPPING = ["stepper.py", "simulation.py", "batch.py", "envs/vector.py", "envs/szabadka.py"]
 
 
@@ -50,7 +53,8 @@ def test_the_stepping_modules_read_no_other_objects_private_members():
 
 
 def test_a_simulation_steps_as_one_row_of_the_batched_physics(monkeypatch):
-    """Each period of a single simulation is one call of ``mujoco.batch``'s rollout over one simulation."""
+    """Each period of a single simulation is one call of ``mujoco.batch``'s rollout over one simulation (all the
+    period's steps but the last, which runs from Python so that ``data`` is what ``mj_step`` leaves)."""
     real, seen = mj_batch.Batch.rollout, []
 
     def counting(self, nstep, *a, **kw):
@@ -61,12 +65,12 @@ def test_a_simulation_steps_as_one_row_of_the_batched_physics(monkeypatch):
     sim = Simulation(None, Scenario(), measured_cycles=1)
     for _ in range(7):
         sim.advance()
-    assert seen == [(1, sim.substeps)] * 7
+    assert seen == [(1, sim.substeps - 1)] * 7
 
 
 def test_a_simulation_and_a_batch_of_it_leave_the_same_data_after_each_period():
-    """The end state and the last sensordata in ``data``, the same from a simulation alone and from a batch (as a
-    Python loop of ``mj_step`` leaves them)."""
+    """``data`` after a period is what ``mj_step`` leaves (end state, positions, forces, sensors of the last step),
+    the same from a simulation alone, from a batch and from a Python loop."""
     cases = [Morphology(), Morphology(body_height=0.095)]
     alone = [Simulation(m, Scenario(slope_deg=30), measured_cycles=1) for m in cases]
     together = [Simulation(m, Scenario(slope_deg=30), measured_cycles=1) for m in cases]
@@ -78,7 +82,8 @@ def test_a_simulation_and_a_batch_of_it_leave_the_same_data_after_each_period():
             s.advance()
         batch.advance()
     for a, b in zip(alone, together):
-        for field in ("qpos", "qvel", "act", "time", "sensordata", "qacc_warmstart"):
-            np.testing.assert_array_equal(getattr(a.data, field), getattr(b.data, field))
-    for field in ("qpos", "qvel", "sensordata"):
-        np.testing.assert_array_equal(getattr(alone[0].data, field), getattr(python.data, field))
+        for field in FIELDS:
+            np.testing.assert_array_equal(getattr(a.data, field), getattr(b.data, field), err_msg=field)
+    for field in FIELDS:
+        np.testing.assert_array_equal(getattr(alone[0].data, field), getattr(python.data, field), err_msg=field)
+    assert alone[0].data.ncon == python.data.ncon > 0

@@ -573,7 +573,6 @@ class SzabadkaEnv(gym.Env):
             camera = dict(camera_id=self.camera_id) if self.camera_id is not None else dict(
                 camera_name=self.camera_name or "track")
             self._renderer = MujocoRenderer(sim.model, sim.data, width=self.width, height=self.height, **camera)
-        sim.forward_positions()
         return self._renderer.render(self.render_mode)
 
     def close(self):
