@@ -14,7 +14,8 @@ from .morphology_io import parse_number
 from .scenario import Scenario
 
 __all__ = ["NamedScenario", "CATALOGUE", "GENERIC_ID", "FIXED_BY_ID", "PAPER_SET", "VALIDATION_GRID",
-           "scenario_by_id", "scenario_by_name", "WeightedScenario", "as_weighted_scenarios", "scenario_set"]
+           "scenario_by_id", "scenario_by_name", "named_env_kwargs", "WeightedScenario", "as_weighted_scenarios",
+           "scenario_set"]
 
 GENERIC_ID = "Szabadka3-v0"
 #: What a named id fixes (its name says it): an environment of a named id refuses these arguments.
@@ -73,6 +74,20 @@ def scenario_by_id(env_id: str) -> NamedScenario:
     except KeyError:
         raise ValueError(f"unknown scenario id {env_id!r}; valid: {', '.join(_BY_ID)} "
                          f"(and {GENERIC_ID} with kwargs)") from None
+
+
+def named_env_kwargs(env_id: str, kwargs: dict, generic_id: str = GENERIC_ID, scenario_id: str | None = None) -> dict:
+    """The environment arguments of the named id ``env_id``: ``kwargs`` with its scenario's slope, payload and gait
+    (and its friction unless given); ``scenario_id``: the catalogue id of that scenario (default ``env_id``).  The
+    id fixes the first three (its name says them): giving one of them is an error that points to the id
+    ``generic_id``, which takes any scenario."""
+    clash = [k for k in FIXED_BY_ID if k in kwargs]
+    if clash:
+        raise ValueError(f"{env_id} fixes {', '.join(clash)}; for another scenario use "
+                         f"gym.make({generic_id!r}, slope_deg=…, payload_kg=…, gait=…)")
+    sc = scenario_by_id(env_id if scenario_id is None else scenario_id).scenario
+    return {"friction": sc.friction, **kwargs, "slope_deg": sc.slope_deg, "payload_kg": sc.payload_kg,
+            "gait": sc.gait}
 
 
 def scenario_by_name(name: str) -> NamedScenario:

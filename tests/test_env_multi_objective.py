@@ -75,7 +75,7 @@ def test_reward_and_weights_cannot_be_changed_and_objectives_are_checked():
         gym.make("Szabadka3MO-Flat-v0", reward="dense")
     with pytest.raises(ValueError, match="objectives must be distinct names of"):
         gym.make("Szabadka3MO-v0", objectives=("energy", "vibration"))
-    with pytest.raises(ValueError, match="fixes slope_deg"):
+    with pytest.raises(ValueError, match=r"Szabadka3MO-Flat-v0 fixes slope_deg; .*'Szabadka3MO-v0'"):
         gym.make("Szabadka3MO-Flat-v0", slope_deg=10)
 
 

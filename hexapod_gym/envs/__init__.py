@@ -6,7 +6,7 @@ import gymnasium as gym
 
 from ..constants import DEFAULT_CONSTANTS
 from ..gait import protocol_steps
-from ..scenarios import CATALOGUE, FIXED_BY_ID, GENERIC_ID, scenario_by_id
+from ..scenarios import CATALOGUE, GENERIC_ID, named_env_kwargs, scenario_by_id
 from .multi_objective import register_mo_envs
 from .szabadka import SzabadkaEnv
 
@@ -62,11 +62,4 @@ def make_named_env(scenario_id: str, **kwargs) -> SzabadkaEnv:
     The id fixes the slope, payload and gait: giving one of them is an error (use ``Szabadka3-v0`` for
     another scenario) rather than an environment whose name says something else.
     """
-    clash = [k for k in FIXED_BY_ID if k in kwargs]
-    if clash:
-        raise ValueError(f"{scenario_id} fixes {', '.join(clash)}; for another scenario use "
-                         f"gym.make({GENERIC_ID!r}, slope_deg=…, payload_kg=…, gait=…)")
-    sc = scenario_by_id(scenario_id).scenario
-    kwargs.setdefault("friction", sc.friction)
-    return _warn_if_cut(SzabadkaEnv(slope_deg=sc.slope_deg, payload_kg=sc.payload_kg, gait=sc.gait, **kwargs),
-                        scenario_by_id(scenario_id).env_id)
+    return _warn_if_cut(SzabadkaEnv(**named_env_kwargs(scenario_id, kwargs)), scenario_by_id(scenario_id).env_id)

@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..fitness import EvaluationSettings, weighted_terms
-from ..scenarios import CATALOGUE, FIXED_BY_ID, scenario_by_id
+from ..scenarios import CATALOGUE, named_env_kwargs
 from .szabadka import SzabadkaEnv
 
 __all__ = ["SzabadkaMOEnv", "objective_vector", "register_mo_envs", "MO_ENV_IDS", "MO_GENERIC_ID",
@@ -123,13 +123,8 @@ class SzabadkaMOEnv(SzabadkaEnv):
 
 def make_named_mo_env(scenario_id: str, **kwargs) -> SzabadkaMOEnv:
     """The multi-objective environment of a named id; the id fixes slope, payload and gait (as the scalar ids)."""
-    clash = [k for k in FIXED_BY_ID if k in kwargs]
-    if clash:
-        raise ValueError(f"{scenario_id} fixes {', '.join(clash)}; for another scenario use "
-                         f"gym.make({MO_GENERIC_ID!r}, slope_deg=…, payload_kg=…, gait=…)")
-    sc = scenario_by_id(scenario_id.replace("Szabadka3MO-", "Szabadka3-")).scenario
-    kwargs.setdefault("friction", sc.friction)
-    return SzabadkaMOEnv(slope_deg=sc.slope_deg, payload_kg=sc.payload_kg, gait=sc.gait, **kwargs)
+    return SzabadkaMOEnv(**named_env_kwargs(scenario_id, kwargs, MO_GENERIC_ID,
+                                          scenario_id.replace("Szabadka3MO-", "Szabadka3-")))
 
 
 def register_mo_envs() -> None:
