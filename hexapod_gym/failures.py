@@ -10,9 +10,8 @@ warning counters of the period and its clock:
 * **fall_tilt**: the body's z axis is more than ``fall_tilt_rad`` (45°) from the ground normal — with
   ``stop_on_fall``.
 
-:class:`FailureRules` judges one simulation (``Simulation``); :class:`BatchFailureRules` the same rules for
-many at once, as arrays over the members, with the same operations in the same order (the same bits;
-``tests/test_batch.py`` runs members that fall and diverge through both).
+:class:`FailureRules` judges one simulation; the stepping (``stepper.PeriodStepper``) applies each
+simulation's own rules after each period, alone or in a batch.
 """
 
 from __future__ import annotations
@@ -26,7 +25,7 @@ import numpy as np
 
 from .constants import PhysicalConstants
 
-__all__ = ["WARNINGS", "FailureRules", "BatchFailureRules", "tilt_cosine"]
+__all__ = ["WARNINGS", "FailureRules", "tilt_cosine"]
 
 #: MuJoCo's warnings while stepping (VGEOMFULL belongs to rendering).  Any of them ends a run as diverged; the
 #: first three come with MuJoCo's own reset of the data, the last two with a full contact/constraint arena.
@@ -102,39 +101,3 @@ class FailureRules:
         if tilt_cosine(*state[3:7].tolist(), n[0], n[1], n[2]) < self.cos_fall:
             return "fall_tilt", "", False
         return "", "", False
-
-
-class BatchFailureRules:
-    """:class:`FailureRules` of many simulations as arrays over them, for a batch's vectorised check."""
-
-    def __init__(self, rules: Sequence[FailureRules]):
-        self.nq = rules[0].nq
-        if any(r.nq != self.nq for r in rules):
-            raise ValueError("the members of a batch must share one topology (nq)")
-        self.control_dt = np.array([r.control_dt for r in rules])
-        self.half_step = np.array([r.half_step for r in rules])
-        self.cos_fall = np.array([r.cos_fall for r in rules])
-        self.ground_normal = np.array([r.ground_normal for r in rules])
-        self.body_contact_sensor = np.array([r.body_contact_sensor for r in rules])
-        self._one_contact = bool((self.body_contact_sensor == self.body_contact_sensor[0]).all())
-        self.stop_on_fall = np.array([r.stop_on_fall for r in rules])
-
-    def flagged(self, ids: np.ndarray, periods: np.ndarray, time: np.ndarray, qpos: np.ndarray,
-                qvel_head: np.ndarray, last_sensors: np.ndarray, warning_numbers: np.ndarray) -> list[bool]:
-        """Whether :meth:`FailureRules.judge` would end the period of each member ``ids`` (an index array, or
-        a slice such as ``slice(None)`` for all; a diverged or a fallen member; its messages come from its own
-        ``judge``).  Per member row: its ``periods`` after the
-        period, MuJoCo ``time``, ``qpos``, the first 6 of ``qvel``, its last sensordata and the ``number`` of
-        each MuJoCo warning (``MjData.warning`` order)."""
-        warned = warning_numbers[:, WARNING_INDEX].any(axis=1)
-        late = time < periods * self.control_dt[ids] - self.half_step[ids]
-        probe = qpos[:, _PROBE_Z] + qvel_head[:, _PROBE_VX]
-        probe += qvel_head[:, _PROBE_WZ]
-        diverged = late | ~np.isfinite(probe)
-        qw, qx, qy, qz = (qpos[:, c] for c in range(3, 7))
-        nrm = self.ground_normal[ids]
-        cos_tilt = tilt_cosine(qw, qx, qy, qz, nrm[:, 0], nrm[:, 1], nrm[:, 2])
-        contact = (last_sensors[:, self.body_contact_sensor[0]] if self._one_contact else
-                   last_sensors[np.arange(len(last_sensors)), self.body_contact_sensor[ids]]) > 0
-        tilted = cos_tilt < self.cos_fall[ids]
-        return (warned | diverged | (self.stop_on_fall[ids] & (contact | tilted))).tolist()

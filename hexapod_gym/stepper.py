@@ -36,7 +36,7 @@ from mujoco import batch as mj_batch
 
 from . import electromechanics as em
 from ._validate import integer
-from .failures import WARNING_INDEX, BatchFailureRules
+from .failures import WARNING_INDEX
 
 __all__ = ["PeriodStepper", "hold_ramp"]
 
@@ -95,7 +95,7 @@ class PeriodStepper:
         def offset(bit) -> int:  # where a component starts in an mjSTATE_INTEGRATION row
             return mujoco.mj_stateSize(m, _INTEGRATION & (int(bit) - 1))
 
-        self._q0, self._nq, self._nqv = offset(mujoco.mjtState.mjSTATE_QPOS), m.nq, m.nq + m.nv
+        self._q0, self._nqv = offset(mujoco.mjtState.mjSTATE_QPOS), m.nq + m.nv
         a0 = offset(mujoco.mjtState.mjSTATE_QFRC_APPLIED)
         a1 = offset(mujoco.mjtState.mjSTATE_XFRC_APPLIED) + mujoco.mj_stateSize(
             m, int(mujoco.mjtState.mjSTATE_XFRC_APPLIED))
@@ -106,7 +106,6 @@ class PeriodStepper:
         self._u_open = np.array([s.supply.u_open for s in sims])
         self._r_int = np.array([s.supply.r_int for s in sims])
         self._linear = all(s.driver == "linear" for s in sims)
-        self._rules = BatchFailureRules([s.rules for s in sims])
         r = sims[0].robot
         self._force_cols = slice(r.sensor_actuator_force, r.sensor_actuator_force + m.nu)
         # each row's battery current after each step and last set-point; the simulation's own attributes are
@@ -152,16 +151,15 @@ class PeriodStepper:
                 in_python.append(i)
         if in_c:  # applied forces: those rows' physics from Python (a rollout would clear them)
             c_sel = slice(None) if len(in_c) == n else np.array(in_c, dtype=np.intp)
-            pushed = np.flatnonzero(state[c_sel, self._applied].any(axis=1))
-            if len(pushed):
-                moved = set(pushed.tolist())
+            applied = state[c_sel, self._applied]
+            if applied.any():
+                moved = set(np.flatnonzero(applied.any(axis=1)).tolist())
                 in_python += [i for t, i in enumerate(in_c) if t in moved]
                 in_c = [i for t, i in enumerate(in_c) if t not in moved]
         order = in_c + in_python
         j, jc = len(order), len(in_c)
         ids = np.array(order, dtype=np.intp)
         sel = slice(None) if order == list(range(n)) else ids  # every row in order (the common case): views
-        ks = np.array([sims[i].periods_run for i in order], dtype=np.intp)
         # each row's period begins as the simulation says (start_period); the set-points of all rows at once
         nu = self._control.shape[2]
         start, target = np.empty((j, nu)), np.empty((j, nu))
@@ -176,11 +174,12 @@ class PeriodStepper:
         # the physics: every step but the last of the C rows in one MuJoCo call, then each row's remaining steps
         # from Python (the C rows' last one, the Python rows' all), so that each row's data is what mj_step leaves
         # after the period (derived quantities included: positions, contacts, forces), read between periods
-        warnings = np.zeros((j, self._warning_number.shape[1]), dtype=self._warning_number.dtype)
+        stopped: dict[int, list[int]] = {}  # the C rows whose MuJoCo loop stopped at a warning: their counts
         nc = self._ns - 1
         if jc and nc:
             c_ids = ids[:jc]
-            self._warning_number[c_ids] = 0  # each period's warnings, as rollout counts them
+            c_rows = slice(None) if jc == n else c_ids  # all rows (the common case): views, not gathers
+            self._warning_number[c_rows] = 0  # each period's warnings, as rollout counts them
             c_fine = self._c_fine[:jc]
             np.copyto(self._c_control[:jc], control[:jc, :nc])
             try:
@@ -189,7 +188,10 @@ class PeriodStepper:
             except mj_batch.SimulationError as exc:  # those rows kept their state; the others ran to the end
                 failed = {int(i): engine.error(int(i)) for i in exc.ids}
             fine[:jc, :nc] = c_fine
-            warnings[:jc] = self._warning_number[c_ids]
+            if self._warning_number[c_rows].any():
+                counts = self._warning_number[c_ids][:, WARNING_INDEX]
+                for row in np.flatnonzero(counts.any(axis=1)).tolist():
+                    stopped[order[row]] = counts[row].tolist()
         set_state = mujoco.mj_setState
         for row, i in enumerate(order):
             if i in failed:
@@ -198,7 +200,7 @@ class PeriodStepper:
             first = 0
             if row < jc and nc:
                 set_state(s.model, s.data, state[i], _INTEGRATION)
-                if warnings[row, WARNING_INDEX].any():  # MuJoCo's loop stopped at a warning: the period ends here
+                if i in stopped:  # MuJoCo's loop stopped at a warning: the period ends here
                     continue
                 first = nc
             message = _python_physics(s, control[row, first:], fine[row, first:])
@@ -206,7 +208,6 @@ class PeriodStepper:
                 failed[i] = message
                 continue
             get_state(s.model, s.data, state[i], _INTEGRATION)
-            warnings[row, WARNING_INDEX] += [w.number for w in s.warning_stats]
         # the battery: U₀ − R·(mean battery current of the period), clamped to [0, U₀]
         if self._linear:
             i_fine = em.linear_step_current(fine[:, :, self._force_cols], self._kt[sel, None], out=self._i_buf[:j],
@@ -221,12 +222,7 @@ class PeriodStepper:
         i_mean = em.period_mean_current(i_fine)
         vmax = em.drive_voltage_limit(i_mean, self._u_open[sel], self._r_int[sel])
         self._step_current[sel] = i_fine
-        # the failure rules: a vectorised screen of every row; a flagged row's own rules decide, with its messages
-        q0, nq = self._q0, self._nq
-        head = state[sel, :q0 + nq + 6]  # time, qpos and the first 6 of qvel
-        flagged = self._rules.flagged(sel, ks + 1, head[:, 0], head[:, q0:q0 + nq], head[:, q0 + nq:],
-                                      fine[:, -1], warnings)
-        qv = slice(q0, q0 + self._nqv)
+        qv = slice(self._q0, self._q0 + self._nqv)
         i_means, vmaxes = i_mean.tolist(), vmax.tolist()
         i_rows, last_rows = self._step_current_rows, self._last_rows
         for row, i in enumerate(order):
@@ -237,8 +233,8 @@ class PeriodStepper:
             k = s.periods_run
             s.record.step_sensors[k] = fine[row]
             s.record.state[k] = state[i, qv]
-            s.finish_period(i_rows[i], i_means[row], vmaxes[row], last_rows[i], check=flagged[row],
-                            warnings=warnings[row, WARNING_INDEX].tolist() if flagged[row] else None)
+            # the failure rules, the simulation's own (with the period's warning counts of MuJoCo's loop)
+            s.finish_period(i_rows[i], i_means[row], vmaxes[row], last_rows[i], warnings=stopped.get(i))
         return live
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hexapod_gym.constants import DEFAULT_CONSTANTS
-from hexapod_gym.failures import WARNING_INDEX, WARNINGS, BatchFailureRules, FailureRules, tilt_cosine
+from hexapod_gym.failures import WARNINGS, FailureRules, tilt_cosine
 
 NQ, NV = 7, 6  # a free body only: enough for the rules, which read qpos[2:7], qvel[0] and qvel[5]
 DT = DEFAULT_CONSTANTS.simulation.control_dt
@@ -84,28 +84,3 @@ def test_any_mujoco_warning_diverges_before_anything_else(name, words):
     w[WARNINGS.index(name)].number = 1
     term, error, drop = rules().judge(DT, 1, upright(quat=about_x(90.0)), np.ones(5), w)
     assert (term, drop) == ("diverged", True) and words in error
-
-
-def test_the_batch_rules_flag_exactly_the_members_the_single_rules_end():
-    rng = np.random.default_rng(0)
-    n = 200
-    normals = [(0.0, -math.sin(a), math.cos(a)) for a in rng.uniform(-0.7, 0.7, n)]
-    members = [rules(normal=normals[i], stop_on_fall=bool(rng.random() < 0.8), contact=int(rng.integers(3, 5)))
-               for i in range(n)]
-    batch = BatchFailureRules(members)
-    ids = np.arange(n)
-    periods = rng.integers(1, 50, n)
-    time = periods * DT - rng.choice([0.0, 0.0, 0.0, DT], n)
-    states = np.stack([upright(quat=about_x(float(rng.uniform(-80, 80)))) for _ in range(n)])
-    states[rng.random(n) < 0.05, NQ + 5] = math.nan
-    sens = (rng.random((n, 5)) < 0.1).astype(float)
-    warn = np.zeros((n, WARNING_INDEX.max() + 1), dtype=int)
-    hit = rng.random(n) < 0.05
-    warn[hit, WARNING_INDEX[rng.integers(0, len(WARNINGS), hit.sum())]] = 1
-    flagged = batch.flagged(ids, periods, time, states[:, :NQ], states[:, NQ:NQ + 6], sens, warn)
-    expected = []
-    for i in range(n):
-        stats = [SimpleNamespace(number=int(warn[i, j])) for j in WARNING_INDEX]
-        expected.append(members[i].judge(float(time[i]), int(periods[i]), states[i], sens[i], stats)[0] != "")
-    assert flagged == expected
-    assert 20 < sum(expected) < n - 20  # both verdicts are exercised
