@@ -39,7 +39,10 @@ def probe() -> dict:
 
     from provenance import raw_step_rate
 
-    out = {"mujoco": mujoco.__version__, "package": str(Path(hexapod_gym.__file__).parent.parent),
+    package = Path(hexapod_gym.__file__).parent.parent
+    commit = subprocess.run(["git", "-C", str(package), "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True).stdout.strip()
+    out = {"mujoco": mujoco.__version__, "package": f"{package} ({commit or 'not a git checkout'})",
            "raw_steps_per_s": raw_step_rate()}
     for label, m in (("initial", Morphology()), ("final", paper_optimum())):
         evaluate(m)  # the normalisation and warm-up

@@ -250,7 +250,8 @@ def test_the_probe_compares_two_checkouts_paired(tmp_path):
     _run("mujoco_version_probe.py", "--checkouts", str(repo), str(repo), "--repeats", "1", "--out", str(tmp_path),
          cwd=tmp_path)
     rows = [json.loads(line) for line in (tmp_path / "probe.jsonl").read_text().splitlines() if line]
-    assert len(rows) == 4 and {row["package"] for row in rows} == {str(repo)}
+    assert len(rows) == 4 and len({row["package"] for row in rows}) == 1
+    assert rows[0]["package"].startswith(f"{repo} (")
     assert all(row["env_episode_s"] > 0 for row in rows)
     report = (tmp_path / "report.md").read_text()
     assert "Two checkouts, paired" in report and "env return identical on both" in report
