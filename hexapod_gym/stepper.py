@@ -10,12 +10,13 @@ and the physics of every row one call of MuJoCo's own batching, ``mujoco.batch.B
 released).  A ``Simulation`` steps through a stepper of one row; a
 :class:`~hexapod_gym.batch.BatchSimulation` is a stepper over many.
 
-The physics of a period: all its steps but the last for every row in one call of MuJoCo's C loop, then the last
-step of each row from Python (the same ``mj_step``), so that after a period each simulation's ``data`` is what
-``mj_step`` leaves — its end state, and the positions, contacts, forces and sensors of its last step — whether it
-was stepped alone or in a batch.  A simulation with ``use_rollout`` off or with applied forces set in its ``data``
-(``qfrc_applied``/``xfrc_applied``, which a rollout clears) has all its steps of the period from Python.  The paths
-give the same bits and end a run the same way at a MuJoCo warning or error.
+The physics of a period: the steps of every row in one call of MuJoCo's C loop, each row on its own ``MjData`` in
+the batch (``persistent=True``), which is then copied into the simulation's ``data`` (``Batch.get_data``, a few µs):
+after a period each simulation's ``data`` is what ``mj_step`` leaves — its end state, and the positions, contacts,
+forces and sensors of its last step — whether it was stepped alone or in a batch.  A simulation with
+``use_rollout`` off or with applied forces set in its ``data`` (``qfrc_applied``/``xfrc_applied``, which a rollout
+clears) has its steps of the period from Python, on its own ``data``.  The paths give the same bits and end a run the
+same way at a MuJoCo warning or error.
 
 Why ``mujoco.batch`` rather than ``mujoco.rollout``: ``rollout`` steps its simulations on one ``MjData`` per
 *thread*, so a row's solver warm start (``qacc_warmstart``) at the end of a period would be overwritten by the
@@ -81,9 +82,6 @@ class PeriodStepper:
         self._ns = sims[0].substeps
         self._control = np.zeros((self.n, self._ns, first.nu))
         self._sensordata = np.zeros((self.n, self._ns, first.nsensordata))
-        # the C part of a period (all its steps but the last), contiguous as MuJoCo's batch takes them
-        self._c_control = np.zeros((self.n, self._ns - 1, first.nu))
-        self._c_fine = np.zeros((self.n, self._ns - 1, first.nsensordata))
         self.relayout(sims)
 
     def relayout(self, sims: Sequence) -> None:
@@ -121,7 +119,7 @@ class PeriodStepper:
 
     def _physics_engine(self, sims: Sequence) -> mj_batch.Batch:
         if self._engine is None:
-            self._engine = mj_batch.Batch(sims[0].model, self.n, nthread=self.threads)
+            self._engine = mj_batch.Batch(sims[0].model, self.n, nthread=self.threads, persistent=True)
             self._engine.set_models([s.model for s in sims])
             self._warning_number = self._engine.warning[:, :, 1]  # (rows, warnings): the counters' "number"
         return self._engine
@@ -171,43 +169,34 @@ class PeriodStepper:
         self._last[sel] = control[:, -1]
         fine = self._sensordata[:j]
         failed: dict[int, str] = {}
-        # the physics: every step but the last of the C rows in one MuJoCo call, then each row's remaining steps
-        # from Python (the C rows' last one, the Python rows' all), so that each row's data is what mj_step leaves
-        # after the period (derived quantities included: positions, contacts, forces), read between periods
+        # the physics: the C rows in one MuJoCo call, each on its own persistent MjData, which is then copied into
+        # the simulation's data (what mj_step leaves: the end state, and the positions, contacts, forces and
+        # sensors of the last step, read between periods); the Python rows' steps from Python, on their data
         stopped: dict[int, list[int]] = {}  # the C rows whose MuJoCo loop stopped at a warning: their counts
-        nc = self._ns - 1
-        if jc and nc:
+        if jc:
             c_ids = ids[:jc]
             c_rows = slice(None) if jc == n else c_ids  # all rows (the common case): views, not gathers
             self._warning_number[c_rows] = 0  # each period's warnings, as rollout counts them
-            c_fine = self._c_fine[:jc]
-            np.copyto(self._c_control[:jc], control[:jc, :nc])
             try:
-                engine.rollout(nc, self._c_control[:jc], record=("sensordata",), ids=None if jc == n else c_ids,
-                               out={"sensordata": c_fine})
+                engine.rollout(self._ns, control[:jc], record=("sensordata",), ids=None if jc == n else c_ids,
+                               out={"sensordata": fine[:jc]})
             except mj_batch.SimulationError as exc:  # those rows kept their state; the others ran to the end
                 failed = {int(i): engine.error(int(i)) for i in exc.ids}
-            fine[:jc, :nc] = c_fine
             if self._warning_number[c_rows].any():
                 counts = self._warning_number[c_ids][:, WARNING_INDEX]
                 for row in np.flatnonzero(counts.any(axis=1)).tolist():
                     stopped[order[row]] = counts[row].tolist()
-        set_state = mujoco.mj_setState
-        for row, i in enumerate(order):
-            if i in failed:
-                continue
-            s = sims[i]
-            first = 0
-            if row < jc and nc:
-                set_state(s.model, s.data, state[i], _INTEGRATION)
-                if i in stopped:  # MuJoCo's loop stopped at a warning: the period ends here
-                    continue
-                first = nc
-            message = _python_physics(s, control[row, first:], fine[row, first:])
+            copy_data = engine.get_data
+            for i in in_c:
+                if i not in failed:
+                    copy_data(i, sims[i].data)
+        for row in range(jc, j):
+            i = order[row]
+            message = _python_physics(sims[i], control[row], fine[row])
             if message:
                 failed[i] = message
-                continue
-            get_state(s.model, s.data, state[i], _INTEGRATION)
+            else:
+                get_state(sims[i].model, sims[i].data, state[i], _INTEGRATION)
         # the battery: U₀ − R·(mean battery current of the period), clamped to [0, U₀]
         if self._linear:
             i_fine = em.linear_step_current(fine[:, :, self._force_cols], self._kt[sel, None], out=self._i_buf[:j],

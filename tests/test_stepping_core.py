@@ -53,8 +53,7 @@ def test_the_stepping_modules_read_no_other_objects_private_members():
 
 
 def test_a_simulation_steps_as_one_row_of_the_batched_physics(monkeypatch):
-    """Each period of a single simulation is one call of ``mujoco.batch``'s rollout over one simulation (all the
-    period's steps but the last, which runs from Python so that ``data`` is what ``mj_step`` leaves)."""
+    """Each period of a single simulation is one call of ``mujoco.batch``'s rollout over one simulation."""
     real, seen = mj_batch.Batch.rollout, []
 
     def counting(self, nstep, *a, **kw):
@@ -65,7 +64,7 @@ def test_a_simulation_steps_as_one_row_of_the_batched_physics(monkeypatch):
     sim = Simulation(None, Scenario(), measured_cycles=1)
     for _ in range(7):
         sim.advance()
-    assert seen == [(1, sim.substeps - 1)] * 7
+    assert seen == [(1, sim.substeps)] * 7
 
 
 def test_a_simulation_and_a_batch_of_it_leave_the_same_data_after_each_period():
