@@ -19,12 +19,13 @@ import traceback
 import warnings
 from pathlib import Path
 
+from optimizers.base import MAX_SEED
 from optimizers.store import RunStore
 
 from .._validate import INTEGER_LITERAL, parse_real
 from ..fidelity import FIDELITIES
 from ..morphology import PAPER_FINAL_COLUMN
-from .config import DEFAULT_BUDGET, DEFAULT_EXECUTOR, DEFAULT_POPULATION, MAX_POPULATION, SEED_MAX as _SEED_MAX
+from .config import DEFAULT_BUDGET, DEFAULT_EXECUTOR, DEFAULT_POPULATION, MAX_POPULATION
 
 __all__ = ["main", "build_parser", "UserError"]
 
@@ -410,7 +411,7 @@ def _add_run_args(p: argparse.ArgumentParser, *, budget: str, population: str, o
                         "of a running scheduler; may be "
                         "changed on --resume (e.g. when the Dask scheduler is gone): where the evaluations run does "
                         "not change any result")
-    p.add_argument("--seed", type=_int_in(0, _SEED_MAX), help="random seed (default 0)")
+    p.add_argument("--seed", type=_int_in(0, MAX_SEED), help="random seed (default 0)")
     p.add_argument("--out", metavar="RUN_DIR", help=f"run directory (default: runs/<time>-{out}-seed<seed>)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an interrupted run from its directory (its "
                    "config.json and store.sqlite); only --executor and --workers may be given with it, and --budget "

@@ -14,7 +14,7 @@ from ..fidelity import fidelity_level
 from ..fitness import MAX_MEASURED_CYCLES
 
 __all__ = ["RunConfig", "ParetoConfig", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_EXECUTOR", "PAPER_POPULATION",
-           "PAPER_GENERATIONS", "SEED_MAX", "MAX_POPULATION"]
+           "PAPER_GENERATIONS", "MAX_POPULATION"]
 
 #: Default budget of ``optimize``: 30 generations of the default population (``benchmarks/reference/main-job/``
 #: holds a run of it, with its wall time).
@@ -30,9 +30,6 @@ PAPER_POPULATION, PAPER_GENERATIONS = 80, 30
 #: The largest population a run takes: 1000 × the paper's largest swarm (120, Table 7), whose arrays
 #: (population × 19 parameters × 8 bytes) stay near 20 MB; 10⁸ would ask NumPy for 15 GB per array.
 MAX_POPULATION = 120_000
-
-#: The largest seed (the optimisers' bound, ``optimizers.base.MAX_SEED``).
-SEED_MAX = MAX_SEED
 
 
 def _words(name: str, value, what: str, example: str) -> tuple[str, ...]:
@@ -103,7 +100,7 @@ class RunConfig:
             if value is not None and not (isinstance(value, str) and value):
                 raise ValueError(f"RunConfig.{name} must be a non-empty string or None, got {value!r}")
         for name, lo, hi in (("budget", 1, None), ("population", 2, MAX_POPULATION), ("workers", 1, None),
-                             ("seed", 0, SEED_MAX), ("measured_cycles", 1, MAX_MEASURED_CYCLES)):
+                             ("seed", 0, MAX_SEED), ("measured_cycles", 1, MAX_MEASURED_CYCLES)):
             value = getattr(self, name)
             if value is None:
                 continue
