@@ -77,9 +77,19 @@ def parse_integer(name: str, text: str, low: int | None = None, high: int | None
 
 
 def parse_real(name: str, text: str, low: float | None = None, high: float | None = None, **kwargs) -> float:
-    """An ASCII decimal literal (``-0.5``, ``3``, ``1e-3``; no ``inf``/``nan``) as a ``float``, else a
-    ``ValueError``; ``low``/``high``/``kwargs`` as :func:`real`."""
-    if not (isinstance(text, str) and REAL_LITERAL.fullmatch(text)):
-        raise ValueError(f"{name} must be a decimal number written in ASCII digits (e.g. 0.12, -3, 1e-3), "
-                         f"got {text!r}")
-    return real(name, float(text), low, high, **kwargs)
+    """An ASCII decimal literal (``-0.5``, ``3``, ``1e-3``; no ``inf``/``nan``) as a finite ``float``, else a
+    ``ValueError`` naming ``name``; ``low``/``high``/``kwargs`` as :func:`real`.  The one rule for numbers written
+    as text (the command line, study and scenario files, quantities with units, best-known files): stricter than
+    ``float()``, which also takes "1_0" (= 10), surrounding spaces, "infinity", "nan" and other scripts' digits."""
+    if not isinstance(text, str):
+        raise ValueError(f"{name}: must be a number written as text, got {type(text).__name__} {text!r:.60}")
+    if text.strip().lower().lstrip("+-") in ("nan", "inf", "infinity"):
+        raise ValueError(f"{name}: {text!r} is not finite")
+    if not REAL_LITERAL.fullmatch(text):
+        raise ValueError(f"{name}: {text!r} is not a number (write a decimal such as 0.1 or 1e-3)")
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"{name}: {text!r} is not finite (the largest float is about 1.8e308)")
+    if low is None and high is None and not kwargs:
+        return value
+    return real(name, value, low, high, **kwargs)

@@ -2,32 +2,16 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
-from ._validate import REAL_LITERAL
+from ._validate import parse_real
 from .morphology import Morphology, paper_optimum
 from .units import UNITS, load_json, load_yaml, read_quantity
 
-__all__ = ["load_morphology_file", "parse_assignments", "parse_number", "resolve_morphology", "search_box_notes"]
+__all__ = ["load_morphology_file", "parse_assignments", "resolve_morphology", "search_box_notes"]
 
-#: A decimal number as written on a command line (ASCII digits).  Stricter than ``float()``, which also takes
-#: "1_0" (= 10), surrounding spaces, "infinity", "nan" and other scripts' digits ("١", "１").
-_NUMBER = REAL_LITERAL
 #: The file formats a morphology can be read from (by suffix; no suffix: JSON).
 _FORMATS = {".json": "JSON", ".yaml": "YAML", ".yml": "YAML", "": "JSON"}
-
-
-def parse_number(text: str, what: str) -> float:
-    """``text`` as a finite decimal number, or a ``ValueError`` naming ``what``."""
-    if text.strip().lower().lstrip("+-") in ("nan", "inf", "infinity"):
-        raise ValueError(f"{what}: {text!r} is not finite")
-    if not _NUMBER.fullmatch(text):
-        raise ValueError(f"{what}: {text!r} is not a number (write a decimal such as 0.1 or 1e-3)")
-    value = float(text)
-    if not math.isfinite(value):
-        raise ValueError(f"{what}: {text!r} is not finite (the largest float is about 1.8e308)")
-    return value
 
 
 def load_morphology_file(path) -> Morphology:
@@ -85,7 +69,7 @@ def parse_assignments(items) -> dict[str, float]:
         if "=" not in item:
             raise ValueError(f"--set expects name=value, got {item!r}")
         name, _, raw = item.partition("=")
-        out[name.strip()] = parse_number(raw, f"--set {name.strip()}")
+        out[name.strip()] = parse_real(f"--set {name.strip()}", raw)
     return out
 
 

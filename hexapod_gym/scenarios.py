@@ -9,8 +9,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from numbers import Real
 
+from ._validate import parse_real
 from .constants import DEFAULT_CONSTANTS
-from .morphology_io import parse_number
 from .scenario import Scenario
 
 __all__ = ["NamedScenario", "CATALOGUE", "GENERIC_ID", "FIXED_BY_ID", "PAPER_SET", "VALIDATION_GRID",
@@ -184,7 +184,7 @@ def scenario_set(specs) -> tuple[WeightedScenario, ...]:
                 values[k] = v
                 continue
             try:
-                values[k] = parse_number(v, k)
+                values[k] = parse_real(k, v)
             except ValueError:
                 raise ValueError(f"custom scenario {spec!r}: {k} must be a finite decimal number, got {v!r}") from None
         weight = values.pop("weight", 1.0)

@@ -36,7 +36,7 @@ SI unit (dimension)         accepted
 ==========================  ================================================================================
 
 A field without a dimension (a ratio, a count) takes a bare number only.  Numbers follow the command line's
-rule (:func:`hexapod_gym.morphology_io.parse_number`): decimal literals, finite; a bool is not a number.
+rule (:func:`hexapod_gym._validate.parse_real`): decimal literals, finite; a bool is not a number.
 
 Duplicate keys: :func:`load_json` and :func:`load_yaml` refuse a mapping that names a key twice (JSON's
 ``object_pairs_hook``; YAML: a ``SafeLoader`` whose mapping constructor checks), where the standard parsers
@@ -51,6 +51,8 @@ import numbers
 import re
 
 import yaml
+
+from ._validate import parse_real
 
 __all__ = ["UNITS", "SI_UNITS", "read_quantity", "unit_factor", "accepted_units", "load_json", "load_yaml",
            "DuplicateKeyError"]
@@ -113,12 +115,10 @@ _QUANTITY = re.compile(r"\s*([+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0
 
 
 def _number(value, key: str) -> float:
-    from .morphology_io import parse_number  # the command line's rule for numbers (one copy of it)
-
     if isinstance(value, bool) or not isinstance(value, (numbers.Real, str)):
         raise ValueError(f"{key}: must be a number, got {type(value).__name__} {value!r}")
     if isinstance(value, str):
-        return parse_number(value.strip(), key)
+        return parse_real(key, value.strip())
     try:
         v = float(value)
     except OverflowError:

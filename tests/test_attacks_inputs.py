@@ -53,8 +53,11 @@ def test_the_command_line_reads_ascii_decimal_literals_only(argv, words, capsys)
 
 def test_the_parsers_take_ascii_literals_and_nothing_else():
     assert parse_integer("n", "-12") == -12 and parse_real("v", "1e-3") == 0.001 and parse_real("v", ".5") == 0.5
-    for text in ("١", "１", "1_0", " 1", "1 ", "+", "", "0x10", "inf", "nan", "1e", "٠.١", "½"):
-        with pytest.raises(ValueError, match="ASCII"):
+    for text in ("١", "１", "1_0", " 1", "1 ", "+", "", "0x10", "1e", "٠.١", "½"):
+        with pytest.raises(ValueError, match="v: .* is not a number"):
+            parse_real("v", text)
+    for text in ("inf", "-Infinity", "nan", "1e999"):
+        with pytest.raises(ValueError, match="v: .* is not finite"):
             parse_real("v", text)
     for text in ("١٢", "1_0", "1.0", "1e3", " 3"):
         with pytest.raises(ValueError, match="ASCII"):

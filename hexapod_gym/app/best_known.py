@@ -28,10 +28,10 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._validate import parse_real
 from ..fitness import MAX_MEASURED_CYCLES, EvaluationSettings
 from ..instances import instance
 from ..morphology import PARAMETER_NAMES
-from ..morphology_io import parse_number
 from .problem import HexapodProblem
 
 __all__ = ["COLUMNS", "Claim", "Verdict", "read_claims", "write_claims", "verify", "fidelity_settings"]
@@ -117,7 +117,7 @@ def read_claims(path) -> list[tuple[int, Claim]]:
             values = {}
             for name in ("fitness", *PARAMETER_NAMES):
                 try:
-                    values[name] = parse_number(row[name], name)
+                    values[name] = parse_real(name, row[name])
                 except ValueError:
                     raise ValueError(f"{where}: column {name} must be a finite decimal number, got {row[name]!r}") \
                         from None
