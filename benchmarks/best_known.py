@@ -27,7 +27,7 @@ def main_job_claim() -> Claim:
     how = (f"{summary['optimizer']} (inner {inner}, population {popsize}), seed {summary['seed']}: "
            f"benchmarks/reference/main-job")
     v = summary["versions"]
-    return Claim("full19-eq13", "default", int(summary["n_evaluations"]), float(summary["best_fitness"]), how,
+    return Claim("full19-eq13", "converged", int(summary["n_evaluations"]), float(summary["best_fitness"]), how,
                  f"hexapod-gym {v['hexapod-gym']}; mujoco {v['mujoco']}",
                  {n: float(p["value"]) for n, p in summary["best_parameters"].items()})
 
@@ -45,7 +45,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=REFERENCE / "best_known.csv")
     args = ap.parse_args()
-    claims = [main_job_claim(), baseline("full19-eq13", "default"), baseline("pair-flat", "measured_cycles=1")]
+    claims = [main_job_claim(), baseline("full19-eq13", "converged"), baseline("pair-flat", "measured_cycles=1")]
     write_claims(args.out, claims)
     print(f"written: {args.out}")
 

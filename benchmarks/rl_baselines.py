@@ -35,9 +35,6 @@ OUT = HERE / "reference" / "rl"
 SCENARIOS = {"flat": "Szabadka3-Flat-v0", "uphill30": "Szabadka3-Uphill30-v0"}
 ALGOS = ("ppo", "sac")
 ENV_KWARGS = dict(measured_cycles=1, action_scale=0.05, trace_in_info=False)
-#: undiscounted: the rewards of an episode of fixed length telescope to −fitness, and a discount would let a policy
-#: trade the running estimate's early terms against its late ones, which the fitness does not
-GAMMA = 1.0
 MORPH_CURVE_BODIES = 4  # the morphology-conditioned run's curve: the mean return over the first train bodies
 
 
@@ -82,17 +79,11 @@ def episode_return(model, env, options=None) -> float:
 def make_model(algo: str, env, seed: int, quick: bool):
     from stable_baselines3 import PPO, SAC
 
-    # gSDE (Raffin et al. 2021): exploration noise held over the episode instead of drawn every 10 ms step; white
-    # noise on the joint targets at 100 Hz is a vibration the motors pay for (energy, torque spread, saturation),
-    # and it alone scores worse than the built-in gait
-    explore = dict(use_sde=True, sde_sample_freq=-1)
-    if algo == "ppo":  # gae_lambda 1: Monte Carlo advantages (the running-fitness reward defeats a critic's bootstrap)
-        return PPO("MlpPolicy", env, n_steps=128 if quick else 1024, batch_size=64, learning_rate=1e-4, gamma=GAMMA,
-                   gae_lambda=1.0, policy_kwargs={"log_std_init": -3.0}, seed=seed, device="cpu", verbose=0,
-                   **explore)
-    return SAC("MlpPolicy", env, learning_starts=50 if quick else 490, batch_size=128, buffer_size=200_000,
-               gamma=GAMMA, policy_kwargs={"net_arch": [64, 64], "log_std_init": -3.0}, seed=seed, device="cpu",
-               verbose=0, **explore)
+    from hexapod_gym.envs.baselines import ppo_kwargs, sac_kwargs
+
+    if algo == "ppo":
+        return PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **ppo_kwargs(quick))
+    return SAC("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **sac_kwargs(quick))
 
 
 def train(algo: str, env_id: str, seed: int, steps: int, eval_every: int, quick: bool, *, env_extra=None,

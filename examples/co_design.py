@@ -30,6 +30,7 @@ import gymnasium as gym
 import numpy as np
 
 import hexapod_gym
+from hexapod_gym.envs.baselines import ppo_kwargs
 from hexapod_gym.morphology import PARAMETER_NAMES, Morphology
 
 ENV_ID = "Szabadka3-Flat-v0"
@@ -131,11 +132,9 @@ def main(argv=None) -> dict:
     import pandas as pd
 
     torch.set_num_threads(1)
-    # the settings of benchmarks/rl_baselines.py's PPO (its comments say why): undiscounted, Monte Carlo advantages,
-    # exploration held over the episode (gSDE)
-    base = PPO("MlpPolicy", make_env(Morphology()), n_steps=128 if args.quick else 1024, batch_size=64,
-               learning_rate=1e-4, gamma=1.0, gae_lambda=1.0, use_sde=True, sde_sample_freq=-1,
-               policy_kwargs={"log_std_init": -3.0}, seed=args.seed, device="cpu", verbose=0)
+    # the baselines' PPO (hexapod_gym.envs.baselines says why): undiscounted, Monte Carlo advantages, exploration
+    # held over the episode (gSDE)
+    base = PPO("MlpPolicy", make_env(Morphology()), seed=args.seed, device="cpu", verbose=0, **ppo_kwargs(args.quick))
     base.learn(total_timesteps=args.base_steps)
     buf = io.BytesIO()
     base.save(buf)

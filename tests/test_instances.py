@@ -98,11 +98,25 @@ def test_verify_refutes_a_design_off_the_instance(tmp_path):
     assert not verdict.confirmed and "body_height not at the initial structure's value" in verdict.reason
 
 
+def test_a_claim_at_a_named_fidelity_level_is_evaluated_at_that_level(tmp_path):
+    design = Morphology(body_height=0.095, foot_damping=310.0).to_dict()
+    problem = HexapodProblem.from_instance("full19-eq13", fidelity="medium")
+    fitness = problem.evaluate([design[n] for n in problem.space.names]).fitness
+    path = tmp_path / "claims.csv"
+    write_claims(path, [Claim("full19-eq13", "medium", 0, fitness, "test", "test", design)])
+    (verdict,) = verify(path)
+    assert verdict.confirmed and verdict.fitness.hex() == fitness.hex()
+    # a level fixes its scenario set: on an instance of another set it is refused, not evaluated elsewhere
+    write_claims(path, [Claim("pair-flat", "medium", 0, fitness, "test", "test", Morphology().to_dict())])
+    with pytest.raises(ValueError, match="fidelity 'medium' sets the scenarios"):
+        verify(path)
+
+
 def test_malformed_claims_are_one_line_errors(tmp_path, capsys):
     path = _baseline(tmp_path)
     text = path.read_text().replace("measured_cycles=1", "cycles=1")
     path.write_text(text)
-    with pytest.raises(ValueError, match=r"claims.csv:2: fidelity 'cycles=1' is unknown; valid: default"):
+    with pytest.raises(ValueError, match=r"claims.csv:2: fidelity .cycles=1. is unknown; valid: converged, medium"):
         read_claims(path)
     assert main(["verify", str(path)]) == 2
     err = capsys.readouterr().err

@@ -4,8 +4,10 @@ A best-known file is a CSV, one row per claim, with the columns :data:`COLUMNS`:
 
 ==================  ==========================================================================================
 ``instance``        the instance id (:mod:`hexapod_gym.instances`)
-``fidelity``        the evaluation settings: ``default`` (the paper's protocol, three measured cycles) or
-                    ``measured_cycles=N``
+``fidelity``        how the design is evaluated: a named fidelity level (``converged``, the paper's protocol;
+                    ``medium``; ``low``: :data:`hexapod_gym.fidelity.FIDELITIES`, on the instance's scenario set,
+                    which must be the level's), or ``measured_cycles=N`` (the converged level's integrator and
+                    step with N measured cycles, on the instance's own scenarios)
 ``budget``          evaluations the search spent to find the design (0: no search, a baseline)
 ``fitness``         the claimed fitness, written exactly (Python's ``repr`` of the float: it reads back to the
                     same bits)
@@ -29,26 +31,33 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .._validate import parse_real
+from ..fidelity import FIDELITIES
 from ..fitness import MAX_MEASURED_CYCLES, EvaluationSettings
 from ..instances import instance
 from ..morphology import PARAMETER_NAMES
 from .problem import HexapodProblem
 
-__all__ = ["COLUMNS", "Claim", "Verdict", "read_claims", "write_claims", "verify", "fidelity_settings"]
+__all__ = ["COLUMNS", "Claim", "Verdict", "read_claims", "write_claims", "verify", "claim_problem"]
 
 #: The columns of a best-known file, in order (module docstring).
 COLUMNS: tuple[str, ...] = ("instance", "fidelity", "budget", "fitness", "how_found", "versions", *PARAMETER_NAMES)
 
 
-def fidelity_settings(fidelity: str) -> EvaluationSettings:
-    """The evaluation settings a ``fidelity`` word names: ``default`` or ``measured_cycles=N`` (1 … 100)."""
-    if fidelity == "default":
-        return EvaluationSettings()
+def _fidelity_arguments(fidelity: str) -> dict:
+    """``HexapodProblem.from_instance``'s arguments for a claim's ``fidelity``: a level name of
+    :data:`~hexapod_gym.fidelity.FIDELITIES` or ``measured_cycles=N`` (1 … 100); anything else is a ``ValueError``."""
+    if fidelity in FIDELITIES:
+        return {"fidelity": fidelity}
     key, _, value = fidelity.partition("=")
     if key == "measured_cycles" and value.isascii() and value.isdigit() and 1 <= int(value) <= MAX_MEASURED_CYCLES:
-        return EvaluationSettings(measured_cycles=int(value))
-    raise ValueError(f"fidelity {fidelity!r} is unknown; valid: default, measured_cycles=N with N in "
-                     f"[1, {MAX_MEASURED_CYCLES}]")
+        return {"settings": EvaluationSettings(measured_cycles=int(value))}
+    raise ValueError(f"fidelity {fidelity!r} is unknown; valid: {', '.join(FIDELITIES)} (the named levels), "
+                     f"measured_cycles=N with N in [1, {MAX_MEASURED_CYCLES}]")
+
+
+def claim_problem(instance_id: str, fidelity: str) -> HexapodProblem:
+    """The problem a claim is evaluated on: instance ``instance_id`` at ``fidelity`` (module docstring)."""
+    return HexapodProblem.from_instance(instance_id, **_fidelity_arguments(fidelity))
 
 
 @dataclass(frozen=True)
@@ -108,7 +117,7 @@ def read_claims(path) -> list[tuple[int, Claim]]:
                 raise ValueError(f"{where}: column instance is empty")
             try:
                 instance(row["instance"])
-                fidelity_settings(row["fidelity"])
+                _fidelity_arguments(row["fidelity"])
             except ValueError as exc:
                 raise ValueError(f"{where}: {exc}") from None
             budget = row["budget"]
@@ -142,7 +151,7 @@ def write_claims(path, claims) -> None:
 def evaluate_claim(claim: Claim) -> tuple[float, str]:
     """``(fitness, reason)``: the claim's design evaluated on its instance at its fidelity; ``reason`` is not
     empty when the design is not a point of the instance (a fixed parameter off its value)."""
-    problem = HexapodProblem.from_instance(claim.instance, fidelity_settings(claim.fidelity))
+    problem = claim_problem(claim.instance, claim.fidelity)
     off = [n for n, v in problem.fixed.items() if claim.design[n] != v]
     if off:
         return math.nan, (f"{', '.join(off)} not at the initial structure's value, which instance {claim.instance} "
