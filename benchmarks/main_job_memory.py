@@ -10,7 +10,9 @@ Writes to ``--out``:
 - ``runs.csv``: one row per run: executor, wall time, peak / median / first- and last-quarter median of the
   summed resident memory, best fitness, the SHA-256 of the history without its two time columns;
 - ``samples.csv``: the memory samples of every run, one every 10 s (run, t_s, rss_mb);
-- ``report.md``: the table, and whether all the runs gave the same history.
+- ``report.md``: the table, whether all the runs gave the same history, and whether it is the reference history
+  (``--reference``, the shipped main job's) on the columns both have: a history recorded before a column existed
+  (the physics steps, the constraint values) is compared on the others, and the report names the new columns.
 
 Memory is in MB of 10⁶ bytes (``batch_probes``' VmHWM figures, ``speed_batch.csv``'s, are in MiB).
 
@@ -68,7 +70,7 @@ def _rss_mb(pid: int) -> float:
     return 0.0
 
 
-def run_one(executor: str, budget: int, out: Path, quick: bool) -> tuple[dict, list[tuple[float, float]]]:
+def run_one(executor: str, budget: int, out: Path, quick: bool) -> tuple[dict, list[tuple[float, float]], pd.DataFrame]:
     cmd = [sys.executable, "-m", "hexapod_gym", "optimize", "--budget", str(budget), "--no-figures", "--quiet",
            "--executor", executor, "--out", str(out)]
     if quick:
@@ -93,12 +95,15 @@ def run_one(executor: str, budget: int, out: Path, quick: bool) -> tuple[dict, l
                last_quarter_median_mb=statistics.median(rss[-quarter:]),
                best_fitness=float(history.fitness.min()),
                history_sha256=history_digest(history))
-    return row, samples
+    return row, samples, history
 
 
-def history_digest(history: pd.DataFrame) -> str:
-    """SHA-256 of a history without its time columns, every float to 17 digits."""
-    bare = history.drop(columns=list(TIMING_COLUMNS)).to_csv(index=False, float_format="%.17g")
+def history_digest(history: pd.DataFrame, columns=None) -> str:
+    """SHA-256 of a history without its time columns (of only ``columns``, if given), every float to 17 digits."""
+    bare = history.drop(columns=list(TIMING_COLUMNS))
+    if columns is not None:
+        bare = bare[[c for c in bare.columns if c in columns]]
+    bare = bare.to_csv(index=False, float_format="%.17g")
     return hashlib.sha256(bare.encode()).hexdigest()
 
 
@@ -161,6 +166,8 @@ def main(argv=None) -> int:
                          "for the default budget; 'none': no comparison)")
     ap.add_argument("--quick", action="store_true", help="budget 12, flat ground, 1 measured cycle")
     ap.add_argument("--paired", type=Path, metavar="HISTORY", help="time generations of this history instead")
+    ap.add_argument("--report-from", type=Path, metavar="DIR", help="re-make report.md from DIR's runs.csv (the "
+                    "histories compared by their recorded SHA-256, so against a reference with the same columns)")
     ap.add_argument("--generations", default="5,15,28,29", help="with --paired: 0-based generations (default "
                     "5,15,28,29: one of the pilot, of step 1 and the last two of step 2 of the main job)")
     args = ap.parse_args(argv)
@@ -171,14 +178,19 @@ def main(argv=None) -> int:
     if not Path("/proc/self/status").exists():
         ap.error("needs Linux's /proc")
     budget = 12 if args.quick else args.budget
+    if args.report_from is not None:
+        table = pd.read_csv(args.report_from / "runs.csv")
+        args.out.mkdir(parents=True, exist_ok=True)
+        return report(table, None, int(table.budget.iloc[0]), args)
     order = []
     for r in range(args.repeats):
         order += args.executors if r % 2 == 0 else args.executors[::-1]
     args.out.mkdir(parents=True, exist_ok=True)
-    rows, samples = [], []
+    rows, samples, first = [], [], None
     with tempfile.TemporaryDirectory() as tmp:
         for i, executor in enumerate(order):
-            row, trace = run_one(executor, budget, Path(tmp) / f"run{i}", args.quick)
+            row, trace, history = run_one(executor, budget, Path(tmp) / f"run{i}", args.quick)
+            first = history if first is None else first
             rows.append(dict(run=i, **row))
             next_t = 0.0
             for t, rss in trace:
@@ -190,15 +202,34 @@ def main(argv=None) -> int:
     table = pd.DataFrame(rows)
     table.to_csv(args.out / "runs.csv", index=False)
     pd.DataFrame(samples).to_csv(args.out / "samples.csv", index=False)
+    return report(table, first, budget, args)
+
+
+def report(table: pd.DataFrame, first: pd.DataFrame | None, budget: int, args) -> int:
+    """Write report.md (module docstring); ``first``: the first run's history (``None``: compare the recorded
+    SHA-256 with the reference's whole history)."""
     same = table.history_sha256.nunique() == 1
-    compare = None
+    compare, new_columns = None, []
     if str(args.reference) != "none" and not args.quick and args.reference.exists() and (
             args.reference != REFERENCE or budget == 1200):
-        compare = bool(history_digest(pd.read_csv(args.reference)) == table.history_sha256.iloc[0])
+        reference = pd.read_csv(args.reference)
+        if first is None:
+            compare = history_digest(reference) == table.history_sha256.iloc[0]
+        else:
+            new_columns = [c for c in first.columns if c not in reference.columns]
+            shared = [c for c in first.columns if c in reference.columns]
+            compare = bool(history_digest(reference, shared) == history_digest(first, shared)
+                           and len(reference) == len(first))
     shown = table.drop(columns=["history_sha256"]).round(1)
     import mujoco
 
-    lines = [f"# The main job on each executor ({budget} evaluations)", "",
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from provenance import header
+
+    made = ([] if first is not None else
+            ["- the runs: `python benchmarks/main_job_memory.py --out DIR` (their `runs.csv`), this report re-made "
+             "from them", ""])
+    lines = [f"# The main job on each executor ({budget} evaluations)", "", header(), *made, "",
              f"Resident memory: the summed VmRSS of the run's process tree, every {SAMPLE_S} s.  MuJoCo "
              f"{mujoco.__version__}, Python {sys.version.split()[0]}.", "", shown.to_markdown(index=False), "",
              f"All runs gave the same history (without its time columns): {'yes' if same else 'NO'} "
@@ -207,7 +238,9 @@ def main(argv=None) -> int:
         root = Path(__file__).resolve().parents[1]
         shown_path = args.reference.resolve()
         shown_path = shown_path.relative_to(root) if shown_path.is_relative_to(root) else shown_path
-        lines.append(f"The same as `{shown_path}`: {'yes' if compare else 'NO'}.")
+        lines.append(f"The same as `{shown_path}` on the columns both have: {'yes' if compare else 'NO'}"
+                     + (f" (the reference has no {', '.join(f'`{c}`' for c in new_columns)}: recorded before they "
+                        "existed)." if new_columns else "."))
     (args.out / "report.md").write_text("\n".join(lines) + "\n")
     print((args.out / "report.md").read_text())
     return 0 if same and compare is not False else 1

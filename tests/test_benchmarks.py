@@ -76,6 +76,10 @@ def test_main_job_memory_quick_measures_each_executor_and_compares_their_histori
     table = pd.read_csv(tmp_path / "p" / "paired.csv")
     assert list(table.executor) == ["batched", "processes", "processes", "batched"]
     assert table.same_fitness_as_history.all() and (table.seconds > 0).all() and "median batched/processes" in text
+    # the report re-made from the runs, against the same problem's history run serially: the same history
+    text = _run("main_job_memory.py", "--report-from", str(tmp_path / "m"), "--reference",
+                str(tmp_path / "run" / "history.csv"), "--out", str(tmp_path / "r"), cwd=tmp_path)
+    assert "on the columns both have: yes" in text and "this report re-made from them" in text
 
 
 def test_optimizer_comparison_and_paper_reproduction_quick(tmp_path):
