@@ -15,9 +15,9 @@ benchmark continues where it stopped.  Outputs (in ``--out``):
   matrix, the table of final fitness (median, IQR) and, for two-step against PSO, the spread of the best
   parameters across seeds (paper §5.3's claim).
 
-Constrained optimisers (:data:`CONSTRAINED_OPTIMIZERS`, not in the default list: ``--optimizers … cga``) are told
-the premises as constraint values (``HexapodProblem.constraint_names``) and rank feasible designs first;
-``runs.csv``'s ``feasible`` column says for every evaluation of every run whether it held them all.
+Constrained optimisers (:data:`CONSTRAINED_OPTIMIZERS`, run by default beside the others) are told the premises as
+constraint values (``HexapodProblem.constraint_names``) and rank feasible designs first; ``runs.csv``'s
+``feasible`` column says for every evaluation of every run whether it held them all.
 
 ``python benchmarks/optimizer_comparison.py`` (full: budget 600, 5 seeds, 2 workers per run) or
 ``--quick`` (a tiny smoke run on one scenario with one measured cycle).
@@ -44,11 +44,10 @@ from hexapod_gym.plots import pyplot
 from optimizers import minimize
 
 RESULTS = Path(__file__).parent / "results" / "optimizer_comparison"
-DEFAULT_OPTIMIZERS = ("pso", "cmaes", "ga", "two-step", "random", "ng:NGOpt", "ng:DE", "optuna:TPESampler",
-                      "optuna:CmaEsSampler")
-#: Optimisers that read the problem's constraints (``--optimizers`` takes them besides the defaults): pymoo's GA
-#: with the premises as ``G``.
+#: Optimisers that read the problem's constraints: pymoo's GA with the premises as ``G``.
 CONSTRAINED_OPTIMIZERS = ("cga",)
+DEFAULT_OPTIMIZERS = ("pso", "cmaes", "ga", "two-step", "random", "ng:NGOpt", "ng:DE", "optuna:TPESampler",
+                      "optuna:CmaEsSampler") + CONSTRAINED_OPTIMIZERS
 
 
 def options_for(name: str, popsize: int) -> dict:
@@ -99,6 +98,9 @@ def final_table(runs: pd.DataFrame) -> pd.DataFrame:
     table = pd.DataFrame({"median": g.median(), "q25": g.quantile(0.25), "q75": g.quantile(0.75),
                           "best": g.min(), "worst": g.max(), "runs": g.size()})
     table["IQR"] = table.q75 - table.q25
+    # share of the runs whose best design holds every premise (the constraint values all <= 0)
+    best_rows = runs.loc[runs.groupby(["optimizer", "seed"])["fitness"].idxmin()]
+    table["best feasible"] = best_rows.groupby("optimizer")["feasible"].mean()
     return table.sort_values("median")
 
 
@@ -252,12 +254,16 @@ def report(runs: pd.DataFrame, out: Path, budget: int, config: dict) -> str:
     lines = [
         "# Optimiser comparison on the Szabad(ka)-III 3-scenario problem",
         "",
+        config["provenance"],
         f"Problem: {config['problem']}. Budget {budget} evaluations per run, seeds {config['seeds']}, "
-        f"{config['workers']} worker(s) per run. Command: `{config['command']}`.",
+        f"{config['workers']} worker(s) per run.",
         "",
         f"## Final best fitness (lower is better; the initial structure scores {initial:g})",
         "",
         fin.to_markdown(floatfmt=".4f"),
+        "",
+        "`best feasible`: the share of the runs whose best design holds every premise (no fall, no IK clamp, "
+        "the drives follow the trajectory, enough progress).",
         "",
         "## Fixed-budget curves",
         "",
@@ -287,7 +293,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--optimizers", nargs="+", default=list(DEFAULT_OPTIMIZERS), metavar="NAME",
                     help="registered optimisers to compare (default: " + " ".join(DEFAULT_OPTIMIZERS)
-                         + "; constrained: " + " ".join(CONSTRAINED_OPTIMIZERS) + ")")
+                         + "; of them told the constraints: " + " ".join(CONSTRAINED_OPTIMIZERS) + ")")
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--budget", type=int, default=600)
     ap.add_argument("--popsize", type=int, default=20)
@@ -316,9 +322,13 @@ def main(argv=None):
     last = runs.groupby(["optimizer", "seed"]).best_so_far.last().reset_index()
     last.to_csv(args.out / "final.csv", index=False)
     write_iohprofiler(runs, args.out, problem, positions, "szabadka3_flat_quick" if args.quick else "szabadka3_eq13")
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from provenance import header
+
     config = {"problem": desc, "seeds": list(seeds), "workers": args.workers,
               "initial_fitness": initial_fitness(problem),
-              "command": "python benchmarks/optimizer_comparison.py" + (" --quick" if args.quick else "")}
+              "provenance": header(["benchmarks/optimizer_comparison.py"] + list(sys.argv[1:] if argv is None
+                                                                                 else argv))}
     text = report(runs, args.out, budget, config)
     print(text)
     print(f"total {time.perf_counter() - t0:.0f} s; written {args.out}", file=sys.stderr)

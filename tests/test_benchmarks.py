@@ -90,14 +90,18 @@ def test_optimizer_comparison_and_paper_reproduction_quick(tmp_path):
         assert (cmp / f).exists(), f
     runs = pd.read_csv(cmp / "runs.csv")
     assert set(runs.optimizer) == {"pso", "cmaes", "ga", "two-step", "random", "ng:NGOpt", "ng:DE",
-                                   "optuna:TPESampler", "optuna:CmaEsSampler"}
+                                   "optuna:TPESampler", "optuna:CmaEsSampler", "cga"}
+    assert runs.feasible.isin([0.0, 1.0]).all()  # every evaluation says whether it held the premises
+    table = pd.read_csv(cmp / "final_table.csv", index_col=0)
+    best = runs.loc[runs.groupby(["optimizer", "seed"]).fitness.idxmin()]
+    assert np.allclose(table["best feasible"].sort_index(), best.groupby("optimizer").feasible.mean().sort_index())
     assert (runs.groupby(["optimizer", "seed"]).size() == 10).all()
     assert (runs.groupby(["optimizer", "seed"]).best_so_far.apply(lambda s: s.is_monotonic_decreasing)).all()
     # the IOHanalyzer export follows IOHanalyzer's reader's rules, and holds every run's best
     from optimizers.integrations.ioh import read_analyzer_data
 
     ioh_data = read_analyzer_data(cmp / "iohprofiler")
-    assert set(ioh_data.dim) == {19} and len(list((cmp / "iohprofiler").glob("*/*.json"))) == 9
+    assert set(ioh_data.dim) == {19} and len(list((cmp / "iohprofiler").glob("*/*.json"))) == 10
     logged = ioh_data.groupby(["algorithm", "run"]).raw_y.min()
     final = pd.read_csv(cmp / "final.csv").set_index(["optimizer", "seed"]).best_so_far
     assert np.allclose(logged.to_numpy(), final.to_numpy(), rtol=1e-9)
