@@ -52,7 +52,7 @@ import re
 
 import yaml
 
-from ._validate import parse_real
+from ._validate import REAL_LITERAL, parse_real
 
 __all__ = ["UNITS", "SI_UNITS", "read_quantity", "unit_factor", "accepted_units", "load_json", "load_yaml",
            "DuplicateKeyError"]
@@ -111,7 +111,8 @@ def unit_factor(unit: str, si: str | None, key: str) -> float:
 
 
 #: A number followed by an optional unit: "95 mm", "0.095", "19.6kN/m", "1e-3 m" (ASCII digits only).
-_QUANTITY = re.compile(r"\s*([+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?)\s*(.*?)\s*", re.ASCII)
+#: The number is :data:`REAL_LITERAL`, the one rule for numbers written as text.
+_QUANTITY = re.compile(rf"\s*(?P<number>{REAL_LITERAL.pattern})\s*(?P<unit>.*?)\s*", re.ASCII)
 
 
 def _number(value, key: str) -> float:
@@ -147,7 +148,7 @@ def read_quantity(value, si: str | None, key: str) -> float:
     elif isinstance(value, str):
         match = _QUANTITY.fullmatch(value)
         if match:  # otherwise the number rule below says what is wrong with the text
-            value, unit = match.group(1), match.group(2) or None
+            value, unit = match["number"], match["unit"] or None
     v = _number(value, key)
     if unit is None:
         return v
