@@ -98,9 +98,9 @@ def final_table(runs: pd.DataFrame) -> pd.DataFrame:
     table = pd.DataFrame({"median": g.median(), "q25": g.quantile(0.25), "q75": g.quantile(0.75),
                           "best": g.min(), "worst": g.max(), "runs": g.size()})
     table["IQR"] = table.q75 - table.q25
-    # share of the runs whose best design holds every premise (the constraint values all <= 0)
-    best_rows = runs.loc[runs.groupby(["optimizer", "seed"])["fitness"].idxmin()]
-    table["best feasible"] = best_rows.groupby("optimizer")["feasible"].mean()
+    if "feasible" in runs:  # share of the runs whose best design holds every premise (constraint values <= 0)
+        best_rows = runs.loc[runs.groupby(["optimizer", "seed"])["fitness"].idxmin()]
+        table["best feasible"] = best_rows.groupby("optimizer")["feasible"].mean()
     return table.sort_values("median")
 
 
@@ -254,7 +254,7 @@ def report(runs: pd.DataFrame, out: Path, budget: int, config: dict) -> str:
     lines = [
         "# Optimiser comparison on the Szabad(ka)-III 3-scenario problem",
         "",
-        config["provenance"],
+        config.get("provenance", ""),
         f"Problem: {config['problem']}. Budget {budget} evaluations per run, seeds {config['seeds']}, "
         f"{config['workers']} worker(s) per run.",
         "",

@@ -18,7 +18,7 @@ Problems (``--problem``):
   evaluation (calibrated on this machine to ``--eval-seconds``, default 0.1 s, when run alone) and returns
   30 objectives named like the hexapod's (``"flat.f_E"`` …), so that store rows have a realistic size.
   Fixed work, not a fixed time: contention from other processes slows it down honestly.
-- ``hexapod``: ``hexapod_gym.app.problem.HexapodProblem()``, the real one (about 0.7 s per evaluation).
+- ``hexapod``: ``hexapod_gym.app.problem.HexapodProblem()``, the real one (about 0.8 s per evaluation).
 
 Writes ``benchmarks/results/optimizer_throughput.csv`` (or ``--output``) and prints a table.
 ``--quick`` is a smoke test (tiny run sizes; the numbers mean little).

@@ -172,10 +172,10 @@ def report(runs, fronts, references, out: Path, budget: int, config: dict, names
     lines = [
         "# Multi-objective optimiser comparison on the Szabad(ka)-III design trade-off",
         "",
+        config.get("provenance", ""),
         f"Problem: {config['problem']}; objectives {', '.join(names)} relative to the initial structure; "
         f"hypervolume reference point {REFERENCE_POINT:g} per objective. Budget {budget} evaluations per run, "
-        f"population {config['popsize']}, seeds {config['seeds']}, {config['workers']} worker(s) per run. "
-        f"Command: `{config['command']}`.",
+        f"population {config['popsize']}, seeds {config['seeds']}, {config['workers']} worker(s) per run.",
         "",
         "## Final hypervolume (higher is better; the initial structure alone: "
         f"{(REFERENCE_POINT - 1) ** len(names):.3g})",
@@ -247,8 +247,11 @@ def main(argv=None):
     runs.to_csv(args.out / "runs.csv", index=False)
     fronts.to_csv(args.out / "fronts.csv", index=False)
     runs.groupby(["optimizer", "seed"]).hypervolume.last().reset_index().to_csv(args.out / "final.csv", index=False)
-    command = "python benchmarks/pareto_comparison.py " + " ".join(argv if argv is not None else sys.argv[1:])
-    config = {"problem": desc, "seeds": list(seeds), "workers": workers, "popsize": popsize, "command": command}
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from provenance import header
+
+    config = {"problem": desc, "seeds": list(seeds), "workers": workers, "popsize": popsize,
+              "provenance": header(["benchmarks/pareto_comparison.py"] + list(sys.argv[1:] if argv is None else argv))}
     text = report(runs, fronts, references, args.out, budget, config, names)
     print(text)
     print(f"total {time.perf_counter() - t0:.0f} s; written {args.out}", file=sys.stderr)

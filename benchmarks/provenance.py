@@ -38,10 +38,24 @@ def raw_step_rate(repeats: int = 3) -> float:
     return statistics.median(rates)
 
 
+REPOSITORY = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _shown(arg: str) -> str:
+    """A command-line argument as a report shows it: a path in the repository relative to it, a path elsewhere on
+    this host as ``.../`` and its last part (a scratch directory's place means nothing on another host)."""
+    if not os.path.isabs(arg):
+        return arg
+    if os.path.commonpath([REPOSITORY, arg]) == REPOSITORY:
+        return os.path.relpath(arg, REPOSITORY)
+    parts = arg.rstrip("/").split("/")
+    return ".../" + "/".join(parts[-3:] if parts[-2:-1] == ["bin"] else parts[-1:])
+
+
 def header(argv: list[str] | None = None, *, rate: float | None = None) -> str:
     """Markdown lines: date (UTC), MuJoCo and Python versions, cores, the raw step rate and the command."""
     argv = sys.argv if argv is None else argv
-    cmd = "python " + " ".join(shlex.quote(a) for a in [os.path.relpath(argv[0])] + list(argv[1:]))
+    cmd = "python " + " ".join(shlex.quote(_shown(a)) for a in [os.path.relpath(argv[0])] + list(argv[1:]))
     rate = raw_step_rate() if rate is None else rate
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     return (f"- made: {now}, MuJoCo {mujoco.__version__}, Python {platform.python_version()}, "

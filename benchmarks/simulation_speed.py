@@ -4,8 +4,8 @@ Measured, for the same compiled model and the same trajectory (medians over ``--
 
 * ``raw_replay``: a bare loop ``d.ctrl[:] = u; mj_step(m, d)`` replaying, step for step, the motor
   set-points that ``simulate`` applied (so both integrate the identical trajectory);
-* ``raw_held``: ``mj_step(m, d, 10)`` with each control period's set-point held (the "controls held"
-  reference of the issue; a slightly different trajectory, since the set-points are not interpolated);
+* ``raw_held``: ``mj_step(m, d, substeps)`` with each control period's set-point held (20 steps of 0.5 ms; a
+  slightly different trajectory, since the set-points are not interpolated);
 * ``simulate``: the library's loop (interpolated set-points, physics-rate motor recording, battery update, fall
   and divergence checks, 100 Hz state recording);
 * ``env_step``: the Gymnasium environment's ``step`` through one zero-action episode (the default env:

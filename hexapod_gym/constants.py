@@ -130,7 +130,7 @@ class FrictionConstants:
     #: μ = 1 (Table 2, dry rubber on concrete) *and* assumes that the feet do not slip (§4.4: "the phenomenon of
     #: slippage is not considered"; §6: "a non-slip foot contact").  In this model the position-controlled legs
     #: load their stance feet with tangential/normal force ratios of 0.65–0.95 (median) on ±30° and ≈ 1 on
-    #: 40° (measured, initial structure), so μ = 1 lets them slide (40° uphill: 47 % of the commanded distance);
+    #: 40° (measured, initial structure), so μ = 1 lets them slide (40° uphill: 58 % of the commanded distance);
     #: μ = 2 keeps them below the cone (``benchmarks/paper_conventions.py``).  ``Scenario(friction=1.0)`` is the
     #: paper's Coulomb value, for sliding studies.
     foot_ground: float = 2.0
@@ -311,12 +311,12 @@ class WalkingConstants:
 class SimulationConstants:
     """Integration and protocol settings."""
 
-    #: Physics step [s].  Chosen by convergence (``benchmarks/timestep_convergence.py``: 23 designs, the Eq. 13
+    #: Physics step [s].  Chosen by convergence (``benchmarks/timestep_convergence.py``: 24 designs, the Eq. 13
     #: fitness against a 0.125 ms step): a 1 ms step is not converged for stiff, heavily damped feet (the
     #: paper's optimised 19.6 kN/m, 319 N·s/m on a 20 g foot: the foot hops at ≈ 31 Hz on flat ground, unloaded
-    #: in 17 % of mid-stance samples, and slides 1.4 mm per stance; gone at 0.5 ms and below), deviating by
-    #: 0.23 in median and up to 0.63, which an optimiser exploits; 0.5 ms deviates by 0.023 in median (90 % of
-    #: designs within 0.12) for 1.5× the cost; 0.25 ms by 0.006 for 2.7×.
+    #: in 16 % of mid-stance samples, and slides 1.5 mm per stance; gone at 0.5 ms and below), deviating by
+    #: 0.55 in median and up to 1.65, which an optimiser exploits; 0.5 ms deviates by 0.059 in median (90 % of
+    #: designs within 0.26) for 1.5× the cost; 0.25 ms by 0.008 for 2.7×.
     timestep: float = 0.0005
     #: Walking algorithm, IK and output sample rate [Hz] (paper §3).
     control_rate_hz: float = 100.0
@@ -348,20 +348,20 @@ class SimulationConstants:
     #: makes friction nearly hard, MuJoCo's documented remedy against slip.  Measured, the initial
     #: structure standing on 30° (``tests/test_simulation.py``) creeps 23 mm/s with impratio 1, 2.3 mm/s
     #: with 10, 0.49 mm/s with 50.  50 rather than higher: 100 creeps 0.25 mm/s but needs a third more
-    #: Newton iterations (3.4 against 2.6 per step walking on flat ground; one 3-scenario set 15 % slower)
+    #: Newton iterations (3.4 against 2.6 per step walking on flat ground; one 3-scenario set 15 % slower, 1 ms step)
     #: and walks the same within 0.5 % of the commanded distance.
     impratio: float = 50.0
     #: Iterations of MuJoCo's no-slip post-processing (0 = off).  It removes the remaining creep
     #: (0.013 mm/s standing on 30° with impratio 10 and 3 iterations) but switches MuJoCo to its dual
-    #: constraint projection, which costs ≈ 30 % of every step whatever the iteration count (measured: one
-    #: 3-scenario set 0.74 s with it, 0.56 s with impratio 50 and none), for walking that differs by
-    #: < 1 % of the commanded distance and a mid-stance foot slip of the same size (Uphill30 median 1.9 mm
+    #: constraint projection, which costs ≈ 30 % of every step whatever the iteration count (measured with a
+    #: 1 ms physics step: one 3-scenario set 0.74 s with it, 0.56 s with impratio 50 and none), for walking that
+    #: differs by < 1 % of the commanded distance and a mid-stance foot slip of the same size (Uphill30 median 1.9 mm
     #: either way).  Real sliding (beyond μ·N) is unaffected by either.
     noslip_iterations: int = 0
     #: Constraint solver iterations (MuJoCo default 100; Newton converges here in 1–3, so 50 is a cap).
     solver_iterations: int = 50
     #: Constraint Jacobian storage: sparse measured faster than dense for this 36-DOF robot (one 3-scenario
-    #: set 0.56 s against 0.74 s).
+    #: set 0.56 s against 0.74 s, with a 1 ms physics step).
     jacobian: str = "sparse"
     #: Tilt of the body from its slope-aligned nominal orientation that counts as a fall [rad].
     fall_tilt_rad: float = 0.7853981633974483  # 45°

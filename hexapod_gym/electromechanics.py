@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._numerics import mean_product
 from .constants import PhysicalConstants
 
 __all__ = ["DRIVERS", "period_mean_current",
@@ -148,10 +149,9 @@ class Supply:
     def period_power(self, step_current: np.ndarray) -> np.ndarray:
         """Mean battery power ``U_bat·I_sum`` of each period [W] from its battery current after each physics
         step, ``(periods, substeps)`` → ``(periods,)``."""
-        u = self.u_open - step_current * self.r_int
-        return np.array([np.dot(a, b) for a, b in zip(u, step_current)]) / step_current.shape[-1]
+        return mean_product(self.u_open - step_current * self.r_int, step_current)
 
     def last_power(self, step_current: np.ndarray, i_mean: float) -> float:
         """Mean battery power of one period, ``U₀·Ī − R·mean(i²)``, from its currents after each step and their
         mean: ``period_power`` up to rounding, without recomputing (the envs' per-step rewards)."""
-        return self.u_open * i_mean - self.r_int * float(np.dot(step_current, step_current)) / len(step_current)
+        return self.u_open * i_mean - self.r_int * float(mean_product(step_current, step_current))

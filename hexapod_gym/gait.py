@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._numerics import cos, sin
 from .constants import PhysicalConstants
 from .kinematics import leg_fk, leg_ik
 from .layout import LegLayout
@@ -55,10 +56,12 @@ def foot_trajectory(t, period_s: float, gait: str, length: float, height: float,
     # Swing: cubic Hermite from −L/2 to +L/2 whose end velocities equal the stance velocity, so the foot
     # leaves and meets the ground at zero speed relative to it.
     m = -length * swing_frac / duty
-    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+    s2 = s * s
+    s3 = s2 * s  # not s**3: NumPy's power has CPU-specific kernels (see _numerics)
+    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
     x_swing = -length / 2 * h00 + m * h10 + length / 2 * h01 + m * h11
     x = np.where(in_swing, x_swing, length / 2 - length * w)
-    z_swing = height * np.sin(np.pi * s) if profile == "sine" else height * (1 - np.cos(2 * np.pi * s)) / 2
+    z_swing = height * sin(np.pi * s) if profile == "sine" else height * (1 - cos(2 * np.pi * s)) / 2
     z = np.where(in_swing, z_swing, 0.0)
     out = np.zeros(t.shape[:1] + (6, 3))
     out[..., 0] = x
@@ -171,7 +174,7 @@ def planned_foot_positions(plan: GaitPlan, layout: LegLayout) -> np.ndarray:
     leg = leg_fk(plan.swing, plan.lift, plan.knee, layout.femur_length[None, :], layout.tibia_length[None, :],
                  layout.side[None, :])
     q4 = plan.body_module
-    c, s = np.cos(q4), np.sin(q4)
+    c, s = cos(q4), sin(q4)
     rel = np.empty_like(leg)
     rel[..., 0] = c * leg[..., 0] + s * leg[..., 2]
     rel[..., 1] = leg[..., 1]

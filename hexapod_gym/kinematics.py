@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._numerics import arccos, arctan2, cos, hypot, sin
 from .constants import JointLimits
 
 __all__ = ["IKResult", "leg_fk", "leg_ik"]
@@ -44,10 +45,10 @@ class IKResult:
 def leg_fk(swing, lift, knee, femur_length, tibia_length, side) -> np.ndarray:
     """Foot-centre position(s) in the leg frame, shape ``(..., 3)`` [m]."""
     swing, lift, knee = np.asarray(swing, float), np.asarray(lift, float), np.asarray(knee, float)
-    rho = femur_length * np.cos(lift) + tibia_length * np.cos(lift - knee)
-    z = femur_length * np.sin(lift) + tibia_length * np.sin(lift - knee)
-    x = rho * np.sin(swing)
-    y = side * rho * np.cos(swing)
+    rho = femur_length * cos(lift) + tibia_length * cos(lift - knee)
+    z = femur_length * sin(lift) + tibia_length * sin(lift - knee)
+    x = rho * sin(swing)
+    y = side * rho * cos(swing)
     return np.stack(np.broadcast_arrays(x, y, z), axis=-1)
 
 
@@ -63,19 +64,19 @@ def leg_ik(target, femur_length, tibia_length, side, limits: JointLimits) -> IKR
     side = np.asarray(side, float)
 
     outward = side * y
-    swing = np.arctan2(x, outward)
-    rho = np.hypot(x, y)
+    swing = arctan2(x, outward)
+    rho = hypot(x, y)
 
-    d = np.hypot(rho, z)
+    d = hypot(rho, z)
     d_min = np.abs(lf - lt) + _TOL
     d_max = lf + lt - _TOL
     unreachable = (d > d_max) | (d < d_min)
     d_c = np.clip(d, d_min, d_max)
-    elevation = np.arctan2(z, rho)
+    elevation = arctan2(z, rho)
     cos_interior = (lf**2 + lt**2 - d_c**2) / (2 * lf * lt)
-    knee = np.pi - np.arccos(np.clip(cos_interior, -1.0, 1.0))
+    knee = np.pi - arccos(np.clip(cos_interior, -1.0, 1.0))
     cos_femur = (lf**2 + d_c**2 - lt**2) / (2 * lf * d_c)
-    lift = elevation + np.arccos(np.clip(cos_femur, -1.0, 1.0))
+    lift = elevation + arccos(np.clip(cos_femur, -1.0, 1.0))
 
     swing_c = np.clip(swing, *limits.swing)
     lift_c = np.clip(lift, *limits.lift)

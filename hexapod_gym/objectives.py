@@ -20,6 +20,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ._numerics import dot
 from .constants import GRAVITY
 
 __all__ = [
@@ -114,8 +115,10 @@ def translational_motion(time, position) -> float:
     t = np.asarray(time, dtype=float)
     if len(p) < 2:
         return math.nan
-    slope, intercept = np.polyfit(t - t[0], p[:, 0], 1)
-    ex = p[:, 0] - (slope * (t - t[0]) + intercept)
+    # the least-squares line in closed form (np.polyfit goes through LAPACK, whose bits depend on the CPU)
+    tc = (t - t[0]) - np.add.reduce(t - t[0]) / len(t)
+    xc = p[:, 0] - np.add.reduce(p[:, 0]) / len(p)
+    ex = xc - dot(tc, xc) / dot(tc, tc) * tc
     ey = p[:, 1] - p[0, 1]
     ez = p[:, 2] - p[:, 2].mean()
     return float(max(_rms(ex), _rms(ey), _rms(ez)))

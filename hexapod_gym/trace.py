@@ -14,6 +14,7 @@ from functools import cached_property
 import numpy as np
 
 from . import electromechanics as em
+from ._numerics import arcsin, arctan2, dot, rotate
 from .constants import PhysicalConstants
 from .layout import LEG_NAMES
 from .model import UNIT_KINDS
@@ -39,9 +40,9 @@ def quat_to_rpy(q: np.ndarray) -> np.ndarray:
     """Roll, pitch, yaw [rad] (intrinsic z-y'-x'', i.e. R = Rz(yaw)·Ry(pitch)·Rx(roll)) of unit quaternions
     (w, x, y, z)."""
     w, x, y, z = np.moveaxis(q, -1, 0)
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    roll = arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
@@ -148,7 +149,7 @@ class Trace:
     @cached_property
     def position_slope(self) -> np.ndarray:
         """Body position in the slope frame [m]: x along the walking direction, z along the ground normal."""
-        return self.position @ self.slope_rotation
+        return rotate(self.position, self.slope_rotation)
 
     @cached_property
     def quaternion(self) -> np.ndarray:
@@ -163,7 +164,7 @@ class Trace:
     @cached_property
     def body_velocity(self) -> np.ndarray:
         """Linear velocity of the body centre in the slope frame [m/s], (n, 3)."""
-        return self.qvel[:, 0:3] @ self.slope_rotation
+        return rotate(self.qvel[:, 0:3], self.slope_rotation)
 
     @cached_property
     def body_acceleration(self) -> np.ndarray:
@@ -173,7 +174,7 @@ class Trace:
         filter, so the physics-rate foot impacts are averaged rather than point-sampled; aliasing is reduced, not
         removed).  Gravity is not included.
         """
-        v = np.vstack([self.qvel_initial[None, 0:3], self.qvel[:, 0:3]]) @ self.slope_rotation
+        v = rotate(np.vstack([self.qvel_initial[None, 0:3], self.qvel[:, 0:3]]), self.slope_rotation)
         return np.diff(v, axis=0) / self.dt
 
     @cached_property
@@ -278,7 +279,7 @@ class Trace:
             return 0.0
         x = self.position_slope[:, 0]
         x0 = (x[self.measure_start - 1] if self.measure_start > 0
-              else float(self.qpos_initial[0:3] @ self.slope_rotation[:, 0]))
+              else float(dot(self.qpos_initial[0:3], self.slope_rotation[:, 0])))
         return float(x[self.measure_stop - 1] - x0)
 
     def speed(self) -> float:

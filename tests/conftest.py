@@ -1,14 +1,6 @@
 import os
-import platform
 
-# NumPy's OpenBLAS picks its dot-product kernel by CPU, and the AVX2 (Haswell) and AVX-512 (SkylakeX) kernels round
-# differently in the last bit; the shipped results the tests compare bit for bit (the best-known values, the main
-# job's history) were made on the AVX2 kernel, which every x86-64 host since 2013 has, so the tests ask for it
-# (before NumPy is loaded) to reproduce them on any such host.
-if platform.machine() in ("x86_64", "AMD64"):
-    os.environ["OPENBLAS_CORETYPE"] = "Haswell"
-
-import pytest  # noqa: E402
+import pytest
 from hypothesis import HealthCheck, settings
 
 os.environ.setdefault("MUJOCO_GL", "egl")

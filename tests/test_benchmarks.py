@@ -263,3 +263,15 @@ def test_the_probe_compares_two_checkouts_paired(tmp_path):
     assert all(row["env_episode_s"] > 0 for row in rows)
     report = (tmp_path / "report.md").read_text()
     assert "Two checkouts, paired" in report and "env return identical on both" in report
+
+
+def test_a_report_shows_a_command_without_this_hosts_scratch_paths(monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCH))
+    import provenance
+
+    inside = str(BENCH / "reference" / "main-job")
+    text = provenance.header(["benchmarks/x.py", "--out", "/tmp/scratch/run7", "--python", "/opt/venv42/bin/python",
+                              "--summary", inside, "--seed", "3"], rate=1.0)
+    command = next(line for line in text.splitlines() if line.startswith("- command:"))
+    assert command == ("- command: `python benchmarks/x.py --out .../run7 --python .../venv42/bin/python "
+                       "--summary benchmarks/reference/main-job --seed 3`")

@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from .._numerics import cos, dot, sin
 from .._validate import real
 from ..electromechanics import joint_torque, saturated
 from ..fitness import (
@@ -346,7 +347,7 @@ class SzabadkaEnv(gym.Env):
         # gait phase of the state after each period (k periods done; φ = 0 while settling)
         p, period = self._sim.plan, self.settings.cycle_period_s or self.constants.simulation.cycle_period_s
         phase = np.r_[0.0, np.maximum(p.time, 0.0) / period]
-        self._phase_obs = np.stack([np.sin(2 * np.pi * phase), np.cos(2 * np.pi * phase)], axis=-1)
+        self._phase_obs = np.stack([sin(2 * np.pi * phase), cos(2 * np.pi * phase)], axis=-1)
 
     def _reference(self):
         if self._ref is None:
@@ -408,7 +409,7 @@ class SzabadkaEnv(gym.Env):
             mujoco.mj_forward(sim.model, d)
         self._measure_start, self._n_samples = sim.plan.measure_start, sim.plan.n_samples
         self._return_so_far = 0.0
-        self._x_prev = float(np.dot(sim.data.qpos[0:3], self._walk))
+        self._x_prev = float(dot(sim.data.qpos[0:3], self._walk))
         if self.reward_mode == "fitness":
             from .running_fitness import RunningFitness
 
@@ -457,7 +458,7 @@ class SzabadkaEnv(gym.Env):
         sim = self._sim
         k = sim.periods_run
         if k == self._measure_start and self.reward_mode == "fitness":
-            self._running.start(float(self._rot_t[0] @ sim.data.qpos[0:3]))
+            self._running.start(float(dot(self._rot_t[0], sim.data.qpos[0:3])))
         return k
 
     def end_step(self, k: int):
@@ -515,7 +516,7 @@ class SzabadkaEnv(gym.Env):
 
     def _dense_reward(self, k: int, q, terminated: bool, info: dict) -> float:
         sim = self._sim
-        x = float(np.dot(sim.data.qpos[0:3], self._walk))
+        x = float(dot(sim.data.qpos[0:3], self._walk))
         dx, self._x_prev = x - self._x_prev, x
         v_cmd = sim.plan.commanded_speed
         power = sim.last_period_power()
