@@ -37,12 +37,12 @@ def probe() -> dict:
     from hexapod_gym.evaluate import evaluate
     from hexapod_gym.morphology import Morphology, paper_optimum
 
-    from provenance import raw_step_rate
+    from provenance import raw_step_rate, shown_path
 
     package = Path(hexapod_gym.__file__).parent.parent
     commit = subprocess.run(["git", "-C", str(package), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
-    out = {"mujoco": mujoco.__version__, "package": f"{package} ({commit or 'not a git checkout'})",
+    out = {"mujoco": mujoco.__version__, "package": f"{shown_path(str(package))} ({commit or 'not a git checkout'})",
            "raw_steps_per_s": raw_step_rate()}
     for label, m in (("initial", Morphology()), ("final", paper_optimum())):
         evaluate(m)  # the normalisation and warm-up

@@ -41,7 +41,7 @@ def raw_step_rate(repeats: int = 3) -> float:
 REPOSITORY = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def _shown(arg: str) -> str:
+def shown_path(arg: str) -> str:
     """A command-line argument as a report shows it: a path in the repository relative to it, a path elsewhere on
     this host as ``.../`` and its last part (a scratch directory's place means nothing on another host)."""
     if not os.path.isabs(arg):
@@ -55,7 +55,7 @@ def _shown(arg: str) -> str:
 def header(argv: list[str] | None = None, *, rate: float | None = None) -> str:
     """Markdown lines: date (UTC), MuJoCo and Python versions, cores, the raw step rate and the command."""
     argv = sys.argv if argv is None else argv
-    cmd = "python " + " ".join(shlex.quote(_shown(a)) for a in [os.path.relpath(argv[0])] + list(argv[1:]))
+    cmd = "python " + " ".join(shlex.quote(shown_path(a)) for a in [os.path.relpath(argv[0])] + list(argv[1:]))
     rate = raw_step_rate() if rate is None else rate
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     return (f"- made: {now}, MuJoCo {mujoco.__version__}, Python {platform.python_version()}, "

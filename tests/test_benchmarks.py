@@ -259,7 +259,7 @@ def test_the_probe_compares_two_checkouts_paired(tmp_path):
          cwd=tmp_path)
     rows = [json.loads(line) for line in (tmp_path / "probe.jsonl").read_text().splitlines() if line]
     assert len(rows) == 4 and len({row["package"] for row in rows}) == 1
-    assert rows[0]["package"].startswith(f"{repo} (")
+    assert rows[0]["package"].startswith(". (")  # this repository, shown relative to itself
     assert all(row["env_episode_s"] > 0 for row in rows)
     report = (tmp_path / "report.md").read_text()
     assert "Two checkouts, paired" in report and "env return identical on both" in report
@@ -275,3 +275,11 @@ def test_a_report_shows_a_command_without_this_hosts_scratch_paths(monkeypatch):
     command = next(line for line in text.splitlines() if line.startswith("- command:"))
     assert command == ("- command: `python benchmarks/x.py --out .../run7 --python .../venv42/bin/python "
                        "--summary benchmarks/reference/main-job --seed 3`")
+
+
+def test_paired_designs_quick_compares_two_checkouts_design_by_design(tmp_path):
+    repo = str(BENCH.parent)
+    text = _run("paired_designs.py", "--checkouts", repo, repo, "--quick", "--out", str(tmp_path / "p"), cwd=tmp_path)
+    table = pd.read_csv(tmp_path / "p" / "fitness.csv")
+    assert len(table) == 3 and table.same_bits.all() and (table.difference == 0).all()  # one checkout: one answer
+    assert "| 3 of 3 |" in text
