@@ -36,17 +36,15 @@ def _run(env_vars: dict) -> dict:
 
 
 def _variants() -> list[dict]:
-    """Kernel choices this host can run besides its own: NumPy without its AVX-512 and without its AVX2 dispatch
-    targets, and OpenBLAS's AVX2 and SSE3 kernels."""
+    """Kernel choices this host can run besides its own: NumPy without its AVX-512 dispatch targets (an AVX2
+    host's NumPy; its SSE-only baseline, for CPUs without AVX2 and FMA, is out of scope), and OpenBLAS's AVX2 and
+    SSE3 kernels."""
     from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
 
-    on = [f for f in __cpu_dispatch__ if __cpu_features__.get(f)]
-    wide = [f for f in on if f.startswith(("X86_V4", "AVX512"))]
+    wide = [f for f in __cpu_dispatch__ if __cpu_features__.get(f) and f.startswith(("X86_V4", "AVX512"))]
     variants = [{"OPENBLAS_CORETYPE": "Haswell"}, {"OPENBLAS_CORETYPE": "Prescott"}]
     if wide:
         variants.append({"NPY_DISABLE_CPU_FEATURES": " ".join(wide)})
-    if "X86_V3" in on:
-        variants.append({"NPY_DISABLE_CPU_FEATURES": " ".join(wide + ["X86_V3"])})
     return variants
 
 
@@ -54,11 +52,7 @@ def _variants() -> list[dict]:
 def test_fitness_and_rewards_have_the_same_bits_under_every_cpu_kernel_this_host_can_run():
     mine = _run({})
     for variant in _variants():
-        other = _run(variant)
-        # NumPy's X86_V2 baseline (SSE4.2 only) is not covered: hosts without AVX2 and FMA are out of scope
-        if "X86_V3" in variant.get("NPY_DISABLE_CPU_FEATURES", "").split():
-            continue
-        assert other == mine, variant
+        assert _run(variant) == mine, variant
 
 
 #: The modules every simulation, objective, fitness and reward goes through.
