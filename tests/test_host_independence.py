@@ -55,10 +55,10 @@ def test_fitness_and_rewards_have_the_same_bits_under_every_cpu_kernel_this_host
         assert _run(variant) == mine, variant
 
 
-#: The modules every simulation, objective, fitness and reward goes through.
-SIMULATION_PATH = ("batch.py", "electromechanics.py", "evaluate.py", "fitness.py", "gait.py", "kinematics.py",
-                   "objectives.py", "simulation.py", "stepper.py", "trace.py", "envs/szabadka.py",
-                   "envs/running_fitness.py", "envs/vector.py", "envs/multi_objective.py", "app/problem.py")
+#: The package's modules that compute nothing a fitness, an objective or a reward is made of, and may use NumPy's
+#: CPU-dependent functions: pictures, and figures reported beside the fitness (the premises' foot-tracking error,
+#: the validation's fitted slope coefficient).
+OUTSIDE_THE_SIMULATION_PATH = {"render.py", "diagnostics.py", "validation.py"}
 #: NumPy calls whose bits depend on the CPU (dispatched elementary functions, BLAS and LAPACK).
 CPU_DEPENDENT = {"sin", "cos", "tan", "arcsin", "arccos", "arctan", "arctan2", "hypot", "exp", "expm1", "log",
                  "log2", "log10", "log1p", "sinh", "cosh", "tanh", "power", "cbrt", "dot", "vdot", "inner", "matmul",
@@ -67,8 +67,11 @@ CPU_DEPENDENT = {"sin", "cos", "tan", "arcsin", "arccos", "arctan", "arctan2", "
 
 def test_the_simulation_path_calls_no_cpu_dependent_numpy_function():
     found = []
-    for rel in SIMULATION_PATH:
-        tree = ast.parse((PACKAGE / rel).read_text())
+    modules = [p for p in sorted(PACKAGE.rglob("*.py")) if p.name not in OUTSIDE_THE_SIMULATION_PATH]
+    assert len(modules) > 40  # the whole package, not a folder that moved
+    for path in modules:
+        rel = path.relative_to(PACKAGE)
+        tree = ast.parse(path.read_text())
         for node in ast.walk(tree):
             if isinstance(node, ast.Attribute) and (
                     node.attr in CPU_DEPENDENT and isinstance(node.value, ast.Name) and node.value.id == "np"
