@@ -15,7 +15,7 @@ Needs the ``rl`` extra (stable-baselines3, PyTorch; see ``examples/train_residua
 install PyTorch).
 
     python examples/co_design.py --quick                     # two generations of three, a few hundred steps
-    python examples/co_design.py --generations 6 --popsize 6 --base-steps 16384 --finetune-steps 2048 --out runs/co
+    python examples/co_design.py --out runs/co   # 4 generations of 6, base policy 204 800 steps, fine-tuning 8192
 
 Writes ``evaluations.csv`` (every candidate of both searches) and ``summary.csv`` into ``--out``.
 """
@@ -79,7 +79,8 @@ def search(score, names, generations: int, popsize: int, seed: int, label: str, 
         return Morphology(**dict(zip(names, (lo + np.asarray(u) * (hi - lo)).tolist())))
 
     x0 = np.clip((Morphology().to_vector()[[PARAMETER_NAMES.index(n) for n in names]] - lo) / (hi - lo), 0.0, 1.0)
-    es = cma.CMAEvolutionStrategy(x0.tolist(), 0.25, {"popsize": popsize, "seed": seed, "bounds": [0, 1],
+    # cma seeds NumPy's global generator with its "seed" option, and takes 0 to mean "from the clock": seed + 1
+    es = cma.CMAEvolutionStrategy(x0.tolist(), 0.25, {"popsize": popsize, "seed": seed + 1, "bounds": [0, 1],
                                                       "maxiter": generations, "verbose": -9})
     best = (-np.inf, None)
     for gen in range(generations):
@@ -104,8 +105,9 @@ def main(argv=None) -> dict:
                     help="2–3 morphology parameters to search")
     ap.add_argument("--generations", type=int, default=4)
     ap.add_argument("--popsize", type=int, default=6)
-    ap.add_argument("--base-steps", type=int, default=16_384, help="PPO steps of the base policy (initial body)")
-    ap.add_argument("--finetune-steps", type=int, default=2048, help="PPO steps of each candidate's fine-tuning")
+    ap.add_argument("--base-steps", type=int, default=204_800, help="PPO steps of the base policy (initial body)")
+    ap.add_argument("--finetune-steps", type=int, default=8192, help="PPO steps of each candidate's fine-tuning "
+                    "(PPO updates after each rollout of 8192 steps: fewer steps still make one rollout)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path("runs/co_design"))
     ap.add_argument("--quick", action="store_true", help="two generations of three, 256 base and 128 fine-tuning "

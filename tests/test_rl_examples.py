@@ -79,3 +79,23 @@ def test_co_design_quick_reproduces_its_winners_scores(tmp_path):
     assert summary.loc["built-in gait", "built_in_return"] == log[log.search == "built-in gait"].score.max()
     assert summary.loc["co-design", "finetuned_policy_return"] == log[log.search == "co-design"].score.max()
     assert summary.loc["initial", "built_in_return"] == -3.0
+    # and a second run gives the same candidates and scores (CMA-ES is seeded, not from the clock)
+    _run("examples/co_design.py", "--quick", "--out", str(tmp_path / "co2"), cwd=tmp_path)
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "co2" / "evaluations.csv"), log)
+
+
+def test_rl_tuning_names_its_variants_when_asked_for_another():
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "rl_tuning.py"), "ppo_fast", "100", "1000"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode != 0 and "ppo_base, ppo_big, ppo_big_slow, ppo_big_kl, sac_base" in done.stderr
+
+
+@pytest.mark.slow
+@needs_sb3
+def test_an_rl_tuning_run_is_the_same_twice_and_has_its_eleven_points(tmp_path):
+    import json
+
+    runs = [json.loads(_run("benchmarks/rl_tuning.py", "sac_base", "100", "600", cwd=tmp_path)) for _ in range(2)]
+    assert runs[0]["curve"] == runs[1]["curve"] and len(runs[0]["curve"]) == 11
+    # a training return once the first 245-step episode has ended
+    assert [p[2] is None for p in runs[0]["curve"]] == [p[0] < 245 for p in runs[0]["curve"]]

@@ -20,9 +20,11 @@ EXPLORATION = {"use_sde": True, "sde_sample_freq": -1}
 
 def ppo_kwargs(quick: bool = False) -> dict:
     """PPO's arguments (beside the policy, env, seed and device).  ``gae_lambda`` 1: Monte Carlo advantages (the
-    running-fitness reward defeats a critic's bootstrap).  ``quick``: a short rollout buffer, for smoke runs."""
-    return dict(n_steps=128 if quick else 1024, batch_size=64, learning_rate=1e-4, gamma=GAMMA, gae_lambda=1.0,
-                policy_kwargs={"log_std_init": -3.0}, **EXPLORATION)
+    running-fitness reward defeats a critic's bootstrap).  A rollout of 8192 steps (33 episodes) per update and
+    ``target_kl`` 0.01: with 1024 steps (4 episodes) and no KL limit the policy's mean drifted away from the built-in
+    gait as training went on (``benchmarks/rl_tuning.py``).  ``quick``: a short rollout buffer, for smoke runs."""
+    return dict(n_steps=128 if quick else 8192, batch_size=64 if quick else 256, learning_rate=1e-4, gamma=GAMMA,
+                gae_lambda=1.0, target_kl=0.01, policy_kwargs={"log_std_init": -3.0}, **EXPLORATION)
 
 
 def sac_kwargs(quick: bool = False) -> dict:
