@@ -224,7 +224,7 @@ def report(table: pd.DataFrame, first: pd.DataFrame | None, budget: int, args) -
     import mujoco
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from provenance import header
+    from provenance import header, shown_path
 
     made = ([] if first is not None else
             ["- the runs: `python benchmarks/main_job_memory.py --out DIR` (their `runs.csv`), this report re-made "
@@ -235,10 +235,8 @@ def report(table: pd.DataFrame, first: pd.DataFrame | None, budget: int, args) -
              f"All runs gave the same history (without its time columns): {'yes' if same else 'NO'} "
              f"(SHA-256 {table.history_sha256.iloc[0][:16]}…)."]
     if compare is not None:
-        root = Path(__file__).resolve().parents[1]
-        shown_path = args.reference.resolve()
-        shown_path = shown_path.relative_to(root) if shown_path.is_relative_to(root) else shown_path
-        lines.append(f"The same as `{shown_path}` on the columns both have: {'yes' if compare else 'NO'}"
+        lines.append(f"The same as `{shown_path(str(args.reference.resolve()))}` on the columns both have: "
+                     f"{'yes' if compare else 'NO'}"
                      + (f" (the reference has no {', '.join(f'`{c}`' for c in new_columns)}: recorded before they "
                         "existed)." if new_columns else "."))
     (args.out / "report.md").write_text("\n".join(lines) + "\n")

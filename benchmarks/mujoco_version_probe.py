@@ -18,9 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -37,12 +35,10 @@ def probe() -> dict:
     from hexapod_gym.evaluate import evaluate
     from hexapod_gym.morphology import Morphology, paper_optimum
 
-    from provenance import raw_step_rate, shown_path
+    from provenance import commit_of, raw_step_rate, shown_path
 
     package = Path(hexapod_gym.__file__).parent.parent
-    commit = subprocess.run(["git", "-C", str(package), "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()
-    out = {"mujoco": mujoco.__version__, "package": f"{shown_path(str(package))} ({commit or 'not a git checkout'})",
+    out = {"mujoco": mujoco.__version__, "package": f"{shown_path(str(package))} ({commit_of(package)})",
            "raw_steps_per_s": raw_step_rate()}
     for label, m in (("initial", Morphology()), ("final", paper_optimum())):
         evaluate(m)  # the normalisation and warm-up
@@ -73,13 +69,14 @@ def compare(side_a: tuple[str, Path], side_b: tuple[str, Path], repeats: int, ou
             by: str = "mujoco") -> list[dict]:
     """Probe the sides (interpreter, checkout) A, B, B, A per repeat; ``by``: what tells the sides apart in the
     report (``"mujoco"``: the version, ``"package"``: the checkout)."""
+    sys.path.insert(0, str(HERE))
+    from provenance import checkout_run
+
     rows = []
     for r in range(repeats):
         for py, checkout in (side_a, side_b, side_b, side_a):
-            env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(checkout), str(HERE)])}
-            done = subprocess.run([py, str(Path(__file__).resolve())], env=env, capture_output=True, text=True,
-                                  check=True)
-            rows.append({"repeat": r, "python": py, **json.loads(done.stdout.strip().splitlines()[-1])})
+            stdout, _ = checkout_run(checkout, [str(Path(__file__).resolve())], python=py)
+            rows.append({"repeat": r, "python": py, **json.loads(stdout.strip().splitlines()[-1])})
     out.mkdir(parents=True, exist_ok=True)
     (out / "probe.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
     versions = list(dict.fromkeys(row[by] for row in rows))

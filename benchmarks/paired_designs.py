@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -53,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(HERE))
     from fidelity_levels import designs
 
-    from provenance import header
+    from provenance import checkout_run, header
 
     chosen = designs(16, 8, 0.03, 0)
     cycles = None
@@ -64,13 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     job.write_text(json.dumps({"points": [v.tolist() for _, _, v in chosen], "cycles": cycles}))
     sides = []
     for checkout in args.checkouts:
-        checkout = checkout.resolve()
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(checkout), str(HERE)])}
-        done = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", str(job)], env=env,
-                              capture_output=True, text=True, check=True)
-        commit = subprocess.run(["git", "-C", str(checkout), "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True).stdout.strip()
-        sides.append((commit, [float.fromhex(h) for h in json.loads(done.stdout.strip().splitlines()[-1])]))
+        stdout, commit = checkout_run(checkout.resolve(), [str(Path(__file__).resolve()), "--worker", str(job)])
+        sides.append((commit, [float.fromhex(h) for h in json.loads(stdout.strip().splitlines()[-1])]))
     job.unlink()
     (ca, fa), (cb, fb) = sides
     df = pd.DataFrame({"design": [n for n, _, _ in chosen], "group": [g for _, g, _ in chosen],

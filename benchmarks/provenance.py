@@ -13,6 +13,7 @@ import os
 import platform
 import shlex
 import statistics
+import subprocess
 import sys
 import time
 
@@ -50,6 +51,20 @@ def shown_path(arg: str) -> str:
         return os.path.relpath(arg, REPOSITORY)
     parts = arg.rstrip("/").split("/")
     return ".../" + "/".join(parts[-3:] if parts[-2:-1] == ["bin"] else parts[-1:])
+
+
+def checkout_run(checkout, argv: list[str], python: str = sys.executable) -> tuple[str, str]:
+    """Run ``python argv`` in a fresh interpreter with ``checkout`` (a checkout of the package) first on its path and
+    this folder after it: (its standard output, the checkout's short commit or ``"not a git checkout"``)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(checkout), os.path.dirname(os.path.abspath(__file__))])}
+    done = subprocess.run([python, *argv], env=env, capture_output=True, text=True, check=True)
+    return done.stdout, commit_of(checkout)
+
+
+def commit_of(path) -> str:
+    """The short commit of the git checkout at ``path``, or ``"not a git checkout"``."""
+    out = subprocess.run(["git", "-C", str(path), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    return out.stdout.strip() or "not a git checkout"
 
 
 def header(argv: list[str] | None = None, *, rate: float | None = None) -> str:

@@ -34,14 +34,14 @@ ALL = [("ppo_big_slow", 100, 98304, False), ("ppo_big", 100, 98304, False), ("pp
 
 
 def variants() -> dict:
-    from hexapod_gym.envs.baselines import EXPLORATION, GAMMA, sac_kwargs
+    """Each variant as its difference from the baselines' settings (``target_kl=None``: SB3's default, no limit)."""
+    from hexapod_gym.envs.baselines import ppo_kwargs, sac_kwargs
 
-    p = dict(gamma=GAMMA, gae_lambda=1.0, policy_kwargs={"log_std_init": -3.0}, **EXPLORATION)
     return {
-        "ppo_base": ("ppo", dict(p, n_steps=1024, batch_size=64, learning_rate=1e-4)),
-        "ppo_big": ("ppo", dict(p, n_steps=8192, batch_size=256, learning_rate=1e-4, n_epochs=10)),
-        "ppo_big_slow": ("ppo", dict(p, n_steps=8192, batch_size=256, learning_rate=3e-5, n_epochs=5)),
-        "ppo_big_kl": ("ppo", dict(p, n_steps=8192, batch_size=256, learning_rate=1e-4, n_epochs=10, target_kl=0.01)),
+        "ppo_base": ("ppo", dict(ppo_kwargs(), n_steps=1024, batch_size=64, target_kl=None)),
+        "ppo_big": ("ppo", dict(ppo_kwargs(), target_kl=None)),
+        "ppo_big_slow": ("ppo", dict(ppo_kwargs(), target_kl=None, learning_rate=3e-5, n_epochs=5)),
+        "ppo_big_kl": ("ppo", ppo_kwargs()),
         "sac_base": ("sac", sac_kwargs()),
         "sac_ent": ("sac", dict(sac_kwargs(), ent_coef=1e-3)),
         "sac_ent_lr": ("sac", dict(sac_kwargs(), ent_coef=1e-3, learning_rate=1e-4)),
