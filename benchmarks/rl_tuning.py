@@ -95,7 +95,14 @@ def main(argv: list[str]) -> int:
     if len(argv) not in (3, 4) or argv[0] not in variants() or (len(argv) == 4 and argv[3] != "--end-is-terminal"):
         raise SystemExit(f"usage: rl_tuning.py VARIANT SEED STEPS [--end-is-terminal] | --all; "
                          f"VARIANT one of {', '.join(variants())}")
-    print(json.dumps(run(argv[0], int(argv[1]), int(argv[2]), len(argv) == 4)))
+    from hexapod_gym._validate import parse_integer
+    from optimizers.base import MAX_SEED
+
+    try:
+        seed, steps = parse_integer("SEED", argv[1], 0, MAX_SEED), parse_integer("STEPS", argv[2], 1)
+    except ValueError as exc:
+        raise SystemExit(f"rl_tuning.py: {exc}") from None
+    print(json.dumps(run(argv[0], seed, steps, len(argv) == 4)))
     return 0
 
 

@@ -88,6 +88,9 @@ def test_rl_tuning_names_its_variants_when_asked_for_another():
     done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "rl_tuning.py"), "ppo_fast", "100", "1000"],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode != 0 and "ppo_base, ppo_big, ppo_big_slow, ppo_big_kl, sac_base" in done.stderr
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "rl_tuning.py"), "sac_base", "100", "2.5"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode != 0 and done.stderr.strip().splitlines()[-1].startswith("rl_tuning.py: STEPS must be")
 
 
 @pytest.mark.slow
