@@ -4,12 +4,16 @@ Each strategy runs on the hexapod problem at the default level (``HexapodProblem
 each seed, and after every generation the run's best fitness (at the default level: the history holds that level
 only) is compared with the target, the main job's final fitness (``benchmarks/reference/main-job/summary.json``).
 The cost to the target is counted in simulated physics steps (the history's and, for ``mf-halving``, its screening
-evaluations' at the cheaper levels) and in wall time; a run that does not reach it within ``--budget`` reports what it
-spent and the best it reached.  Strategies: ``main-job``, the main job's own optimiser and options (its
+evaluations' at the cheaper levels) and in wall time.  Every run has the same cost budget, the physics steps of the
+main job's whole run (its shipped history's, ``--step-budget``), and at most ``--budget`` evaluations at the default
+level: a run that reaches neither the target nor a cheaper cost than the main job's within it could not have paid, and
+reports what it spent and the best it reached.  Strategies: ``main-job``, the main job's own optimiser and options (its
 ``config.json``: two-step with a PSO inside), and ``mf-halving`` (:mod:`optimizers.multi_fidelity`) over the named
 levels.
 
-Outputs (``--out``): ``generations.csv`` (one row per strategy, seed and generation), ``runs.csv`` and ``report.md``.
+Outputs (``--out``): ``generations.csv`` (one row per strategy, seed and generation, kept as each run ends),
+``settings.json``, ``runs.csv`` and ``report.md``.  An interrupted benchmark resumes: a run already in
+``generations.csv`` under the same settings is not run again (its wall time is its own run's).
 ``python benchmarks/multi_fidelity.py`` (5 seeds, the main job's budget: hours of CPU), ``--seeds``, ``--budget``
 (evaluations at the default level, per run), ``--strategies``; ``--quick``: one seed, the ``medium`` level as the
 problem's own (``low`` screens it), tiny budgets — a test that the table is made, not a measurement.
@@ -48,9 +52,10 @@ def strategies(quick: bool) -> dict[str, tuple[str, dict]]:
 
 
 def one_run(problem, name: str, optimizer: str, options: dict, budget: int, seed: int, target: float,
-            progress=lambda rows: None) -> list[dict]:
-    """One run, stopped at the target: a row per generation (evaluations, best, physics steps and wall time so far);
-    ``progress(rows)`` after each generation."""
+            step_budget: int | None = None, progress=lambda rows: None) -> list[dict]:
+    """One run, stopped at the target or after the generation whose physics steps (history and screening) reach
+    ``step_budget``: a row per generation (evaluations, best, physics steps and wall time so far); ``progress(rows)``
+    after each generation."""
     rows, start, counted = [], time.perf_counter(), Counted(problem)
 
     def record(info) -> bool:
@@ -60,7 +65,8 @@ def one_run(problem, name: str, optimizer: str, options: dict, budget: int, seed
                      "history_physics_steps": counted.steps, "screening_physics_steps": screening,
                      "physics_steps": counted.steps + screening})
         progress(rows)
-        return info.best_fitness <= target  # reached: the run stops
+        spent = step_budget is not None and rows[-1]["physics_steps"] >= step_budget
+        return info.best_fitness <= target or spent  # reached, or as costly as the main job: the run stops
 
     minimize(counted, budget, optimizer=optimizer, options=options, seed=seed, executor="batched", n_workers=1,
              progress=False, callback=record)
@@ -100,7 +106,8 @@ def shipped_run(path: Path, target: float) -> dict:
     hit = best[best <= target]
     at = int(hit.index[0]) if len(hit) else len(history) - 1
     steps = history["physics_steps"].iloc[: at + 1].sum() if "physics_steps" in history else float("nan")
-    return {"strategy": "main-job (shipped history)", "seed": 0, "reached": bool(len(hit)), "evaluations": at + 1,
+    return {"strategy": "main-job (shipped history)", "seed": 0, "reached": bool(len(hit)),
+            "stopped": "target" if len(hit) else "evaluation budget", "evaluations": at + 1,
             "physics_steps": steps, "screening_physics_steps": 0, "wall_s": float(history["wall_time_s"].iloc[at]),
             "best": float(best.iloc[at])}
 
@@ -128,48 +135,71 @@ def at_equal_steps(runs: pd.DataFrame, path: Path, per_evaluation: int) -> list[
     return lines
 
 
-def runs_table(gens: pd.DataFrame, target: float) -> pd.DataFrame:
+def runs_table(gens: pd.DataFrame, target: float, budget: int, step_budget: int | None = None) -> pd.DataFrame:
     out = []
     for (name, seed), g in gens.groupby(["strategy", "seed"], sort=False):
         hit = g[g.best <= target]
         row = hit.iloc[0] if len(hit) else g.iloc[-1]
-        out.append({"strategy": name, "seed": seed, "reached": bool(len(hit)), "evaluations": int(row.evaluations),
+        stopped = ("target" if len(hit) else "physics-step budget"
+                   if step_budget is not None and row.physics_steps >= step_budget else
+                   "evaluation budget" if row.evaluations >= budget else "interrupted")
+        out.append({"strategy": name, "seed": seed, "reached": bool(len(hit)), "stopped": stopped,
+                    "evaluations": int(row.evaluations),
                     "physics_steps": int(row.physics_steps),
                     "screening_physics_steps": int(row.screening_physics_steps),
                     "wall_s": float(row.wall_s), "best": float(g.best.min())})
     return pd.DataFrame(out)
 
 
-def report(runs: pd.DataFrame, head: str, target: float, budget: int, problem_text: str, extra=(),
-           reduced=()) -> str:
+def report(runs: pd.DataFrame, head: str, target: float, budget: int, step_budget: int | None, problem_text: str,
+           extra=(), reduced=()) -> str:
+    cost = (f", or after the generation whose physics steps reach {step_budget:,} (the main job's whole run)"
+            if step_budget is not None else "")
     lines = [f"# Multi-fidelity: physics steps and wall time to the main job's final fitness {target:.4f}", "", head,
-             f"Problem: {problem_text}; each run stops at the target or at {budget} evaluations at that level.  "
+             f"Problem: {problem_text}; each run stops at the target, at {budget} evaluations at that level{cost}.  "
              "Physics steps: the history's and the screening's (mf-halving's evaluations at the cheaper levels); "
-             "wall time on this (loaded, shared) host.  A run that did not reach the target shows what it spent "
+             "wall time on this host, one thread per run.  A run that did not reach the target shows what it spent "
              "and the best it reached.", *([""] + [f"**Reduced run**: {'; '.join(reduced)}."] if reduced else []), "",
-             "| strategy | seed | reached | evaluations | physics steps | of which screening | wall s | best |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| strategy | seed | reached | stopped at | evaluations | physics steps | of which screening | wall s "
+             "| best |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in runs.itertuples():
         steps = "not recorded" if pd.isna(r.physics_steps) else f"{int(r.physics_steps):,}"
-        lines.append(f"| {r.strategy} | {r.seed} | {'yes' if r.reached else 'no'} | {r.evaluations} | "
+        lines.append(f"| {r.strategy} | {r.seed} | {'yes' if r.reached else 'no'} | {r.stopped} | {r.evaluations} | "
                      f"{steps} | {r.screening_physics_steps:,} | {r.wall_s:.0f} | {r.best:.4f} |")
-    lines += ["", "| strategy | runs reaching the target | median physics steps (those runs) | median wall s |",
-              "|---|---|---|---|"]
+    lines += ["", "| strategy | runs reaching the target | median physics steps (those runs) | median wall s "
+                  "(those runs) | median best (all runs) |",
+              "|---|---|---|---|---|"]
     for name, g in runs.groupby("strategy", sort=False):
         hit = g[g.reached]
         steps = hit.physics_steps.dropna()
         lines.append(f"| {name} | {len(hit)} of {len(g)} | "
                      f"{f'{steps.median():,.0f}' if len(steps) else '—'} | "
-                     f"{f'{hit.wall_s.median():.0f}' if len(hit) else '—'} |")
+                     f"{f'{hit.wall_s.median():.0f}' if len(hit) else '—'} | {g.best.median():.4f} |")
     if extra:
         lines += ["", "At equal physics steps:", "", *extra]
     return "\n".join(lines) + "\n"
+
+
+def resumed(out: Path, settings: dict) -> list[dict]:
+    """The per-generation rows of the runs ``out`` already holds under ``settings`` (none if it holds no record); a
+    record made under other settings is refused: its runs are not this benchmark's."""
+    record, kept = out / "generations.csv", out / "settings.json"
+    if not record.exists():
+        return []
+    if not kept.exists() or json.loads(kept.read_text()) != settings:
+        raise SystemExit(f"multi_fidelity.py: --out {out} holds runs made under other settings ({kept.name}); give "
+                         f"another --out or remove {record.name} there")
+    return pd.read_csv(record).to_dict("records")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--budget", type=int, help="evaluations at the problem's level per run (default: the main job's)")
+    ap.add_argument("--step-budget", type=int, help="physics steps per run, screening included; a run stops after the "
+                    "generation that reaches them (default: the main job's whole run, from its shipped history; "
+                    "--quick: none)")
     ap.add_argument("--strategies", nargs="+", choices=("main-job", "mf-halving"), default=["main-job", "mf-halving"])
     ap.add_argument("--shipped", action="store_true", help="add the main job's own run (seed 0) from its shipped "
                                                               "history (benchmarks/reference/main-job/history.csv)")
@@ -180,10 +210,16 @@ def main(argv=None) -> int:
                     "no simulation")
     args = ap.parse_args(argv)
     summary = json.loads((MAIN_JOB / "summary.json").read_text())
+    history = pd.read_csv(MAIN_JOB / "history.csv")
     target = float(summary["best_fitness"])
     budget = args.budget if args.budget is not None else (5 if args.quick else int(summary["budget"]))
     if budget < 1:
-        ap.error("--budget must be ≥ 1")
+        ap.error(f"--budget must be a whole number ≥ 1; got {budget}")
+    step_budget = args.step_budget
+    if step_budget is None and not args.quick and "physics_steps" in history:
+        step_budget = int(history["physics_steps"].sum())
+    if step_budget is not None and step_budget < 1:
+        ap.error(f"--step-budget must be a whole number ≥ 1; got {step_budget}")
     seeds = args.seeds[:1] if args.quick else args.seeds
     problem = HexapodProblem(fidelity="medium") if args.quick else HexapodProblem()
     problem_text = ("the medium level (quick: not the main job's problem)" if args.quick else
@@ -191,6 +227,8 @@ def main(argv=None) -> int:
                     "Eq. 13's set)")
     table = strategies(args.quick)
     args.out.mkdir(parents=True, exist_ok=True)
+    settings = {"problem": problem_text, "target": target, "budget": budget, "step_budget": step_budget,
+                "strategies": {name: list(table[name]) for name in args.strategies}}
     rows = []
     if args.report_from is not None:  # the run's own provenance, where its report is beside the record
         rows, seeds = pd.read_csv(args.report_from).to_dict("records"), []
@@ -202,29 +240,41 @@ def main(argv=None) -> int:
                  f"generations): `python {command}`\n")
     else:
         head = header()
+        rows = resumed(args.out, settings)
+        (args.out / "settings.json").write_text(json.dumps(settings, indent=1) + "\n")
     full = int(summary["budget"])
+    shipped_steps = "physics_steps" in history
     reduced = [text for text, applies in (
         (f"{len(args.seeds)} seed(s) ({', '.join(map(str, args.seeds))}) of the protocol's 5", len(args.seeds) < 5),
         (f"a budget of {budget} evaluations, not the main job's {full}", budget < full),
         ("the main job's optimiser not re-run" + (": its shipped seed-0 run stands for it (its wall time that of its "
-                                                  "own run, batched on 2 threads), and its history predates the "
-                                                  "physics-step column" if args.shipped else ""),
+                                                  "own run, batched on 2 threads)" + (
+                                                      "" if shipped_steps else ", and its history predates the "
+                                                      "physics-step column") if args.shipped else ""),
          "main-job" not in args.strategies)) if applies and not args.quick]
+    done_runs = {(r["strategy"], r["seed"]) for r in rows}
     for seed in seeds:
         for name in args.strategies:
+            if (name, seed) in done_runs:
+                print(f"{name} seed {seed}: kept from {args.out / 'generations.csv'}", flush=True)
+                continue
             optimizer, options = table[name]
             done = list(rows)
-            rows += one_run(problem, name, optimizer, options, budget, seed, target,  # the run's rows so far kept
+            rows += one_run(problem, name, optimizer, options, budget, seed, target, step_budget,
                             lambda own, done=done: pd.DataFrame(done + own).to_csv(args.out / "partial.csv",
                                                                                    index=False))
             pd.DataFrame(rows).to_csv(args.out / "generations.csv", index=False)  # kept as each run ends
             print(f"{name} seed {seed}: done", flush=True)
-    runs = runs_table(pd.DataFrame(rows), target) if rows else pd.DataFrame()
+    wanted = [(name, seed) for seed in seeds for name in args.strategies] if args.report_from is None else None
+    gens = pd.DataFrame(rows)
+    if wanted is not None and len(gens):  # this benchmark's runs only, in its order
+        gens = pd.concat([gens[(gens.strategy == n) & (gens.seed == k)] for n, k in wanted], ignore_index=True)
+    runs = runs_table(gens, target, budget, step_budget) if len(gens) else pd.DataFrame()
     if args.shipped:
         runs = pd.concat([pd.DataFrame([shipped_run(MAIN_JOB / "history.csv", target)]), runs], ignore_index=True)
     runs.to_csv(args.out / "runs.csv", index=False)
     extra = at_equal_steps(runs, MAIN_JOB / "history.csv", planned_steps(HexapodProblem())) if args.shipped else ()
-    text = report(runs, head, target, budget, problem_text, extra, reduced)
+    text = report(runs, head, target, budget, step_budget, problem_text, extra, reduced)
     (args.out / "report.md").write_text(text)
     print(text)
     return 0

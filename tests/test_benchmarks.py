@@ -233,6 +233,25 @@ def test_multi_fidelity_quick(tmp_path):
     assert set(runs.index) == {"main-job", "mf-halving"}
     assert runs.loc["main-job", "screening_physics_steps"] == 0 < runs.loc["mf-halving", "screening_physics_steps"]
     assert (runs.physics_steps > runs.screening_physics_steps).all() and (runs.evaluations == 5).all()
+    assert set(runs.stopped) == {"evaluation budget"}  # the quick runs have no physics-step budget
+    # run again on the same --out: every run is kept, not re-run, and the table is the same
+    again = _run("multi_fidelity.py", "--quick", "--out", str(tmp_path / "mf"), cwd=tmp_path)
+    assert again.count("kept from") == 2
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "mf" / "runs.csv").set_index("strategy"), runs)
+    # other settings on the same --out are refused, naming what to do
+    done = subprocess.run([sys.executable, str(BENCH / "multi_fidelity.py"), "--quick", "--budget", "4", "--out",
+                           str(tmp_path / "mf")], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert done.returncode != 0 and "under other settings" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_multi_fidelity_stops_a_run_at_its_physics_step_budget(tmp_path):
+    """A run stops after the generation whose physics steps (history and screening) reach the cost budget."""
+    _run("multi_fidelity.py", "--quick", "--step-budget", "1", "--out", str(tmp_path), cwd=tmp_path)
+    gens = pd.read_csv(tmp_path / "generations.csv")
+    assert gens.groupby("strategy").size().eq(1).all()  # one generation each: its steps passed 1
+    runs = pd.read_csv(tmp_path / "runs.csv")
+    assert set(runs.stopped) == {"physics-step budget"} and (runs.evaluations < 5).all()
+    assert "physics steps reach 1 " in (tmp_path / "report.md").read_text()
 
 
 def test_optuna_pruning_quick_runs_each_pruner_and_names_its_target(tmp_path):
