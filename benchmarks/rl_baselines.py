@@ -24,17 +24,16 @@ import argparse
 import math
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 import pandas as pd
 
 import hexapod_gym  # noqa: F401  (registers the ids)
+from hexapod_gym.envs.baselines import PPO_STEPS, make_env
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "reference" / "rl"
 SCENARIOS = {"flat": "Szabadka3-Flat-v0", "uphill30": "Szabadka3-Uphill30-v0"}
 ALGOS = ("ppo", "sac")
-ENV_KWARGS = dict(measured_cycles=1, action_scale=0.05, trace_in_info=False)
 MORPH_CURVE_BODIES = 4  # the morphology-conditioned run's curve: the mean return over the first train bodies
 
 
@@ -58,13 +57,6 @@ def bootstrap_ci(tasks: list, *, reps: int = 10_000, level: float = 0.95, seed: 
 
 
 # ---------------------------------------------------------------------------------------------- training
-def make_env(env_id: str, **extra):
-    """The env every run learns and is evaluated on: one measured cycle, the fitness reward, and the time in the
-    episode appended to the observation (``TimeAwareObservation``): with one warm-up and one measured cycle the gait
-    phase repeats, and only the time tells a warm-up step (reward 0) from a measured one."""
-    return gym.wrappers.TimeAwareObservation(gym.make(env_id, **ENV_KWARGS, **extra), normalize_time=True)
-
-
 def episode_return(model, env, options=None) -> float:
     """One deterministic episode of ``model`` (``None``: the built-in gait, the zero action)."""
     obs, _ = env.reset(seed=0, options=options)
@@ -305,7 +297,7 @@ def main(argv=None) -> str:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--algos", nargs="+", choices=ALGOS, default=list(ALGOS))
     ap.add_argument("--scenarios", nargs="+", choices=list(SCENARIOS), default=list(SCENARIOS))
-    ap.add_argument("--ppo-steps", type=int, default=204_800)
+    ap.add_argument("--ppo-steps", type=int, default=PPO_STEPS)
     ap.add_argument("--sac-steps", type=int, default=24_500)
     ap.add_argument("--morph-steps", type=int, default=409_600, help="0: no morphology-conditioned run")
     ap.add_argument("--ppo-eval-every", type=int, default=8192)

@@ -43,7 +43,7 @@ def collect(dataset_id: str, bodies, policy=None, *, description: str, algorithm
 
     if dataset_id in minari.list_local_datasets():
         minari.delete_dataset(dataset_id)
-    from rl_baselines import make_env  # the baselines' env: the policies saw the time as well
+    from hexapod_gym.envs.baselines import make_env  # the baselines' env: the policies saw the time as well
 
     env = make_env(ENV_ID, observe_morphology=True)
     n_obs = env.unwrapped.observation_space.shape[0]  # the env's own observation, without the time

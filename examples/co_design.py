@@ -26,20 +26,18 @@ import argparse
 import io
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 
 import hexapod_gym
-from hexapod_gym.envs.baselines import ppo_kwargs
+from hexapod_gym.envs import baselines
+from hexapod_gym.envs.baselines import ENV_KWARGS, PPO_STEPS, ppo_kwargs
 from hexapod_gym.morphology import PARAMETER_NAMES, Morphology
 
 ENV_ID = "Szabadka3-Flat-v0"
-ENV_KWARGS = dict(measured_cycles=1, action_scale=0.05, trace_in_info=False)
 
 
 def make_env(body: Morphology):
-    # the time in the episode as an observation: the warm-up and the measured cycle share their gait phases
-    return gym.wrappers.TimeAwareObservation(gym.make(ENV_ID, morphology=body, **ENV_KWARGS), normalize_time=True)
+    return baselines.make_env(ENV_ID, morphology=body)  # the baselines' env: the time in the episode observed
 
 
 def policy_return(model, body: Morphology) -> float:
@@ -105,7 +103,7 @@ def main(argv=None) -> dict:
                     help="2–3 morphology parameters to search")
     ap.add_argument("--generations", type=int, default=4)
     ap.add_argument("--popsize", type=int, default=6)
-    ap.add_argument("--base-steps", type=int, default=204_800, help="PPO steps of the base policy (initial body)")
+    ap.add_argument("--base-steps", type=int, default=PPO_STEPS, help="PPO steps of the base policy (initial body)")
     ap.add_argument("--finetune-steps", type=int, default=8192, help="PPO steps of each candidate's fine-tuning "
                     "(PPO updates after each rollout of 8192 steps: fewer steps still make one rollout)")
     ap.add_argument("--seed", type=int, default=0)

@@ -10,11 +10,13 @@ Needs the optional extra ``rl`` (stable-baselines3, PyTorch, Minari), in one of 
     pip install -e '.[rl]'        # all from PyPI: on Linux PyTorch's CUDA build, about 3 GB more
     pip install torch --index-url https://download.pytorch.org/whl/cpu && pip install -e '.[rl]'   # CPU build first
 
-    python examples/train_residual_ppo.py --timesteps 20000 --out runs/ppo
+    python examples/train_residual_ppo.py --out runs/ppo
     python examples/train_residual_ppo.py --quick   # a smoke run of a few seconds
 
-Writes ``learning_curve.png`` (episode return against environment steps, with the built-in gait's
-return as a line) and ``learning_curve.csv`` into ``--out``.
+It trains the shipped baselines' PPO on their env (``hexapod_gym.envs.baselines``: one measured cycle per episode,
+the time in the episode observed), by default for as many steps as they do (``PPO_STEPS``), so its curve is
+comparable with ``benchmarks/reference/rl/``.  Writes ``learning_curve.png`` (episode return against environment
+steps, with the built-in gait's return as a line) and ``learning_curve.csv`` into ``--out``.
 """
 
 from __future__ import annotations
@@ -22,10 +24,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import gymnasium as gym
 import numpy as np
 
 import hexapod_gym
+from hexapod_gym.envs.baselines import ENV_KWARGS, PPO_STEPS, make_env, ppo_kwargs
 
 
 def built_in_return(env_id: str, **kwargs) -> float:
@@ -36,9 +38,12 @@ def built_in_return(env_id: str, **kwargs) -> float:
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="Szabadka3-Flat-v0")
-    ap.add_argument("--timesteps", type=int, default=20_000)
-    ap.add_argument("--cycles", type=int, default=1, help="measured gait cycles per episode (default 1, for speed)")
-    ap.add_argument("--action-scale", type=float, default=0.05, help="residual radians per action unit")
+    ap.add_argument("--timesteps", type=int, default=PPO_STEPS, help=f"environment steps (default {PPO_STEPS:,}, "
+                    "the baselines')")
+    ap.add_argument("--cycles", type=int, default=ENV_KWARGS["measured_cycles"],
+                    help="measured gait cycles per episode (default: the baselines')")
+    ap.add_argument("--action-scale", type=float, default=ENV_KWARGS["action_scale"],
+                    help="residual radians per action unit (default: the baselines')")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path("runs/ppo"))
     ap.add_argument("--quick", action="store_true", help="a few hundred steps, to check the pipeline")
@@ -51,12 +56,13 @@ def main(argv=None) -> dict:
                          "PyTorch's CPU build first: pip install torch --index-url "
                          "https://download.pytorch.org/whl/cpu && pip install -e '.[rl]'") from None
 
+    if args.timesteps < 1:
+        ap.error(f"--timesteps must be a whole number ≥ 1; got {args.timesteps}")
     timesteps = 512 if args.quick else args.timesteps
     env_kwargs = dict(measured_cycles=args.cycles, action_scale=args.action_scale)
     args.out.mkdir(parents=True, exist_ok=True)
-    env = Monitor(gym.make(args.env, **env_kwargs), str(args.out / "monitor"))
-    model = PPO("MlpPolicy", env, n_steps=256 if args.quick else 1024, batch_size=64, learning_rate=3e-4,
-                policy_kwargs={"log_std_init": -2.0}, seed=args.seed, verbose=0)
+    env = Monitor(make_env(args.env, **env_kwargs), str(args.out / "monitor"))
+    model = PPO("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0, **ppo_kwargs(args.quick))
     model.learn(total_timesteps=timesteps)
     env.close()
 
