@@ -302,3 +302,14 @@ def test_paired_designs_quick_compares_two_checkouts_design_by_design(tmp_path):
     table = pd.read_csv(tmp_path / "p" / "fitness.csv")
     assert len(table) == 3 and table.same_bits.all() and (table.difference == 0).all()  # one checkout: one answer
     assert "| 3 of 3 |" in text
+
+
+def test_install_size_quick_measures_the_checkout_in_a_new_venv(tmp_path):
+    """The quick form installs the checkout alone (--no-deps) in a new venv and reports its installed bytes."""
+    _run("install_size.py", "--quick", "--out", str(tmp_path), cwd=tmp_path)
+    table = pd.read_csv(tmp_path / "packages.csv")
+    assert list(table.name) == ["hexapod-gym"] and (table.source == "checkout").all()
+    assert table.installed_bytes.iloc[0] > 0 and table.download_bytes.isna().all()  # nothing downloaded for it
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary[0]["packages"] == 1 and summary[0]["venv_growth_bytes"] > 0
+    assert "| quick | `pip install -e . --no-deps` | 1 |" in (tmp_path / "report.md").read_text()

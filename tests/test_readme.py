@@ -146,3 +146,25 @@ def _space_only():
             raise AssertionError("not evaluated")
 
     return Space()
+
+
+def test_the_readme_and_the_rl_page_quote_the_shipped_install_sizes():
+    """The install sizes of the ``rl`` extra the README and the RL page give are the shipped measurement's."""
+    import json
+
+    import pandas as pd
+
+    ref = ROOT / "benchmarks" / "reference" / "install_size"
+    table = pd.read_csv(ref / "packages.csv")
+    summary = {s["way"]: s for s in json.loads((ref / "summary.json").read_text())}
+    readme, page = (ROOT / "README.md").read_text(), (ROOT / "docs" / "rl.md").read_text()
+    text = {"README": " ".join(readme.split()), "rl.md": " ".join(page.split())}
+    for way in ("pypi", "torch-cpu-first"):
+        t = table[table.way == way]
+        quoted = (f"{summary[way]['packages']} packages", f"{t.download_bytes.sum() / 1e9:.2f} GB of downloads",
+                  f"{t.installed_bytes.sum() / 1e9:.2f} GB installed")
+        for where, words in text.items():
+            for q in quoted:
+                assert q in words, (where, way, q)
+    torch = table[(table.way == "torch-cpu-first") & (table.name == "torch")].iloc[0]
+    assert f"a {torch.download_bytes / 1e9:.2f} GB wheel" in text["README"]
