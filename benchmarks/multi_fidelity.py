@@ -43,19 +43,22 @@ MAIN_JOB = ROOT / "benchmarks" / "reference" / "main-job"
 MF_OPTIONS = {"popsize": 27, "eta": 3}
 
 
-def strategies(quick: bool) -> dict[str, tuple[str, dict]]:
+def strategies(quick: bool, workers: int = 1) -> dict[str, tuple[str, dict]]:
+    """Each strategy's optimiser and options; ``workers``: the threads of mf-halving's screening, as many as the
+    run's evaluations get."""
     config = json.loads((MAIN_JOB / "config.json").read_text())
     main_job = (config["optimizer"], config["options"])
     if quick:
         main_job = ("two-step", {"inner": "pso", "inner_options": {"popsize": 2}, "top_k": 2})
-    return {"main-job": main_job, "mf-halving": ("mf-halving", {"popsize": 3, "eta": 3} if quick else MF_OPTIONS)}
+    halving = {"popsize": 3, "eta": 3} if quick else MF_OPTIONS
+    return {"main-job": main_job, "mf-halving": ("mf-halving", {**halving, "threads": workers})}
 
 
 def one_run(problem, name: str, optimizer: str, options: dict, budget: int, seed: int, target: float,
-            step_budget: int | None = None, progress=lambda rows: None) -> list[dict]:
+            step_budget: int | None = None, progress=lambda rows: None, workers: int = 1) -> list[dict]:
     """One run, stopped at the target or after the generation whose physics steps (history and screening) reach
     ``step_budget``: a row per generation (evaluations, best, physics steps and wall time so far); ``progress(rows)``
-    after each generation."""
+    after each generation.  ``workers``: the threads of each generation's evaluations (``executor="batched"``)."""
     rows, start, counted = [], time.perf_counter(), Counted(problem)
 
     def record(info) -> bool:
@@ -68,7 +71,7 @@ def one_run(problem, name: str, optimizer: str, options: dict, budget: int, seed
         spent = step_budget is not None and rows[-1]["physics_steps"] >= step_budget
         return info.best_fitness <= target or spent  # reached, or as costly as the main job: the run stops
 
-    minimize(counted, budget, optimizer=optimizer, options=options, seed=seed, executor="batched", n_workers=1,
+    minimize(counted, budget, optimizer=optimizer, options=options, seed=seed, executor="batched", n_workers=workers,
              progress=False, callback=record)
     return rows
 
@@ -152,14 +155,15 @@ def runs_table(gens: pd.DataFrame, target: float, budget: int, step_budget: int 
 
 
 def report(runs: pd.DataFrame, head: str, target: float, budget: int, step_budget: int | None, problem_text: str,
-           extra=(), reduced=()) -> str:
+           extra=(), reduced=(), workers: int = 1) -> str:
     cost = (f", or after the generation whose physics steps reach {step_budget:,} (the main job's whole run)"
             if step_budget is not None else "")
     lines = [f"# Multi-fidelity: physics steps and wall time to the main job's final fitness {target:.4f}", "", head,
              f"Problem: {problem_text}; each run stops at the target, at {budget} evaluations at that level{cost}.  "
              "Physics steps: the history's and the screening's (mf-halving's evaluations at the cheaper levels); "
-             "wall time on this host, one thread per run.  A run that did not reach the target shows what it spent "
-             "and the best it reached.", *([""] + [f"**Reduced run**: {'; '.join(reduced)}."] if reduced else []), "",
+             f"wall time on this host, {workers} thread(s) per run.  A run that did not reach the target shows what "
+             "it spent and the best it reached.",
+             *([""] + [f"**Reduced run**: {'; '.join(reduced)}."] if reduced else []), "",
              "| strategy | seed | reached | stopped at | evaluations | physics steps | of which screening | wall s "
              "| best |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -203,6 +207,8 @@ def main(argv=None) -> int:
     ap.add_argument("--strategies", nargs="+", choices=("main-job", "mf-halving"), default=["main-job", "mf-halving"])
     ap.add_argument("--shipped", action="store_true", help="add the main job's own run (seed 0) from its shipped "
                                                               "history (benchmarks/reference/main-job/history.csv)")
+    ap.add_argument("--workers", type=int, default=2, help="threads per run, for its evaluations and mf-halving's "
+                    "screening (default 2, as the main job's run; the results do not depend on them)")
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--quick", action="store_true", help="one seed, the medium level as the problem's, tiny budgets")
     ap.add_argument("--report-from", type=Path, metavar="CSV", help="make runs.csv and report.md from the "
@@ -220,14 +226,17 @@ def main(argv=None) -> int:
         step_budget = int(history["physics_steps"].sum())
     if step_budget is not None and step_budget < 1:
         ap.error(f"--step-budget must be a whole number ≥ 1; got {step_budget}")
+    if args.workers < 1:
+        ap.error(f"--workers must be a whole number ≥ 1; got {args.workers}")
     seeds = args.seeds[:1] if args.quick else args.seeds
     problem = HexapodProblem(fidelity="medium") if args.quick else HexapodProblem()
     problem_text = ("the medium level (quick: not the main job's problem)" if args.quick else
                     "HexapodProblem() at its default level, converged (implicitfast 0.5 ms, 3 measured cycles, "
                     "Eq. 13's set)")
-    table = strategies(args.quick)
+    table = strategies(args.quick, args.workers)
     args.out.mkdir(parents=True, exist_ok=True)
     settings = {"problem": problem_text, "target": target, "budget": budget, "step_budget": step_budget,
+                "workers": args.workers,
                 "strategies": {name: list(table[name]) for name in args.strategies}}
     rows = []
     if args.report_from is not None:  # the run's own provenance, where its report is beside the record
@@ -262,7 +271,7 @@ def main(argv=None) -> int:
             done = list(rows)
             rows += one_run(problem, name, optimizer, options, budget, seed, target, step_budget,
                             lambda own, done=done: pd.DataFrame(done + own).to_csv(args.out / "partial.csv",
-                                                                                   index=False))
+                                                                                   index=False), args.workers)
             pd.DataFrame(rows).to_csv(args.out / "generations.csv", index=False)  # kept as each run ends
             print(f"{name} seed {seed}: done", flush=True)
     wanted = [(name, seed) for seed in seeds for name in args.strategies] if args.report_from is None else None
@@ -274,7 +283,7 @@ def main(argv=None) -> int:
         runs = pd.concat([pd.DataFrame([shipped_run(MAIN_JOB / "history.csv", target)]), runs], ignore_index=True)
     runs.to_csv(args.out / "runs.csv", index=False)
     extra = at_equal_steps(runs, MAIN_JOB / "history.csv", planned_steps(HexapodProblem())) if args.shipped else ()
-    text = report(runs, head, target, budget, step_budget, problem_text, extra, reduced)
+    text = report(runs, head, target, budget, step_budget, problem_text, extra, reduced, args.workers)
     (args.out / "report.md").write_text(text)
     print(text)
     return 0

@@ -12,8 +12,8 @@ The budget counts the evaluations at the problem's own level; the screening eval
 (``objectives["physics_steps"]``), so the run's whole cost is the history's plus the report's.  ``levels``: the
 levels used, cheapest first, names separated by commas (default: every level of the problem).
 
-The screening runs in the process that drives the run, one ``evaluate_batch`` per level and generation; its
-evaluations are deterministic, so a resumed run asks what the uninterrupted one would have.
+The screening runs in the process that drives the run, one ``evaluate_batch`` per level and generation, on ``threads``
+threads; its evaluations are deterministic, so a resumed run asks what the uninterrupted one would have.
 """
 
 from __future__ import annotations
@@ -40,6 +40,8 @@ class SuccessiveHalving(Optimizer):
         "levels": Option("", "fidelity levels used, cheapest first, separated by commas (empty: all the "
                              "problem's)", str),
         "sigma0": Option(0.3, "CMA-ES's initial step size, in box widths", float, 1e-6, 1.0),
+        "threads": Option(1, "threads each screening evaluate_batch call may use (the cores of the process that "
+                             "drives the run; the evaluations do not depend on them)", int, 1),
     }
     _CONFIG = (*Optimizer._CONFIG, "_problem", "_screens")
 
@@ -88,7 +90,7 @@ class SuccessiveHalving(Optimizer):
         self._reached, self._last = np.zeros(n, int), np.full(n, np.inf)
         alive = np.arange(n)
         for k, (name, screen) in enumerate(zip(self._levels[:-1], self._screens)):
-            evaluations = screen.evaluate_batch([xs[i] for i in alive])
+            evaluations = screen.evaluate_batch([xs[i] for i in alive], threads=self.config["threads"])
             counts = self.screened[name]
             counts["evaluations"] += len(evaluations)
             counts["physics_steps"] += int(sum(ev.objectives.get("physics_steps", 0) for ev in evaluations))

@@ -99,6 +99,25 @@ def test_the_same_seed_gives_the_same_run_and_an_interrupted_one_resumes_exactly
     assert resumed.extra == whole.extra
 
 
+def test_the_screening_runs_on_the_threads_asked_and_its_run_does_not_depend_on_them():
+    calls = []
+
+    class Counting(LeveledQuadratic):
+        def at_fidelity(self, name):
+            screen = super().at_fidelity(name)
+            screen.evaluate_batch = lambda points, *, threads=1: calls.append(threads) or [  # noqa: E731
+                screen.evaluate(x) for x in points]
+            return screen
+
+    bare = lambda r: r.history.drop(columns=list(TIMING_COLUMNS))  # noqa: E731
+    two = run(Counting(), 4, seed=1, options={"threads": 2})
+    assert calls and set(calls) == {2}
+    one = run(LeveledQuadratic(), 4, seed=1)
+    assert bare(two).equals(bare(one)) and two.extra == one.extra
+    with pytest.raises(ValueError, match="threads"):
+        run(LeveledQuadratic(), 4, options={"threads": 0})
+
+
 def test_screening_pays_on_a_problem_whose_cheap_levels_rank_well():
     """At the same physics steps, screened CMA-ES ends at least as low as CMA-ES on the problem's own level."""
     spent = run(LeveledQuadratic(), 20, seed=0)
