@@ -153,8 +153,11 @@ def report(table: pd.DataFrame, summaries: list[dict], head: str, host_config: b
             parts.append(gb(t.installed_bytes[hit].sum()) if hit.any() else "—")
             rest &= ~hit
         parts.append(gb(t.installed_bytes[rest].sum()))
+        unknown = int((t.download_bytes.isna() & (t.source != "checkout")).sum())  # an archive HEAD did not size
+        fetched = gb(t.download_bytes.sum(min_count=1)) + (f" and {unknown} archive(s) of unknown size" if unknown
+                                                           else "")
         lines.append(f"| {s['way']} | {'; '.join(f'`{c}`' for c in s['commands'])} | {s['packages']} | "
-                     f"{gb(t.download_bytes.sum(min_count=1))} | {gb(t.installed_bytes.sum())} | "
+                     f"{fetched} | {gb(t.installed_bytes.sum())} | "
                      f"{gb(s['venv_growth_bytes'])} | {' / '.join(parts)} |")
     lines += ["", "The largest distributions:", "", "| way | name | version | downloaded | installed |",
               "|---|---|---|---|---|"]
