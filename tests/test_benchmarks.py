@@ -166,13 +166,19 @@ def test_timestep_convergence_quick(tmp_path):
 
 def test_the_shipped_optimizer_comparison_is_one_consistent_run():
     """The documentation's comparison report is ``benchmarks/reference/optimizer_comparison/``: its IOHprofiler
-    export reads by IOHanalyzer's rules and holds each of the 45 runs' best, which is the run's final in
-    ``final.csv``, whose per-optimiser median is ``final_table.csv``'s."""
+    export reads by IOHanalyzer's rules and holds each run's best (every default optimiser × 5 seeds), which is
+    the run's final in ``final.csv``, whose per-optimiser median is ``final_table.csv``'s."""
     from optimizers.integrations.ioh import read_analyzer_data
 
+    sys.path.insert(0, str(BENCH))
+    try:
+        from optimizer_comparison import DEFAULT_OPTIMIZERS
+    finally:
+        sys.path.remove(str(BENCH))
     ref = BENCH / "reference" / "optimizer_comparison"
     final = pd.read_csv(ref / "final.csv")
-    assert len(final) == 45 and all(sorted(s) == [0, 1, 2, 3, 4] for _, s in final.groupby("optimizer").seed)
+    assert sorted(set(final.optimizer)) == sorted(DEFAULT_OPTIMIZERS) and len(final) == 5 * len(DEFAULT_OPTIMIZERS)
+    assert all(sorted(s) == [0, 1, 2, 3, 4] for _, s in final.groupby("optimizer").seed)
     ioh_data = read_analyzer_data(ref / "iohprofiler")
     assert set(ioh_data.dim) == {19} and (ioh_data.groupby(["algorithm", "run"]).evaluations.max() == 600).all()
     logged = ioh_data.groupby(["algorithm", "run"]).raw_y.min().sort_index()
