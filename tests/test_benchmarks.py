@@ -260,6 +260,33 @@ def test_multi_fidelity_stops_a_run_at_its_physics_step_budget(tmp_path):
     assert "physics steps reach 1 " in (tmp_path / "report.md").read_text()
 
 
+def test_the_shipped_multi_fidelity_report_is_the_protocol_s_full_run():
+    """``benchmarks/reference/multi_fidelity/``: both strategies on all 5 seeds under the default settings (the main
+    job's final fitness as target, its whole run's physics steps as the cost budget), and ``runs.csv`` is the table
+    the per-generation record gives."""
+    sys.path.insert(0, str(BENCH))
+    try:
+        import multi_fidelity
+    finally:
+        sys.path.remove(str(BENCH))
+    ref = BENCH / "reference" / "multi_fidelity"
+    settings = json.loads((ref / "settings.json").read_text())
+    summary = json.loads((multi_fidelity.MAIN_JOB / "summary.json").read_text())
+    history = pd.read_csv(multi_fidelity.MAIN_JOB / "history.csv")
+    assert settings["target"] == summary["best_fitness"] and settings["budget"] == summary["budget"]
+    assert settings["step_budget"] == int(history["physics_steps"].sum())
+    assert settings["strategies"] == {k: list(v) for k, v in multi_fidelity.strategies(False, 2).items()}
+    gens = pd.read_csv(ref / "generations.csv")
+    assert sorted(gens.groupby(["strategy", "seed"]).groups) == [(s, k) for s in ("main-job", "mf-halving")
+                                                                 for k in range(5)]
+    made = multi_fidelity.runs_table(gens, settings["target"], settings["budget"], settings["step_budget"])
+    runs = pd.read_csv(ref / "runs.csv")
+    runs = runs[runs.strategy != "main-job (shipped history)"].reset_index(drop=True)
+    pd.testing.assert_frame_equal(made, runs, check_dtype=False)
+    assert ((runs.stopped == "target") == runs.reached).all()
+    assert (runs[~runs.reached].physics_steps >= settings["step_budget"]).all()  # stopped by cost, not cut short
+
+
 def test_optuna_pruning_quick_runs_each_pruner_and_names_its_target(tmp_path):
     _run("optuna_pruning.py", "--quick", "--out", str(tmp_path), cwd=tmp_path)
     summary = pd.read_csv(tmp_path / "summary.csv")
