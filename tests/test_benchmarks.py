@@ -188,6 +188,30 @@ def test_the_shipped_optimizer_comparison_is_one_consistent_run():
     assert np.allclose(table["median"].sort_index(), final.groupby("optimizer").best_so_far.median().sort_index())
 
 
+def test_best_known_takes_the_best_run_of_a_comparison_on_the_paper_s_problem(tmp_path):
+    """``best_known.py --comparison DIR``: the best design of the comparison's runs becomes a row, with its run's
+    optimiser, seed and budget, and ``verify`` confirms it; a comparison on another problem is refused."""
+    from hexapod_gym.app.best_known import read_claims, verify
+
+    cmp = tmp_path / "cmp"
+    _run("optimizer_comparison.py", "--optimizers", "random", "--seeds", "2", "--budget", "2", "--popsize", "2",
+         "--workers", "1", "--quiet", "--out", str(cmp), cwd=tmp_path)
+    out = tmp_path / "best_known.csv"
+    _run("best_known.py", "--comparison", str(cmp), "--out", str(out), cwd=tmp_path)
+    finals = pd.read_csv(cmp / "final.csv")
+    found = [c for _, c in read_claims(out) if c.budget == 2]
+    assert len(found) == 1 and found[0].fitness == finals.best_so_far.min()
+    seed = int(finals.loc[finals.best_so_far.idxmin(), "seed"])
+    assert found[0].how_found.startswith(f"random (population 2), seed {seed},")
+    assert all(v.confirmed for v in verify(out))
+    quick = tmp_path / "quick"
+    _run("optimizer_comparison.py", "--quick", "--optimizers", "random", "--quiet", "--out", str(quick), cwd=tmp_path)
+    done = subprocess.run([sys.executable, str(BENCH / "best_known.py"), "--comparison", str(quick), "--out",
+                           str(tmp_path / "x.csv")], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert done.returncode != 0 and "was not run on HexapodProblem()" in done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "x.csv").exists()
+
+
 def test_behaviour_hashes_quick_hashes_what_it_says(tmp_path):
     """``behaviour_hashes.py --quick``: a JSON of SHA-256 digests; its trace digest is that of ``simulate``'s trace
     computed here, and a second run gives the same digests (the behaviour it fingerprints is deterministic)."""
