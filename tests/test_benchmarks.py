@@ -18,6 +18,17 @@ pytestmark = pytest.mark.slow  # benchmark scripts: python -m pytest -m slow
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
+def _bench_module(name: str):
+    """The benchmark script ``benchmarks/<name>.py`` as a module (its sibling imports, e.g. ``provenance``, found)."""
+    import importlib
+
+    sys.path.insert(0, str(BENCH))
+    try:
+        return importlib.import_module(name)
+    finally:
+        sys.path.remove(str(BENCH))
+
+
 def _run(script, *args, cwd):
     done = subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True, text=True,
                           timeout=600, cwd=cwd)
@@ -170,11 +181,7 @@ def test_the_shipped_optimizer_comparison_is_one_consistent_run():
     the run's final in ``final.csv``, whose per-optimiser median is ``final_table.csv``'s."""
     from optimizers.integrations.ioh import read_analyzer_data
 
-    sys.path.insert(0, str(BENCH))
-    try:
-        from optimizer_comparison import DEFAULT_OPTIMIZERS
-    finally:
-        sys.path.remove(str(BENCH))
+    DEFAULT_OPTIMIZERS = _bench_module("optimizer_comparison").DEFAULT_OPTIMIZERS
     ref = BENCH / "reference" / "optimizer_comparison"
     final = pd.read_csv(ref / "final.csv")
     assert sorted(set(final.optimizer)) == sorted(DEFAULT_OPTIMIZERS) and len(final) == 5 * len(DEFAULT_OPTIMIZERS)
@@ -217,11 +224,7 @@ def test_behaviour_hashes_quick_hashes_what_it_says(tmp_path):
     computed here, and a second run gives the same digests (the behaviour it fingerprints is deterministic)."""
     import json
 
-    sys.path.insert(0, str(BENCH))
-    try:
-        import behaviour_hashes
-    finally:
-        sys.path.remove(str(BENCH))
+    behaviour_hashes = _bench_module("behaviour_hashes")
     from hexapod_gym import simulate
 
     _run("behaviour_hashes.py", "--quick", "--out", str(tmp_path / "a.json"), cwd=tmp_path)
@@ -288,11 +291,7 @@ def test_the_shipped_multi_fidelity_report_is_the_protocol_s_full_run():
     """``benchmarks/reference/multi_fidelity/``: both strategies on all 5 seeds under the default settings (the main
     job's final fitness as target, its whole run's physics steps as the cost budget), and ``runs.csv`` is the table
     the per-generation record gives."""
-    sys.path.insert(0, str(BENCH))
-    try:
-        import multi_fidelity
-    finally:
-        sys.path.remove(str(BENCH))
+    multi_fidelity = _bench_module("multi_fidelity")
     ref = BENCH / "reference" / "multi_fidelity"
     settings = json.loads((ref / "settings.json").read_text())
     summary = json.loads((multi_fidelity.MAIN_JOB / "summary.json").read_text())
