@@ -195,6 +195,39 @@ def test_the_shipped_optimizer_comparison_is_one_consistent_run():
     assert np.allclose(table["median"].sort_index(), final.groupby("optimizer").best_so_far.median().sort_index())
 
 
+
+def test_the_shipped_pareto_comparison_is_one_consistent_run():
+    """The documentation's multi-objective comparison is ``benchmarks/reference/pareto/comparison/``: every default
+    optimiser × 5 seeds, made on the pinned MuJoCo; ``final_table.csv`` is ``final.csv``'s per-optimiser
+    statistics, the ERT targets are fractions of its best run, the attainment and ERT tables and the anytime figure
+    cover every optimiser, and the reference designs are normalised by the initial structure."""
+    import mujoco
+
+    cmp = _bench_module("pareto_comparison")
+    ref = BENCH / "reference" / "pareto" / "comparison"
+    final = pd.read_csv(ref / "final.csv")
+    assert sorted(set(final.optimizer)) == sorted(cmp.DEFAULT_OPTIMIZERS)
+    assert len(final) == 5 * len(cmp.DEFAULT_OPTIMIZERS)
+    assert all(sorted(s) == [0, 1, 2, 3, 4] for _, s in final.groupby("optimizer").seed)
+    table = pd.read_csv(ref / "final_table.csv", index_col=0).sort_index()
+    by = final.groupby("optimizer").hypervolume
+    assert np.allclose(table["median"], by.median().sort_index()) and np.allclose(table["best"], by.max().sort_index())
+    assert (table["runs"] == 5).all()
+    ert = pd.read_csv(ref / "ert.csv", index_col=0)
+    assert sorted(ert.index) == sorted(cmp.DEFAULT_OPTIMIZERS)
+    targets = [float(t) for t in ert.columns]
+    assert np.allclose(targets, [f * final.hypervolume.max() for f in cmp.TARGET_FRACTIONS], rtol=1e-3)
+    attainment = pd.read_csv(ref / "attainment.csv", index_col=0)
+    assert sorted(attainment.index) == sorted(cmp.DEFAULT_OPTIMIZERS) and (attainment.attains_initial == 1.0).all()
+    from hexapod_gym.app.pareto_run import reference_designs
+
+    references = pd.read_csv(ref / "references.csv").set_index("design")
+    assert list(references.index) == list(reference_designs()) and (references.loc["initial"] == 1.0).all()
+    report = (ref / "report.md").read_text()
+    major_minor = ".".join(mujoco.__version__.split(".")[:2])
+    assert f", MuJoCo {major_minor}." in report and "command: `python benchmarks/pareto_comparison.py" in report
+    assert "](anytime.png)" in report and (ref / "anytime.png").stat().st_size > 10_000
+
 def test_best_known_takes_the_best_run_of_a_comparison_on_the_paper_s_problem(tmp_path):
     """``best_known.py --comparison DIR``: the best design of the comparison's runs becomes a row, with its run's
     optimiser, seed and budget, and ``verify`` confirms it; a comparison on another problem is refused."""
