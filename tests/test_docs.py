@@ -161,3 +161,28 @@ def test_a_value_directive_writes_the_constant_in_the_unit_asked():
     assert hooks.expand("<!-- value: simulation.substeps -->") == f"{sim.substeps}"
     assert hooks.expand("<!-- value: simulation.fall_tilt_rad deg -->") == "45 deg"
     assert hooks.expand("<!-- value: friction.foot_ground -->") == f"{DEFAULT_CONSTANTS.friction.foot_ground:g}"
+
+
+def _old_beside_new(section: str) -> dict[str, tuple[str, float, int]]:
+    """``docs/benchmarks.md``'s old-beside-new table under the heading ``section``: optimiser → (previous model's
+    cell, current model's median, its rank)."""
+    body = TEXT["benchmarks.md"].split(f"## {section}\n", 1)[1].split("\n## ", 1)[0]
+    rows = re.findall(r"^\| `([^`]+)` \| ([^|]+) \| ([\d.]+) \((\d+)\) \|$", body, flags=re.M)
+    return {name: (old.strip(), float(new), int(rank)) for name, old, new, rank in rows}
+
+
+@pytest.mark.parametrize(("section", "folder", "digits", "higher_is_better"), [
+    ("Optimiser comparison", "optimizer_comparison", 3, False),
+    ("Multi-objective comparison", "pareto/comparison", 4, True),
+])
+def test_a_comparison_s_old_beside_new_table_quotes_the_shipped_report(section, folder, digits, higher_is_better):
+    """The current model's column of the benchmarks page's comparison table is the shipped ``final_table.csv``:
+    every optimiser of the report, its median to the digits shown, and its rank by that median."""
+    import pandas as pd
+
+    table = _old_beside_new(section)
+    medians = pd.read_csv(ROOT / "benchmarks" / "reference" / folder / "final_table.csv", index_col=0)["median"]
+    assert set(table) == set(medians.index)
+    ranks = medians.rank(ascending=not higher_is_better, method="min").astype(int)
+    for name, (_, median, rank) in table.items():
+        assert median == round(medians[name], digits) and rank == ranks[name], name
