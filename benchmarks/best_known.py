@@ -24,23 +24,21 @@ from optimizers.store import RunStore, normalise
 REFERENCE = Path(__file__).resolve().parent / "reference"
 
 
-def main_job_claim() -> Claim:
-    summary = json.loads((REFERENCE / "main-job" / "summary.json").read_text())
-    inner = summary["options"]["inner"]
-    popsize = summary["options"]["inner_options"]["popsize"]
-    how = (f"{summary['optimizer']} (inner {inner}, population {popsize}), seed {summary['seed']}: "
-           f"benchmarks/reference/main-job")
-    v = summary["versions"]
-    return Claim("full19-eq13", "converged", int(summary["n_evaluations"]), float(summary["best_fitness"]), how,
-                 f"hexapod-gym {v['hexapod-gym']}; mujoco {v['mujoco']}",
-                 {n: float(p["value"]) for n, p in summary["best_parameters"].items()})
-
-
 def _population(options: dict) -> str:
     """A run's population as the rows name it: ``population N``, or ``inner NAME, population N``."""
     if "inner" in options:
         return f"inner {options['inner']}, population {options.get('inner_options', {}).get('popsize')}"
     return f"population {options.get('popsize')}"
+
+
+def main_job_claim() -> Claim:
+    summary = json.loads((REFERENCE / "main-job" / "summary.json").read_text())
+    how = (f"{summary['optimizer']} ({_population(summary['options'])}), seed {summary['seed']}: "
+           f"benchmarks/reference/main-job")
+    v = summary["versions"]
+    return Claim("full19-eq13", "converged", int(summary["n_evaluations"]), float(summary["best_fitness"]), how,
+                 f"hexapod-gym {v['hexapod-gym']}; mujoco {v['mujoco']}",
+                 {n: float(p["value"]) for n, p in summary["best_parameters"].items()})
 
 
 def comparison_claim(folder: Path) -> Claim:
