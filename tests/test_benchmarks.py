@@ -29,6 +29,12 @@ def _bench_module(name: str):
         sys.path.remove(str(BENCH))
 
 
+def _every_optimizer_on_seeds_0_to_4(final: pd.DataFrame, optimizers) -> None:
+    """A comparison's ``final.csv`` holds one run of each optimiser (and no other) on each of the seeds 0–4."""
+    assert sorted(set(final.optimizer)) == sorted(optimizers) and len(final) == 5 * len(optimizers)
+    assert all(sorted(s) == [0, 1, 2, 3, 4] for _, s in final.groupby("optimizer").seed)
+
+
 def _run(script, *args, cwd):
     done = subprocess.run([sys.executable, str(BENCH / script), *args], capture_output=True, text=True,
                           timeout=600, cwd=cwd)
@@ -184,8 +190,7 @@ def test_the_shipped_optimizer_comparison_is_one_consistent_run():
     DEFAULT_OPTIMIZERS = _bench_module("optimizer_comparison").DEFAULT_OPTIMIZERS
     ref = BENCH / "reference" / "optimizer_comparison"
     final = pd.read_csv(ref / "final.csv")
-    assert sorted(set(final.optimizer)) == sorted(DEFAULT_OPTIMIZERS) and len(final) == 5 * len(DEFAULT_OPTIMIZERS)
-    assert all(sorted(s) == [0, 1, 2, 3, 4] for _, s in final.groupby("optimizer").seed)
+    _every_optimizer_on_seeds_0_to_4(final, DEFAULT_OPTIMIZERS)
     ioh_data = read_analyzer_data(ref / "iohprofiler")
     assert set(ioh_data.dim) == {19} and (ioh_data.groupby(["algorithm", "run"]).evaluations.max() == 600).all()
     logged = ioh_data.groupby(["algorithm", "run"]).raw_y.min().sort_index()
@@ -193,7 +198,6 @@ def test_the_shipped_optimizer_comparison_is_one_consistent_run():
     assert np.allclose(logged.to_numpy(), want.to_numpy(), rtol=1e-9)
     table = pd.read_csv(ref / "final_table.csv", index_col=0)
     assert np.allclose(table["median"].sort_index(), final.groupby("optimizer").best_so_far.median().sort_index())
-
 
 
 def test_the_shipped_pareto_comparison_is_one_consistent_run():
@@ -206,9 +210,7 @@ def test_the_shipped_pareto_comparison_is_one_consistent_run():
     cmp = _bench_module("pareto_comparison")
     ref = BENCH / "reference" / "pareto" / "comparison"
     final = pd.read_csv(ref / "final.csv")
-    assert sorted(set(final.optimizer)) == sorted(cmp.DEFAULT_OPTIMIZERS)
-    assert len(final) == 5 * len(cmp.DEFAULT_OPTIMIZERS)
-    assert all(sorted(s) == [0, 1, 2, 3, 4] for _, s in final.groupby("optimizer").seed)
+    _every_optimizer_on_seeds_0_to_4(final, cmp.DEFAULT_OPTIMIZERS)
     table = pd.read_csv(ref / "final_table.csv", index_col=0).sort_index()
     by = final.groupby("optimizer").hypervolume
     assert np.allclose(table["median"], by.median().sort_index()) and np.allclose(table["best"], by.max().sort_index())
@@ -227,6 +229,7 @@ def test_the_shipped_pareto_comparison_is_one_consistent_run():
     major_minor = ".".join(mujoco.__version__.split(".")[:2])
     assert f", MuJoCo {major_minor}." in report and "command: `python benchmarks/pareto_comparison.py" in report
     assert "](anytime.png)" in report and (ref / "anytime.png").stat().st_size > 10_000
+
 
 def test_best_known_takes_the_best_run_of_a_comparison_on_the_paper_s_problem(tmp_path):
     """``best_known.py --comparison DIR``: the best design of the comparison's runs becomes a row, with its run's

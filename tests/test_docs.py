@@ -163,12 +163,12 @@ def test_a_value_directive_writes_the_constant_in_the_unit_asked():
     assert hooks.expand("<!-- value: friction.foot_ground -->") == f"{DEFAULT_CONSTANTS.friction.foot_ground:g}"
 
 
-def _old_beside_new(section: str) -> dict[str, tuple[str, float, int]]:
-    """``docs/benchmarks.md``'s old-beside-new table under the heading ``section``: optimiser → (previous model's
-    cell, current model's median, its rank)."""
+def _old_beside_new(section: str) -> dict[str, tuple[float, int]]:
+    """``docs/benchmarks.md``'s old-beside-new table under the heading ``section``: optimiser → (current model's
+    median, its rank)."""
     body = TEXT["benchmarks.md"].split(f"## {section}\n", 1)[1].split("\n## ", 1)[0]
-    rows = re.findall(r"^\| `([^`]+)` \| ([^|]+) \| ([\d.]+) \((\d+)\) \|$", body, flags=re.M)
-    return {name: (old.strip(), float(new), int(rank)) for name, old, new, rank in rows}
+    rows = re.findall(r"^\| `([^`]+)` \| [^|]+ \| ([\d.]+) \((\d+)\) \|$", body, flags=re.M)
+    return {name: (float(new), int(rank)) for name, new, rank in rows}
 
 
 @pytest.mark.parametrize(("section", "folder", "digits", "higher_is_better"), [
@@ -184,5 +184,5 @@ def test_a_comparison_s_old_beside_new_table_quotes_the_shipped_report(section, 
     medians = pd.read_csv(ROOT / "benchmarks" / "reference" / folder / "final_table.csv", index_col=0)["median"]
     assert set(table) == set(medians.index)
     ranks = medians.rank(ascending=not higher_is_better, method="min").astype(int)
-    for name, (_, median, rank) in table.items():
+    for name, (median, rank) in table.items():
         assert median == round(medians[name], digits) and rank == ranks[name], name
