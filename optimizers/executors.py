@@ -107,10 +107,17 @@ class SchedulerLostError(ConnectionError):
 
 
 class _NoLostSchedulerTracebacks(logging.Filter):
-    """Drops the Dask client's logged tracebacks of a lost connection (its reconnect attempts): the loss is
-    reported once, as a :class:`SchedulerLostError`."""
+    """Drops what the Dask client logs of a lost connection: the tracebacks of its reconnect attempts, and
+    its "Failed to reconnect to scheduler ..., closing client" line (logged when it gives up, and also when
+    the run closes it while it is still trying, with the timing of the host).  The loss is reported once, as
+    a :class:`SchedulerLostError`."""
+
+    #: The start of the line ``distributed.Client`` logs when it stops reconnecting.
+    GAVE_UP = "Failed to reconnect to scheduler"
 
     def filter(self, record):
+        if isinstance(record.msg, str) and record.msg.startswith(self.GAVE_UP):
+            return False
         kind = record.exc_info[0] if record.exc_info else None
         return not (kind is not None and issubclass(kind, (OSError, TimeoutError, cf.CancelledError,
                                                            asyncio.CancelledError)))

@@ -205,3 +205,25 @@ def test_n_workers_follows_the_integer_rule(value):
     with pytest.raises(ValueError, match=rf"n_workers must be an integer in \[1, inf\), got {re.escape(repr(value))}"):
         optimizers.minimize(PROBLEM, 4, n_workers=value, **RUN)
 
+
+
+def test_the_dask_client_s_lines_about_a_lost_scheduler_are_dropped_and_nothing_else():
+    """The run reports a lost scheduler once, in one line; the client's own "gave up reconnecting" line (read
+    from distributed's source, so a change of its wording fails here) and its reconnect tracebacks are
+    dropped, and every other record passes."""
+    import inspect
+
+    distributed = pytest.importorskip("distributed")
+    from optimizers.executors import _NoLostSchedulerTracebacks
+
+    logged = re.findall(r'logger\.error\(\s*"([^"]+)"', inspect.getsource(distributed.Client._reconnect))
+    assert logged and logged[0].startswith(_NoLostSchedulerTracebacks.GAVE_UP), logged
+
+    def record(msg, args=(), exc_info=None):
+        return logging.LogRecord("distributed.client", logging.ERROR, __file__, 0, msg, args, exc_info)
+
+    quiet = _NoLostSchedulerTracebacks()
+    assert not quiet.filter(record(logged[0], (10.0,)))
+    assert not quiet.filter(record("reconnect failed", exc_info=(OSError, OSError("refused"), None)))
+    assert quiet.filter(record("Failed to serialize %s", ("x",)))
+    assert quiet.filter(record("an evaluation failed", exc_info=(ValueError, ValueError("bad"), None)))
