@@ -106,7 +106,7 @@ class SchedulerLostError(ConnectionError):
     evaluations completed before are stored, so the run can be resumed (on another executor, too)."""
 
 
-class _NoLostSchedulerTracebacks(logging.Filter):
+class _QuietLostScheduler(logging.Filter):
     """Drops what the Dask client logs of a lost connection: the tracebacks of its reconnect attempts, and
     its "Failed to reconnect to scheduler ..., closing client" line (logged when it gives up, and also when
     the run closes it while it is still trying, with the timing of the host).  The loss is reported once, as
@@ -501,7 +501,7 @@ class DaskBackend(_FuturesBackend):
         super().__init__(problem)
         self.client, self.cluster, self._owns_client = client, cluster, owns_client
         self.n_workers = max(1, sum(client.nthreads().values()))
-        self._quiet = _NoLostSchedulerTracebacks()
+        self._quiet = _QuietLostScheduler()
         logging.getLogger("distributed.client").addFilter(self._quiet)
         self._scatter()
 

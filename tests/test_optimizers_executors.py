@@ -214,15 +214,15 @@ def test_the_dask_client_s_lines_about_a_lost_scheduler_are_dropped_and_nothing_
     import inspect
 
     distributed = pytest.importorskip("distributed")
-    from optimizers.executors import _NoLostSchedulerTracebacks
+    from optimizers.executors import _QuietLostScheduler
 
     logged = re.findall(r'logger\.error\(\s*"([^"]+)"', inspect.getsource(distributed.Client._reconnect))
-    assert logged and logged[0].startswith(_NoLostSchedulerTracebacks.GAVE_UP), logged
+    assert logged and logged[0].startswith(_QuietLostScheduler.GAVE_UP), logged
 
     def record(msg, args=(), exc_info=None):
         return logging.LogRecord("distributed.client", logging.ERROR, __file__, 0, msg, args, exc_info)
 
-    quiet = _NoLostSchedulerTracebacks()
+    quiet = _QuietLostScheduler()
     assert not quiet.filter(record(logged[0], (10.0,)))
     assert not quiet.filter(record("reconnect failed", exc_info=(OSError, OSError("refused"), None)))
     assert quiet.filter(record("Failed to serialize %s", ("x",)))
